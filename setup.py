@@ -1,0 +1,36 @@
+"""ament_python package vessel_control; also installable with pip (see README)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "vessel_control"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    description=("Adaptive PID + adaptive sliding-surface trajectory tracking for a fully "
+                 "actuated surface vessel (Aguilar-Ibanez et al., Mathematics 2024), "
+                 "with a simulator, trajectory generator and controller as ROS 2 nodes"),
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+    ],
+    # Only the non-ROS Python dependencies: in a ROS 2 workspace rclpy and the message
+    # packages come from the distribution (package.xml), never from pip.
+    install_requires=["setuptools", "numpy", "scipy", "matplotlib", "PyYAML", "rosbags"],
+    extras_require={
+        # Without a ROS 2 install: rclpy and the common interfaces from PyPI.
+        "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
+        "test": ["pytest", "hypothesis", "pytest-timeout", "mcap"],
+    },
+    entry_points={
+        "console_scripts": [
+            "vessel_control = vessel_control.cli:main",
+        ],
+    },
+)

@@ -1,0 +1,3 @@
+"""vessel_control: adaptive trajectory tracking of a fully actuated surface vessel."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,27 @@
+"""The ``vessel_control`` command and its subcommands."""
+
+import argparse
+import sys
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog="vessel_control",
+        description="Adaptive trajectory tracking of a surface vessel: reproduction, "
+                    "scenarios, analysis.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    from vessel_control import reproduce
+    reproduce.add_arguments(sub.add_parser(
+        "reproduce", help="reproduce the paper's two experiments (figures, metrics)",
+        description=reproduce.__doc__.strip().splitlines()[0]))
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,505 @@
+"""Control laws: the adaptive PID + adaptive sliding surface O (22)-(23), (30) and
+the model-based linearizing law L (31).
+
+Both laws compute the Earth-frame generalized force ``tau_n`` and send the
+body-frame command ``tau = R^T(psi) tau_n`` (the paper's (3): ``tau_n = R tau``).
+
+Discrete time
+-------------
+A ROS node runs the law at a fixed rate and holds its command between samples.
+The literal law (22) with ``sign(s) ~ s / (||s|| + 0.001)`` then diverges: the
+adaptive gain ``G = sum_i K_i theta^i`` grows into the hundreds within a fraction
+of a second, so the effective gain ``G / 0.001`` near ``s = 0`` is far beyond what
+one sample can carry. The default ``discretization="implicit"`` replaces the
+switching and proportional terms of (22) by their backward-Euler (implicit)
+discretisation, after Acary & Brogliato (2010) and Huber, Acary & Brogliato (2016):
+
+    s_+ + A (k_p [s_+]^rho + G Sign(s_+)) = s_k,     A = diag(h / m_i)
+    tau_n = -A^-1 (s_k - s_+) - k_I sigma[z]
+
+``Sign`` is the set-valued vector sign (the unit ball at 0), ``h`` the control
+period and ``m_i`` a rough lower estimate of the inertia seen by each Earth-frame
+axis (``nominal_inertia``, default (1, 1, 0.1) for the paper's vessel). The only
+role of ``m_i`` is to bound how much the switching term may correct in one
+sample: far from the surface (``||A^-1 s_k|| > G``) the command is the paper's
+``-k_p [s]^rho - G s/||s||`` evaluated at the predicted ``s_+``; near it the
+switching term becomes the linear ``-A^-1 s_k``, which brings ``s`` to zero in
+about one sample, without chattering, whatever the size of ``G``. The loop stays
+stable for any true inertia ``J_i`` with ``m_i < 2 J_i``. As ``h -> 0`` the form
+tends to the continuous law with the exact (set-valued) sign. The integrator
+state and the gains are updated implicitly in their leakage terms:
+``z_+ = (z + h s_k) / (1 + h kappa)``, ``K_i+ = (K_i + h ||s_k|| theta^i) / (1 + h beta_i)``.
+
+``discretization="explicit"`` keeps the paper's literal form (22)-(23) with the
+smooth sign and forward-Euler updates, for comparison.
+"""
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from vessel_control._validate import (as_vector, non_negative, positive, positive_vector,
+                                      scalar)
+from vessel_control.errors import ParameterError
+from vessel_control.model import VesselModel, rotation, wrap_angle
+
+SIGMA_KINDS = ("saturation", "tanh")
+PROPORTIONAL_KINDS = ("power", "saturated")
+THETA_KINDS = ("error", "state")
+DISCRETIZATIONS = ("implicit", "explicit")
+
+
+def unit_saturation(x):
+    """sigma[x] of (22): element-wise ``x`` if ``|x| < 1`` else ``sign(x)``."""
+    return np.clip(x, -1.0, 1.0)
+
+
+def signed_power(x, rho):
+    """[x]^rho = sign(x) |x|^rho, element-wise."""
+    return np.sign(x) * np.abs(x) ** rho
+
+
+def tracking_errors(eta, nu, eta_d, eta_d_dot):
+    """Earth-frame tracking errors ``e_T = eta - eta_d`` and ``e_T_dot`` of (19).
+
+    The yaw error is wrapped to (-pi, pi], so a reference that winds past +-pi
+    causes no 2 pi jump. ``nu`` is the body-frame velocity; ``eta_dot = R(psi) nu``.
+    """
+    e = np.asarray(eta, dtype=float) - eta_d
+    e[2] = wrap_angle(e[2])
+    eta_dot = rotation(eta[2]) @ nu
+    return e, eta_dot - eta_d_dot, eta_dot
+
+
+@dataclass(frozen=True)
+class AdaptiveGains:
+    """Gains and options of controller O. Defaults are the paper's Section 4.
+
+    Parameters
+    ----------
+    k_p : float
+        Proportional gain of (22), > 0.
+    k_i : float
+        Gain of the saturated integral term ``k_I sigma[z]``, >= 0.
+    kappa : float
+        Leakage of ``z_dot = s - kappa z``, > 0 (1/s).
+    rho : float
+        Exponent of ``[s]^rho``, in (0, 1].
+    lam : array_like, shape (3,)
+        Diagonal of Lambda in ``s = e_dot + Lambda e``, each > 0 (1/s).
+    beta : array_like, shape (3,)
+        Leakage beta_i of (23), each >= 0 (use a dead zone when 0).
+    k_hat0 : array_like, shape (3,)
+        Initial adaptive gains K_i(0), each > 0 (not given in the paper; 0.1).
+    proportional : {"power", "saturated"}
+        ``k_p [s]^rho`` of (22) or ``k_p sigma[s]`` of variant (30).
+    sigma : {"saturation", "tanh"}
+        The bounded function sigma of the integral term.
+    theta : {"error", "state"}
+        ``theta = ||[e_T, e_T_dot]||`` (our reading) or ``||[eta, eta_dot]||`` (literal).
+    sign_epsilon : float
+        Smoothing of the literal ``sign(s) = s / (||s|| + eps)``, > 0.
+    dead_zone : float
+        Adaptation stops while ``||s|| <= dead_zone`` (15); 0 disables it.
+    discretization : {"implicit", "explicit"}
+        See the module docstring.
+    nominal_inertia : array_like, shape (3,)
+        Lower estimate m_i of the Earth-frame inertia (kg, kg, kg m^2), implicit form only.
+    k_hat_max : float
+        Upper bound of each K_i (inf for none).
+    z_max : float
+        Bound of each element of z (inf for none).
+    tau_max : array_like, shape (3,), optional
+        Body-frame actuator limits (N, N, N m); the command is clipped and the
+        integrator and gains are frozen while it is (anti-windup).
+    """
+
+    k_p: float = 10.0
+    k_i: float = 25.0
+    kappa: float = 0.1
+    rho: float = 1.0
+    lam: tuple = (1.0, 2.0, 2.0)
+    beta: tuple = (0.01, 0.01, 0.01)
+    k_hat0: tuple = (0.1, 0.1, 0.1)
+    proportional: str = "power"
+    sigma: str = "saturation"
+    theta: str = "error"
+    sign_epsilon: float = 0.001
+    dead_zone: float = 0.0
+    discretization: str = "implicit"
+    nominal_inertia: tuple = (1.0, 1.0, 0.1)
+    k_hat_max: float = math.inf
+    z_max: float = math.inf
+    tau_max: tuple = None
+
+    def __post_init__(self):
+        positive("k_p", self.k_p)
+        non_negative("k_i", self.k_i)
+        positive("kappa", self.kappa)
+        scalar("rho", self.rho, low=0.0, high=1.0, low_open=True)
+        positive_vector("lam", self.lam)
+        positive_vector("beta", self.beta, allow_zero=True)
+        positive_vector("k_hat0", self.k_hat0)
+        positive("sign_epsilon", self.sign_epsilon)
+        non_negative("dead_zone", self.dead_zone)
+        positive_vector("nominal_inertia", self.nominal_inertia)
+        for name, kinds in (("proportional", PROPORTIONAL_KINDS), ("sigma", SIGMA_KINDS),
+                            ("theta", THETA_KINDS), ("discretization", DISCRETIZATIONS)):
+            if getattr(self, name) not in kinds:
+                raise ParameterError(f"{name} must be one of {kinds}, got {getattr(self, name)!r}")
+        for name in ("k_hat_max", "z_max"):
+            value = float(getattr(self, name))
+            if math.isnan(value) or value <= 0.0:
+                raise ParameterError(f"{name} must be > 0 (inf for no bound), got {value}")
+        if self.tau_max is not None:
+            positive_vector("tau_max", self.tau_max)
+        if np.any(np.asarray(self.k_hat0) > float(self.k_hat_max)):
+            raise ParameterError("k_hat0 must not exceed k_hat_max")
+        for name in ("lam", "beta", "k_hat0", "nominal_inertia", "tau_max"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, tuple(float(v) for v in value))
+        for name in ("k_p", "k_i", "kappa", "rho", "sign_epsilon", "dead_zone", "k_hat_max",
+                     "z_max"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    def with_(self, **changes):
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+
+@dataclass
+class AdaptiveState:
+    """Internal state of controller O: the integrator z and the gains K_i."""
+
+    z: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    k_hat: np.ndarray = field(default_factory=lambda: np.full(3, 0.1))
+
+
+@dataclass
+class ControlOutput:
+    """One control step: the command and the internals it was computed from."""
+
+    tau: np.ndarray         # body-frame command [X, Y, N]
+    tau_n: np.ndarray       # Earth-frame generalized force, tau = R^T tau_n
+    e: np.ndarray           # tracking error e_T (yaw wrapped)
+    e_dot: np.ndarray       # its rate
+    s: np.ndarray           # sliding surface (19)
+    z: np.ndarray           # integrator state used for this command
+    k_hat: np.ndarray       # adaptive gains used for this command
+    saturated: bool = False
+
+
+def _illinois(func, low, high, f_low, f_high, tol=1e-14, max_iter=100):
+    """Root of a monotone ``func`` bracketed by [low, high] (regula falsi, Illinois)."""
+    side = 0
+    x = low
+    for _ in range(max_iter):
+        x = (low * f_high - high * f_low) / (f_high - f_low)
+        fx = func(x)
+        if abs(fx) <= tol or (high - low) <= tol * max(1.0, abs(x)):
+            break
+        if (fx > 0.0) == (f_high > 0.0):
+            high, f_high = x, fx
+            if side == -1:
+                f_low *= 0.5
+            side = -1
+        else:
+            low, f_low = x, fx
+            if side == 1:
+                f_high *= 0.5
+            side = 1
+    return x
+
+
+def implicit_surface(s, a, k_p, gain, rho=1.0, proportional="power"):
+    """Solve the backward-Euler step ``s_+ + A (phi(s_+) + G Sign(s_+)) = s`` for ``s_+``.
+
+    Parameters
+    ----------
+    s : ndarray, shape (3,)
+        Sliding surface measured at this sample.
+    a : ndarray, shape (3,)
+        Diagonal of A = h / m (s/kg per axis).
+    k_p, gain : float
+        Proportional gain and switching gain ``G = sum K_i theta^i`` (>= 0).
+    rho, proportional
+        ``phi(x) = k_p [x]^rho`` ("power") or ``k_p sigma[x]`` ("saturated").
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        ``s_+``; the operator is maximal monotone, so the solution is unique.
+    """
+    scaled_norm = math.sqrt(float(np.sum((s / a) ** 2)))
+    if scaled_norm <= gain:
+        return np.zeros(3)    # s_+ = 0, Sign(0) selects A^-1 s / G, inside the unit ball
+
+    if proportional == "power" and rho == 1.0:
+        # Closed form per axis given r = ||s_+||: x_i = s_i r / (c_i r + b_i).
+        # h(r) = sum (s_i / (c_i r + b_i))^2 - 1 is convex and decreasing, so Newton
+        # from r = 0 converges monotonically.
+        c = 1.0 + a * k_p
+        b = a * gain
+        if gain == 0.0:
+            return s / c
+        r = 0.0
+        for _ in range(60):
+            q = s / (c * r + b)
+            h_val = float(np.dot(q, q)) - 1.0
+            h_der = -2.0 * float(np.sum(q * q * c / (c * r + b)))
+            step = -h_val / h_der
+            r += step
+            if abs(step) <= 1e-15 * max(r, 1e-300):
+                break
+        return s * r / (c * r + b)
+
+    def component(si, ai, r):
+        # x (1 + ai G / r) + ai phi(x) = si, monotone in x, sign(x) = sign(si).
+        target = abs(si)
+        slope = 1.0 + ai * gain / r
+        if proportional == "saturated":
+            knee = slope + ai * k_p
+            x = target / knee if target <= knee else (target - ai * k_p) / slope
+        else:
+            def f(x):
+                return slope * x + ai * k_p * x ** rho - target
+            x = _illinois(f, 0.0, target / slope, -target, f(target / slope))
+        return math.copysign(x, si)
+
+    def residual(r):
+        x = [component(s[i], a[i], r) for i in range(3)]
+        return math.sqrt(sum(v * v for v in x)) / r - 1.0
+
+    upper = float(np.linalg.norm(s))
+    r_high = upper
+    f_high = residual(r_high)
+    if f_high >= 0.0:
+        r = r_high
+    else:
+        # residual -> ||A^-1 s|| / G - 1 > 0 as r -> 0+
+        r_low = upper * 1e-12
+        r = _illinois(residual, r_low, r_high, residual(r_low), f_high)
+    return np.array([component(s[i], a[i], r) for i in range(3)])
+
+
+class AdaptiveController:
+    """Controller O of the paper, with explicit state and a ``step``.
+
+    Parameters
+    ----------
+    gains : AdaptiveGains
+        Gains and options.
+    dt : float, optional
+        Control period h (s) for :meth:`step`; required for the discrete forms.
+    """
+
+    def __init__(self, gains=None, dt=None):
+        self.gains = gains if gains is not None else AdaptiveGains()
+        if not isinstance(self.gains, AdaptiveGains):
+            raise ParameterError(f"gains must be AdaptiveGains, got {type(self.gains).__name__}")
+        self.dt = None if dt is None else positive("dt", dt)
+        self._lam = np.array(self.gains.lam)
+        self._beta = np.array(self.gains.beta)
+        self._inertia = np.array(self.gains.nominal_inertia)
+        self._tau_max = None if self.gains.tau_max is None else np.array(self.gains.tau_max)
+        self.state = AdaptiveState()
+        self.reset()
+
+    def reset(self):
+        """Return z to 0 and K_i to K_i(0)."""
+        self.state = AdaptiveState(np.zeros(3), np.array(self.gains.k_hat0, dtype=float))
+
+    # --- pieces of (22)-(23) shared by the continuous and discrete forms -------------
+    def surface(self, eta, nu, eta_d, eta_d_dot):
+        """``(e, e_dot, s, theta, eta_dot)`` of (19) and (23)."""
+        e, e_dot, eta_dot = tracking_errors(eta, nu, eta_d, eta_d_dot)
+        s = e_dot + self._lam * e
+        if self.gains.theta == "error":
+            theta = math.sqrt(float(np.dot(e, e) + np.dot(e_dot, e_dot)))
+        else:
+            theta = math.sqrt(float(np.dot(eta, eta) + np.dot(eta_dot, eta_dot)))
+        return e, e_dot, s, theta, eta_dot
+
+    def _sigma(self, z):
+        return unit_saturation(z) if self.gains.sigma == "saturation" else np.tanh(z)
+
+    def _proportional(self, s):
+        g = self.gains
+        if g.proportional == "saturated":
+            return g.k_p * unit_saturation(s)
+        return g.k_p * (s if g.rho == 1.0 else signed_power(s, g.rho))
+
+    def _adaptation_rate(self, s_norm, theta):
+        """``||s|| theta^i`` of (23), zero inside the dead zone (15)."""
+        if s_norm <= self.gains.dead_zone:
+            return np.zeros(3)
+        return s_norm * np.array([1.0, theta, theta * theta])
+
+    # --- continuous time -------------------------------------------------------------
+    def continuous_law(self, eta, nu, eta_d, eta_d_dot, z, k_hat):
+        """The literal continuous-time law: ``(tau_n, z_dot, k_hat_dot, s)``."""
+        g = self.gains
+        _, _, s, theta, _ = self.surface(eta, nu, eta_d, eta_d_dot)
+        s_norm = math.sqrt(float(np.dot(s, s)))
+        gain = k_hat[0] + k_hat[1] * theta + k_hat[2] * theta * theta
+        tau_n = (-self._proportional(s) - (s / (s_norm + g.sign_epsilon)) * gain
+                 - g.k_i * self._sigma(z))
+        z_dot = s - g.kappa * z
+        k_hat_dot = self._adaptation_rate(s_norm, theta) - self._beta * k_hat
+        return tau_n, z_dot, k_hat_dot, s
+
+    # --- discrete time ---------------------------------------------------------------
+    def step(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None):
+        """One control step at period ``dt``: compute the command, advance the state.
+
+        Parameters
+        ----------
+        eta : array_like, shape (3,)
+            Measured Earth-frame pose [x, y, psi] (m, m, rad).
+        nu : array_like, shape (3,)
+            Measured body-frame velocity [u, v, r].
+        eta_d, eta_d_dot : array_like, shape (3,)
+            Reference pose and its Earth-frame rate at the same instant.
+        eta_d_ddot : ignored
+            Controller O does not use the reference acceleration.
+
+        Returns
+        -------
+        ControlOutput
+        """
+        if self.dt is None:
+            raise ParameterError("dt must be set to use the discrete-time step")
+        g, h = self.gains, self.dt
+        eta = np.asarray(eta, dtype=float)
+        nu = np.asarray(nu, dtype=float)
+        e, e_dot, s, theta, _ = self.surface(eta, nu, np.asarray(eta_d, dtype=float),
+                                             np.asarray(eta_d_dot, dtype=float))
+        z, k_hat = self.state.z, self.state.k_hat
+        s_norm = math.sqrt(float(np.dot(s, s)))
+        gain = k_hat[0] + k_hat[1] * theta + k_hat[2] * theta * theta
+        integral = g.k_i * self._sigma(z)
+
+        if g.discretization == "implicit":
+            a = h / self._inertia
+            s_next = implicit_surface(s, a, g.k_p, gain, g.rho, g.proportional)
+            tau_n = -(s - s_next) / a - integral
+        else:
+            tau_n = (-self._proportional(s) - (s / (s_norm + g.sign_epsilon)) * gain
+                     - integral)
+
+        tau = rotation(eta[2]).T @ tau_n
+        saturated = False
+        if self._tau_max is not None and np.any(np.abs(tau) > self._tau_max):
+            tau = np.clip(tau, -self._tau_max, self._tau_max)
+            tau_n = rotation(eta[2]) @ tau
+            saturated = True
+
+        output = ControlOutput(tau=tau, tau_n=tau_n, e=e, e_dot=e_dot, s=s, z=z.copy(),
+                               k_hat=k_hat.copy(), saturated=saturated)
+
+        # State update (23). Anti-windup: while the command is clipped, z and the gains
+        # only leak (conditional integration).
+        growth = np.zeros(3) if saturated else self._adaptation_rate(s_norm, theta)
+        drive = np.zeros(3) if saturated else s
+        if g.discretization == "implicit":
+            z_next = (z + h * drive) / (1.0 + h * g.kappa)
+            k_next = (k_hat + h * growth) / (1.0 + h * self._beta)
+        else:
+            z_next = z + h * (drive - g.kappa * z)
+            k_next = k_hat + h * (growth - self._beta * k_hat)
+        self.state = AdaptiveState(np.clip(z_next, -g.z_max, g.z_max),
+                                   np.minimum(k_next, g.k_hat_max))
+        return output
+
+
+class LinearizingController:
+    """The model-based linearizing law L of (31), our Slotine-Li reading.
+
+    ``tau_n = J eta_r_ddot + C eta_r_dot + F eta_dot - k_p s`` with
+    ``eta_r_dot = eta_d_dot - Lambda e_T`` and ``eta_r_ddot = eta_d_ddot - Lambda e_T_dot``.
+
+    Parameters
+    ----------
+    model : VesselModel
+        The M and D the law assumes known.
+    k_p : float
+        Gain on s, > 0 (the paper uses 10).
+    lam : array_like, shape (3,)
+        Diagonal of Lambda, each > 0.
+    tau_max : array_like, shape (3,), optional
+        Body-frame actuator limits.
+    """
+
+    def __init__(self, model=None, k_p=10.0, lam=(1.0, 2.0, 2.0), dt=None, tau_max=None):
+        self.model = model if model is not None else VesselModel()
+        self.k_p = positive("k_p", k_p)
+        self._lam = positive_vector("lam", lam)
+        self.dt = None if dt is None else positive("dt", dt)
+        self._tau_max = None if tau_max is None else positive_vector("tau_max", tau_max)
+
+    def reset(self):
+        """The law has no state."""
+
+    def command(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot):
+        """``(tau, tau_n, e, e_dot, s)`` for the given state and reference."""
+        eta = np.asarray(eta, dtype=float)
+        e, e_dot, eta_dot = tracking_errors(eta, np.asarray(nu, dtype=float),
+                                            np.asarray(eta_d, dtype=float),
+                                            np.asarray(eta_d_dot, dtype=float))
+        s = e_dot + self._lam * e
+        eta_r_dot = eta_d_dot - self._lam * e
+        eta_r_ddot = np.asarray(eta_d_ddot, dtype=float) - self._lam * e_dot
+        psi, r = eta[2], eta_dot[2]
+        m = self.model
+        tau_n = (m.J(psi) @ eta_r_ddot + m.C(psi, r) @ eta_r_dot + m.F(psi) @ eta_dot
+                 - self.k_p * s)
+        return rotation(psi).T @ tau_n, tau_n, e, e_dot, s
+
+    def step(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot):
+        """One control step (the law is static): a :class:`ControlOutput`."""
+        tau, tau_n, e, e_dot, s = self.command(eta, nu, eta_d, eta_d_dot, eta_d_ddot)
+        saturated = False
+        if self._tau_max is not None and np.any(np.abs(tau) > self._tau_max):
+            tau = np.clip(tau, -self._tau_max, self._tau_max)
+            tau_n = rotation(eta[2]) @ tau
+            saturated = True
+        return ControlOutput(tau=tau, tau_n=tau_n, e=e, e_dot=e_dot, s=s, z=np.zeros(3),
+                             k_hat=np.zeros(3), saturated=saturated)
+
+
+class LowPassFilter:
+    """First-order low-pass ``G(s) = 1 / (T s + 1)`` per axis, discretised exactly
+    for a zero-order-held input: ``y+ = a y + (1 - a) u``, ``a = exp(-h / T)``."""
+
+    def __init__(self, time_constant=1.0, dt=0.01, initial=(0.0, 0.0, 0.0)):
+        self.time_constant = positive("time_constant", time_constant)
+        self.dt = positive("dt", dt)
+        self._a = math.exp(-self.dt / self.time_constant)
+        self._initial = as_vector("initial", initial)
+        self.value = self._initial.copy()
+
+    def reset(self):
+        """Back to the initial output."""
+        self.value = self._initial.copy()
+
+    def __call__(self, u):
+        """Advance one period with input ``u`` (3,), return the output after it."""
+        self.value = self._a * self.value + (1.0 - self._a) * np.asarray(u, dtype=float)
+        return self.value.copy()
+
+
+def filter_signal(times, values, time_constant=1.0):
+    """Filter a sampled signal (N, 3) through G(s) = 1/(T s + 1), input held
+    between samples; used for plotting the control effort as the paper does."""
+    times = np.asarray(times, dtype=float)
+    values = np.asarray(values, dtype=float)
+    out = np.zeros_like(values)
+    y = np.zeros(values.shape[1])
+    for k in range(len(times)):
+        if k > 0:
+            a = math.exp(-(times[k] - times[k - 1]) / time_constant)
+            y = a * y + (1.0 - a) * values[k - 1]
+        out[k] = y
+    return out

@@ -1,0 +1,239 @@
+"""Closed-loop simulation of the vessel with a controller, offline (no ROS).
+
+Two modes:
+
+* :func:`simulate_sampled`: the controller runs at ``rate_hz`` and its command is
+  held between samples (zero-order hold), as in a ROS node. The plant between
+  samples is integrated with fixed-step RK4 (``integrator="rk4"``, ``substeps``
+  steps per period) or with scipy's ``solve_ivp`` (``integrator="accurate"``).
+* :func:`simulate_continuous`: the continuous-time law and the plant as one ODE,
+  integrated with a stiff variable-step method (Radau by default); the reference
+  against which the sampled forms are judged.
+"""
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from vessel_control._validate import as_vector, positive
+from vessel_control.control import AdaptiveController, LinearizingController, LowPassFilter
+from vessel_control.disturbances import NoDisturbance
+from vessel_control.errors import ParameterError
+from vessel_control.model import rotation
+
+INTEGRATORS = ("rk4", "accurate")
+
+
+@dataclass
+class SimulationResult:
+    """Time histories of a closed-loop run, each row one instant of ``t``.
+
+    For sampled runs the rows are the control samples and ``tau`` is the command
+    held from that sample to the next; for continuous runs the rows are the
+    output grid. Arrays are (N, 3) unless noted.
+    """
+
+    t: np.ndarray                  # (N,) s
+    eta: np.ndarray                # Earth-frame pose
+    nu: np.ndarray                 # body-frame velocity
+    eta_d: np.ndarray
+    eta_d_dot: np.ndarray
+    e: np.ndarray                  # tracking error, yaw wrapped
+    e_dot: np.ndarray
+    s: np.ndarray
+    z: np.ndarray
+    k_hat: np.ndarray
+    tau: np.ndarray                # body-frame command
+    disturbance: np.ndarray        # body-frame d_E at the sample
+    label: str = ""
+    rate_hz: float = math.nan      # nan for continuous runs
+    wall_time: float = math.nan    # s spent computing
+    info: dict = field(default_factory=dict)
+
+    def as_dict(self):
+        """Plain lists, for JSON."""
+        out = {key: getattr(self, key).tolist() for key in
+               ("t", "eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat", "tau",
+                "disturbance")}
+        out.update(label=self.label, rate_hz=self.rate_hz)
+        return out
+
+
+def rk4_step(func, t, x, h):
+    """One classical Runge-Kutta step of ``x_dot = func(t, x)``."""
+    k1 = func(t, x)
+    k2 = func(t + 0.5 * h, x + 0.5 * h * k1)
+    k3 = func(t + 0.5 * h, x + 0.5 * h * k2)
+    k4 = func(t + h, x + h * k3)
+    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def integrate_plant(model, disturbance, state, tau, t0, t1, integrator="rk4", substeps=10,
+                    rtol=1e-10, atol=1e-10):
+    """Advance the plant from ``t0`` to ``t1`` with the command ``tau`` held.
+
+    Returns the state (6,) at ``t1``.
+    """
+    tau = np.asarray(tau, dtype=float)
+
+    def rhs(t, x):
+        return model.derivative(t, x, tau, disturbance.body_force(t, x[0:3], x[3:6]))
+
+    if integrator == "rk4":
+        h = (t1 - t0) / substeps
+        x = np.asarray(state, dtype=float)
+        for k in range(substeps):
+            x = rk4_step(rhs, t0 + k * h, x, h)
+        return x
+    if integrator == "accurate":
+        sol = solve_ivp(rhs, (t0, t1), state, method="DOP853", rtol=rtol, atol=atol)
+        if not sol.success:
+            raise RuntimeError(f"plant integration failed on [{t0}, {t1}]: {sol.message}")
+        return sol.y[:, -1]
+    raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+
+
+def _initial_state(eta0, nu0):
+    return np.concatenate([as_vector("eta0", eta0), as_vector("nu0", nu0)])
+
+
+def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
+                     nu0=(0, 0, 0), duration=40.0, rate_hz=100.0, integrator="rk4",
+                     substeps=10, command_filter=None, label="", progress=None):
+    """Run the loop with the controller sampled at ``rate_hz`` and its command held.
+
+    Parameters
+    ----------
+    controller : AdaptiveController or LinearizingController
+        Its ``dt`` is set to ``1 / rate_hz`` and its state reset.
+    trajectory : Trajectory
+    model : VesselModel
+        The true plant.
+    disturbance : Disturbance, optional
+    eta0, nu0 : array_like, shape (3,)
+        Initial pose (Earth) and velocity (body).
+    duration : float
+        Simulated time (s).
+    rate_hz : float
+        Control rate (Hz).
+    integrator : {"rk4", "accurate"}
+        Plant integration between samples.
+    substeps : int
+        RK4 steps per control period.
+    command_filter : float, optional
+        Time constant T of G(s) = 1/(T s + 1) put on the command in the loop.
+    progress : callable, optional
+        Called as ``progress(fraction)`` now and then.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    rate_hz = positive("rate_hz", rate_hz)
+    duration = positive("duration", duration)
+    if int(substeps) < 1:
+        raise ParameterError(f"substeps must be >= 1, got {substeps}")
+    if integrator not in INTEGRATORS:
+        raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+    disturbance = disturbance if disturbance is not None else NoDisturbance()
+    disturbance.reset()
+    h = 1.0 / rate_hz
+    controller.dt = h
+    controller.reset()
+    lowpass = None if command_filter is None else LowPassFilter(command_filter, h)
+    steps = int(round(duration * rate_hz))
+    state = _initial_state(eta0, nu0)
+    rows = {key: np.zeros((steps + 1, 3)) for key in
+            ("eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat", "tau",
+             "disturbance")}
+    times = np.arange(steps + 1) * h
+    started = time.perf_counter()
+    for k in range(steps + 1):
+        t = times[k]
+        eta, nu = state[0:3], state[3:6]
+        if not np.all(np.isfinite(state)):
+            raise FloatingPointError(f"plant state became non-finite at t = {t:.3f} s")
+        eta_d, eta_d_dot, eta_d_ddot = trajectory.sample(t)
+        out = controller.step(eta, nu, eta_d, eta_d_dot, eta_d_ddot)
+        tau = out.tau if lowpass is None else lowpass(out.tau)
+        for key, value in (("eta", eta), ("nu", nu), ("eta_d", eta_d), ("eta_d_dot", eta_d_dot),
+                           ("e", out.e), ("e_dot", out.e_dot), ("s", out.s), ("z", out.z),
+                           ("k_hat", out.k_hat), ("tau", tau),
+                           ("disturbance", disturbance.body_force(t, eta, nu))):
+            rows[key][k] = value
+        if k < steps:
+            state = integrate_plant(model, disturbance, state, tau, t, t + h, integrator,
+                                    int(substeps))
+        if progress is not None and k % max(1, steps // 20) == 0:
+            progress(k / steps)
+    return SimulationResult(t=times, label=label, rate_hz=rate_hz,
+                            wall_time=time.perf_counter() - started, **rows)
+
+
+def simulate_continuous(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
+                        nu0=(0, 0, 0), duration=40.0, output_rate_hz=1000.0, method="Radau",
+                        rtol=1e-8, atol=1e-9, label="", progress=None):
+    """Integrate plant and continuous-time law as one stiff ODE.
+
+    The state is ``[eta, nu, z, K_0, K_1, K_2]`` (12,) for controller O and
+    ``[eta, nu]`` for L. Outputs are read on a grid of ``output_rate_hz``.
+    """
+    duration = positive("duration", duration)
+    disturbance = disturbance if disturbance is not None else NoDisturbance()
+    disturbance.reset()
+    adaptive = isinstance(controller, AdaptiveController)
+    if not adaptive and not isinstance(controller, LinearizingController):
+        raise ParameterError(f"unsupported controller {type(controller).__name__}")
+    controller.reset()
+    x0 = _initial_state(eta0, nu0)
+    if adaptive:
+        x0 = np.concatenate([x0, controller.state.z, controller.state.k_hat])
+    next_report = [0.0]
+
+    def law(t, x):
+        eta, nu = x[0:3], x[3:6]
+        eta_d, eta_d_dot, eta_d_ddot = trajectory.sample(t)
+        if adaptive:
+            tau_n, z_dot, k_dot, s = controller.continuous_law(eta, nu, eta_d, eta_d_dot,
+                                                               x[6:9], x[9:12])
+            return rotation(eta[2]).T @ tau_n, z_dot, k_dot
+        tau = controller.command(eta, nu, eta_d, eta_d_dot, eta_d_ddot)[0]
+        return tau, None, None
+
+    def rhs(t, x):
+        tau, z_dot, k_dot = law(t, x)
+        plant = model.derivative(t, x[0:6], tau, disturbance.body_force(t, x[0:3], x[3:6]))
+        if progress is not None and t >= next_report[0]:
+            progress(min(t / duration, 1.0))
+            next_report[0] = t + duration / 20.0
+        return plant if not adaptive else np.concatenate([plant, z_dot, k_dot])
+
+    t_eval = np.linspace(0.0, duration, int(round(duration * output_rate_hz)) + 1)
+    started = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, duration), x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol)
+    if not sol.success:
+        raise RuntimeError(f"continuous-time integration failed: {sol.message}")
+    wall = time.perf_counter() - started
+    n = len(sol.t)
+    rows = {key: np.zeros((n, 3)) for key in
+            ("eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat", "tau",
+             "disturbance")}
+    for k in range(n):
+        t, x = sol.t[k], sol.y[:, k]
+        eta, nu = x[0:3], x[3:6]
+        eta_d, eta_d_dot, eta_d_ddot = trajectory.sample(t)
+        tau = law(t, x)[0]
+        if adaptive:
+            e, e_dot, s, _, _ = controller.surface(eta, nu, eta_d, eta_d_dot)
+            rows["z"][k], rows["k_hat"][k] = x[6:9], x[9:12]
+        else:
+            _, _, e, e_dot, s = controller.command(eta, nu, eta_d, eta_d_dot, eta_d_ddot)
+        for key, value in (("eta", eta), ("nu", nu), ("eta_d", eta_d), ("eta_d_dot", eta_d_dot),
+                           ("e", e), ("e_dot", e_dot), ("s", s), ("tau", tau),
+                           ("disturbance", disturbance.body_force(t, eta, nu))):
+            rows[key][k] = value
+    return SimulationResult(t=sol.t, label=label, wall_time=wall,
+                            info={"nfev": int(sol.nfev), "method": method}, **rows)
