@@ -100,6 +100,20 @@ def chatter(t, tau, after=20.0):
     return np.mean(np.abs(np.diff(late, axis=0)), axis=0)
 
 
+def roughness(t, tau, after=20.0):
+    """Mean ``|tau[k+1] - 2 tau[k] + tau[k-1]|`` per axis at or after ``after`` s.
+
+    The second difference of a smooth command is of order h^2, while switching
+    (chattering) shows at its full amplitude, so this separates chattering from the
+    legitimate variation of the command that :func:`chatter` also counts.
+    """
+    t, tau = _check(t, tau)
+    late = tau[t >= after]
+    if len(late) < 3:
+        return np.full(tau.shape[1], math.nan)
+    return np.mean(np.abs(np.diff(late, n=2, axis=0)), axis=0)
+
+
 def compute_metrics(t, e, e_dot, tau, horizons=(), tolerance=0.05, chatter_after=20.0):
     """All metrics of one run as a JSON-ready dict.
 
@@ -128,6 +142,7 @@ def compute_metrics(t, e, e_dot, tau, horizons=(), tolerance=0.05, chatter_after
         "effort": control_effort(t, tau),
         "chatter": dict(zip(("X", "Y", "N"), chatter(t, tau, chatter_after).tolist())),
         "chatter_after": chatter_after,
+        "roughness": dict(zip(("X", "Y", "N"), roughness(t, tau, chatter_after).tolist())),
         "max_abs_tau": dict(zip(("X", "Y", "N"), np.max(np.abs(tau), axis=0).tolist())),
         "finite": finite,
     }
