@@ -72,6 +72,53 @@ def tracking_errors(eta, nu, eta_d, eta_d_dot):
     return e, eta_dot - eta_d_dot, eta_dot
 
 
+def _floats(vector):
+    """Three Python floats from a sequence or an ndarray (tolist is the fast path)."""
+    if type(vector) is np.ndarray:
+        vector = vector.tolist()
+    a, b, c = vector
+    return float(a), float(b), float(c)
+
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _wrap(angle):
+    """Scalar :func:`wrap_angle`: to (-pi, pi]."""
+    wrapped = math.fmod(angle + math.pi, _TWO_PI)
+    if wrapped <= 0.0:
+        wrapped += _TWO_PI
+    return wrapped - math.pi
+
+
+def _implicit_surface_linear(s0, s1, s2, a, c, gain):
+    """:func:`implicit_surface` for rho = 1 and the power law, on floats.
+
+    ``a`` and ``c = 1 + a k_p`` are per-axis tuples.
+    """
+    a0, a1, a2 = a
+    w0, w1, w2 = s0 / a0, s1 / a1, s2 / a2
+    if w0 * w0 + w1 * w1 + w2 * w2 <= gain * gain:
+        return 0.0, 0.0, 0.0
+    c0, c1, c2 = c
+    if gain == 0.0:
+        return s0 / c0, s1 / c1, s2 / c2
+    b0, b1, b2 = a0 * gain, a1 * gain, a2 * gain
+    # Newton on h(r) = sum (s_i / (c_i r + b_i))^2 - 1, convex and decreasing: from r = 0
+    # it converges monotonically to r = ||s_+||.
+    r = 0.0
+    for _ in range(60):
+        m0, m1, m2 = c0 * r + b0, c1 * r + b1, c2 * r + b2
+        q0, q1, q2 = s0 / m0, s1 / m1, s2 / m2
+        value = q0 * q0 + q1 * q1 + q2 * q2 - 1.0
+        slope = -2.0 * (q0 * q0 * c0 / m0 + q1 * q1 * c1 / m1 + q2 * q2 * c2 / m2)
+        step = -value / slope
+        r += step
+        if step <= 1e-15 * r:
+            break
+    return s0 * r / (c0 * r + b0), s1 * r / (c1 * r + b1), s2 * r / (c2 * r + b2)
+
+
 @dataclass(frozen=True)
 class AdaptiveGains:
     """Gains and options of controller O. Defaults are the paper's Section 4.
@@ -299,17 +346,50 @@ class AdaptiveController:
         self.gains = gains if gains is not None else AdaptiveGains()
         if not isinstance(self.gains, AdaptiveGains):
             raise ParameterError(f"gains must be AdaptiveGains, got {type(self.gains).__name__}")
-        self.dt = None if dt is None else positive("dt", dt)
-        self._lam = np.array(self.gains.lam)
-        self._beta = np.array(self.gains.beta)
-        self._inertia = np.array(self.gains.nominal_inertia)
-        self._tau_max = None if self.gains.tau_max is None else np.array(self.gains.tau_max)
-        self.state = AdaptiveState()
+        g = self.gains
+        self._lam = np.array(g.lam)
+        self._beta = np.array(g.beta)
+        self._inertia = np.array(g.nominal_inertia)
+        self._tau_max = None if g.tau_max is None else np.array(g.tau_max)
+        # Plain floats for the pure-Python step (numpy costs ~1 us per call on 3-vectors).
+        self._power_law = g.proportional == "power" and g.rho == 1.0
+        self._use_tanh = g.sigma == "tanh"
+        self._theta_of_error = g.theta == "error"
+        self.dt = dt
         self.reset()
+
+    @property
+    def dt(self):
+        """Control period h (s), or None for continuous-time use only."""
+        return self._dt
+
+    @dt.setter
+    def dt(self, value):
+        self._dt = None if value is None else positive("dt", value)
+        if self._dt is None:
+            return
+        g, h = self.gains, self._dt
+        self._a = tuple(h / m for m in g.nominal_inertia)            # A = diag(h / m_i)
+        self._c = tuple(1.0 + a * g.k_p for a in self._a)           # 1 + a_i k_p
+        self._z_keep = 1.0 / (1.0 + h * g.kappa)                    # implicit leakage of z
+        self._k_keep = tuple(1.0 / (1.0 + h * b) for b in g.beta)   # implicit leakage of K_i
+
+    @property
+    def state(self):
+        """The integrator z and gains K_i as an :class:`AdaptiveState` (copies)."""
+        return AdaptiveState(np.array(self._z), np.array(self._k))
+
+    @state.setter
+    def state(self, value):
+        z = as_vector("z", value.z)
+        k_hat = as_vector("k_hat", value.k_hat)
+        self._z = tuple(z.tolist())
+        self._k = tuple(k_hat.tolist())
 
     def reset(self):
         """Return z to 0 and K_i to K_i(0)."""
-        self.state = AdaptiveState(np.zeros(3), np.array(self.gains.k_hat0, dtype=float))
+        self._z = (0.0, 0.0, 0.0)
+        self._k = tuple(float(k) for k in self.gains.k_hat0)
 
     # --- pieces of (22)-(23) shared by the continuous and discrete forms -------------
     def surface(self, eta, nu, eta_d, eta_d_dot):
@@ -354,6 +434,115 @@ class AdaptiveController:
     def step(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None):
         """One control step at period ``dt``: compute the command, advance the state.
 
+        Pure Python on floats (the same arithmetic as :meth:`step_numpy`, which is the
+        straightforward numpy formulation kept as a cross-check and benchmark baseline).
+
+        Parameters
+        ----------
+        eta : array_like, shape (3,)
+            Measured Earth-frame pose [x, y, psi] (m, m, rad).
+        nu : array_like, shape (3,)
+            Measured body-frame velocity [u, v, r].
+        eta_d, eta_d_dot : array_like, shape (3,)
+            Reference pose and its Earth-frame rate at the same instant.
+        eta_d_ddot : ignored
+            Controller O does not use the reference acceleration.
+
+        Returns
+        -------
+        ControlOutput
+        """
+        values = self.step_values(eta, nu, eta_d, eta_d_dot)
+        rows = np.array(values[:7])
+        return ControlOutput(tau=rows[0], tau_n=rows[1], e=rows[2], e_dot=rows[3], s=rows[4],
+                             z=rows[5], k_hat=rows[6], saturated=values[7])
+
+    def step_values(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None):
+        """:meth:`step` returning plain tuples: ``(tau, tau_n, e, e_dot, s, z, k_hat, saturated)``."""
+        if self._dt is None:
+            raise ParameterError("dt must be set to use the discrete-time step")
+        g, h = self.gains, self._dt
+        x, y, psi = _floats(eta)
+        u, v, r = _floats(nu)
+        xd, yd, psid = _floats(eta_d)
+        dxd, dyd, dpsid = _floats(eta_d_dot)
+        cos_psi, sin_psi = math.cos(psi), math.sin(psi)
+        # (19) with eta_dot = R(psi) nu (2); the yaw error wrapped to (-pi, pi].
+        e0, e1, e2 = x - xd, y - yd, _wrap(psi - psid)
+        d0 = cos_psi * u - sin_psi * v - dxd
+        d1 = sin_psi * u + cos_psi * v - dyd
+        d2 = r - dpsid
+        lam0, lam1, lam2 = g.lam
+        s0, s1, s2 = d0 + lam0 * e0, d1 + lam1 * e1, d2 + lam2 * e2
+        if self._theta_of_error:
+            theta = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d0 * d0 + d1 * d1 + d2 * d2)
+        else:
+            dx, dy = d0 + dxd, d1 + dyd
+            theta = math.sqrt(x * x + y * y + psi * psi + dx * dx + dy * dy + r * r)
+        z0, z1, z2 = self._z
+        k0, k1, k2 = self._k
+        s_norm = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        gain = k0 + k1 * theta + k2 * theta * theta
+        if self._use_tanh:
+            i0, i1, i2 = g.k_i * math.tanh(z0), g.k_i * math.tanh(z1), g.k_i * math.tanh(z2)
+        else:
+            i0, i1, i2 = (g.k_i * min(1.0, max(-1.0, z0)), g.k_i * min(1.0, max(-1.0, z1)),
+                          g.k_i * min(1.0, max(-1.0, z2)))
+
+        if g.discretization == "implicit":
+            a0, a1, a2 = self._a
+            if self._power_law:
+                n0, n1, n2 = _implicit_surface_linear(s0, s1, s2, self._a, self._c, gain)
+            else:
+                n0, n1, n2 = implicit_surface(np.array([s0, s1, s2]), np.array(self._a),
+                                              g.k_p, gain, g.rho, g.proportional).tolist()
+            t0 = -(s0 - n0) / a0 - i0
+            t1 = -(s1 - n1) / a1 - i1
+            t2 = -(s2 - n2) / a2 - i2
+        else:
+            p0, p1, p2 = self._proportional(np.array([s0, s1, s2])).tolist()
+            w = gain / (s_norm + g.sign_epsilon)
+            t0, t1, t2 = -p0 - w * s0 - i0, -p1 - w * s1 - i1, -p2 - w * s2 - i2
+
+        # tau = R^T(psi) tau_n
+        X, Y, N = cos_psi * t0 + sin_psi * t1, -sin_psi * t0 + cos_psi * t1, t2
+        saturated = False
+        if g.tau_max is not None:
+            m0, m1, m2 = g.tau_max
+            if abs(X) > m0 or abs(Y) > m1 or abs(N) > m2:
+                saturated = True
+                X, Y, N = min(m0, max(-m0, X)), min(m1, max(-m1, Y)), min(m2, max(-m2, N))
+                t0, t1, t2 = cos_psi * X - sin_psi * Y, sin_psi * X + cos_psi * Y, N
+
+        # State update (23), implicit in the leakage terms. Anti-windup: while the
+        # command is clipped, z and the gains only leak (conditional integration).
+        if saturated:
+            drive0 = drive1 = drive2 = 0.0
+            growth = 0.0
+        else:
+            drive0, drive1, drive2 = s0, s1, s2
+            growth = s_norm if s_norm > g.dead_zone else 0.0
+        if g.discretization == "implicit":
+            zk, (q0, q1, q2) = self._z_keep, self._k_keep
+            nz = ((z0 + h * drive0) * zk, (z1 + h * drive1) * zk, (z2 + h * drive2) * zk)
+            nk = ((k0 + h * growth) * q0, (k1 + h * growth * theta) * q1,
+                  (k2 + h * growth * theta * theta) * q2)
+        else:
+            b0, b1, b2 = g.beta
+            nz = (z0 + h * (drive0 - g.kappa * z0), z1 + h * (drive1 - g.kappa * z1),
+                  z2 + h * (drive2 - g.kappa * z2))
+            nk = (k0 + h * (growth - b0 * k0), k1 + h * (growth * theta - b1 * k1),
+                  k2 + h * (growth * theta * theta - b2 * k2))
+        zmax, kmax = g.z_max, g.k_hat_max
+        self._z = (min(zmax, max(-zmax, nz[0])), min(zmax, max(-zmax, nz[1])),
+                   min(zmax, max(-zmax, nz[2])))
+        self._k = (min(kmax, nk[0]), min(kmax, nk[1]), min(kmax, nk[2]))
+        return ((X, Y, N), (t0, t1, t2), (e0, e1, e2), (d0, d1, d2), (s0, s1, s2),
+                (z0, z1, z2), (k0, k1, k2), saturated)
+
+    def step_numpy(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None):
+        """:meth:`step` written plainly with numpy arrays (the reference formulation).
+
         Parameters
         ----------
         eta : array_like, shape (3,)
@@ -376,7 +565,8 @@ class AdaptiveController:
         nu = np.asarray(nu, dtype=float)
         e, e_dot, s, theta, _ = self.surface(eta, nu, np.asarray(eta_d, dtype=float),
                                              np.asarray(eta_d_dot, dtype=float))
-        z, k_hat = self.state.z, self.state.k_hat
+        state = self.state
+        z, k_hat = state.z, state.k_hat
         s_norm = math.sqrt(float(np.dot(s, s)))
         gain = k_hat[0] + k_hat[1] * theta + k_hat[2] * theta * theta
         integral = g.k_i * self._sigma(z)

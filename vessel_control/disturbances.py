@@ -43,6 +43,10 @@ class Disturbance:
             return rotation(eta[2]).T @ value
         return value
 
+    def body_force_values(self, t, eta, nu):
+        """:meth:`body_force` as a tuple of three floats (the simulator's fast path)."""
+        return tuple(self.body_force(t, eta, nu).tolist())
+
     def earth_force(self, t, eta, nu):
         """The same disturbance expressed in the Earth frame (``delta = R d_E``)."""
         value = self.force(t, eta, nu)
@@ -60,6 +64,9 @@ class Disturbance:
 class NoDisturbance(Disturbance):
     """d_E = 0."""
 
+    def body_force_values(self, t, eta, nu):
+        return 0.0, 0.0, 0.0
+
 
 class PaperDisturbance(Disturbance):
     """The Earth-frame delta(t, psi) of the paper's Section 4.
@@ -75,13 +82,20 @@ class PaperDisturbance(Disturbance):
         self.scale = scalar("scale", scale)
 
     def force(self, t, eta, nu):
-        psi = eta[2]
+        return np.array(self._earth_values(t, float(eta[2])))
+
+    def _earth_values(self, t, psi):
         c, s = math.cos(psi), math.sin(psi)
-        return self.scale * np.array([
-            1.0 + 0.2 * math.sin(0.1 * t) + 0.5 * c,
-            0.25 * math.cos(0.2 * t) + 0.5 * s,
-            math.sin(0.1 * t) * math.cos(0.2 * t) + 2.0 * s,
-        ])
+        k = self.scale
+        return (k * (1.0 + 0.2 * math.sin(0.1 * t) + 0.5 * c),
+                k * (0.25 * math.cos(0.2 * t) + 0.5 * s),
+                k * (math.sin(0.1 * t) * math.cos(0.2 * t) + 2.0 * s))
+
+    def body_force_values(self, t, eta, nu):
+        psi = float(eta[2])
+        fx, fy, fn = self._earth_values(t, psi)
+        c, s = math.cos(psi), math.sin(psi)
+        return c * fx + s * fy, -s * fx + c * fy, fn          # R^T(psi) delta
 
 
 class ConstantDisturbance(Disturbance):
@@ -124,7 +138,10 @@ class SinusoidalDisturbance(Disturbance):
 
     @staticmethod
     def _table(name, value):
-        array = np.atleast_2d(np.asarray(value, dtype=float))
+        try:
+            array = np.atleast_2d(np.asarray(value, dtype=float))
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"{name} must be numeric, got {value!r}") from exc
         if array.ndim != 2 or array.shape[1] != 3:
             raise ParameterError(f"{name} must have shape (K, 3), got {array.shape}")
         if not np.all(np.isfinite(array)):
@@ -141,7 +158,8 @@ class GaussMarkovDisturbance(Disturbance):
     Discretised exactly on a grid of ``dt``:
     ``b[k+1] = a b[k] + sigma sqrt(1 - a^2) n[k]``, ``a = exp(-dt / T)``, so that
     ``sigma`` (3,) is the stationary standard deviation per axis and ``T`` the
-    correlation time (s). The value is held between grid points.
+    correlation time (s). Between grid points the force is interpolated linearly,
+    so it is continuous and an integrator's stages never straddle a jump.
     """
 
     def __init__(self, sigma, time_constant, dt=0.01, seed=0, frame="earth", mean=(0.0, 0.0, 0.0)):
@@ -169,8 +187,14 @@ class GaussMarkovDisturbance(Disturbance):
         return self._values[index]
 
     def force(self, t, eta, nu):
-        index = max(0, int(math.floor(t / self.dt + 1e-9)))
-        return self.mean + self._value_at_index(index)
+        position = max(0.0, t / self.dt)
+        nearest = round(position)
+        if abs(position - nearest) <= 1e-9 * max(1.0, position):
+            return self.mean + self._value_at_index(nearest)   # on the grid (k dt)
+        index = int(math.floor(position))
+        weight = position - index
+        low = self._value_at_index(index)
+        return self.mean + (1.0 - weight) * low + weight * self._value_at_index(index + 1)
 
 
 class CompositeDisturbance(Disturbance):
@@ -189,6 +213,13 @@ class CompositeDisturbance(Disturbance):
         for part in self.parts:
             total += part.body_force(t, eta, nu)
         return total
+
+    def body_force_values(self, t, eta, nu):
+        fx = fy = fn = 0.0
+        for part in self.parts:
+            px, py, pn = part.body_force_values(t, eta, nu)
+            fx, fy, fn = fx + px, fy + py, fn + pn
+        return fx, fy, fn
 
     def earth_force(self, t, eta, nu):
         return rotation(eta[2]) @ self.body_force(t, eta, nu)
@@ -221,7 +252,10 @@ def disturbance_from_config(config):
         "gauss_markov": GaussMarkovDisturbance,
     }
     if kind == "sum":
-        return CompositeDisturbance([disturbance_from_config(part) for part in args.get("parts", [])])
+        parts = args.get("parts", [])
+        if not isinstance(parts, (list, tuple)):
+            raise ParameterError(f"disturbance 'sum': parts must be a list, got {parts!r}")
+        return CompositeDisturbance([disturbance_from_config(part) for part in parts])
     if kind not in builders:
         raise ParameterError(
             f"disturbance type must be one of {sorted(builders) + ['sum']}, got {kind!r}")

@@ -75,6 +75,9 @@ class VesselModel:
         object.__setattr__(self, "M", inertia)
         object.__setattr__(self, "D", damping)
         object.__setattr__(self, "_M_inv", np.linalg.inv(inertia))
+        # Row-major floats for the pure-Python right-hand side.
+        object.__setattr__(self, "_M_inv_rows", tuple(map(tuple, self._M_inv.tolist())))
+        object.__setattr__(self, "_D_rows", tuple(map(tuple, damping.tolist())))
 
     def derivative(self, t, state, tau, d=None):
         """Right-hand side of (1)-(2): ``x_dot = f(t, x, tau, d)``.
@@ -104,6 +107,23 @@ class VesselModel:
         out[0:3] = rotation(state[2]) @ nu
         out[3:6] = self._M_inv @ force
         return out
+
+    def derivative_values(self, state, tau, d):
+        """:meth:`derivative` on plain floats: ``state`` (6,), ``tau``, ``d`` (3,) tuples.
+
+        Returns a tuple of six floats; the same arithmetic as :meth:`derivative`.
+        """
+        x, y, psi, u, v, r = state
+        (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = self._D_rows
+        f0 = tau[0] + d[0] - (d00 * u + d01 * v + d02 * r)
+        f1 = tau[1] + d[1] - (d10 * u + d11 * v + d12 * r)
+        f2 = tau[2] + d[2] - (d20 * u + d21 * v + d22 * r)
+        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = self._M_inv_rows
+        c, s = math.cos(psi), math.sin(psi)
+        return (c * u - s * v, s * u + c * v, r,
+                m00 * f0 + m01 * f1 + m02 * f2,
+                m10 * f0 + m11 * f1 + m12 * f2,
+                m20 * f0 + m21 * f1 + m22 * f2)
 
     # Earth-frame, robot-like form (3).
     def J(self, psi):

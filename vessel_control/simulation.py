@@ -71,23 +71,46 @@ def rk4_step(func, t, x, h):
     return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
+def rk4_plant(model, disturbance, state, tau, t0, t1, substeps=10):
+    """Classical RK4 of the plant on plain floats, ``tau`` held; returns a 6-tuple.
+
+    The same scheme as :func:`rk4_step` on :meth:`VesselModel.derivative`, written on
+    tuples because numpy's per-call overhead dominates on 6-vectors.
+    """
+    h = (t1 - t0) / substeps
+    half = 0.5 * h
+    sixth = h / 6.0
+    f = model.derivative_values
+    force = disturbance.body_force_values
+    x = state
+    for k in range(substeps):
+        t = t0 + k * h
+        k1 = f(x, tau, force(t, x[0:3], x[3:6]))
+        x2 = tuple(xi + half * ki for xi, ki in zip(x, k1))
+        k2 = f(x2, tau, force(t + half, x2[0:3], x2[3:6]))
+        x3 = tuple(xi + half * ki for xi, ki in zip(x, k2))
+        k3 = f(x3, tau, force(t + half, x3[0:3], x3[3:6]))
+        x4 = tuple(xi + h * ki for xi, ki in zip(x, k3))
+        k4 = f(x4, tau, force(t + h, x4[0:3], x4[3:6]))
+        x = tuple(xi + sixth * (a + 2.0 * b + 2.0 * c + d)
+                  for xi, a, b, c, d in zip(x, k1, k2, k3, k4))
+    return x
+
+
 def integrate_plant(model, disturbance, state, tau, t0, t1, integrator="rk4", substeps=10,
                     rtol=1e-10, atol=1e-10):
     """Advance the plant from ``t0`` to ``t1`` with the command ``tau`` held.
 
     Returns the state (6,) at ``t1``.
     """
+    if integrator == "rk4":
+        return np.array(rk4_plant(model, disturbance, tuple(np.asarray(state, float).tolist()),
+                                  tuple(np.asarray(tau, float).tolist()), t0, t1, substeps))
     tau = np.asarray(tau, dtype=float)
 
     def rhs(t, x):
         return model.derivative(t, x, tau, disturbance.body_force(t, x[0:3], x[3:6]))
 
-    if integrator == "rk4":
-        h = (t1 - t0) / substeps
-        x = np.asarray(state, dtype=float)
-        for k in range(substeps):
-            x = rk4_step(rhs, t0 + k * h, x, h)
-        return x
     if integrator == "accurate":
         sol = solve_ivp(rhs, (t0, t1), state, method="DOP853", rtol=rtol, atol=atol)
         if not sol.success:
