@@ -168,32 +168,38 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     controller.reset()
     lowpass = None if command_filter is None else LowPassFilter(command_filter, h)
     steps = int(round(duration * rate_hz))
-    state = _initial_state(eta0, nu0)
-    rows = {key: np.zeros((steps + 1, 3)) for key in
-            ("eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat", "tau",
-             "disturbance")}
-    times = np.arange(steps + 1) * h
+    state = tuple(_initial_state(eta0, nu0).tolist())
+    keys = ("eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat", "tau",
+            "disturbance")
+    records = []
+    report_every = max(1, steps // 20)
     started = time.perf_counter()
+    # Plain tuples in the loop; numpy's per-call cost would dominate on 3-vectors.
     for k in range(steps + 1):
-        t = times[k]
-        eta, nu = state[0:3], state[3:6]
-        if not np.all(np.isfinite(state)):
+        t = k * h
+        if not all(map(math.isfinite, state)):
             raise FloatingPointError(f"plant state became non-finite at t = {t:.3f} s")
+        eta, nu = state[0:3], state[3:6]
         eta_d, eta_d_dot, eta_d_ddot = trajectory.sample(t)
-        out = controller.step(eta, nu, eta_d, eta_d_dot, eta_d_ddot)
-        tau = out.tau if lowpass is None else lowpass(out.tau)
-        for key, value in (("eta", eta), ("nu", nu), ("eta_d", eta_d), ("eta_d_dot", eta_d_dot),
-                           ("e", out.e), ("e_dot", out.e_dot), ("s", out.s), ("z", out.z),
-                           ("k_hat", out.k_hat), ("tau", tau),
-                           ("disturbance", disturbance.body_force(t, eta, nu))):
-            rows[key][k] = value
+        tau, _, e, e_dot, s, z, k_hat, _ = controller.step_values(eta, nu, eta_d, eta_d_dot,
+                                                                  eta_d_ddot)
+        if lowpass is not None:
+            tau = tuple(lowpass(tau).tolist())
+        records.append((eta, nu, eta_d.tolist(), eta_d_dot.tolist(), e, e_dot, s, z, k_hat, tau,
+                        disturbance.body_force_values(t, eta, nu)))
         if k < steps:
-            state = integrate_plant(model, disturbance, state, tau, t, t + h, integrator,
-                                    int(substeps))
-        if progress is not None and k % max(1, steps // 20) == 0:
+            if integrator == "rk4":
+                state = rk4_plant(model, disturbance, state, tau, t, t + h, int(substeps))
+            else:
+                state = tuple(integrate_plant(model, disturbance, np.array(state), tau, t, t + h,
+                                              integrator).tolist())
+        if progress is not None and k % report_every == 0:
             progress(k / steps)
-    return SimulationResult(t=times, label=label, rate_hz=rate_hz,
-                            wall_time=time.perf_counter() - started, **rows)
+    wall = time.perf_counter() - started
+    table = np.array(records)                       # (N, 11, 3)
+    rows = {key: table[:, i, :] for i, key in enumerate(keys)}
+    return SimulationResult(t=np.arange(steps + 1) * h, label=label, rate_hz=rate_hz,
+                            wall_time=wall, **rows)
 
 
 def simulate_continuous(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
