@@ -1,0 +1,151 @@
+"""``bag_recorder``: record topics to a rosbag2 bag (MCAP or sqlite3) with rosbags.
+
+Each message is stored as received (serialized CDR, no decoding) and stamped with
+the time it arrived on this node's clock, the simulated time when ``use_sim_time``
+is set. Topics are given by name in ``topics``; the type of each is looked up on
+the graph when a publisher appears (checked every ``discovery_period``), or given
+up front as ``name:pkg/msg/Type`` so that not even the first message is missed.
+The subscription's reliability and durability follow the publishers' (reliable
+and transient-local when every publisher offers it), as ``ros2 bag record`` does.
+``/parameter_events`` is recorded by default, so every node's parameters, as
+declared and as changed, are in the bag.
+
+Run: ``ros2 run vessel_control bag_recorder --ros-args -p output:=run1 -p topics:=[...]``.
+"""
+
+import importlib
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from vessel_control.bag import STORAGES, BagWriter, qos_profile
+from vessel_control.errors import ParameterError
+
+
+def message_class(msgtype):
+    """The Python class of ``pkg/msg/Name`` (the type string of the ROS graph)."""
+    try:
+        package, kind, name = msgtype.split("/")
+        return getattr(importlib.import_module(f"{package}.{kind}"), name)
+    except (ValueError, ImportError, AttributeError) as exc:
+        raise ParameterError(f"unknown message type {msgtype!r}: {exc}") from exc
+
+
+def parse_topic_spec(spec):
+    """``"name"`` or ``"name:pkg/msg/Type"`` -> ``(name, type or None)``."""
+    name, _, msgtype = spec.partition(":")
+    name = name.strip()
+    if not name:
+        raise ParameterError(f"topics: empty topic name in {spec!r}")
+    return name, (msgtype.strip() or None)
+
+
+class BagRecorder(Node):
+    """Subscribe to the listed topics and write every message to a bag."""
+
+    def __init__(self, **kwargs):
+        super().__init__("bag_recorder", **kwargs)
+        self.declare_parameter("output", "", ParameterDescriptor(
+            description="bag folder to create (must not exist); empty: bag_<unix time>",
+            read_only=True))
+        self.declare_parameter("storage", "mcap", ParameterDescriptor(
+            description="storage plugin: mcap or sqlite3", read_only=True))
+        self.declare_parameter("topics", ["/parameter_events"], ParameterDescriptor(
+            description="topics to record: name or name:pkg/msg/Type", read_only=True))
+        self.declare_parameter("flush_period", 0.5, ParameterDescriptor(
+            description="wall-clock seconds between flushes to disk (bounds the loss on a "
+                        "kill)", read_only=True))
+        self.declare_parameter("discovery_period", 0.2, ParameterDescriptor(
+            description="seconds between looks at the graph for publishers of unresolved "
+                        "topics", read_only=True))
+        self.declare_parameter("queue_depth", 1000, ParameterDescriptor(
+            description="subscription queue depth (messages held while the writer is busy)",
+            read_only=True))
+
+        storage = self.get_parameter("storage").value
+        if storage not in STORAGES:
+            raise ParameterError(f"storage must be one of {sorted(STORAGES)}, got {storage!r}")
+        output = self.get_parameter("output").value or \
+            f"bag_{self.get_clock().now().nanoseconds // 1_000_000_000}"
+        self._depth = int(self.get_parameter("queue_depth").value)
+        if self._depth < 1:
+            raise ParameterError(f"queue_depth must be >= 1, got {self._depth}")
+        self._wanted = dict(parse_topic_spec(s) for s in self.get_parameter("topics").value)
+        self.writer = BagWriter(output, storage, float(self.get_parameter("flush_period").value))
+        self.writer.open()
+        self.received = {}
+        self._subscriptions_by_topic = {}
+        for topic, msgtype in self._wanted.items():
+            if msgtype is not None:
+                self._subscribe(topic, msgtype)
+        self._discovery = self.create_timer(
+            float(self.get_parameter("discovery_period").value), self._discover)
+        self.get_logger().info(f"recording {len(self._wanted)} topics to {output} ({storage})")
+
+    @property
+    def bag_path(self):
+        return self.writer.path
+
+    def _subscribe(self, topic, msgtype, publishers=()):
+        reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                       for p in publishers) if publishers else topic != "/clock"
+        latched = bool(publishers) and all(
+            p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=self._depth,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                        else DurabilityPolicy.VOLATILE))
+        self.writer.add_topic(topic, msgtype, qos_profile(reliable, latched))
+        self.received[topic] = 0
+        self._subscriptions_by_topic[topic] = self.create_subscription(
+            message_class(msgtype), topic, lambda data, t=topic: self._on_message(t, data), qos,
+            raw=True)
+
+    def _discover(self):
+        """Subscribe to wanted topics whose type the graph now knows."""
+        pending = [t for t in self._wanted if t not in self._subscriptions_by_topic]
+        if not pending:
+            self._discovery.cancel()
+            return
+        known = dict(self.get_topic_names_and_types())
+        for topic in pending:
+            types = known.get(topic)
+            if types:
+                self._subscribe(topic, types[0], self.get_publishers_info_by_topic(topic))
+
+    def _on_message(self, topic, data):
+        self.received[topic] += 1
+        self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+
+    def close(self):
+        """Close the bag (index and metadata.yaml); safe to call twice."""
+        self.writer.close()
+
+    def destroy_node(self):
+        self.close()
+        return super().destroy_node()
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = BagRecorder()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterError as exc:
+        print(f"bag_recorder: {exc}")
+        raise SystemExit(2) from exc
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
