@@ -1,0 +1,39 @@
+"""Helper process for the recorder tests: publish numbered std_msgs/String on /numbers.
+
+Usage: python _bag_publisher.py RATE_HZ COUNT. Prints the number published so far
+after every message, so the test knows how many went out before it acted.
+"""
+
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from std_msgs.msg import String
+
+
+def main():
+    rate, count = float(sys.argv[1]), int(sys.argv[2])
+    rclpy.init()
+    node = rclpy.create_node("numbers_publisher")
+    publisher = node.create_publisher(String, "/numbers", 1000)
+    try:
+        # Wait for the recorder to match, so the first message is not lost to discovery.
+        deadline = time.monotonic() + 20.0
+        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        start = time.monotonic()
+        for k in range(count):
+            publisher.publish(String(data=str(k)))
+            print(k + 1, flush=True)
+            time.sleep(max(0.0, start + (k + 1) / rate - time.monotonic()))
+        time.sleep(0.5)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
