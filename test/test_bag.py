@@ -19,7 +19,7 @@ from vessel_control.errors import ParameterError
 HERE = Path(__file__).resolve().parent
 # Subprocess tests talk over DDS on localhost: each gets a domain of its own, spread by
 # process id so that concurrent test runs on the machine do not share one.
-_DOMAINS = itertools.count(100 + (os.getpid() % 30) * 4)
+_DOMAINS = itertools.count(10 + (os.getpid() % 20) * 4)   # ROS-safe 10..89
 
 
 def odometry_messages(count):
