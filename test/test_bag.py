@@ -13,6 +13,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 from ruamel.yaml import YAML
 
+from vessel_control import cli
 from vessel_control.bag import BagWriter, bag_summary, qos_profile, read_bag, recover_bag, typestore
 from vessel_control.errors import ParameterError
 
@@ -195,7 +196,12 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_reads_it(tmp_path, st
     assert not (bag / "metadata.yaml").exists()
     with pytest.raises(FileNotFoundError, match="recover"):
         read_bag(bag)
-    recovered, counts = recover_bag(bag)
+    if storage == "mcap":
+        recovered, counts = recover_bag(bag)
+    else:   # through the command line
+        assert cli.main(["recover", str(bag), "--out", str(tmp_path / "fixed")]) == 0
+        recovered = tmp_path / "fixed"
+        counts = {topic: count for topic, (_, count) in bag_summary(recovered).items()}
     numbers = [int(m.data) for _, m in read_bag(recovered)["/numbers"]]
     assert numbers == list(range(len(numbers))), "recovered messages must be a gap-free prefix"
     lost = published - len(numbers)

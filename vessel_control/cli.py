@@ -14,6 +14,10 @@ def build_parser():
     reproduce.add_arguments(sub.add_parser(
         "reproduce", help="reproduce the paper's two experiments (figures, metrics)",
         description=reproduce.__doc__.strip().splitlines()[0]))
+    from vessel_control import recover
+    recover.add_arguments(sub.add_parser(
+        "recover", help="make a readable bag of one whose recording was killed",
+        description=recover.__doc__.strip().splitlines()[0]))
     from vessel_control import bench
     bench.add_arguments(sub.add_parser(
         "bench", help="benchmarks: control step, offline loop (writes docs/benchmarks.md)",
