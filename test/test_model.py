@@ -303,3 +303,18 @@ def test_wrap_angle_identity_inside_interval(rng):
     """Angles already in (-pi, pi] come back unchanged."""
     angles = rng.uniform(-math.pi + 1e-12, math.pi, 500)
     np.testing.assert_allclose(wrap_angle(angles), angles, atol=1e-15)
+
+
+def test_derivative_values_matches_derivative(model, rng):
+    """The pure-float right-hand side used by the RK4 fast path equals derivative()."""
+    other = VesselModel(M=np.diag([2.0, 3.0, 0.5]), D=[[0.4, 0.1, 0.0], [0.0, 0.9, 0.05],
+                                                        [0.0, -0.05, 0.2]])
+    for m in (model, other):
+        for _ in range(50):
+            state = rng.normal(size=6) * [10, 10, 5, 2, 1, 1]
+            tau, d = rng.normal(size=3) * 3, rng.normal(size=3)
+            fast = m.derivative_values(tuple(state.tolist()), tuple(tau.tolist()),
+                                       tuple(d.tolist()))
+            assert isinstance(fast, tuple) and len(fast) == 6
+            np.testing.assert_allclose(fast, m.derivative(0.0, state, tau, d), rtol=1e-13,
+                                       atol=1e-14)
