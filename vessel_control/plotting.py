@@ -189,12 +189,3 @@ def internals(results, title="Adaptive gains, sliding surface and integrator"):
         ax.legend(fontsize=6, ncol=3)
     axes[-1].set_xlabel("t [s]")
     return figure
-
-
-def finite_or_dash(value, fmt="{:.3g}"):
-    """Format a number for a table; non-finite values as a dash or 'never'."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    if isinstance(value, float) and math.isinf(value):
-        return "never"
-    return fmt.format(value)

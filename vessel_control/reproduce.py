@@ -17,7 +17,6 @@ import os
 import sys
 import time
 
-from vessel_control import plotting
 from vessel_control.experiments import ellipse_experiment, rest_to_rest_experiment
 from vessel_control.metrics import result_metrics
 
@@ -126,7 +125,12 @@ def run_all(rates, ellipse_duration, rest_duration, integrator="rk4", substeps=1
 
 
 def _fmt(value, fmt="{:.3g}"):
-    return plotting.finite_or_dash(value, fmt)
+    """A number for the table; nan as a dash, inf as 'never'."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if isinstance(value, float) and math.isinf(value):
+        return "never"
+    return fmt.format(value)
 
 
 def metrics_table(experiments, runs):
@@ -179,6 +183,7 @@ def metrics_table(experiments, runs):
 
 
 def write_figures(out, runs):
+    from vessel_control import plotting   # matplotlib only when figures are drawn
     ellipse = runs["ellipse"]
     o_runs = [r for (law, _), (r, _) in ellipse.items() if law == "O" and r is not None]
     paths = [

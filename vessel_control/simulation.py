@@ -16,7 +16,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from vessel_control._validate import as_vector, positive
 from vessel_control.control import AdaptiveController, LinearizingController, LowPassFilter
@@ -112,6 +111,7 @@ def integrate_plant(model, disturbance, state, tau, t0, t1, integrator="rk4", su
         return model.derivative(t, x, tau, disturbance.body_force(t, x[0:3], x[3:6]))
 
     if integrator == "accurate":
+        from scipy.integrate import solve_ivp   # scipy costs 0.3 s to import; only here
         sol = solve_ivp(rhs, (t0, t1), state, method="DOP853", rtol=rtol, atol=atol)
         if not sol.success:
             raise RuntimeError(f"plant integration failed on [{t0}, {t1}]: {sol.message}")
@@ -240,6 +240,7 @@ def simulate_continuous(controller, trajectory, model, disturbance=None, eta0=(0
             next_report[0] = t + duration / 20.0
         return plant if not adaptive else np.concatenate([plant, z_dot, k_dot])
 
+    from scipy.integrate import solve_ivp
     t_eval = np.linspace(0.0, duration, int(round(duration * output_rate_hz)) + 1)
     started = time.perf_counter()
     sol = solve_ivp(rhs, (0.0, duration), x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol)
