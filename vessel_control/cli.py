@@ -18,6 +18,10 @@ def build_parser():
     recover.add_arguments(sub.add_parser(
         "recover", help="make a readable bag of one whose recording was killed",
         description=recover.__doc__.strip().splitlines()[0]))
+    from vessel_control import scenario
+    scenario.add_arguments(sub.add_parser(
+        "run", help="run a scenario: the three nodes over topics, print and save metrics",
+        description=scenario.__doc__.strip().splitlines()[0]))
     from vessel_control import bench
     bench.add_arguments(sub.add_parser(
         "bench", help="benchmarks: control step, offline loop (writes docs/benchmarks.md)",

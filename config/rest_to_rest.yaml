@@ -1,0 +1,80 @@
+# Experiment 2 of Aguilar-Ibanez et al. (Mathematics 2024): rest to rest with the Bezier
+# polynomial Phi of the paper (from (0, 0, 0) to (10 m, 15 m, 0) in 15 s).
+#
+#   vessel_control run config/rest_to_rest.yaml --duration 40 --out results/rest_to_rest
+#   ros2 run vessel_control plant_simulator --ros-args --params-file config/rest_to_rest.yaml
+#   (and the same for trajectory_generator and adaptive_controller)
+#
+# Lockstep: the plant publishes /clock and steps once per command, so the generator and
+# the controller use sim time. For wall-clock operation set mode: realtime on the plant and
+# the controller and use_sim_time: false on all three (`vessel_control run --mode realtime`
+# does both). Doubles are written with a decimal point: ROS parameter types are strict.
+
+plant_simulator:
+  ros__parameters:
+    mode: lockstep
+    rate_hz: 100.0              # must equal adaptive_controller.rate_hz in lockstep
+    integrator: rk4
+    substeps: 10
+    model:                      # Section 4, the supply vessel of the paper's ref. [14]
+      M: [1.1274, 0.0, 0.0,
+          0.0, 1.8902, -0.0744,
+          0.0, -0.0744, 0.1274]
+      D: [0.0358, 0.0, 0.0,
+          0.0, 0.1183, -0.0124,
+          0.0, -0.0124, 0.0308]
+    initial:
+      eta: [0.1, 0.1, 0.5]      # x (m), y (m), psi (rad)
+      nu: [0.0, 0.0, 0.0]       # u (m/s), v (m/s), r (rad/s)
+    frame_id: odom
+    child_frame_id: base_link
+    disturbance:
+      models: [paper]           # the Earth-frame delta(t, psi) of Section 4
+      paper:
+        scale: 1.0
+    lockstep:
+      timeout: 1.0              # s of wall time before stepping with the command held
+
+trajectory_generator:
+  ros__parameters:
+    use_sim_time: true
+    trajectory:
+      type: rest_to_rest        # eta_start + Phi(tau) (eta_final - eta_start), tau in [0, 1]
+      rest_to_rest:
+        eta_start: [0.0, 0.0, 0.0]
+        eta_final: [10.0, 15.0, 0.0]
+        t_start: 0.0
+        t_final: 15.0
+    start_mode: first_tick      # trajectory time 0 = the first /clock message (t = 0)
+    start_time: 0.0
+    publish_rate_hz: 10.0
+    sample_rate_hz: 100.0       # = the plant's rate: points fall on the odometry stamps
+    horizon: 0.3
+    frame_id: odom
+    child_frame_id: base_link
+
+adaptive_controller:
+  ros__parameters:
+    use_sim_time: true
+    mode: lockstep
+    law: adaptive               # controller O; linearizing for L (uses model.M, model.D)
+    rate_hz: 100.0
+    gains:                      # Section 4: k_p = 10, k_I = 25, kappa = 0.1, rho = 1,
+      k_p: 10.0                 # Lambda = diag(1, 2, 2), beta_i = 0.01
+      k_i: 25.0
+      kappa: 0.1
+      rho: 1.0
+      lam: [1.0, 2.0, 2.0]
+      beta: [0.01, 0.01, 0.01]
+      k_hat0: [0.1, 0.1, 0.1]   # K_i(0), not given in the paper
+      discretization: implicit
+      nominal_inertia: [1.0, 1.0, 0.1]
+    model:                      # used by law: linearizing only
+      M: [1.1274, 0.0, 0.0,
+          0.0, 1.8902, -0.0744,
+          0.0, -0.0744, 0.1274]
+      D: [0.0358, 0.0, 0.0,
+          0.0, 0.1183, -0.0124,
+          0.0, -0.0124, 0.0308]
+    frame_id: odom
+    body_frame_id: base_link

@@ -1,0 +1,113 @@
+"""Fixtures for the node tests: a private ROS context per test, isolated from the machine.
+
+Discovery is switched off for this process before any context initialises
+(``ROS_AUTOMATIC_DISCOVERY_RANGE=OFF``): nodes in one context still talk to each other,
+but not to other contexts, other test runs or other ROS systems on the machine. Tests
+that start processes get a domain id of their own from :func:`subprocess_env`.
+"""
+
+import itertools
+import os
+import time
+
+import pytest
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
+
+# Domain ids 90..101 are left to these tests (test_bag.py draws from 10..89).
+_DOMAINS = itertools.cycle(range(90, 102))
+for _ in range(os.getpid() % 12):
+    next(_DOMAINS)
+
+
+def subprocess_env(discovery="LOCALHOST"):
+    """Environment for a ROS subprocess: its own domain id, discovery on this host only."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(next(_DOMAINS))
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery
+    return env
+
+
+class RosHarness:
+    """A private context with a SingleThreadedExecutor and a probe node for the test's
+    own publishers and subscriptions."""
+
+    def __init__(self, args=None, domain_id=None):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._rclpy = rclpy
+        self.context = Context()
+        rclpy.init(context=self.context, args=args, domain_id=domain_id)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.nodes = []
+        self.probe = self.add(rclpy.create_node("test_probe", context=self.context))
+
+    def add(self, node):
+        """Spin ``node`` with the others; returns it."""
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def start(self, node_class, overrides=None, **kwargs):
+        """Construct one of the package's nodes in this context and spin it."""
+        from rclpy.parameter import Parameter
+
+        parameters = [Parameter(name, value=value) for name, value in (overrides or {}).items()]
+        return self.add(node_class(context=self.context, parameter_overrides=parameters,
+                                   **kwargs))
+
+    def spin_until(self, predicate, timeout=5.0):
+        """Spin until ``predicate()`` is true; returns whether it became true in time."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.01)
+        return True
+
+    def spin_for(self, seconds):
+        """Spin for ``seconds`` of wall time."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def collect(self, msg_type, topic, qos=100):
+        """Subscribe the probe to ``topic``; returns the list its messages go to."""
+        received = []
+        self.probe.create_subscription(msg_type, topic, received.append, qos)
+        return received
+
+    def publisher(self, msg_type, topic, qos=10):
+        """A probe publisher on ``topic``, once a subscriber is matched (or after 2 s)."""
+        pub = self.probe.create_publisher(msg_type, topic, qos)
+        self.spin_until(lambda: pub.get_subscription_count() > 0, timeout=2.0)
+        return pub
+
+    def close(self):
+        self.executor.shutdown()
+        for node in self.nodes:
+            node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def make_ros():
+    """Factory of :class:`RosHarness` (``make_ros(args=[...])``), all closed afterwards."""
+    harnesses = []
+
+    def make(args=None, domain_id=None):
+        harness = RosHarness(args, domain_id)
+        harnesses.append(harness)
+        return harness
+
+    yield make
+    for harness in harnesses:
+        harness.close()
+
+
+@pytest.fixture
+def ros(make_ros):
+    """A :class:`RosHarness` without command-line arguments."""
+    return make_ros()

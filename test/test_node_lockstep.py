@@ -1,0 +1,163 @@
+"""All three nodes together: lockstep against the offline core, the paper's targets, the
+``vessel_control run`` command, realtime mode and separate processes."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from nav_msgs.msg import Odometry
+
+from conftest import RosHarness, subprocess_env
+from vessel_control.config import (load_parameters_file, package_root, resolve_config,
+                                   simulation_arguments)
+from vessel_control.metrics import result_metrics
+from vessel_control.model import wrap_angle
+from vessel_control.nodes.conversions import odometry_to_state, stamp_to_ns
+from vessel_control.scenario import run_scenario
+from vessel_control.simulation import simulate_continuous, simulate_sampled
+
+FIELDS = ("eta", "nu", "tau", "e", "e_dot", "s", "z", "k_hat", "eta_d", "eta_d_dot",
+          "disturbance")
+
+
+def offline(config, duration):
+    return simulate_sampled(duration=duration,
+                            **simulation_arguments(load_parameters_file(resolve_config(config))))
+
+
+@pytest.fixture(scope="module")
+def ellipse_runs():
+    """The ellipse for 40 s at 100 Hz: over topics in lockstep, and offline."""
+    run = run_scenario("ellipse", duration=40.0, mode="lockstep")
+    return run, offline("ellipse", 40.0)
+
+
+def max_differences(result, reference, rows=None):
+    rows = slice(None) if rows is None else rows
+    return {name: float(np.max(np.abs(getattr(result, name)[rows] -
+                                      getattr(reference, name)[rows]))) for name in FIELDS}
+
+
+def test_lockstep_reproduces_the_offline_sampled_run(ellipse_runs):
+    run, reference = ellipse_runs
+    result = run.result
+    assert result.t.shape == reference.t.shape == (4001,)
+    np.testing.assert_allclose(result.t, reference.t, rtol=0, atol=1e-12)
+    differences = max_differences(result, reference)
+    assert max(differences.values()) <= 1e-9, differences
+    assert run.info["lockstep_timeouts"] == 0
+    assert run.info["steps"] == 4000
+    assert all(count == 0 for count in run.info["dropped_messages"].values())
+
+
+def test_the_ellipse_over_topics_meets_the_targets(ellipse_runs):
+    run, _ = ellipse_runs
+    metrics = run.metrics
+    settle = metrics["settling_time"]
+    assert settle["x"] <= 6.0 and settle["y"] <= 3.0 and settle["psi"] <= 1.5, settle
+    continuous = simulate_continuous(**{key: value for key, value in simulation_arguments(
+        load_parameters_file(resolve_config("ellipse"))).items()
+        if key in ("controller", "trajectory", "model", "disturbance", "eta0", "nu0")},
+        duration=40.0)
+    index_continuous = result_metrics(continuous, horizons=(40.0,))["I"]["40"]
+    assert abs(metrics["I"]["40"] - index_continuous) <= 0.2 * index_continuous
+    assert max(metrics["chatter"].values()) <= 0.01, metrics["chatter"]
+    assert metrics["finite"]
+    for name in FIELDS:
+        assert np.all(np.isfinite(getattr(run.result, name))), name
+
+
+def test_lockstep_runs_are_deterministic(ellipse_runs):
+    run, _ = ellipse_runs
+    short = run_scenario("ellipse", duration=2.0)
+    assert short.result.t.shape == (201,)
+    for name in FIELDS:
+        assert np.array_equal(getattr(short.result, name), getattr(run.result, name)[:201]), name
+
+
+def test_rest_to_rest_lockstep_reproduces_the_offline_run():
+    run = run_scenario("config/rest_to_rest.yaml", duration=5.0)
+    differences = max_differences(run.result, offline("rest_to_rest", 5.0))
+    assert max(differences.values()) <= 1e-9, differences
+
+
+def test_run_command_prints_and_writes_the_metrics(tmp_path):
+    out = tmp_path / "ellipse"
+    result = subprocess.run(
+        [os.path.join(os.path.dirname(sys.executable), "vessel_control"), "run",
+         "config/ellipse.yaml", "--duration", "3", "--out", str(out)],
+        cwd=package_root(), env=subprocess_env("OFF"), capture_output=True, text=True,
+        timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "settling (|e| < 0.05)" in result.stdout and "I(3 s)" in result.stdout
+    saved = json.loads((out / "metrics.json").read_text())
+    assert saved["mode"] == "lockstep" and saved["steps"] == 300
+    expected = result_metrics(offline("ellipse", 3.0), horizons=(3.0,))
+    assert saved["metrics"]["I"]["3"] == pytest.approx(expected["I"]["3"], rel=1e-9)
+    assert saved["metrics"]["rms"] == pytest.approx(expected["rms"], rel=1e-9)
+    assert saved["metrics"]["settling_time"]["x"] is None          # not settled in 3 s: inf
+    assert saved["metrics"]["settling_time"]["psi"] == expected["settling_time"]["psi"]
+
+
+def test_run_command_refuses_a_bad_file_naming_the_parameter(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    with open(resolve_config("ellipse"), encoding="utf-8") as stream:
+        bad.write_text(stream.read().replace("k_p: 10.0", "k_p: -10.0"))
+    result = subprocess.run(
+        [os.path.join(os.path.dirname(sys.executable), "vessel_control"), "run", str(bad),
+         "--duration", "1"], env=subprocess_env("OFF"), capture_output=True, text=True,
+        timeout=60)
+    assert result.returncode == 1
+    assert "gains.k_p" in result.stderr
+
+
+def test_realtime_run_tracks_at_the_wall_clock_rate():
+    run = run_scenario("ellipse", duration=3.0, mode="realtime")
+    result = run.result
+    assert 0.7 <= run.info["real_time_factor"] <= 1.3, run.info
+    assert result.t[-1] >= 3.0 and len(result.t) >= 150      # about 300 steps at 100 Hz
+    assert run.metrics["finite"]
+    # The same loop as offline, only with jitter: the yaw settles as fast.
+    reference = result_metrics(offline("ellipse", 3.0), horizons=(3.0,))
+    assert run.metrics["settling_time"]["psi"] <= reference["settling_time"]["psi"] + 0.3
+    assert np.max(np.abs(result.e[result.t > 2.5, 2])) < 0.05
+
+
+def test_separate_processes_with_remapped_topics_follow_the_offline_run():
+    """The console scripts as `ros2 run` starts them: one process each, one domain."""
+    config = resolve_config("ellipse")
+    env = subprocess_env("LOCALHOST")
+    remap = ["-r", "odom:=/vessel/odometry"]
+    processes = [subprocess.Popen(
+        [os.path.join(os.path.dirname(sys.executable), name), "--ros-args", "--params-file",
+         config, *(remap if name != "trajectory_generator" else [])],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        for name in ("plant_simulator", "trajectory_generator", "adaptive_controller")]
+    saved = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    try:
+        ros = RosHarness(domain_id=int(env["ROS_DOMAIN_ID"]))
+    finally:
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = saved
+    try:
+        # The run does not wait for this listener: it compares whatever part it hears.
+        odometry = ros.collect(Odometry, "/vessel/odometry", 1000)
+        assert ros.spin_until(lambda: len(odometry) >= 200, timeout=30.0), [
+            p.poll() for p in processes]
+    finally:
+        ros.close()
+        for process in processes:
+            process.terminate()
+        outputs = [process.communicate(timeout=10)[1] for process in processes]
+    assert all(process.returncode == 0 for process in processes), outputs
+    steps = [stamp_to_ns(msg.header.stamp) // 10_000_000 for msg in odometry]
+    reference = offline("ellipse", max(steps) / 100.0)
+    for k, msg in zip(steps, odometry):
+        _, eta, nu = odometry_to_state(msg)
+        np.testing.assert_allclose(eta[0:2], reference.eta[k, 0:2], rtol=0, atol=1e-9)
+        assert abs(wrap_angle(eta[2] - reference.eta[k, 2])) <= 1e-9
+        np.testing.assert_allclose(nu, reference.nu[k], rtol=0, atol=1e-9)
+    assert len(set(steps)) >= 150

@@ -1,0 +1,151 @@
+"""Parameter declaration and the ``main()`` shared by the three nodes."""
+
+import math
+import sys
+
+import rclpy
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
+from rclpy.exceptions import ParameterException
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+from vessel_control.errors import VesselControlError
+
+_TYPES = {
+    "double": ParameterType.PARAMETER_DOUBLE,
+    "integer": ParameterType.PARAMETER_INTEGER,
+    "bool": ParameterType.PARAMETER_BOOL,
+    "string": ParameterType.PARAMETER_STRING,
+    "double_array": ParameterType.PARAMETER_DOUBLE_ARRAY,
+    "string_array": ParameterType.PARAMETER_STRING_ARRAY,
+}
+
+#: What a node constructor raises for parameters it refuses.
+#: (InvalidParameterTypeException and InvalidParameterValueException are ParameterExceptions.)
+STARTUP_ERRORS = (VesselControlError, ParameterException)
+
+_INT_LIMIT = 2 ** 63 - 1
+RCLError = _rclpy.RCLError
+#: Wall-clock period (s) at which an executable's executor wakes to notice a shutdown.
+SHUTDOWN_POLL_PERIOD = 0.5
+
+
+def descriptor(spec):
+    """The ``ParameterDescriptor`` of a :class:`~vessel_control.config.ParameterSpec`."""
+    desc = ParameterDescriptor(description=spec.description, type=_TYPES[spec.kind],
+                               read_only=spec.read_only,
+                               additional_constraints=spec.constraints())
+    if spec.kind == "double" and (spec.low is not None or spec.high is not None):
+        desc.floating_point_range = [FloatingPointRange(
+            from_value=-math.inf if spec.low is None else float(spec.low),
+            to_value=math.inf if spec.high is None else float(spec.high), step=0.0)]
+    elif spec.kind == "integer" and (spec.low is not None or spec.high is not None):
+        desc.integer_range = [IntegerRange(
+            from_value=-_INT_LIMIT if spec.low is None else int(spec.low),
+            to_value=_INT_LIMIT if spec.high is None else int(spec.high), step=1)]
+    return desc
+
+
+def _plain(value):
+    """Parameter values as Python lists/scalars (rclpy may hand arrays as array.array)."""
+    if isinstance(value, (str, bool, int, float)):
+        return value
+    return list(value)
+
+
+class ValidatedParameters:
+    """Declares a node's parameters from specs and keeps them valid.
+
+    At construction every parameter is declared with its descriptor (the ROS layer
+    refuses wrong types and out-of-range scalars) and the whole set is built with
+    ``build(values)`` from :mod:`vessel_control.config`, which raises a
+    ``ParameterError`` naming the parameter. Afterwards every ``set_parameters`` is
+    built the same way on the candidate values: a refusal answers
+    ``successful=False`` with the reason and keeps the old values; an acceptance
+    calls ``apply(settings, changed_names)``.
+    """
+
+    def __init__(self, node, specs, build, apply=None):
+        self._node = node
+        self._specs = specs
+        self._build = build
+        self._apply = apply
+        node.declare_parameters("", [(spec.name, spec.default, descriptor(spec))
+                                     for spec in specs])
+        self.values = {spec.name: _plain(node.get_parameter(spec.name).value)
+                       for spec in specs}
+        self.settings = build(self.values)
+        self._warn_undeclared()
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def _warn_undeclared(self):
+        # rclpy keeps the overrides it was given (params files, -p) in this attribute;
+        # ones that no spec declares are most likely typos.
+        overrides = getattr(self._node, "_parameter_overrides", {}) or {}
+        known = {spec.name for spec in self._specs} | {"use_sim_time",
+                                                       "start_type_description_service"}
+        unknown = sorted(name for name in overrides if name not in known)
+        if unknown:
+            self._node.get_logger().warning(
+                f"ignoring parameters this node does not declare: {', '.join(unknown)}")
+
+    def _on_set(self, parameters):
+        ours = {spec.name for spec in self._specs}
+        changes = {p.name: _plain(p.value) for p in parameters if p.name in ours}
+        if not changes:
+            return SetParametersResult(successful=True)
+        candidate = dict(self.values, **changes)
+        try:
+            settings = self._build(candidate)
+        except VesselControlError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.values = candidate
+        self.settings = settings
+        if self._apply is not None:
+            self._apply(settings, set(changes))
+        return SetParametersResult(successful=True)
+
+
+def _keep_awake():
+    """Nothing to do: the timer only wakes the executor."""
+
+
+def run(node_class, args=None):
+    """Entry point of a node executable: build, spin on a SingleThreadedExecutor, shut down.
+
+    Returns the exit status: 0 after a normal shutdown, 1 when the node refuses its
+    parameters at start-up (the reason, naming the parameter, goes to stderr).
+    """
+    rclpy.init(args=args)
+    try:
+        node = node_class()
+    except STARTUP_ERRORS as exc:
+        print(f"{node_class.NODE_NAME}: invalid parameters: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 1
+    # rclpy's signal handler shuts the context down from a thread of its own. When the
+    # executor's wait wakes for the signal just before that, nothing wakes it again on a
+    # node without periodic wall-clock work (a sim-time timer whose /clock has stopped
+    # with the simulator): it would wait forever. A steady timer bounds that to a period.
+    node.create_timer(SHUTDOWN_POLL_PERIOD, _keep_awake,
+                      clock=Clock(clock_type=ClockType.STEADY_TIME))
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RCLError:
+        # SIGINT/SIGTERM shut the context down while a callback or wait was running
+        # (publishing on, or waiting in, a context that is gone): a shutdown all the same.
+        if rclpy.ok():
+            raise
+    finally:
+        # The executor first: an interrupted wait can leave it holding the node's
+        # entities, and destroy_node() would then wait for them forever.
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

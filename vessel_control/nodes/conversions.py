@@ -1,0 +1,245 @@
+"""Conversions between ROS messages and the core's arrays.
+
+Frames follow REP 103/105: the pose is in an Earth-fixed frame (``odom``) with x east,
+y north, yaw counter-clockwise from x; the body frame (``base_link``) has x forward and
+y left. Time stamps are handled as integer nanoseconds, the resolution of
+``builtin_interfaces/Time``, so that a stamp computed from a step count survives a round
+trip exactly. Values are float64 in the messages and stay bit-exact, except yaw, which
+goes through a quaternion (about 1e-16 rad).
+
+Malformed messages raise :class:`MessageError`, naming the field.
+"""
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import (PoseStamped, Quaternion, Transform, Twist, Vector3,
+                               Vector3Stamped, WrenchStamped)
+from nav_msgs.msg import Odometry, Path
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from vessel_control.errors import VesselControlError
+from vessel_control.reference import SampledReference
+
+NS_PER_S = 1_000_000_000
+
+
+class MessageError(VesselControlError):
+    """A message cannot be used: a non-finite value, a wrong frame, missing points."""
+
+
+# --- time ------------------------------------------------------------------------------
+
+def stamp_to_ns(stamp):
+    """``builtin_interfaces/Time`` or ``Duration`` to integer nanoseconds."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns):
+    """Integer nanoseconds (>= 0) to ``builtin_interfaces/Time``."""
+    sec, nanosec = divmod(int(ns), NS_PER_S)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def ns_to_duration(ns):
+    """Integer nanoseconds to ``builtin_interfaces/Duration`` (nanosec in [0, 1e9))."""
+    sec, nanosec = divmod(int(ns), NS_PER_S)
+    return Duration(sec=sec, nanosec=nanosec)
+
+
+# --- orientation ----------------------------------------------------------------------
+
+def yaw_to_quaternion(psi):
+    """Rotation by ``psi`` (rad) about z as a ``geometry_msgs/Quaternion``."""
+    return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * psi), w=math.cos(0.5 * psi))
+
+
+def quaternion_to_yaw(q, field="orientation"):
+    """Yaw (rad, in (-pi, pi]) of a quaternion: the z-y-x (heading) angle of REP 103.
+
+    Roll and pitch, if any, are ignored. Raises :class:`MessageError` for a non-finite
+    or zero quaternion.
+    """
+    values = (q.x, q.y, q.z, q.w)
+    if not all(math.isfinite(v) for v in values):
+        raise MessageError(f"{field} must be finite, got {values}")
+    if sum(v * v for v in values) == 0.0:
+        raise MessageError(f"{field} is the zero quaternion")
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def _finite(fields, values):
+    """The values as an array; MessageError naming the first non-finite field."""
+    for field, value in zip(fields, values):
+        if not math.isfinite(value):
+            raise MessageError(f"{field} must be finite, got {value}")
+    return np.array(values, dtype=float)
+
+
+def _vector3(values):
+    return Vector3(x=float(values[0]), y=float(values[1]), z=float(values[2]))
+
+
+# --- odometry -------------------------------------------------------------------------
+
+def state_to_odometry(eta, nu, stamp_ns, frame_id, child_frame_id):
+    """``nav_msgs/Odometry`` of the pose ``eta`` (Earth) and body velocity ``nu``.
+
+    Pose ``[x, y, psi]`` in ``frame_id``; twist ``[u, v, r]`` in ``child_frame_id``
+    (linear.x surge, linear.y sway, angular.z yaw rate). Covariances stay zero.
+    """
+    msg = Odometry()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    msg.pose.pose.position.x = float(eta[0])
+    msg.pose.pose.position.y = float(eta[1])
+    msg.pose.pose.orientation = yaw_to_quaternion(float(eta[2]))
+    msg.twist.twist.linear.x = float(nu[0])
+    msg.twist.twist.linear.y = float(nu[1])
+    msg.twist.twist.angular.z = float(nu[2])
+    return msg
+
+
+def odometry_to_state(msg):
+    """``(stamp_ns, eta, nu)`` of a ``nav_msgs/Odometry``; yaw in (-pi, pi].
+
+    Raises :class:`MessageError` naming the first non-finite field.
+    """
+    position = msg.pose.pose.position
+    eta = np.empty(3)
+    eta[0:2] = _finite(("pose.pose.position.x", "pose.pose.position.y"),
+                       (position.x, position.y))
+    eta[2] = quaternion_to_yaw(msg.pose.pose.orientation, "pose.pose.orientation")
+    twist = msg.twist.twist
+    nu = _finite(("twist.twist.linear.x", "twist.twist.linear.y", "twist.twist.angular.z"),
+                 (twist.linear.x, twist.linear.y, twist.angular.z))
+    return stamp_to_ns(msg.header.stamp), eta, nu
+
+
+# --- wrenches and vectors -------------------------------------------------------------
+
+def vector_to_wrench(tau, stamp_ns, frame_id):
+    """``geometry_msgs/WrenchStamped`` of a planar ``[X, Y, N]`` in ``frame_id``."""
+    msg = WrenchStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.wrench.force.x = float(tau[0])
+    msg.wrench.force.y = float(tau[1])
+    msg.wrench.torque.z = float(tau[2])
+    return msg
+
+
+def wrench_to_vector(msg, field="wrench"):
+    """``(tau, ignored)`` of a ``WrenchStamped``: ``tau = [force.x, force.y, torque.z]``.
+
+    ``ignored`` is True when force.z, torque.x or torque.y is non-zero (a planar model has
+    no use for them). Raises :class:`MessageError` if a used component is not finite.
+    """
+    w = msg.wrench
+    tau = _finite((f"{field}.force.x", f"{field}.force.y", f"{field}.torque.z"),
+                  (w.force.x, w.force.y, w.torque.z))
+    ignored = any(v != 0.0 for v in (w.force.z, w.torque.x, w.torque.y))
+    return tau, ignored
+
+
+def vector_stamped(values, stamp_ns, frame_id):
+    """``geometry_msgs/Vector3Stamped`` of a 3-vector (x, y, psi components)."""
+    msg = Vector3Stamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.vector = _vector3(values)
+    return msg
+
+
+def vector3_to_array(vector):
+    """The (3,) array of a ``geometry_msgs/Vector3``."""
+    return np.array([vector.x, vector.y, vector.z], dtype=float)
+
+
+# --- reference ------------------------------------------------------------------------
+
+def reference_to_trajectory_msg(reference, frame_id, child_frame_id):
+    """``trajectory_msgs/MultiDOFJointTrajectory`` of a :class:`SampledReference`.
+
+    One joint named ``child_frame_id`` (the vessel). Each point is one sample: transform
+    (x, y and yaw in ``frame_id``), velocity (Earth-frame rates: linear.x = x_dot,
+    linear.y = y_dot, angular.z = psi_dot) and acceleration (the same layout).
+    ``header.stamp`` is the stamp of the first point, ``time_from_start`` counts from it.
+    """
+    msg = MultiDOFJointTrajectory()
+    first = reference.first_ns
+    msg.header.stamp = ns_to_stamp(first)
+    msg.header.frame_id = frame_id
+    msg.joint_names = [child_frame_id]
+    points = []
+    for k, t_ns in enumerate(reference.times_ns):
+        eta, eta_dot, eta_ddot = reference.eta[k], reference.eta_dot[k], reference.eta_ddot[k]
+        transform = Transform()
+        transform.translation = Vector3(x=float(eta[0]), y=float(eta[1]), z=0.0)
+        transform.rotation = yaw_to_quaternion(float(eta[2]))
+        velocity = Twist(linear=Vector3(x=float(eta_dot[0]), y=float(eta_dot[1]), z=0.0),
+                         angular=Vector3(x=0.0, y=0.0, z=float(eta_dot[2])))
+        acceleration = Twist(linear=Vector3(x=float(eta_ddot[0]), y=float(eta_ddot[1]), z=0.0),
+                             angular=Vector3(x=0.0, y=0.0, z=float(eta_ddot[2])))
+        points.append(MultiDOFJointTrajectoryPoint(
+            transforms=[transform], velocities=[velocity], accelerations=[acceleration],
+            time_from_start=ns_to_duration(int(t_ns) - first)))
+    msg.points = points
+    return msg
+
+
+def trajectory_msg_to_reference(msg):
+    """A :class:`SampledReference` from a ``MultiDOFJointTrajectory`` of one joint.
+
+    Every point must carry one transform, one velocity and one acceleration (the
+    controller never combines samples of different instants), with strictly increasing
+    times. Raises :class:`MessageError` naming the point and field otherwise.
+    """
+    if len(msg.joint_names) != 1:
+        raise MessageError(f"joint_names must name one joint (the vessel), got {msg.joint_names}")
+    if not msg.points:
+        raise MessageError("points must not be empty")
+    start = stamp_to_ns(msg.header.stamp)
+    n = len(msg.points)
+    times = np.empty(n, dtype=np.int64)
+    eta, eta_dot, eta_ddot = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    for k, point in enumerate(msg.points):
+        for name in ("transforms", "velocities", "accelerations"):
+            if len(getattr(point, name)) != 1:
+                raise MessageError(
+                    f"points[{k}].{name} must hold one entry, got {len(getattr(point, name))}")
+        transform, velocity, acceleration = (point.transforms[0], point.velocities[0],
+                                             point.accelerations[0])
+        times[k] = start + stamp_to_ns(point.time_from_start)
+        eta[k, 0:2] = (transform.translation.x, transform.translation.y)
+        eta[k, 2] = quaternion_to_yaw(transform.rotation, f"points[{k}].transforms[0].rotation")
+        eta_dot[k] = (velocity.linear.x, velocity.linear.y, velocity.angular.z)
+        eta_ddot[k] = (acceleration.linear.x, acceleration.linear.y, acceleration.angular.z)
+    for name, array in (("translation", eta), ("velocities", eta_dot),
+                        ("accelerations", eta_ddot)):
+        bad = np.nonzero(~np.all(np.isfinite(array), axis=1))[0]
+        if len(bad):
+            raise MessageError(f"points[{bad[0]}].{name} must be finite")
+    if np.any(np.diff(times) <= 0):
+        raise MessageError("points[].time_from_start must be strictly increasing")
+    return SampledReference(times, eta, eta_dot, eta_ddot)
+
+
+def poses_to_path(times_ns, eta, frame_id):
+    """``nav_msgs/Path`` through the poses ``eta`` (N, 3) stamped ``times_ns``."""
+    msg = Path()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = ns_to_stamp(int(times_ns[0]))
+    poses = []
+    for t_ns, pose in zip(times_ns, eta):
+        stamped = PoseStamped()
+        stamped.header.frame_id = frame_id
+        stamped.header.stamp = ns_to_stamp(int(t_ns))
+        stamped.pose.position.x = float(pose[0])
+        stamped.pose.position.y = float(pose[1])
+        stamped.pose.orientation = yaw_to_quaternion(float(pose[2]))
+        poses.append(stamped)
+    msg.poses = poses
+    return msg

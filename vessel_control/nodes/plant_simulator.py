@@ -1,0 +1,228 @@
+"""``plant_simulator``: the vessel model (1)-(2) integrated and published as odometry.
+
+Publishes ``odom`` (nav_msgs/Odometry: pose in ``frame_id``, body twist in
+``child_frame_id``) and ``disturbance/applied`` (the body-frame d_E it applied at that
+sample); in lockstep mode also ``/clock``. Subscribes ``cmd_wrench`` (body-frame
+WrenchStamped: force.x, force.y, torque.z) and ``disturbance`` (an external
+WrenchStamped, Earth- or body-frame by its header.frame_id, added to the configured
+model and held until the next one).
+
+Between steps the command is held and the plant is integrated with the core's
+:func:`~vessel_control.simulation.integrate_plant`, over ``[k h, k h + h]`` with
+``h = 1 / rate_hz``, exactly as :func:`~vessel_control.simulation.simulate_sampled` does.
+"""
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from vessel_control.config import PLANT_NODE, PLANT_PARAMETERS, plant_settings
+from vessel_control.disturbances import CompositeDisturbance, ConstantDisturbance
+from vessel_control.nodes.common import ValidatedParameters, run
+from vessel_control.nodes.conversions import (MessageError, ns_to_stamp, stamp_to_ns,
+                                              state_to_odometry, vector_to_wrench,
+                                              wrench_to_vector)
+from vessel_control.reference import grid_ns
+from vessel_control.simulation import integrate_plant
+
+#: Lockstep start-up: how often (wall-clock s) the first odometry is sent again until a
+#: controller answers it, so that a controller that comes up late does not miss it.
+STARTUP_RETRY_PERIOD = 0.1
+_THROTTLE = 5.0
+
+
+class PlantSimulator(Node):
+    """Simulated vessel: integrates the model, publishes odometry, takes wrenches."""
+
+    NODE_NAME = PLANT_NODE
+
+    def __init__(self, **kwargs):
+        super().__init__(PLANT_NODE, **kwargs)
+        self._params = ValidatedParameters(self, PLANT_PARAMETERS, plant_settings,
+                                           self._on_new_settings)
+        settings = self._params.settings
+        self._state = np.concatenate([settings.eta0, settings.nu0])
+        self._external = None
+        self._disturbance = settings.disturbance
+        self._command = np.zeros(3)
+        self._stamp_ns = None
+        self._answered = False
+        self._running = True
+        self._warned_ignored = False
+        #: Steps taken; odometry k has stamp ``k / rate_hz`` in lockstep.
+        self.step_index = 0
+        #: Lockstep steps taken with the command held because none answered in time.
+        self.lockstep_timeouts = 0
+        #: Messages refused (non-finite values, wrong frame).
+        self.dropped_messages = 0
+        #: Lockstep commands whose stamp did not match the latest odometry.
+        self.stale_commands = 0
+
+        self._odom_pub = self.create_publisher(Odometry, "odom", 10)
+        self._applied_pub = self.create_publisher(WrenchStamped, "disturbance/applied", 10)
+        self.create_subscription(WrenchStamped, "cmd_wrench", self._on_command, 10)
+        self.create_subscription(WrenchStamped, "disturbance", self._on_external, 10)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timeout_timer = None
+        if settings.mode == "realtime":
+            self._clock_pub = None
+            self.create_timer(settings.dt, self._on_tick, clock=steady)
+        elif settings.mode == "lockstep":
+            self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+            if math.isfinite(settings.lockstep_timeout):
+                self._timeout_timer = self.create_timer(settings.lockstep_timeout,
+                                                        self._on_timeout, clock=steady)
+            self._retry_timer = self.create_timer(STARTUP_RETRY_PERIOD, self._on_retry,
+                                                  clock=steady)
+            self._publish_sample()
+        else:
+            raise ValueError(f"mode must be realtime or lockstep, got {settings.mode!r}")
+
+    # --- state ------------------------------------------------------------------------
+    @property
+    def settings(self):
+        """The validated :class:`~vessel_control.config.PlantSettings` in force."""
+        return self._params.settings
+
+    @property
+    def state(self):
+        """Current plant state ``[x, y, psi, u, v, r]`` (a copy)."""
+        return self._state.copy()
+
+    @property
+    def time(self):
+        """Model time of the current step, ``k h`` (s)."""
+        return self.step_index * self.settings.dt
+
+    def _on_new_settings(self, settings, changed):
+        if any(name.startswith("disturbance.") for name in changed):
+            self._disturbance = settings.disturbance
+            self.get_logger().info(
+                f"disturbance changed: {', '.join(self._params.values['disturbance.models'])}")
+
+    def _applied_disturbance(self):
+        if self._external is None:
+            return self._disturbance
+        return CompositeDisturbance([self._disturbance, self._external])
+
+    # --- stepping ---------------------------------------------------------------------
+    def _publish_sample(self):
+        settings = self.settings
+        if settings.mode == "lockstep":
+            stamp = grid_ns(self.step_index, settings.period_ns)
+            self._clock_pub.publish(ClockMsg(clock=ns_to_stamp(stamp)))
+        else:
+            stamp = self.get_clock().now().nanoseconds
+        self._stamp_ns = stamp
+        eta, nu = self._state[0:3], self._state[3:6]
+        self._odom_pub.publish(state_to_odometry(eta, nu, stamp, settings.frame_id,
+                                                 settings.child_frame_id))
+        applied = self._applied_disturbance().body_force(self.time, eta, nu)
+        self._applied_pub.publish(vector_to_wrench(applied, stamp, settings.child_frame_id))
+        if self._timeout_timer is not None:
+            self._timeout_timer.reset()
+
+    def _advance(self):
+        if not self._running:
+            return
+        settings = self.settings
+        t0 = self.time
+        state = integrate_plant(settings.model, self._applied_disturbance(), self._state,
+                                self._command, t0, t0 + settings.dt, settings.integrator,
+                                settings.substeps)
+        if not np.all(np.isfinite(state)):
+            self._running = False
+            self.get_logger().error(
+                f"plant state became non-finite after t = {t0:.3f} s; stopped stepping")
+            return
+        self._state = state
+        self.step_index += 1
+        self._publish_sample()
+
+    def _on_tick(self):
+        """Realtime step timer."""
+        if self._stamp_ns is None:
+            self._publish_sample()
+        else:
+            self._advance()
+
+    def _on_timeout(self):
+        """Lockstep: no command answered the latest odometry within lockstep.timeout."""
+        if not self._answered or not self._running:
+            return
+        self.lockstep_timeouts += 1
+        self.get_logger().warning(
+            f"no command answered the odometry of t = {self._stamp_ns * 1e-9:.3f} s within "
+            f"{self.settings.lockstep_timeout:g} s; stepping with the last command held "
+            f"({self.lockstep_timeouts} so far)", throttle_duration_sec=_THROTTLE)
+        self._advance()
+
+    def _on_retry(self):
+        """Lockstep start-up: send the first odometry again until a command answers."""
+        if self._answered:
+            self._retry_timer.cancel()
+            return
+        self.get_logger().info("waiting for the first command on cmd_wrench",
+                               throttle_duration_sec=_THROTTLE)
+        self._publish_sample()
+
+    # --- inputs -----------------------------------------------------------------------
+    def _drop(self, topic, reason):
+        self.dropped_messages += 1
+        self.get_logger().warning(f"{topic}: dropped a message: {reason}",
+                                  throttle_duration_sec=_THROTTLE)
+
+    def _on_command(self, msg):
+        settings = self.settings
+        try:
+            tau, ignored = wrench_to_vector(msg, "wrench")
+        except MessageError as exc:
+            self._drop("cmd_wrench", str(exc))
+            return
+        if msg.header.frame_id != settings.child_frame_id:
+            self._drop("cmd_wrench", f"header.frame_id must be the body frame "
+                                     f"{settings.child_frame_id!r}, got {msg.header.frame_id!r}")
+            return
+        if ignored and not self._warned_ignored:
+            self._warned_ignored = True
+            self.get_logger().warning(
+                "cmd_wrench: force.z, torque.x and torque.y are ignored by the planar model "
+                "(warned once)")
+        if settings.mode == "realtime":
+            self._command = tau
+            return
+        if stamp_to_ns(msg.header.stamp) != self._stamp_ns:
+            self.stale_commands += 1
+            return
+        self._command = tau
+        self._answered = True
+        self._advance()
+
+    def _on_external(self, msg):
+        settings = self.settings
+        try:
+            value, ignored = wrench_to_vector(msg, "wrench")
+        except MessageError as exc:
+            self._drop("disturbance", str(exc))
+            return
+        frames = {settings.frame_id: "earth", settings.child_frame_id: "body"}
+        if msg.header.frame_id not in frames:
+            self._drop("disturbance", f"header.frame_id must be {settings.frame_id!r} (Earth) "
+                                      f"or {settings.child_frame_id!r} (body), got "
+                                      f"{msg.header.frame_id!r}")
+            return
+        if ignored:
+            self.get_logger().warning(
+                "disturbance: force.z, torque.x and torque.y are ignored by the planar model",
+                throttle_duration_sec=_THROTTLE)
+        self._external = ConstantDisturbance(value, frames[msg.header.frame_id])
+
+
+def main(args=None):
+    """Run the plant simulator (``ros2 run vessel_control plant_simulator``)."""
+    return run(PlantSimulator, args)

@@ -1,0 +1,111 @@
+"""``trajectory_generator``: the desired trajectory as a horizon of consistent samples.
+
+Publishes ``reference`` (trajectory_msgs/MultiDOFJointTrajectory, one joint named
+``child_frame_id``): at every tick (``publish_rate_hz`` on the node's clock, so on
+``/clock`` with ``use_sim_time``) a horizon of points from the last point at or before
+the tick to ``horizon`` seconds after it. Each point is one sample of the core
+trajectory: transform (x, y, yaw), velocity and acceleration, all Earth-frame
+(``frame_id``), all of the same instant. Points lie on the grid
+``start + j / sample_rate_hz``. Publishes the whole reference once as ``reference/path``
+(nav_msgs/Path) for RViz. Both topics are latched (transient local, depth 1).
+"""
+
+import math
+
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from vessel_control.config import GENERATOR_NODE, GENERATOR_PARAMETERS, generator_settings
+from vessel_control.nodes.common import ValidatedParameters, run
+from vessel_control.nodes.conversions import (poses_to_path, reference_to_trajectory_msg,
+                                              stamp_to_ns)
+from vessel_control.reference import ReferenceGrid, grid_ns
+
+#: QoS of the reference topics: late subscribers get the latest message.
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class TrajectoryGenerator(Node):
+    """Publishes the reference of a core trajectory, sampled on a fixed grid."""
+
+    NODE_NAME = GENERATOR_NODE
+
+    def __init__(self, **kwargs):
+        super().__init__(GENERATOR_NODE, **kwargs)
+        self._params = ValidatedParameters(self, GENERATOR_PARAMETERS, generator_settings)
+        settings = self._params.settings
+        self._reference_pub = self.create_publisher(MultiDOFJointTrajectory, "reference",
+                                                    LATCHED)
+        self._path_pub = self.create_publisher(Path, "reference/path", LATCHED)
+        #: The sampling grid; None until the first tick fixes the start.
+        self.grid = None
+        self._clock_sub = None
+        self.create_timer(1.0 / settings.publish_rate_hz, self._on_tick)
+        if self.get_parameter("use_sim_time").value:
+            # The first tick is the first /clock message, which may be time 0.
+            self._clock_sub = self.create_subscription(
+                ClockMsg, "/clock", self._on_clock,
+                QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        else:
+            self._begin(self.get_clock().now().nanoseconds)
+
+    @property
+    def settings(self):
+        """The validated :class:`~vessel_control.config.GeneratorSettings`."""
+        return self._params.settings
+
+    def _begin(self, now_ns):
+        settings = self.settings
+        start_ns = int(round(settings.start_time * 1e9))
+        if settings.start_mode == "first_tick":
+            start_ns += now_ns
+        elif settings.start_mode != "absolute":
+            raise ValueError(f"start_mode must be first_tick or absolute, "
+                             f"got {settings.start_mode!r}")
+        self.grid = ReferenceGrid(settings.trajectory, start_ns, settings.sample_rate_hz)
+        self.get_logger().info(f"trajectory time 0 is t = {start_ns * 1e-9:.3f} s")
+        self._publish_path()
+        self._publish_horizon(now_ns)
+
+    def _on_clock(self, msg):
+        if self.grid is None:
+            self._begin(stamp_to_ns(msg.clock))
+
+    def _on_tick(self):
+        now_ns = self.get_clock().now().nanoseconds
+        if self._clock_sub is not None and self.grid is not None:
+            # Only the first /clock message mattered.
+            self.destroy_subscription(self._clock_sub)
+            self._clock_sub = None
+        if self.grid is None:
+            self._begin(now_ns)
+        else:
+            self._publish_horizon(now_ns)
+
+    def _publish_horizon(self, now_ns):
+        settings = self.settings
+        # From the last point at or before the tick: the controller keeps the previous
+        # horizon too, which covers the stamps just before it.
+        last = now_ns + int(round(settings.horizon * 1e9))
+        first = max(0, now_ns)
+        window = self.grid.window(first, last)
+        self._reference_pub.publish(reference_to_trajectory_msg(window, settings.frame_id,
+                                                                settings.child_frame_id))
+
+    def _publish_path(self):
+        settings = self.settings
+        rate = settings.path_sample_rate_hz
+        count = int(math.floor(settings.path_duration * rate + 1e-9)) + 1
+        period = 1e9 / rate
+        stamps = [grid_ns(i, period, self.grid.start_ns) for i in range(count)]
+        poses = [settings.trajectory.sample(i / rate)[0] for i in range(count)]
+        self._path_pub.publish(poses_to_path(stamps, poses, settings.frame_id))
+
+
+def main(args=None):
+    """Run the trajectory generator (``ros2 run vessel_control trajectory_generator``)."""
+    return run(TrajectoryGenerator, args)

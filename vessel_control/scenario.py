@@ -1,0 +1,325 @@
+"""Run a scenario from a parameters file: the three nodes over topics, print the metrics.
+
+``vessel_control run CONFIG [--duration S] [--mode lockstep|realtime] [--out DIR]``
+
+The plant simulator, trajectory generator and controller run in one process, in one
+ROS context, on one SingleThreadedExecutor, with the parameters of CONFIG (a ROS 2
+parameters file, the same that ``ros2 run ... --ros-args --params-file`` takes). A
+recorder node collects odometry, commands and the controller's internals from their
+topics; the metrics of the core (:func:`vessel_control.metrics.result_metrics`) are
+computed from those records.
+
+In lockstep mode (the default) the plant publishes ``/clock`` and steps only when the
+command answering its latest odometry has arrived: the run is deterministic and faster
+than real time. In realtime mode the plant and controller run on wall-clock timers and
+the run lasts the given duration in wall time.
+
+By default the run's topics stay inside the process (``ROS_AUTOMATIC_DISCOVERY_RANGE=OFF``
+for its context), so a batch run never publishes a ``/clock`` onto a ROS graph in use;
+``--visible`` makes them reachable by other processes per the usual ``ROS_*`` settings.
+"""
+
+import importlib.util
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+from vessel_control.config import MODES, load_parameters_file, resolve_config
+from vessel_control.errors import ParameterError, VesselControlError
+from vessel_control.metrics import result_metrics
+from vessel_control.reference import grid_ns
+
+DEFAULT_DURATION = 40.0
+#: A lockstep run that makes no progress for this long (wall s) has stalled.
+STALL_TIMEOUT = 10.0
+#: Realtime: extra wall time allowed, beyond the duration, for start-up and the last step.
+REALTIME_GRACE = 10.0
+
+
+@dataclass
+class ScenarioRun:
+    """The outcome of :func:`run_scenario`."""
+
+    result: object          # vessel_control.simulation.SimulationResult, rows from topics
+    metrics: dict           # vessel_control.metrics.result_metrics of result
+    info: dict = field(default_factory=dict)
+
+    def as_dict(self):
+        """The metrics and the run's description, JSON-ready."""
+        return dict(self.info, metrics=self.metrics)
+
+
+class _IsolatedDiscovery:
+    """Sets ROS_AUTOMATIC_DISCOVERY_RANGE=OFF while a context initialises."""
+
+    def __init__(self, enabled):
+        self.enabled = enabled
+        self._saved = None
+
+    def __enter__(self):
+        if self.enabled:
+            self._saved = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            if self._saved is None:
+                os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+            else:
+                os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self._saved
+
+
+def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=True,
+                 progress=None):
+    """Run the three nodes on the parameters file ``config`` for ``duration`` seconds.
+
+    Parameters
+    ----------
+    config : str
+        A parameters file, or the name of one of the package's (``ellipse``,
+        ``config/rest_to_rest.yaml``; see :func:`vessel_control.config.resolve_config`).
+    duration : float
+        Simulated time (s), > 0. In lockstep the run has ``duration * rate_hz`` steps
+        plus the initial sample, like :func:`vessel_control.simulation.simulate_sampled`.
+    mode : {"lockstep", "realtime"}
+        Overrides the file's ``mode`` of the plant and the controller. The generator
+        uses sim time (the plant's ``/clock``) in lockstep and the system clock in
+        realtime; the plant and the controller always use the system clock (in lockstep
+        the controller answers each odometry by its stamp and needs no clock).
+    isolated : bool
+        Keep the run's topics inside this process.
+    progress : callable, optional
+        Called now and then with the fraction done.
+
+    Returns
+    -------
+    ScenarioRun
+
+    Raises
+    ------
+    FileNotFoundError, ParameterError
+        For a missing file, or parameters a node refuses (naming the parameter).
+    RuntimeError
+        If the run stalls.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
+    from vessel_control.nodes.common import STARTUP_ERRORS
+    from vessel_control.nodes.plant_simulator import PlantSimulator
+    from vessel_control.nodes.recorder import ScenarioRecorder
+    from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
+
+    if mode not in MODES:
+        raise ParameterError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        raise ParameterError(f"duration must be a finite number > 0, got {duration!r}")
+    path = resolve_config(config)
+    load_parameters_file(path)   # refuse a malformed file with a clear message first
+    lockstep = mode == "lockstep"
+
+    context = Context()
+    with _IsolatedDiscovery(isolated):
+        rclpy.init(context=context, args=["--ros-args", "--params-file", path])
+    nodes = []
+    executor = None
+    try:
+        try:
+            # Services nobody outside an isolated run can reach only slow its executor.
+            common = [Parameter("start_type_description_service", value=not isolated)]
+            kwargs = dict(context=context, start_parameter_services=not isolated)
+            controller = AdaptiveControllerNode(
+                parameter_overrides=common + [Parameter("mode", value=mode),
+                                              Parameter("use_sim_time", value=False)], **kwargs)
+            nodes.append(controller)
+            recorder = ScenarioRecorder(
+                controller.internal_topics, context=context, start_parameter_services=False,
+                enable_rosout=False,
+                parameter_overrides=[Parameter("start_type_description_service", value=False)])
+            nodes.append(recorder)
+            generator = TrajectoryGenerator(
+                parameter_overrides=common + [Parameter("use_sim_time", value=lockstep)],
+                **kwargs)
+            nodes.append(generator)
+            plant = PlantSimulator(
+                parameter_overrides=common + [Parameter("mode", value=mode),
+                                              Parameter("use_sim_time", value=False)], **kwargs)
+            nodes.append(plant)
+        except STARTUP_ERRORS as exc:
+            raise ParameterError(f"{path}: {exc}") from exc
+        rate_hz = plant.settings.rate_hz
+        if lockstep and controller.settings.rate_hz != rate_hz:
+            raise ParameterError(
+                f"{path}: in lockstep the controller's rate_hz ({controller.settings.rate_hz:g}) "
+                f"must equal the plant's ({rate_hz:g})")
+        executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            executor.add_node(node)
+
+        started = time.perf_counter()
+        if lockstep:
+            steps = int(round(duration * rate_hz))
+            stamps = [grid_ns(k, plant.settings.period_ns) for k in range(steps + 1)]
+            origin = 0
+            _spin_lockstep(executor, plant, recorder, stamps[-1], steps, progress)
+        else:
+            stamps, origin = _spin_realtime(executor, recorder, duration, progress)
+            steps = len(stamps) - 1
+        wall = time.perf_counter() - started
+        result = recorder.result(stamps, origin, rate_hz=controller.settings.rate_hz,
+                                 label=f"{os.path.basename(path)} {mode}", same_stamp=lockstep)
+        result.wall_time = wall
+        simulated = (stamps[-1] - origin) / 1e9
+        info = {
+            "config": path,
+            "mode": mode,
+            "law": controller.settings.law,
+            "duration": simulated,
+            "rate_hz": controller.settings.rate_hz,
+            "steps": steps,
+            "wall_time": wall,
+            "real_time_factor": simulated / wall if wall > 0 else math.inf,
+            "lockstep_timeouts": plant.lockstep_timeouts,
+            "dropped_messages": {node.get_name(): node.dropped_messages
+                                 for node in (plant, controller)},
+            "missing_reference": controller.missing_reference,
+        }
+        metrics = result_metrics(result, horizons=(duration,))
+        return ScenarioRun(result=result, metrics=metrics, info=info)
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def _spin_lockstep(executor, plant, recorder, last_stamp, steps, progress):
+    last_step, last_change = -1, time.perf_counter()
+    report_every = max(1, steps // 20)
+    while not recorder.has_step(last_stamp, with_state=True):
+        executor.spin_once(timeout_sec=0.05)
+        if plant.step_index != last_step:
+            last_step, last_change = plant.step_index, time.perf_counter()
+            if progress is not None and last_step % report_every == 0:
+                progress(min(last_step / steps, 1.0))
+        elif time.perf_counter() - last_change > STALL_TIMEOUT:
+            raise RuntimeError(
+                f"the lockstep run stalled at t = {plant.time:.3f} s (step {plant.step_index}): "
+                f"no step for {STALL_TIMEOUT:g} s")
+
+
+def _spin_realtime(executor, recorder, duration, progress):
+    deadline = time.monotonic() + duration + REALTIME_GRACE
+    span_ns = int(round(duration * 1e9))
+    reported = -1
+    while True:
+        executor.spin_once(timeout_sec=0.05)
+        stamps = recorder.command_stamps()
+        if stamps:
+            done = (stamps[-1] - stamps[0]) / span_ns
+            if progress is not None and int(done * 20) != reported:
+                reported = int(done * 20)
+                progress(min(done, 1.0))
+            if done >= 1.0:
+                break
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"the realtime run did not cover {duration:g} s of commands "
+                               f"within {duration + REALTIME_GRACE:g} s")
+    # Let the internals of the last commands arrive.
+    settle = time.monotonic() + 0.2
+    while time.monotonic() < settle:
+        executor.spin_once(timeout_sec=0.01)
+    stamps = recorder.command_stamps()
+    origin = stamps[0]
+    end = next(s for s in stamps if s - origin >= span_ns)   # the first step at or past it
+    rows = [s for s in stamps if s <= end and recorder.has_step(s)]
+    return rows, origin
+
+
+def format_metrics(run):
+    """A short human-readable summary of a :class:`ScenarioRun`."""
+    info, m = run.info, run.metrics
+    settle = m["settling_time"]
+    lines = [
+        f"{os.path.basename(info['config'])}: {info['mode']}, law {info['law']}, "
+        f"{info['duration']:g} s at {info['rate_hz']:g} Hz ({info['steps']} steps)",
+        f"  wall time {info['wall_time']:.2f} s ({info['real_time_factor']:.1f}x real time), "
+        f"{info['lockstep_timeouts']} lockstep timeouts",
+        f"  settling (|e| < {m['settling_tolerance']:g}): x {settle['x']:.2f} s, "
+        f"y {settle['y']:.2f} s, psi {settle['psi']:.2f} s",
+    ]
+    index = ", ".join(f"I({key} s) = {value:.4f}" if key != "end" else f"I(end) = {value:.4f}"
+                      for key, value in m["I"].items())
+    lines.append(f"  {index}")
+    lines.append("  RMS error: " + ", ".join(f"{k} {v:.4f}" for k, v in m["rms"].items()))
+    lines.append(f"  chatter after {m['chatter_after']:g} s: "
+                 + ", ".join(f"{k} {v:.5f}" for k, v in m["chatter"].items()))
+    lines.append(f"  effort {m['effort']:.2f} N s, max |tau|: "
+                 + ", ".join(f"{k} {v:.3f}" for k, v in m["max_abs_tau"].items()))
+    lines.append(f"  all signals finite: {'yes' if m['finite'] else 'NO'}")
+    return "\n".join(lines)
+
+
+def _strict_json(value):
+    """Non-finite floats (a settling time of inf: never settled) become null."""
+    if isinstance(value, dict):
+        return {key: _strict_json(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict_json(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def add_arguments(parser):
+    """Arguments of ``vessel_control run``."""
+    parser.add_argument("config", help="parameters file (e.g. config/ellipse.yaml, or just "
+                                       "'ellipse' for the packaged one)")
+    parser.add_argument("--duration", type=float, default=DEFAULT_DURATION,
+                        help=f"simulated time in seconds (default {DEFAULT_DURATION:g})")
+    parser.add_argument("--mode", choices=MODES[::-1], default="lockstep",
+                        help="lockstep: deterministic, faster than real time (default); "
+                             "realtime: wall-clock timers")
+    parser.add_argument("--out", metavar="DIR",
+                        help="write DIR/metrics.json (the directory is created)")
+    parser.add_argument("--visible", action="store_true",
+                        help="let other processes see the run's topics (by default they "
+                             "stay inside this process)")
+    parser.set_defaults(func=main)
+
+
+def main(args):
+    """``vessel_control run``: returns the exit status."""
+    def progress(fraction):
+        print(f"\r  {100 * fraction:3.0f} %", end="", file=sys.stderr, flush=True)
+
+    if importlib.util.find_spec("rclpy") is None:
+        print("vessel_control run: error: the nodes need rclpy; install the 'ros' extra "
+              "(pip install 'vessel_control[ros]') or source a ROS 2 Jazzy installation",
+              file=sys.stderr)
+        return 1
+    try:
+        run = run_scenario(args.config, duration=args.duration, mode=args.mode,
+                           isolated=not args.visible,
+                           progress=progress if sys.stderr.isatty() else None)
+    except (FileNotFoundError, VesselControlError, RuntimeError) as exc:
+        print(f"vessel_control run: error: {exc}", file=sys.stderr)
+        return 1
+    if sys.stderr.isatty():
+        print("\r", end="", file=sys.stderr)
+    print(format_metrics(run))
+    if args.out:
+        os.makedirs(args.out, exist_ok=True)
+        target = os.path.join(args.out, "metrics.json")
+        with open(target, "w", encoding="utf-8") as stream:
+            json.dump(_strict_json(run.as_dict()), stream, indent=2, allow_nan=False)
+            stream.write("\n")
+        print(f"metrics written to {target}")
+    return 0
