@@ -98,7 +98,12 @@ class BagWriter:
         self.counts[topic] = 0
 
     def has_topic(self, topic):
+        """Whether ``topic`` is registered."""
         return topic in self._connections
+
+    def set_custom_data(self, key, value):
+        """Store ``key: value`` (strings) in ``custom_data`` of ``metadata.yaml``."""
+        self._writer.set_custom_data(str(key), str(value))
 
     def write(self, topic, timestamp_ns, data):
         """Append one serialized message received at ``timestamp_ns`` (int ns)."""

@@ -22,6 +22,10 @@ def build_parser():
     scenario.add_arguments(sub.add_parser(
         "run", help="run a scenario: the three nodes over topics, print and save metrics",
         description=scenario.__doc__.strip().splitlines()[0]))
+    from vessel_control import analysis
+    analysis.add_arguments(sub.add_parser(
+        "analyze", help="metrics and figures from recorded runs; compare several",
+        description=analysis.__doc__.strip().splitlines()[0]))
     from vessel_control import bench
     bench.add_arguments(sub.add_parser(
         "bench", help="benchmarks: control step, offline loop (writes docs/benchmarks.md)",

@@ -23,6 +23,7 @@ import importlib.util
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from dataclasses import dataclass, field
@@ -73,7 +74,7 @@ class _IsolatedDiscovery:
 
 
 def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=True,
-                 progress=None):
+                 progress=None, bag=None, storage="mcap", law=None):
     """Run the three nodes on the parameters file ``config`` for ``duration`` seconds.
 
     Parameters
@@ -93,6 +94,13 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
         Keep the run's topics inside this process.
     progress : callable, optional
         Called now and then with the fraction done.
+    bag : str, optional
+        Record every topic of the run into a new rosbag2 bag at this path (a
+        ``bag_recorder`` node in the same context); ``None`` records nothing.
+    storage : {"mcap", "sqlite3"}
+        The bag's storage.
+    law : {"adaptive", "linearizing"}, optional
+        Overrides the controller's ``law`` of the file.
 
     Returns
     -------
@@ -111,6 +119,7 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
     from rclpy.parameter import Parameter
 
     from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
+    from vessel_control.nodes.bag_recorder import BagRecorder
     from vessel_control.nodes.common import STARTUP_ERRORS
     from vessel_control.nodes.plant_simulator import PlantSimulator
     from vessel_control.nodes.recorder import ScenarioRecorder
@@ -134,10 +143,30 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
             # Services nobody outside an isolated run can reach only slow its executor.
             common = [Parameter("start_type_description_service", value=not isolated)]
             kwargs = dict(context=context, start_parameter_services=not isolated)
+            bag_recorder = None
+            if bag is not None:
+                # First, so that it hears every node declare its parameters.
+                bag_recorder = BagRecorder(
+                    context=context, start_parameter_services=False,
+                    parameter_overrides=[
+                        Parameter("output", value=str(bag)), Parameter("storage", value=storage),
+                        Parameter("topics", value=[
+                            "/parameter_events:rcl_interfaces/msg/ParameterEvent"]),
+                        Parameter("use_sim_time", value=lockstep),
+                        Parameter("start_type_description_service", value=False)])
+                nodes.append(bag_recorder)
+                for topic, msgtype, latched in RUN_TOPICS:
+                    if topic != "/clock" or lockstep:
+                        bag_recorder.add_topic(topic, msgtype, latched=latched)
+            law_override = [] if law is None else [Parameter("law", value=law)]
             controller = AdaptiveControllerNode(
-                parameter_overrides=common + [Parameter("mode", value=mode),
-                                              Parameter("use_sim_time", value=False)], **kwargs)
+                parameter_overrides=common + law_override + [
+                    Parameter("mode", value=mode), Parameter("use_sim_time", value=False)],
+                **kwargs)
             nodes.append(controller)
+            if bag_recorder is not None:
+                for topic in controller.internal_topics.values():
+                    bag_recorder.add_topic(topic, "geometry_msgs/msg/Vector3Stamped")
             recorder = ScenarioRecorder(
                 controller.internal_topics, context=context, start_parameter_services=False,
                 enable_rosout=False,
@@ -172,8 +201,9 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
             stamps, origin = _spin_realtime(executor, recorder, duration, progress)
             steps = len(stamps) - 1
         wall = time.perf_counter() - started
+        label = f"{os.path.basename(path)} {mode}"
         result = recorder.result(stamps, origin, rate_hz=controller.settings.rate_hz,
-                                 label=f"{os.path.basename(path)} {mode}", same_stamp=lockstep)
+                                 label=label, same_stamp=lockstep)
         result.wall_time = wall
         simulated = (stamps[-1] - origin) / 1e9
         info = {
@@ -191,6 +221,19 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
             "missing_reference": controller.missing_reference,
         }
         metrics = result_metrics(result, horizons=(duration,))
+        if bag_recorder is not None:
+            _drain(executor, bag_recorder)
+            info["bag"] = str(bag_recorder.bag_path)
+            info["bag_messages"] = dict(bag_recorder.received)
+            # What analysis needs to rebuild the same rows from the bag alone.
+            bag_recorder.set_run_info("vessel_control.run", json.dumps({
+                "label": label, "origin_ns": origin, "first_ns": stamps[0],
+                "last_ns": stamps[-1], "steps": len(stamps), "same_stamp": lockstep,
+                "rate_hz": controller.settings.rate_hz, "horizons": [duration],
+                "internal_topics": {name: bag_recorder.resolve_topic_name(topic)
+                                    for name, topic in controller.internal_topics.items()},
+                "info": _strict_json(info)}))
+            bag_recorder.close()
         return ScenarioRun(result=result, metrics=metrics, info=info)
     finally:
         if executor is not None:
@@ -198,6 +241,31 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+#: The run's own topics recorded besides the controller's internals: (name, type, latched).
+RUN_TOPICS = (
+    ("/parameter_events", "rcl_interfaces/msg/ParameterEvent", False),
+    ("/clock", "rosgraph_msgs/msg/Clock", False),
+    ("odom", "nav_msgs/msg/Odometry", False),
+    ("cmd_wrench", "geometry_msgs/msg/WrenchStamped", False),
+    ("reference", "trajectory_msgs/msg/MultiDOFJointTrajectory", True),
+    ("reference/path", "nav_msgs/msg/Path", True),
+    ("disturbance", "geometry_msgs/msg/WrenchStamped", False),
+    ("disturbance/applied", "geometry_msgs/msg/WrenchStamped", False),
+)
+
+
+def _drain(executor, bag_recorder, quiet=0.3, limit=10.0):
+    """Spin until the bag recorder has heard nothing new for ``quiet`` wall seconds."""
+    last, since, deadline = -1, time.monotonic(), time.monotonic() + limit
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+        total = sum(bag_recorder.received.values())
+        if total != last:
+            last, since = total, time.monotonic()
+        elif time.monotonic() - since >= quiet:
+            return
 
 
 def _spin_lockstep(executor, plant, recorder, last_stamp, steps, progress):
@@ -287,12 +355,27 @@ def add_arguments(parser):
     parser.add_argument("--mode", choices=MODES[::-1], default="lockstep",
                         help="lockstep: deterministic, faster than real time (default); "
                              "realtime: wall-clock timers")
+    parser.add_argument("--law", choices=("adaptive", "linearizing"), default=None,
+                        help="override the controller's law (O: adaptive, L: linearizing)")
     parser.add_argument("--out", metavar="DIR",
-                        help="write DIR/metrics.json (the directory is created)")
+                        help="the run folder to create: bag/, metrics.json, params/, figures/ "
+                             "(default runs/<config>-<UTC time>)")
+    parser.add_argument("--no-bag", action="store_true",
+                        help="do not record a bag (metrics and figures only)")
+    parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap",
+                        help="bag storage (default mcap, as Jazzy's ros2 bag)")
+    parser.add_argument("--no-figures", action="store_true", help="do not draw figures")
     parser.add_argument("--visible", action="store_true",
                         help="let other processes see the run's topics (by default they "
                              "stay inside this process)")
     parser.set_defaults(func=main)
+
+
+def _run_folder(args):
+    if args.out:
+        return args.out
+    stem = os.path.splitext(os.path.basename(str(args.config)))[0]
+    return os.path.join("runs", f"{stem}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}")
 
 
 def main(args):
@@ -305,21 +388,35 @@ def main(args):
               "(pip install 'vessel_control[ros]') or source a ROS 2 Jazzy installation",
               file=sys.stderr)
         return 1
+    folder = _run_folder(args)
+    if os.path.exists(os.path.join(folder, "bag")) and not args.no_bag:
+        print(f"vessel_control run: error: {folder} already holds a run (bag/); choose "
+              f"another --out", file=sys.stderr)
+        return 1
     try:
+        config_path = resolve_config(args.config)
+        os.makedirs(os.path.join(folder, "params"), exist_ok=True)
+        shutil.copy2(config_path, os.path.join(folder, "params", os.path.basename(config_path)))
         run = run_scenario(args.config, duration=args.duration, mode=args.mode,
                            isolated=not args.visible,
-                           progress=progress if sys.stderr.isatty() else None)
+                           progress=progress if sys.stderr.isatty() else None,
+                           bag=None if args.no_bag else os.path.join(folder, "bag"),
+                           storage=args.storage, law=args.law)
     except (FileNotFoundError, VesselControlError, RuntimeError) as exc:
         print(f"vessel_control run: error: {exc}", file=sys.stderr)
         return 1
     if sys.stderr.isatty():
         print("\r", end="", file=sys.stderr)
     print(format_metrics(run))
-    if args.out:
-        os.makedirs(args.out, exist_ok=True)
-        target = os.path.join(args.out, "metrics.json")
-        with open(target, "w", encoding="utf-8") as stream:
-            json.dump(_strict_json(run.as_dict()), stream, indent=2, allow_nan=False)
-            stream.write("\n")
-        print(f"metrics written to {target}")
+    target = os.path.join(folder, "metrics.json")
+    with open(target, "w", encoding="utf-8") as stream:
+        json.dump(_strict_json(run.as_dict()), stream, indent=2, allow_nan=False)
+        stream.write("\n")
+    figures = []
+    if not args.no_figures:
+        from vessel_control.analysis import draw_run
+        figures = draw_run(run.result, os.path.join(folder, "figures"))
+    print(f"run folder: {folder} (metrics.json, params/"
+          f"{', bag/' if not args.no_bag else ''}"
+          f"{f', figures/ ({len(figures)} PNG)' if figures else ''})")
     return 0

@@ -15,9 +15,7 @@ Run: ``ros2 run vessel_control bag_recorder --ros-args -p output:=run1 -p topics
 
 import importlib
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -46,8 +44,10 @@ def parse_topic_spec(spec):
 class BagRecorder(Node):
     """Subscribe to the listed topics and write every message to a bag."""
 
+    NODE_NAME = "bag_recorder"
+
     def __init__(self, **kwargs):
-        super().__init__("bag_recorder", **kwargs)
+        super().__init__(self.NODE_NAME, **kwargs)
         self.declare_parameter("output", "", ParameterDescriptor(
             description="bag folder to create (must not exist); empty: bag_<unix time>",
             read_only=True))
@@ -73,7 +73,8 @@ class BagRecorder(Node):
         self._depth = int(self.get_parameter("queue_depth").value)
         if self._depth < 1:
             raise ParameterError(f"queue_depth must be >= 1, got {self._depth}")
-        self._wanted = dict(parse_topic_spec(s) for s in self.get_parameter("topics").value)
+        self._wanted = {self.resolve_topic_name(name): msgtype for name, msgtype in
+                        map(parse_topic_spec, self.get_parameter("topics").value)}
         self.writer = BagWriter(output, storage, float(self.get_parameter("flush_period").value))
         self.writer.open()
         self.received = {}
@@ -83,17 +84,35 @@ class BagRecorder(Node):
                 self._subscribe(topic, msgtype)
         self._discovery = self.create_timer(
             float(self.get_parameter("discovery_period").value), self._discover)
-        self.get_logger().info(f"recording {len(self._wanted)} topics to {output} ({storage})")
+        self.get_logger().info(f"recording to {output} ({storage})")
 
     @property
     def bag_path(self):
         return self.writer.path
 
-    def _subscribe(self, topic, msgtype, publishers=()):
-        reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE
-                       for p in publishers) if publishers else topic != "/clock"
-        latched = bool(publishers) and all(
-            p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers)
+    def add_topic(self, topic, msgtype, reliable=True, latched=False):
+        """Record ``topic`` of ``msgtype`` from now on, with the QoS its publishers offer.
+
+        For topics whose publishers do not exist yet (a run being set up), so that even
+        their first message is recorded; the bag stores the fully qualified name.
+        """
+        name = self.resolve_topic_name(topic)
+        if name not in self._subscriptions_by_topic:
+            self._wanted.setdefault(name, msgtype)
+            self._subscribe(name, msgtype, reliable=reliable, latched=latched)
+
+    def set_run_info(self, key, value):
+        """A string stored in the bag's ``metadata.yaml`` under ``custom_data``."""
+        self.writer.set_custom_data(key, value)
+
+    def _subscribe(self, topic, msgtype, publishers=(), reliable=None, latched=None):
+        if reliable is None:
+            reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                           for p in publishers) if publishers else topic != "/clock"
+        if latched is None:
+            latched = bool(publishers) and all(
+                p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                for p in publishers)
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=self._depth,
             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
@@ -131,21 +150,10 @@ class BagRecorder(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = BagRecorder()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ParameterError as exc:
-        print(f"bag_recorder: {exc}")
-        raise SystemExit(2) from exc
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    from vessel_control.nodes.common import run
+
+    return run(BagRecorder, args)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

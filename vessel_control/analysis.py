@@ -1,0 +1,241 @@
+"""Analysis of recorded runs: metrics and figures from rosbag2 bags.
+
+``vessel_control analyze RUN_OR_BAG [RUN_OR_BAG ...]`` reads each bag (a run folder of
+``vessel_control run`` or a bag folder), rebuilds the run's rows exactly as the live run
+did (:class:`~vessel_control.run_record.RunRecord`, from the messages' header stamps),
+computes the core's metrics and draws the figures. Given two or more runs it also
+draws the paper's comparison figures (6 and 7, with I(t) of each) and prints a side-by-
+side metrics table.
+
+A bag written by ``vessel_control run`` carries, in ``custom_data`` of its
+``metadata.yaml``, which rows make the run (first and last stamp, origin, horizons) and
+the controller's internal topics; a bag recorded elsewhere (``bag_recorder`` against a
+real vessel) is read with the default topic names, its rows being every command that
+has its internals.
+"""
+
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+import yaml
+
+from vessel_control.bag import read_bag
+from vessel_control.metrics import result_metrics
+from vessel_control.run_record import RunRecord
+
+RUN_INFO_KEY = "vessel_control.run"
+INTERNAL_NAMES = ("e", "e_dot", "s", "eta_d", "z", "k_hat")
+
+
+def find_bag(path):
+    """The bag folder of a run folder (``RUN/bag``) or of a bag folder itself."""
+    path = Path(path)
+    if (path / "metadata.yaml").exists():
+        return path
+    if (path / "bag" / "metadata.yaml").exists():
+        return path / "bag"
+    if path.exists() and (list(path.glob("*.mcap")) or list(path.glob("*.db3"))
+                          or list(path.glob("bag/*.mcap")) or list(path.glob("bag/*.db3"))):
+        raise FileNotFoundError(
+            f"{path} holds a bag without metadata.yaml (its recording was killed); "
+            f"run: vessel_control recover {path if list(path.glob('*.mcap')) else path / 'bag'}")
+    raise FileNotFoundError(f"no bag at {path} (expected metadata.yaml there or in {path}/bag)")
+
+
+def run_info(bag):
+    """The run description stored by ``vessel_control run``, or None."""
+    with open(Path(bag) / "metadata.yaml", encoding="utf-8") as handle:
+        meta = yaml.safe_load(handle)["rosbag2_bagfile_information"]
+    text = (meta.get("custom_data") or {}).get(RUN_INFO_KEY)
+    return json.loads(text) if text else None
+
+
+def _internal_topics(topics, info):
+    if info and "internal_topics" in info:
+        return info["internal_topics"]
+    # A bag from elsewhere: the controller's ~/name topics, wherever its node runs.
+    found = {}
+    for name in INTERNAL_NAMES:
+        matches = [t for t in topics if t.endswith("/" + name) and t.count("/") >= 2]
+        if len(matches) == 1:
+            found[name] = matches[0]
+    return found
+
+
+def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
+             applied_topic="/disturbance/applied"):
+    """Rebuild a run from its bag.
+
+    Returns
+    -------
+    (SimulationResult, dict, Path)
+        The rows, the run description (``None`` for a bag recorded elsewhere) and the bag.
+    """
+    from vessel_control.nodes.conversions import (odometry_to_state, stamp_to_ns,
+                                                  vector3_to_array, wrench_to_vector)
+
+    bag = find_bag(path)
+    info = run_info(bag)
+    from vessel_control.bag import bag_summary
+    topics = bag_summary(bag)
+    internals = _internal_topics(topics, info)
+    missing = [t for t in (odom_topic, command_topic) if t not in topics]
+    if missing:
+        raise FileNotFoundError(f"{bag} has no {', '.join(missing)} topic; it holds "
+                                f"{', '.join(sorted(topics))}")
+    wanted = [odom_topic, command_topic, applied_topic, *internals.values()]
+    messages = read_bag(bag, topics=wanted)
+    record = RunRecord(internals)
+    for _, msg in messages.get(odom_topic, []):
+        record.add_odometry(*odometry_to_state(msg))
+    for _, msg in messages.get(command_topic, []):
+        record.add_command(stamp_to_ns(msg.header.stamp), wrench_to_vector(msg)[0])
+    for _, msg in messages.get(applied_topic, []):
+        record.add_applied(stamp_to_ns(msg.header.stamp), wrench_to_vector(msg)[0])
+    for name, topic in internals.items():
+        for _, msg in messages.get(topic, []):
+            record.add_internal(name, stamp_to_ns(msg.header.stamp), vector3_to_array(msg.vector))
+
+    if info is not None:
+        stamps = [s for s in record.command_stamps() if info["first_ns"] <= s <= info["last_ns"]
+                  and record.has_step(s, with_state=info["same_stamp"])]
+        if len(stamps) != info["steps"]:
+            raise ValueError(f"{bag}: the run had {info['steps']} control steps, the bag holds "
+                             f"{len(stamps)} complete ones")
+        result = record.result(stamps, info["origin_ns"], rate_hz=info["rate_hz"],
+                               label=info["label"], same_stamp=info["same_stamp"])
+    else:
+        stamps = [s for s in record.command_stamps() if record.has_step(s)]
+        if not stamps:
+            raise ValueError(f"{bag}: no command with all its internals")
+        result = record.result(stamps, stamps[0], label=Path(bag).name)
+    return result, info, bag
+
+
+def metrics_of(result, info):
+    """The core's metrics of a loaded run, at the horizons the live run used."""
+    horizons = tuple(info["horizons"]) if info else ()
+    return result_metrics(result, horizons=horizons)
+
+
+def draw_run(result, folder):
+    """The figures of one run into ``folder``; returns their paths."""
+    from vessel_control import plotting
+
+    os.makedirs(folder, exist_ok=True)
+    runs = [result]
+    figures = [
+        (plotting.pose(runs, "Desired and actual pose"), "pose.png"),
+        (plotting.errors(runs, "Tracking error"), "errors.png"),
+        (plotting.control(runs, "Control action (raw and through G(s) = 1/(s+1))"),
+         "control.png"),
+        (plotting.xy_path(runs, "Path in the plane"), "xy.png"),
+    ]
+    if abs(result.k_hat).max() > 0.0:   # law O publishes its gains; L has none
+        figures.append((plotting.internals(runs), "gains_and_surface.png"))
+    return [plotting.save(figure, os.path.join(folder, name)) for figure, name in figures]
+
+
+def draw_comparison(results, folder):
+    """The paper's Figures 6 and 7 for several runs into ``folder``."""
+    from vessel_control import plotting
+
+    os.makedirs(folder, exist_ok=True)
+    return [plotting.save(plotting.comparison_response(results, "Comparison: response and I(t)"),
+                          os.path.join(folder, "comparison_response.png")),
+            plotting.save(plotting.comparison_errors(results,
+                                                     "Comparison: errors and control actions"),
+                          os.path.join(folder, "comparison_errors.png"))]
+
+
+def _cell(value, fmt):
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if isinstance(value, float) and math.isinf(value):
+        return "never"
+    return fmt.format(value)
+
+
+def metrics_table(labels, metrics):
+    """A Markdown table with one column per run."""
+    rows = [("I(end)", lambda m: m["I"]["end"], "{:.4g}")]
+    horizons = sorted({key for m in metrics for key in m["I"] if key != "end"}, key=float)
+    rows += [(f"I({h} s)", lambda m, h=h: m["I"].get(h), "{:.4g}") for h in horizons]
+    for dof in ("x", "y", "psi"):
+        rows.append((f"settling {dof} [s]", lambda m, d=dof: m["settling_time"][d], "{:.2f}"))
+    for dof in ("x", "y", "psi"):
+        rows.append((f"RMS e_{dof}", lambda m, d=dof: m["rms"][d], "{:.4g}"))
+        rows.append((f"IAE e_{dof}", lambda m, d=dof: m["iae"][d], "{:.4g}"))
+    rows.append(("effort [N s]", lambda m: m["effort"], "{:.4g}"))
+    for axis in ("X", "Y", "N"):
+        rows.append((f"chatter {axis}", lambda m, a=axis: m["chatter"][a], "{:.3g}"))
+    rows.append(("duration [s]", lambda m: m["duration"], "{:.4g}"))
+    lines = ["| metric | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
+    for name, get, fmt in rows:
+        lines.append(f"| {name} | " + " | ".join(_cell(get(m), fmt) for m in metrics) + " |")
+    return "\n".join(lines)
+
+
+def add_arguments(parser):
+    parser.add_argument("runs", nargs="+", metavar="RUN_OR_BAG",
+                        help="run folders of 'vessel_control run' or bag folders")
+    parser.add_argument("--out", default=None,
+                        help="folder for figures and tables (default: RUN/figures for one "
+                             "run, results/comparison for several)")
+    parser.add_argument("--labels", nargs="+", default=None,
+                        help="names of the runs in figures and tables (default: from the bags)")
+    parser.set_defaults(func=run_command)
+
+
+def run_command(args):
+    if args.labels is not None and len(args.labels) != len(args.runs):
+        print(f"vessel_control analyze: --labels gives {len(args.labels)} names for "
+              f"{len(args.runs)} runs", file=sys.stderr)
+        return 2
+    loaded = []
+    for k, path in enumerate(args.runs):
+        try:
+            result, info, bag = load_run(path)
+        except (FileNotFoundError, ValueError) as exc:
+            print(f"vessel_control analyze: {exc}", file=sys.stderr)
+            return 2
+        if args.labels:
+            result.label = args.labels[k]
+        loaded.append((result, info, bag))
+        print(f"read {bag}: {len(result.t)} control steps, {result.t[-1]:.3g} s", file=sys.stderr)
+    single = len(loaded) == 1
+    if args.out:
+        out = Path(args.out)
+    elif single:
+        bag = loaded[0][2]
+        out = (bag.parent / "figures") if bag.name == "bag" else bag.with_name(bag.name + "_figures")
+    else:
+        out = Path("results/comparison")
+    labels, metrics, figures = [], [], []
+    for k, (result, info, _) in enumerate(loaded):
+        metrics.append(metrics_of(result, info))
+        labels.append(result.label or f"run {k + 1}")
+        folder = out if single else out / f"run{k + 1}"
+        figures += draw_run(result, folder)
+    if not single:
+        figures += draw_comparison([r for r, _, _ in loaded], out)
+    table = metrics_table(labels, metrics)
+    os.makedirs(out, exist_ok=True)
+    with open(out / "metrics.md", "w", encoding="utf-8") as handle:
+        handle.write(table + "\n")
+    with open(out / "metrics.json", "w", encoding="utf-8") as handle:
+        json.dump({label: _finite_json(m) for label, m in zip(labels, metrics)}, handle, indent=2)
+    print(table)
+    print(f"wrote {len(figures)} figures, metrics.md and metrics.json to {out}")
+    return 0
+
+
+def _finite_json(value):
+    if isinstance(value, dict):
+        return {k: _finite_json(v) for k, v in value.items()}
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
