@@ -102,8 +102,8 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
     if info is not None:
         stamps = [s for s in record.command_stamps() if info["first_ns"] <= s <= info["last_ns"]
                   and record.has_step(s, with_state=info["same_stamp"])]
-        if len(stamps) != info["steps"]:
-            raise ValueError(f"{bag}: the run had {info['steps']} control steps, the bag holds "
+        if len(stamps) != info["rows"]:
+            raise ValueError(f"{bag}: the run had {info['rows']} control steps, the bag holds "
                              f"{len(stamps)} complete ones")
         result = record.result(stamps, info["origin_ns"], rate_hz=info["rate_hz"],
                                label=info["label"], same_stamp=info["same_stamp"])

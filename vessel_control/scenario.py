@@ -222,13 +222,16 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
         }
         metrics = result_metrics(result, horizons=(duration,))
         if bag_recorder is not None:
+            # Stop the loop (no more steps, no more /clock), then let the recorder take
+            # what is still in flight, so the bag ends where the run did.
+            executor.remove_node(plant)
             _drain(executor, bag_recorder)
             info["bag"] = str(bag_recorder.bag_path)
             info["bag_messages"] = dict(bag_recorder.received)
             # What analysis needs to rebuild the same rows from the bag alone.
             bag_recorder.set_run_info("vessel_control.run", json.dumps({
                 "label": label, "origin_ns": origin, "first_ns": stamps[0],
-                "last_ns": stamps[-1], "steps": len(stamps), "same_stamp": lockstep,
+                "last_ns": stamps[-1], "rows": len(stamps), "same_stamp": lockstep,
                 "rate_hz": controller.settings.rate_hz, "horizons": [duration],
                 "internal_topics": {name: bag_recorder.resolve_topic_name(topic)
                                     for name, topic in controller.internal_topics.items()},
@@ -253,6 +256,7 @@ RUN_TOPICS = (
     ("reference/path", "nav_msgs/msg/Path", True),
     ("disturbance", "geometry_msgs/msg/WrenchStamped", False),
     ("disturbance/applied", "geometry_msgs/msg/WrenchStamped", False),
+    ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", False),
 )
 
 

@@ -1,0 +1,135 @@
+"""Runs recorded to bags: nothing lost, metrics from the bag equal the live ones, analyze."""
+
+import json
+import math
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from vessel_control import cli
+from vessel_control.analysis import load_run, metrics_of
+from vessel_control.bag import bag_summary, read_bag
+from vessel_control.scenario import run_scenario
+
+
+def _same(a, b):
+    """Equal as JSON (nan equal to nan), exactly."""
+    return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+@pytest.fixture(scope="module")
+def ellipse_run(tmp_path_factory):
+    """A 25 s lockstep ellipse run recorded to MCAP, with every publish counted."""
+    from rclpy.publisher import Publisher
+
+    published = Counter()
+    original = Publisher.publish
+
+    def counting_publish(self, msg):
+        published[self.topic_name] += 1
+        return original(self, msg)
+
+    Publisher.publish = counting_publish
+    try:
+        bag = tmp_path_factory.mktemp("ellipse") / "bag"
+        run = run_scenario("ellipse", duration=25.0, bag=bag)
+    finally:
+        Publisher.publish = original
+    return run, bag, published
+
+
+def test_bag_holds_every_message_published(ellipse_run):
+    """The count of each topic in the bag equals what the nodes published."""
+    run, bag, published = ellipse_run
+    counts = {topic: count for topic, (_, count) in bag_summary(bag).items()}
+    steps = run.info["steps"] + 1          # samples 0 .. 2500
+    assert steps == 2501
+    for topic in ("/odom", "/cmd_wrench", "/clock", "/disturbance/applied", "/reference",
+                  "/reference/path", "/adaptive_controller/e", "/adaptive_controller/e_dot",
+                  "/adaptive_controller/s", "/adaptive_controller/eta_d",
+                  "/adaptive_controller/z", "/adaptive_controller/k_hat", "/diagnostics"):
+        assert counts.get(topic, 0) == published[topic], topic
+    assert counts["/cmd_wrench"] >= steps
+    assert counts["/reference/path"] == 1
+    assert counts["/disturbance"] == 0
+    # The recorder's own declarations precede its subscription; every other node's are in.
+    events = read_bag(bag, topics=["/parameter_events"])["/parameter_events"]
+    declared = {(m.node, p.name) for _, m in events for p in m.new_parameters}
+    assert ("/adaptive_controller", "gains.k_p") in declared
+    assert ("/plant_simulator", "rate_hz") in declared
+    assert ("/trajectory_generator", "trajectory.type") in declared
+    assert 0 < counts["/parameter_events"] <= published["/parameter_events"]
+
+
+def test_messages_are_stamped_with_sim_time_on_receipt(ellipse_run):
+    """In lockstep the receive stamps are simulated time: within the run's 25 s."""
+    _, bag, _ = ellipse_run
+    stamps = [t for t, _ in read_bag(bag, topics=["/cmd_wrench"])["/cmd_wrench"]]
+    assert 0 <= min(stamps) and max(stamps) <= 25_100_000_000
+    assert np.all(np.diff(stamps) >= 0)
+
+
+def test_metrics_from_the_bag_equal_the_live_metrics(ellipse_run):
+    """analyze's rebuild from the bag gives the live rows and metrics exactly."""
+    run, bag, _ = ellipse_run
+    result, info, _ = load_run(bag)
+    assert info["rows"] == run.info["steps"] + 1 == len(result.t)
+    for name in ("t", "eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat", "tau",
+                 "disturbance"):
+        np.testing.assert_array_equal(getattr(result, name), getattr(run.result, name), name)
+    assert _same(metrics_of(result, info), run.metrics)
+    assert math.isfinite(run.metrics["chatter"]["X"])     # 25 s includes the window after 20 s
+
+
+def test_analyze_command_on_one_run_and_on_two(ellipse_run, tmp_path, capsys):
+    """analyze prints the table and writes the figures; with two runs, the comparison."""
+    run, bag, _ = ellipse_run
+    assert cli.main(["analyze", str(bag), "--out", str(tmp_path / "one")]) == 0
+    for name in ("pose.png", "errors.png", "control.png", "xy.png", "gains_and_surface.png",
+                 "metrics.md", "metrics.json"):
+        assert (tmp_path / "one" / name).stat().st_size > 0, name
+    saved = json.loads((tmp_path / "one" / "metrics.json").read_text())
+    label = run.result.label
+    assert saved[label]["I"]["end"] == pytest.approx(run.metrics["I"]["end"], rel=0, abs=0)
+
+    linearizing = tmp_path / "L"
+    run_l = run_scenario("ellipse", duration=5.0, bag=linearizing / "bag", law="linearizing",
+                         storage="sqlite3")
+    assert run_l.info["law"] == "linearizing"
+    capsys.readouterr()
+    assert cli.main(["analyze", str(bag), str(linearizing), "--labels", "O", "L",
+                     "--out", str(tmp_path / "both")]) == 0
+    table = capsys.readouterr().out
+    assert "| metric | O | L |" in table
+    for name in ("comparison_response.png", "comparison_errors.png", "run1/pose.png",
+                 "run2/pose.png", "metrics.md"):
+        assert (tmp_path / "both" / name).stat().st_size > 0, name
+    assert not (tmp_path / "both" / "run2" / "gains_and_surface.png").exists()   # L has none
+
+
+def test_analyze_refuses_what_is_not_a_run(tmp_path, capsys):
+    assert cli.main(["analyze", str(tmp_path / "missing")]) == 2
+    assert "no bag at" in capsys.readouterr().err
+    killed = tmp_path / "killed"
+    killed.mkdir()
+    (killed / "killed.mcap").write_bytes(b"\x89MCAP0\r\n")
+    assert cli.main(["analyze", str(killed)]) == 2
+    assert "vessel_control recover" in capsys.readouterr().err
+    assert cli.main(["analyze", str(tmp_path), str(tmp_path), "--labels", "only-one"]) == 2
+
+
+def test_run_command_writes_the_run_folder(tmp_path, capsys):
+    """vessel_control run: bag, metrics.json, the parameter file used, figures."""
+    folder = tmp_path / "run"
+    assert cli.main(["run", "rest_to_rest", "--duration", "3", "--out", str(folder)]) == 0
+    out = capsys.readouterr().out
+    assert f"run folder: {folder}" in out
+    assert (folder / "bag" / "metadata.yaml").exists()
+    assert (folder / "params" / "rest_to_rest.yaml").read_text().startswith(
+        open(folder / "params" / "rest_to_rest.yaml").read()[:20])
+    metrics = json.loads((folder / "metrics.json").read_text())
+    assert metrics["steps"] == 300 and metrics["bag"].endswith("bag")
+    assert (folder / "figures" / "pose.png").stat().st_size > 0
+    # The same folder again is refused rather than overwritten.
+    assert cli.main(["run", "rest_to_rest", "--duration", "3", "--out", str(folder)]) == 1
