@@ -6,12 +6,87 @@ assemble the same :class:`~vessel_control.simulation.SimulationResult` from the 
 values, so metrics computed live and from the bag agree exactly. numpy only.
 """
 
+from array import array
+from bisect import bisect_left
+
 import numpy as np
 
 from vessel_control.model import rotation
 from vessel_control.reference import unwrap_yaw_sequence
 from vessel_control.simulation import SimulationResult
 
+
+
+class StampedTable:
+    """Rows of ``width`` floats by integer stamp (ns), kept sorted and compact.
+
+    8 bytes per number and per stamp, so a long run's history costs a few tens of bytes
+    per row (a dict of numpy arrays costs about 250). A stamp given twice keeps the last
+    row, as a dict would.
+    """
+
+    def __init__(self, width):
+        self.width = width
+        self._stamps = array("q")
+        self._values = array("d")
+
+    def __len__(self):
+        return len(self._stamps)
+
+    def _find(self, stamp):
+        index = bisect_left(self._stamps, stamp)
+        return index, index < len(self._stamps) and self._stamps[index] == stamp
+
+    def __setitem__(self, stamp, values):
+        values = values.tolist() if isinstance(values, np.ndarray) else list(values)
+        if len(values) != self.width:
+            raise ValueError(f"a row has {self.width} values, got {len(values)}")
+        stamp = int(stamp)
+        if not self._stamps or stamp > self._stamps[-1]:    # the usual case: in order
+            self._stamps.append(stamp)
+            self._values.extend(values)
+            return
+        index, found = self._find(stamp)
+        w = self.width
+        if found:
+            self._values[index * w:(index + 1) * w] = array("d", values)
+        else:
+            self._stamps.insert(index, stamp)
+            self._values[index * w:index * w] = array("d", values)
+
+    def __contains__(self, stamp):
+        return self._find(int(stamp))[1]
+
+    def __getitem__(self, stamp):
+        index, found = self._find(int(stamp))
+        if not found:
+            raise KeyError(stamp)
+        return np.array(self._values[index * self.width:(index + 1) * self.width])
+
+    def stamps(self):
+        """All stamps, sorted, as an int64 array."""
+        return np.array(self._stamps, dtype=np.int64)
+
+    def _matrix(self):
+        return np.array(self._values, dtype=float).reshape(-1, self.width)
+
+    def rows(self, stamps):
+        """The rows of exactly these stamps, (N, width); KeyError if one is missing."""
+        keys = self.stamps()
+        stamps = np.asarray(stamps, dtype=np.int64)
+        index = np.searchsorted(keys, stamps)
+        bad = (index >= len(keys)) | (keys[np.minimum(index, len(keys) - 1)] != stamps)
+        if len(keys) == 0 or np.any(bad):
+            raise KeyError(int(stamps[np.argmax(bad)]) if len(keys) else int(stamps[0]))
+        return self._matrix()[index]
+
+    def latest_rows(self, stamps):
+        """For each stamp, the row at or before it, (N, width), and which stamps had one."""
+        keys = self.stamps()
+        index = np.searchsorted(keys, np.asarray(stamps, dtype=np.int64), side="right") - 1
+        found = index >= 0
+        return self._matrix()[np.maximum(index, 0)] if len(keys) else \
+            np.zeros((len(index), self.width)), found
 
 
 class RunRecord:
@@ -24,22 +99,22 @@ class RunRecord:
     """
 
     def __init__(self, internal_names):
-        self.odometry = {}       # stamp -> [x, y, psi, u, v, r]
-        self.commands = {}       # stamp -> [X, Y, N]
-        self.applied = {}        # stamp -> body-frame d_E
-        self.internals = {name: {} for name in internal_names}
+        self.odometry = StampedTable(6)      # [x, y, psi, u, v, r]
+        self.commands = StampedTable(3)      # [X, Y, N]
+        self.applied = StampedTable(3)       # body-frame d_E
+        self.internals = {name: StampedTable(3) for name in internal_names}
 
     def add_odometry(self, stamp, eta, nu):
-        self.odometry[int(stamp)] = np.concatenate([eta, nu])
+        self.odometry[stamp] = [*eta, *nu]
 
     def add_command(self, stamp, tau):
-        self.commands[int(stamp)] = np.asarray(tau, dtype=float)
+        self.commands[stamp] = tau
 
     def add_applied(self, stamp, disturbance):
-        self.applied[int(stamp)] = np.asarray(disturbance, dtype=float)
+        self.applied[stamp] = disturbance
 
     def add_internal(self, name, stamp, values):
-        self.internals[name][int(stamp)] = np.asarray(values, dtype=float)
+        self.internals[name][stamp] = values
 
     def has_step(self, stamp, with_state=False):
         """Whether the command and every internal of the step stamped ``stamp`` arrived,
@@ -50,7 +125,7 @@ class RunRecord:
 
     def command_stamps(self):
         """Stamps (ns) of the recorded commands, sorted."""
-        return sorted(self.commands)
+        return self.commands.stamps().tolist()
 
     def result(self, stamps, origin_ns, rate_hz=np.nan, label="", same_stamp=False):
         """A :class:`SimulationResult` with one row per control step ``stamps`` (ns).
@@ -71,30 +146,28 @@ class RunRecord:
         if missing:
             raise ValueError(f"{len(missing)} control steps were not fully recorded, the first "
                              f"at t = {(missing[0] - origin_ns) * 1e-9:.3f} s")
-        odom_stamps = np.array(sorted(self.odometry), dtype=np.int64)
-        applied_stamps = np.array(sorted(self.applied), dtype=np.int64)
-
-        def latest(table, keys, stamp, what):
-            index = int(np.searchsorted(keys, stamp, side="right")) - 1
-            if index < 0:
-                raise ValueError(f"no {what} at or before t = {(stamp - origin_ns) * 1e-9:.3f} s")
-            return table[int(keys[index])]
-
         n = len(stamps)
-        state = np.array([latest(self.odometry, odom_stamps, s, "odometry") for s in stamps])
-        rows = {name: np.array([self.internals[name][s] for s in stamps])
-                if name in self.internals else np.zeros((n, 3))
-                for name in ("e", "e_dot", "s", "eta_d", "z", "k_hat")}
+        state, found = self.odometry.latest_rows(stamps)
+        if not np.all(found):
+            first = stamps[int(np.argmin(found))]
+            raise ValueError(f"no odometry at or before t = {(first - origin_ns) * 1e-9:.3f} s")
+        rows = {name: self.internals[name].rows(stamps) if name in self.internals
+                else np.zeros((n, 3)) for name in ("e", "e_dot", "s", "eta_d", "z", "k_hat")}
         eta, nu = state[:, 0:3].copy(), state[:, 3:6].copy()
         eta[:, 2] = unwrap_yaw_sequence(eta[:, 2])
         eta_d = rows["eta_d"].copy()
         eta_d[:, 2] = unwrap_yaw_sequence(eta_d[:, 2])
         eta_dot = np.array([rotation(eta[k, 2]) @ nu[k] for k in range(n)])
-        disturbance = (np.array([latest(self.applied, applied_stamps, s, "applied disturbance")
-                                 for s in stamps]) if len(applied_stamps) else np.zeros((n, 3)))
+        if len(self.applied):
+            disturbance, found = self.applied.latest_rows(stamps)
+            if not np.all(found):
+                first = stamps[int(np.argmin(found))]
+                raise ValueError(f"no applied disturbance at or before t = "
+                                 f"{(first - origin_ns) * 1e-9:.3f} s")
+        else:
+            disturbance = np.zeros((n, 3))
         return SimulationResult(
             t=(np.array(stamps, dtype=np.int64) - origin_ns) / 1e9, eta=eta, nu=nu,
             eta_d=eta_d, eta_d_dot=eta_dot - rows["e_dot"], e=rows["e"], e_dot=rows["e_dot"],
-            s=rows["s"], z=rows["z"], k_hat=rows["k_hat"],
-            tau=np.array([self.commands[s] for s in stamps]), disturbance=disturbance,
-            label=label, rate_hz=rate_hz)
+            s=rows["s"], z=rows["z"], k_hat=rows["k_hat"], tau=self.commands.rows(stamps),
+            disturbance=disturbance, label=label, rate_hz=rate_hz)
