@@ -207,3 +207,30 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_reads_it(tmp_path, st
     lost = published - len(numbers)
     assert lost <= rate * 1.0, f"lost {lost} of {published} messages"
     assert counts == {"/numbers": len(numbers)}
+
+
+def test_recorder_survives_a_burst_of_ten_times_the_nominal_rate(tmp_path):
+    """1000 messages/s (10x the 100 Hz of odometry) for 10 s: every message is in the
+    bag, in order, and the recorder reports no loss."""
+    domain = next(_DOMAINS)
+    bag = tmp_path / "bag"
+    recorder = _start_recorder(bag, "mcap", domain)
+    publisher = _start_publisher(1000.0, 10000, domain)
+    try:
+        assert publisher.wait(timeout=120) == 0
+        time.sleep(1.0)
+        recorder.send_signal(signal.SIGINT)
+        output, _ = recorder.communicate(timeout=30)
+    finally:
+        for process in (recorder, publisher):
+            if process.poll() is None:
+                process.kill()
+    received = read_bag(bag)["/numbers"]
+    numbers = [int(m.data) for _, m in received]
+    span = (received[-1][0] - received[0][0]) * 1e-9
+    print(f"burst: {len(numbers)} messages received over {span:.2f} s "
+          f"({len(numbers) / span:.0f} per second)")
+    dropped = 10000 - len(numbers)
+    assert dropped == 0, f"dropped {dropped} of 10000:\n{output}"
+    assert numbers == list(range(10000))
+    assert "10000 messages recorded, 0 lost" in output

@@ -16,6 +16,7 @@ Run: ``ros2 run vessel_control bag_recorder --ros-args -p output:=run1 -p topics
 import importlib
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -78,6 +79,7 @@ class BagRecorder(Node):
         self.writer = BagWriter(output, storage, float(self.get_parameter("flush_period").value))
         self.writer.open()
         self.received = {}
+        self.lost = {}
         self._subscriptions_by_topic = {}
         for topic, msgtype in self._wanted.items():
             if msgtype is not None:
@@ -120,9 +122,14 @@ class BagRecorder(Node):
                         else DurabilityPolicy.VOLATILE))
         self.writer.add_topic(topic, msgtype, qos_profile(reliable, latched))
         self.received[topic] = 0
+        self.lost[topic] = 0
+        # The middleware tells of samples it dropped before they reached this node (a
+        # full queue, a best-effort gap): counted per topic and reported on close.
+        events = SubscriptionEventCallbacks(
+            message_lost=lambda status, t=topic: self._on_lost(t, status))
         self._subscriptions_by_topic[topic] = self.create_subscription(
             message_class(msgtype), topic, lambda data, t=topic: self._on_message(t, data), qos,
-            raw=True)
+            raw=True, event_callbacks=events)
 
     def _discover(self):
         """Subscribe to wanted topics whose type the graph now knows."""
@@ -140,8 +147,20 @@ class BagRecorder(Node):
         self.received[topic] += 1
         self.writer.write(topic, self.get_clock().now().nanoseconds, data)
 
+    def _on_lost(self, topic, status):
+        self.lost[topic] += status.total_count_change
+        self.get_logger().warning(
+            f"{topic}: {status.total_count_change} messages lost before recording "
+            f"({self.lost[topic]} in all)", throttle_duration_sec=1.0)
+
     def close(self):
-        """Close the bag (index and metadata.yaml); safe to call twice."""
+        """Close the bag (index and metadata.yaml), reporting what was recorded and lost;
+        safe to call twice."""
+        if self.writer.is_open:
+            lost = sum(self.lost.values())
+            self.get_logger().info(
+                f"closing {self.writer.path}: {sum(self.received.values())} messages recorded, "
+                f"{lost} lost" + (f" ({self.lost})" if lost else ""))
         self.writer.close()
 
     def destroy_node(self):
