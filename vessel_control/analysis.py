@@ -23,7 +23,7 @@ from pathlib import Path
 import yaml
 
 from vessel_control.bag import read_bag
-from vessel_control.metrics import result_metrics
+from vessel_control.metrics import format_number, result_metrics
 from vessel_control.run_record import RunRecord
 
 RUN_INFO_KEY = "vessel_control.run"
@@ -151,14 +151,6 @@ def draw_comparison(results, folder):
                           os.path.join(folder, "comparison_errors.png"))]
 
 
-def _cell(value, fmt):
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    if isinstance(value, float) and math.isinf(value):
-        return "never"
-    return fmt.format(value)
-
-
 def metrics_table(labels, metrics):
     """A Markdown table with one column per run."""
     rows = [("I(end)", lambda m: m["I"]["end"], "{:.4g}")]
@@ -175,7 +167,7 @@ def metrics_table(labels, metrics):
     rows.append(("duration [s]", lambda m: m["duration"], "{:.4g}"))
     lines = ["| metric | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
     for name, get, fmt in rows:
-        lines.append(f"| {name} | " + " | ".join(_cell(get(m), fmt) for m in metrics) + " |")
+        lines.append(f"| {name} | " + " | ".join(format_number(get(m), fmt) for m in metrics) + " |")
     return "\n".join(lines)
 
 

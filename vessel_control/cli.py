@@ -1,7 +1,17 @@
 """The ``vessel_control`` command and its subcommands."""
 
 import argparse
+import importlib
 import sys
+
+#: Subcommands: (name, module with add_arguments(parser), one-line summary).
+COMMANDS = (
+    ("run", "scenario", "run a scenario: the three nodes over topics, recorded to a bag"),
+    ("reproduce", "reproduce", "reproduce the paper's two experiments (figures, metrics)"),
+    ("analyze", "analysis", "metrics and figures from recorded runs; compare several"),
+    ("recover", "recover", "make a readable bag of one whose recording was killed"),
+    ("bench", "bench", "benchmarks: control step, offline loop, loop over DDS"),
+)
 
 
 def build_parser():
@@ -10,26 +20,10 @@ def build_parser():
         description="Adaptive trajectory tracking of a surface vessel: reproduction, "
                     "scenarios, analysis.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    from vessel_control import reproduce
-    reproduce.add_arguments(sub.add_parser(
-        "reproduce", help="reproduce the paper's two experiments (figures, metrics)",
-        description=reproduce.__doc__.strip().splitlines()[0]))
-    from vessel_control import recover
-    recover.add_arguments(sub.add_parser(
-        "recover", help="make a readable bag of one whose recording was killed",
-        description=recover.__doc__.strip().splitlines()[0]))
-    from vessel_control import scenario
-    scenario.add_arguments(sub.add_parser(
-        "run", help="run a scenario: the three nodes over topics, print and save metrics",
-        description=scenario.__doc__.strip().splitlines()[0]))
-    from vessel_control import analysis
-    analysis.add_arguments(sub.add_parser(
-        "analyze", help="metrics and figures from recorded runs; compare several",
-        description=analysis.__doc__.strip().splitlines()[0]))
-    from vessel_control import bench
-    bench.add_arguments(sub.add_parser(
-        "bench", help="benchmarks: control step, offline loop (writes docs/benchmarks.md)",
-        description=bench.__doc__.strip().splitlines()[0]))
+    for name, module, summary in COMMANDS:
+        commands = importlib.import_module(f"vessel_control.{module}")
+        commands.add_arguments(sub.add_parser(
+            name, help=summary, description=commands.__doc__.strip().splitlines()[0]))
     return parser
 
 

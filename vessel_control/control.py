@@ -541,23 +541,8 @@ class AdaptiveController:
                 (z0, z1, z2), (k0, k1, k2), saturated)
 
     def step_numpy(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None):
-        """:meth:`step` written plainly with numpy arrays (the reference formulation).
-
-        Parameters
-        ----------
-        eta : array_like, shape (3,)
-            Measured Earth-frame pose [x, y, psi] (m, m, rad).
-        nu : array_like, shape (3,)
-            Measured body-frame velocity [u, v, r].
-        eta_d, eta_d_dot : array_like, shape (3,)
-            Reference pose and its Earth-frame rate at the same instant.
-        eta_d_ddot : ignored
-            Controller O does not use the reference acceleration.
-
-        Returns
-        -------
-        ControlOutput
-        """
+        """:meth:`step` written plainly with numpy arrays (the reference formulation);
+        same arguments, same :class:`ControlOutput`, same state update."""
         if self.dt is None:
             raise ParameterError("dt must be set to use the discrete-time step")
         g, h = self.gains, self.dt

@@ -114,6 +114,15 @@ def roughness(t, tau, after=20.0):
     return np.mean(np.abs(np.diff(late, n=2, axis=0)), axis=0)
 
 
+def format_number(value, fmt="{:.3g}"):
+    """A metric for a table: nan (not measured) as '-', inf (never settled) as 'never'."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if isinstance(value, float) and math.isinf(value):
+        return "never"
+    return fmt.format(value)
+
+
 def compute_metrics(t, e, e_dot, tau, horizons=(), tolerance=0.05, chatter_after=20.0):
     """All metrics of one run as a JSON-ready dict.
 

@@ -18,7 +18,7 @@ import sys
 import time
 
 from vessel_control.experiments import ellipse_experiment, rest_to_rest_experiment
-from vessel_control.metrics import result_metrics
+from vessel_control.metrics import format_number, result_metrics
 
 #: What the paper reports (Section 4); settling times are read off its Figure 2.
 PAPER_REPORTED = {
@@ -124,15 +124,6 @@ def run_all(rates, ellipse_duration, rest_duration, integrator="rk4", substeps=1
     return experiments, runs
 
 
-def _fmt(value, fmt="{:.3g}"):
-    """A number for the table; nan as a dash, inf as 'never'."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    if isinstance(value, float) and math.isinf(value):
-        return "never"
-    return fmt.format(value)
-
-
 def metrics_table(experiments, runs):
     """The Markdown table of all runs, with the paper's reported values."""
     lines = []
@@ -148,13 +139,13 @@ def metrics_table(experiments, runs):
             if "error" in m:
                 lines.append(f"| {law} | {mode} | diverged: {m['error']} |")
                 continue
-            row = [law, mode] + [_fmt(m["I"][h]) for h in horizons] + [
-                _fmt(m["I"]["end"]),
-                *(_fmt(m["settling_time"][k], "{:.2f}") for k in ("x", "y", "psi")),
-                ", ".join(_fmt(m["rms"][k]) for k in ("x", "y", "psi")),
-                _fmt(m["effort"], "{:.4g}"),
-                ", ".join(_fmt(m["chatter"][k], "{:.2g}") for k in ("X", "Y", "N")),
-                ", ".join(_fmt(m["max_abs_tau"][k], "{:.3g}") for k in ("X", "Y", "N")),
+            row = [law, mode] + [format_number(m["I"][h]) for h in horizons] + [
+                format_number(m["I"]["end"]),
+                *(format_number(m["settling_time"][k], "{:.2f}") for k in ("x", "y", "psi")),
+                ", ".join(format_number(m["rms"][k]) for k in ("x", "y", "psi")),
+                format_number(m["effort"], "{:.4g}"),
+                ", ".join(format_number(m["chatter"][k], "{:.2g}") for k in ("X", "Y", "N")),
+                ", ".join(format_number(m["max_abs_tau"][k], "{:.3g}") for k in ("X", "Y", "N")),
             ]
             lines.append("| " + " | ".join(row) + " |")
         lines.append("")
