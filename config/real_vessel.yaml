@@ -29,7 +29,7 @@ adaptive_controller:
     mode: realtime              # steps on its own timer with the latest odometry
     law: adaptive               # controller O: needs no model of the vessel
     rate_hz: 20.0               # CHANGE: the control rate your odometry supports (Hz)
-    odom_timeout: 0.5           # CHANGE: no command while the odometry is older (s)
+    state_timeout: 0.5          # CHANGE: zero wrench while odometry/reference is older (s)
     frame_id: odom              # CHANGE: the frame_id of your odometry (Earth-fixed)
     body_frame_id: base_link    # CHANGE: its child_frame_id (the body frame)
 

@@ -152,9 +152,10 @@ def test_a_repeated_odometry_gets_the_same_answer_without_a_second_step(ros):
     assert np.array_equal(wrench_to_vector(first)[0], wrench_to_vector(again)[0])
     # An older stamp than the answered one is refused.
     bench.answer(10_000_000, eta, nu)
+    repeated = bench.node.out_of_order_messages
     bench.odometry(5_000_000, eta, nu)
-    assert ros.spin_until(lambda: bench.node.dropped_messages == 1)
-    assert bench.node.steps == 2
+    assert ros.spin_until(lambda: bench.node.out_of_order_messages == repeated + 1)
+    assert bench.node.steps == 2 and bench.node.dropped_messages == 0
 
 
 def test_waits_for_a_reference_that_covers_the_stamp(ros):
@@ -197,7 +198,7 @@ def test_realtime_commands_on_its_timer_from_best_effort_odometry(ros):
     commands = ros.collect(WrenchStamped, "cmd_wrench")
     ros.start(TrajectoryGenerator, {})
     node = ros.start(AdaptiveControllerNode, {"mode": "realtime", "rate_hz": 50.0,
-                                              "odom_timeout": 0.2})
+                                              "state_timeout": 0.2})
     sensor = ros.publisher(Odometry, "odom", qos_profile_sensor_data)
     eta, nu = np.array([0.5, 15.0, 1.6]), np.zeros(3)
 
@@ -213,12 +214,13 @@ def test_realtime_commands_on_its_timer_from_best_effort_odometry(ros):
     assert count >= 5                       # about 20 at 50 Hz; loose for a loaded machine
     stamps = [stamp_to_ns(m.header.stamp) for m in commands]
     assert all(b > a for a, b in zip(stamps, stamps[1:]))   # the controller's clock
-    # Odometry stops: once it is older than odom_timeout, no more commands.
+    # Odometry stops: once it is older than state_timeout, only zero wrenches follow.
     ros.spin_for(0.3)
-    settled = len(commands)
+    settled = node.steps
     ros.spin_for(0.3)
-    assert len(commands) == settled
-    assert node.steps == settled
+    assert node.steps == settled and node.zero_wrench_cycles >= 1
+    assert len(commands) > settled
+    assert all(not np.any(wrench_to_vector(m)[0]) for m in commands[settled:])
 
 
 def test_new_gains_at_runtime_keep_the_adaptive_state(ros):

@@ -192,7 +192,7 @@ RUNTIME = [
     (AdaptiveControllerNode, "gains.lam", [1.0, 2.0], "gains.lam must have 3 elements"),
     (AdaptiveControllerNode, "gains.k_hat_max", 0.05, "gains.k_hat0 must not exceed"),
     (AdaptiveControllerNode, "tau_max", [1.0, math.inf, 1.0], "tau_max must be finite"),
-    (AdaptiveControllerNode, "odom_timeout", math.nan, "odom_timeout"),
+    (AdaptiveControllerNode, "state_timeout", math.nan, "state_timeout"),
     (AdaptiveControllerNode, "mode", "realtime", "read-only parameter: mode"),
     (AdaptiveControllerNode, "law", "linearizing", "read-only parameter: law"),
     (PlantSimulator, "model.M", [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0],
@@ -203,7 +203,8 @@ RUNTIME = [
     (PlantSimulator, "lockstep.timeout", 0.0, r"lockstep.timeout must be in \(0, inf\]"),
     (PlantSimulator, "initial.eta", [1.0, 1.0, 1.0], "read-only parameter: initial.eta"),
     (PlantSimulator, "rate_hz", 10.0, "read-only parameter: rate_hz"),
-    (TrajectoryGenerator, "trajectory.ellipse.semi_axis_x", 5.0, "read-only parameter"),
+    (TrajectoryGenerator, "horizon", 1.0, "read-only parameter: horizon"),
+    (TrajectoryGenerator, "trajectory.type", "station_keeping", "read-only parameter"),
 ]
 
 

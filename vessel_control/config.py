@@ -258,26 +258,21 @@ PLANT_PARAMETERS = (
 GENERATOR_PARAMETERS = (
     _spec("trajectory.type", "ellipse", "desired trajectory", choices=TRAJECTORY_TYPES,
           read_only=True),
-    _spec("trajectory.ellipse.semi_axis_x", 10.0, "semi-axis along x (m)", read_only=True),
-    _spec("trajectory.ellipse.semi_axis_y", 15.0, "semi-axis along y (m)", read_only=True),
-    _spec("trajectory.ellipse.angular_rate", 0.2, "angular rate along the ellipse (rad/s)",
-          read_only=True),
-    _spec("trajectory.ellipse.yaw_rate", 0.2, "yaw rate of the reference (rad/s)",
-          read_only=True),
-    _spec("trajectory.ellipse.initial_yaw", math.pi / 2.0, "reference yaw at t = 0 (rad)",
-          read_only=True),
-    _spec("trajectory.ellipse.center", [0.0, 0.0], "centre [x, y] (m)", length=2,
-          read_only=True),
+    # The parameters of the trajectory itself may change while running (same time base).
+    _spec("trajectory.ellipse.semi_axis_x", 10.0, "semi-axis along x (m)"),
+    _spec("trajectory.ellipse.semi_axis_y", 15.0, "semi-axis along y (m)"),
+    _spec("trajectory.ellipse.angular_rate", 0.2, "angular rate along the ellipse (rad/s)"),
+    _spec("trajectory.ellipse.yaw_rate", 0.2, "yaw rate of the reference (rad/s)"),
+    _spec("trajectory.ellipse.initial_yaw", math.pi / 2.0, "reference yaw at t = 0 (rad)"),
+    _spec("trajectory.ellipse.center", [0.0, 0.0], "centre [x, y] (m)", length=2),
     _spec("trajectory.rest_to_rest.eta_start", [0.0, 0.0, 0.0],
-          "start pose [x (m), y (m), psi (rad)]", length=3, read_only=True),
+          "start pose [x (m), y (m), psi (rad)]", length=3),
     _spec("trajectory.rest_to_rest.eta_final", [10.0, 15.0, 0.0],
-          "final pose [x (m), y (m), psi (rad)]", length=3, read_only=True),
-    _spec("trajectory.rest_to_rest.t_start", 0.0, "start of the manoeuvre (s, trajectory time)",
-          read_only=True),
-    _spec("trajectory.rest_to_rest.t_final", 15.0, "end of the manoeuvre (s, trajectory time)",
-          read_only=True),
+          "final pose [x (m), y (m), psi (rad)]", length=3),
+    _spec("trajectory.rest_to_rest.t_start", 0.0, "start of the manoeuvre (s, trajectory time)"),
+    _spec("trajectory.rest_to_rest.t_final", 15.0, "end of the manoeuvre (s, trajectory time)"),
     _spec("trajectory.station_keeping.eta_hold", [0.0, 0.0, 0.0],
-          "pose to hold [x (m), y (m), psi (rad)]", length=3, read_only=True),
+          "pose to hold [x (m), y (m), psi (rad)]", length=3),
     _spec("start_mode", "first_tick",
           "first_tick: trajectory time 0 is start_time seconds after the first tick (the "
           "first /clock message with use_sim_time); absolute: trajectory time 0 is the ROS "
@@ -354,9 +349,23 @@ CONTROLLER_PARAMETERS = (
     _spec("body_frame_id", "base_link",
           "body frame expected as the odometry's child_frame_id; frame of cmd_wrench",
           read_only=True),
-    _spec("odom_timeout", 0.5,
-          "realtime: no command is sent while the latest odometry is older than this (s); "
-          ".inf to disable", low=0.0, low_open=True, allow_inf=True),
+    _spec("state_timeout", 0.5,
+          "a zero wrench is sent while the odometry or the reference is older than this "
+          "(s): in realtime the age is the clock minus the latest stamp, in lockstep the "
+          "odometry's stamp minus the latest reference's (.inf to disable)",
+          low=0.0, low_open=True, allow_inf=True),
+    _spec("input_limits.position", 1.0e6,
+          "odometry and reference positions beyond this magnitude (m) are dropped",
+          low=0.0, low_open=True),
+    _spec("input_limits.velocity", 100.0,
+          "odometry and reference velocities beyond this magnitude (m/s, rad/s) are dropped",
+          low=0.0, low_open=True),
+    _spec("input_limits.acceleration", 1000.0,
+          "reference accelerations beyond this magnitude (m/s^2, rad/s^2) are dropped",
+          low=0.0, low_open=True),
+    _spec("input_limits.quaternion_tolerance", 0.01,
+          "orientations whose quaternion norm differs from 1 by more than this are dropped",
+          low=0.0, low_open=True, high=1.0),
 )
 
 PARAMETERS = {PLANT_NODE: PLANT_PARAMETERS, GENERATOR_NODE: GENERATOR_PARAMETERS,
@@ -550,6 +559,21 @@ def generator_settings(values):
         path_duration=path_duration, path_sample_rate_hz=v["path.sample_rate_hz"])
 
 
+@dataclass(frozen=True)
+class InputLimits:
+    """Bounds beyond which an input value is taken for a fault, not a measurement.
+
+    ``position`` (m), ``velocity`` (m/s and rad/s), ``acceleration`` (m/s^2, rad/s^2)
+    bound the magnitude of each element; ``quaternion_tolerance`` bounds
+    ``| ||q|| - 1 |`` of an orientation.
+    """
+
+    position: float = 1.0e6
+    velocity: float = 100.0
+    acceleration: float = 1000.0
+    quaternion_tolerance: float = 0.01
+
+
 _GAIN_FIELDS = ("k_p", "k_i", "kappa", "rho", "lam", "beta", "k_hat0", "proportional",
                 "sigma", "theta", "sign_epsilon", "dead_zone", "discretization",
                 "nominal_inertia", "k_hat_max", "z_max")
@@ -567,7 +591,8 @@ class ControllerSettings:
     tau_max: tuple
     frame_id: str
     body_frame_id: str
-    odom_timeout: float
+    state_timeout: float
+    input_limits: "InputLimits"
 
     @property
     def dt(self):
@@ -600,7 +625,10 @@ def controller_settings(values):
     return ControllerSettings(
         mode=v["mode"], law=v["law"], rate_hz=v["rate_hz"], gains=gains, model=_model(v),
         tau_max=tau_max, frame_id=v["frame_id"], body_frame_id=v["body_frame_id"],
-        odom_timeout=v["odom_timeout"])
+        state_timeout=v["state_timeout"],
+        input_limits=InputLimits(v["input_limits.position"], v["input_limits.velocity"],
+                                 v["input_limits.acceleration"],
+                                 v["input_limits.quaternion_tolerance"]))
 
 
 # --- parameters files ------------------------------------------------------------------

@@ -1,15 +1,18 @@
 """Parameter declaration and the ``main()`` shared by the three nodes."""
 
 import math
+import signal
 import sys
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from rclpy.exceptions import ParameterException
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.signals import SignalHandlerOptions
 
 from vessel_control.errors import VesselControlError
 
@@ -108,6 +111,52 @@ class ValidatedParameters:
         return SetParametersResult(successful=True)
 
 
+#: Period (s, steady clock) at which a node's diagnostics are published again unchanged.
+DIAGNOSTICS_PERIOD = 1.0
+DIAGNOSTIC_LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
+                     "error": DiagnosticStatus.ERROR, "stale": DiagnosticStatus.STALE}
+
+
+class DiagnosticsReporter:
+    """One ``diagnostic_msgs/DiagnosticStatus`` of a node on ``/diagnostics``.
+
+    :meth:`update` publishes at once when the level or message changes; a steady timer
+    publishes the latest status every :data:`DIAGNOSTICS_PERIOD` seconds, so that it
+    keeps coming when the node's ROS clock (``/clock``) has stopped. ``values`` is
+    called at each publication for the key-values (counters and the like).
+    """
+
+    def __init__(self, node, values):
+        self._node = node
+        self._values = values
+        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.level = "ok"
+        self.message = "starting"
+        node.create_timer(DIAGNOSTICS_PERIOD, self.publish,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def update(self, level, message):
+        """Set the status; publish it if it changed."""
+        if level not in DIAGNOSTIC_LEVELS:
+            raise ValueError(f"level must be one of {', '.join(DIAGNOSTIC_LEVELS)}, "
+                             f"got {level!r}")
+        if (level, message) != (self.level, self.message):
+            self.level, self.message = level, message
+            self.publish()
+
+    def publish(self):
+        """Publish the current status."""
+        node = self._node
+        status = DiagnosticStatus(
+            level=DIAGNOSTIC_LEVELS[self.level],
+            name=f"{node.get_fully_qualified_name().lstrip('/')}: fail-safe",
+            message=self.message, hardware_id=node.get_name(),
+            values=[KeyValue(key=str(k), value=str(v)) for k, v in self._values().items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = node.get_clock().now().to_msg()
+        self._pub.publish(msg)
+
+
 def _keep_awake():
     """Nothing to do: the timer only wakes the executor."""
 
@@ -115,34 +164,51 @@ def _keep_awake():
 def run(node_class, args=None):
     """Entry point of a node executable: build, spin on a SingleThreadedExecutor, shut down.
 
+    SIGINT and SIGTERM end the spin; the node's ``on_shutdown()``, if it has one, then
+    runs while the context is still up (the controller sends its zero wrench there).
+
     Returns the exit status: 0 after a normal shutdown, 1 when the node refuses its
     parameters at start-up (the reason, naming the parameter, goes to stderr).
     """
-    rclpy.init(args=args)
+    # rclpy's own handlers would shut the context down at once, before the node could
+    # send anything; these only stop the spin.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = node_class()
     except STARTUP_ERRORS as exc:
         print(f"{node_class.NODE_NAME}: invalid parameters: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 1
-    # rclpy's signal handler shuts the context down from a thread of its own. When the
-    # executor's wait wakes for the signal just before that, nothing wakes it again on a
-    # node without periodic wall-clock work (a sim-time timer whose /clock has stopped
-    # with the simulator): it would wait forever. A steady timer bounds that to a period.
+    stop = []
+    wake = node.create_guard_condition(_keep_awake)
+
+    def on_signal(signum, frame):
+        stop.append(signum)
+        wake.trigger()
+
+    previous = {signum: signal.signal(signum, on_signal)
+                for signum in (signal.SIGINT, signal.SIGTERM)}
+    # A Python signal handler runs only when the executor's wait returns; a steady
+    # timer bounds that to a period on a node without other wall-clock work (a
+    # sim-time timer whose /clock has stopped with the simulator).
     node.create_timer(SHUTDOWN_POLL_PERIOD, _keep_awake,
                       clock=Clock(clock_type=ClockType.STEADY_TIME))
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        executor.spin()
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=SHUTDOWN_POLL_PERIOD)
+        if rclpy.ok() and hasattr(node, "on_shutdown"):
+            node.on_shutdown()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:
-        # SIGINT/SIGTERM shut the context down while a callback or wait was running
-        # (publishing on, or waiting in, a context that is gone): a shutdown all the same.
+        # The context was shut down from elsewhere while a callback or wait was running.
         if rclpy.ok():
             raise
     finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
         # The executor first: an interrupted wait can leave it holding the node's
         # entities, and destroy_node() would then wait for them forever.
         executor.shutdown()

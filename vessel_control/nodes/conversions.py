@@ -55,17 +55,22 @@ def yaw_to_quaternion(psi):
     return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * psi), w=math.cos(0.5 * psi))
 
 
-def quaternion_to_yaw(q, field="orientation"):
+def quaternion_to_yaw(q, field="orientation", tolerance=None):
     """Yaw (rad, in (-pi, pi]) of a quaternion: the z-y-x (heading) angle of REP 103.
 
     Roll and pitch, if any, are ignored. Raises :class:`MessageError` for a non-finite
-    or zero quaternion.
+    or zero quaternion, and, when ``tolerance`` is given, for one whose norm differs
+    from 1 by more than ``tolerance``.
     """
     values = (q.x, q.y, q.z, q.w)
     if not all(math.isfinite(v) for v in values):
         raise MessageError(f"{field} must be finite, got {values}")
-    if sum(v * v for v in values) == 0.0:
+    norm = math.sqrt(sum(v * v for v in values))
+    if norm == 0.0:
         raise MessageError(f"{field} is the zero quaternion")
+    if tolerance is not None and not abs(norm - 1.0) <= tolerance:
+        raise MessageError(f"{field} must be a unit quaternion (norm within {tolerance:g} "
+                           f"of 1), got norm {norm:.6g}")
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
@@ -75,6 +80,13 @@ def _finite(fields, values):
         if not math.isfinite(value):
             raise MessageError(f"{field} must be finite, got {value}")
     return np.array(values, dtype=float)
+
+
+def _bounded(fields, values, bound, unit):
+    """MessageError naming the first field whose magnitude exceeds ``bound``."""
+    for field, value in zip(fields, values):
+        if not abs(value) <= bound:
+            raise MessageError(f"{field} = {value:g} is beyond the bound {bound:g} {unit}")
 
 
 def _vector3(values):
@@ -102,19 +114,27 @@ def state_to_odometry(eta, nu, stamp_ns, frame_id, child_frame_id):
     return msg
 
 
-def odometry_to_state(msg):
+_ODOM_POSITION = ("pose.pose.position.x", "pose.pose.position.y")
+_ODOM_TWIST = ("twist.twist.linear.x", "twist.twist.linear.y", "twist.twist.angular.z")
+
+
+def odometry_to_state(msg, limits=None):
     """``(stamp_ns, eta, nu)`` of a ``nav_msgs/Odometry``; yaw in (-pi, pi].
 
-    Raises :class:`MessageError` naming the first non-finite field.
+    ``limits`` (an :class:`~vessel_control.config.InputLimits`), when given, bounds the
+    position and velocity magnitudes and the quaternion's distance from unit norm.
+    Raises :class:`MessageError` naming the first non-finite or out-of-bound field.
     """
     position = msg.pose.pose.position
     eta = np.empty(3)
-    eta[0:2] = _finite(("pose.pose.position.x", "pose.pose.position.y"),
-                       (position.x, position.y))
-    eta[2] = quaternion_to_yaw(msg.pose.pose.orientation, "pose.pose.orientation")
+    eta[0:2] = _finite(_ODOM_POSITION, (position.x, position.y))
+    tolerance = None if limits is None else limits.quaternion_tolerance
+    eta[2] = quaternion_to_yaw(msg.pose.pose.orientation, "pose.pose.orientation", tolerance)
     twist = msg.twist.twist
-    nu = _finite(("twist.twist.linear.x", "twist.twist.linear.y", "twist.twist.angular.z"),
-                 (twist.linear.x, twist.linear.y, twist.angular.z))
+    nu = _finite(_ODOM_TWIST, (twist.linear.x, twist.linear.y, twist.angular.z))
+    if limits is not None:
+        _bounded(_ODOM_POSITION, eta[0:2], limits.position, "m")
+        _bounded(_ODOM_TWIST, nu, limits.velocity, "(m/s, rad/s)")
     return stamp_to_ns(msg.header.stamp), eta, nu
 
 
@@ -190,12 +210,15 @@ def reference_to_trajectory_msg(reference, frame_id, child_frame_id):
     return msg
 
 
-def trajectory_msg_to_reference(msg):
+def trajectory_msg_to_reference(msg, limits=None):
     """A :class:`SampledReference` from a ``MultiDOFJointTrajectory`` of one joint.
 
     Every point must carry one transform, one velocity and one acceleration (the
     controller never combines samples of different instants), with strictly increasing
-    times. Raises :class:`MessageError` naming the point and field otherwise.
+    times. ``limits`` (an :class:`~vessel_control.config.InputLimits`), when given,
+    bounds the magnitudes of positions, velocities and accelerations and the
+    quaternions' distance from unit norm. Raises :class:`MessageError` naming the point
+    and field otherwise.
     """
     if len(msg.joint_names) != 1:
         raise MessageError(f"joint_names must name one joint (the vessel), got {msg.joint_names}")
@@ -214,7 +237,8 @@ def trajectory_msg_to_reference(msg):
                                              point.accelerations[0])
         times[k] = start + stamp_to_ns(point.time_from_start)
         eta[k, 0:2] = (transform.translation.x, transform.translation.y)
-        eta[k, 2] = quaternion_to_yaw(transform.rotation, f"points[{k}].transforms[0].rotation")
+        eta[k, 2] = quaternion_to_yaw(transform.rotation, f"points[{k}].transforms[0].rotation",
+                                      None if limits is None else limits.quaternion_tolerance)
         eta_dot[k] = (velocity.linear.x, velocity.linear.y, velocity.angular.z)
         eta_ddot[k] = (acceleration.linear.x, acceleration.linear.y, acceleration.angular.z)
     for name, array in (("translation", eta), ("velocities", eta_dot),
@@ -222,6 +246,15 @@ def trajectory_msg_to_reference(msg):
         bad = np.nonzero(~np.all(np.isfinite(array), axis=1))[0]
         if len(bad):
             raise MessageError(f"points[{bad[0]}].{name} must be finite")
+    if limits is not None:
+        for name, array, bound, unit in (
+                ("translation", eta[:, 0:2], limits.position, "m"),
+                ("velocities", eta_dot, limits.velocity, "(m/s, rad/s)"),
+                ("accelerations", eta_ddot, limits.acceleration, "(m/s^2, rad/s^2)")):
+            bad = np.nonzero(np.any(np.abs(array) > bound, axis=1))[0]
+            if len(bad):
+                raise MessageError(f"points[{bad[0]}].{name} is beyond the bound "
+                                   f"{bound:g} {unit}")
     if np.any(np.diff(times) <= 0):
         raise MessageError("points[].time_from_start must be strictly increasing")
     return SampledReference(times, eta, eta_dot, eta_ddot)

@@ -10,6 +10,11 @@ model and held until the next one).
 Between steps the command is held and the plant is integrated with the core's
 :func:`~vessel_control.simulation.integrate_plant`, over ``[k h, k h + h]`` with
 ``h = 1 / rate_hz``, exactly as :func:`~vessel_control.simulation.simulate_sampled` does.
+
+Commands and disturbances that are not finite or in another frame are dropped (the last
+good one is held), counted and warned about. If the state becomes non-finite the plant
+stops: no more steps and no more odometry, an error in the log and an ERROR status on
+``/diagnostics``.
 """
 
 import math
@@ -23,7 +28,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from vessel_control.config import PLANT_NODE, PLANT_PARAMETERS, plant_settings
 from vessel_control.disturbances import CompositeDisturbance, ConstantDisturbance
-from vessel_control.nodes.common import ValidatedParameters, run
+from vessel_control.nodes.common import DiagnosticsReporter, ValidatedParameters, run
 from vessel_control.nodes.conversions import (MessageError, ns_to_stamp, stamp_to_ns,
                                               state_to_odometry, vector_to_wrench,
                                               wrench_to_vector)
@@ -67,6 +72,8 @@ class PlantSimulator(Node):
         self._applied_pub = self.create_publisher(WrenchStamped, "disturbance/applied", 10)
         self.create_subscription(WrenchStamped, "cmd_wrench", self._on_command, 10)
         self.create_subscription(WrenchStamped, "disturbance", self._on_external, 10)
+        self._diagnostics = DiagnosticsReporter(self, self._diagnostic_values)
+        self._diagnostics.update("ok", "stepping")
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timeout_timer = None
         if settings.mode == "realtime":
@@ -95,9 +102,21 @@ class PlantSimulator(Node):
         return self._state.copy()
 
     @property
+    def running(self):
+        """False once the state became non-finite: no odometry is published after that."""
+        return self._running
+
+    @property
     def time(self):
         """Model time of the current step, ``k h`` (s)."""
         return self.step_index * self.settings.dt
+
+    def _diagnostic_values(self):
+        return {"mode": self.settings.mode, "step_index": self.step_index,
+                "time": f"{self.time:.3f}", "running": self._running,
+                "dropped_messages": self.dropped_messages,
+                "stale_commands": self.stale_commands,
+                "lockstep_timeouts": self.lockstep_timeouts}
 
     def _on_new_settings(self, settings, changed):
         if any(name.startswith("disturbance.") for name in changed):
@@ -132,13 +151,20 @@ class PlantSimulator(Node):
             return
         settings = self.settings
         t0 = self.time
-        state = integrate_plant(settings.model, self._applied_disturbance(), self._state,
-                                self._command, t0, t0 + settings.dt, settings.integrator,
-                                settings.substeps)
+        try:
+            state = integrate_plant(settings.model, self._applied_disturbance(), self._state,
+                                    self._command, t0, t0 + settings.dt, settings.integrator,
+                                    settings.substeps)
+        except (ArithmeticError, ValueError):
+            # An overflow inside the step (math.cos(inf) raises, numpy warns and goes on).
+            state = np.full(6, np.nan)
         if not np.all(np.isfinite(state)):
             self._running = False
             self.get_logger().error(
-                f"plant state became non-finite after t = {t0:.3f} s; stopped stepping")
+                f"plant state became non-finite after t = {t0:.3f} s; stopped stepping and "
+                f"publishing odometry")
+            self._diagnostics.update("error", f"state became non-finite after t = {t0:.3f} s; "
+                                              f"stopped")
             return
         self._state = state
         self.step_index += 1
@@ -182,7 +208,7 @@ class PlantSimulator(Node):
         try:
             tau, ignored = wrench_to_vector(msg, "wrench")
         except MessageError as exc:
-            self._drop("cmd_wrench", str(exc))
+            self._drop("cmd_wrench", f"{exc}; the last good command is held")
             return
         if msg.header.frame_id != settings.child_frame_id:
             self._drop("cmd_wrench", f"header.frame_id must be the body frame "

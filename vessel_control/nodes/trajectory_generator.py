@@ -8,11 +8,17 @@ trajectory: transform (x, y, yaw), velocity and acceleration, all Earth-frame
 (``frame_id``), all of the same instant. Points lie on the grid
 ``start + j / sample_rate_hz``. Publishes the whole reference once as ``reference/path``
 (nav_msgs/Path) for RViz. Both topics are latched (transient local, depth 1).
+
+The trajectory's own parameters may change while running: the new trajectory keeps the
+time base. A backward jump of the clock (a simulation reset on ``/clock``) starts the
+time base again from the new time, as the first tick did.
 """
 
 import math
 
 from nav_msgs.msg import Path
+from rclpy.clock import JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -36,14 +42,21 @@ class TrajectoryGenerator(Node):
 
     def __init__(self, **kwargs):
         super().__init__(GENERATOR_NODE, **kwargs)
-        self._params = ValidatedParameters(self, GENERATOR_PARAMETERS, generator_settings)
+        self._params = ValidatedParameters(self, GENERATOR_PARAMETERS, generator_settings,
+                                           self._on_new_settings)
         settings = self._params.settings
         self._reference_pub = self.create_publisher(MultiDOFJointTrajectory, "reference",
                                                     LATCHED)
         self._path_pub = self.create_publisher(Path, "reference/path", LATCHED)
         #: The sampling grid; None until the first tick fixes the start.
         self.grid = None
+        #: Restarts of the time base after a backward jump of the clock.
+        self.clock_resets = 0
         self._clock_sub = None
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
+                          on_clock_change=False),
+            post_callback=self._on_time_jump)
         self.create_timer(1.0 / settings.publish_rate_hz, self._on_tick)
         if self.get_parameter("use_sim_time").value:
             # The first tick is the first /clock message, which may be time 0.
@@ -57,6 +70,25 @@ class TrajectoryGenerator(Node):
     def settings(self):
         """The validated :class:`~vessel_control.config.GeneratorSettings`."""
         return self._params.settings
+
+    def _on_new_settings(self, settings, changed):
+        if self.grid is None:
+            return
+        self.grid = ReferenceGrid(settings.trajectory, self.grid.start_ns,
+                                  settings.sample_rate_hz)
+        self.get_logger().info(f"trajectory changed ({', '.join(sorted(changed))}); "
+                               f"same time base")
+        self._publish_path()
+
+    def _on_time_jump(self, jump):
+        """A backward jump of the clock: the time base starts again from the new time."""
+        delta = jump.delta.nanoseconds
+        if delta >= 0 or self.grid is None:
+            return
+        self.clock_resets += 1
+        self.get_logger().warning(f"the clock jumped back by {-delta * 1e-9:.3f} s: "
+                                  f"restarting the trajectory's time base")
+        self._begin(self.get_clock().now().nanoseconds)
 
     def _begin(self, now_ns):
         settings = self.settings
