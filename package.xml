@@ -26,6 +26,9 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- Bags are written and read with the PyPI packages rosbags and mcap, which have no
+       Debian package: in a ROS 2 workspace, `pip install rosbags mcap` (the versions of
+       requirements/constraints.txt). -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

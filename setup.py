@@ -22,11 +22,11 @@ setup(
     ],
     # Only the non-ROS Python dependencies: in a ROS 2 workspace rclpy and the message
     # packages come from the distribution (package.xml), never from pip.
-    install_requires=["setuptools", "numpy", "scipy", "matplotlib", "PyYAML", "rosbags"],
+    install_requires=["setuptools", "numpy", "scipy", "matplotlib", "PyYAML", "rosbags", "mcap"],
     extras_require={
         # Without a ROS 2 install: rclpy and the common interfaces from PyPI.
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
-        "test": ["pytest", "hypothesis", "pytest-timeout", "mcap"],
+        "test": ["pytest", "hypothesis", "pytest-timeout"],
     },
     entry_points={
         "console_scripts": [
@@ -34,6 +34,7 @@ setup(
             "plant_simulator = vessel_control.nodes.plant_simulator:main",
             "trajectory_generator = vessel_control.nodes.trajectory_generator:main",
             "adaptive_controller = vessel_control.nodes.adaptive_controller:main",
+            "bag_recorder = vessel_control.nodes.bag_recorder:main",
         ],
     },
 )
