@@ -399,7 +399,7 @@ def _dds_sections(results):
         f"{plant['p99']:.3f} | {plant['max']:.3f} | |", "",
         "Definitions. The odometry's stamp is the plant's system clock when it publishes "
         "it; a realtime command is stamped with the controller's clock at its step (see "
-        "docs/nodes.md), so the command is matched to the odometry it was computed from "
+        "the README, *Stamps*), so the command is matched to the odometry it was computed from "
         "by the controller's internals of the same stamp: the odometry's position is "
         "`eta_d + e`. Latency is the receipt of the first command so matched minus the "
         "odometry's stamp (one clock: one machine). "

@@ -13,7 +13,7 @@ output with the clock. Lockstep mode steps once per odometry message and stamps 
 output with the odometry's stamp; an odometry whose stamp it already answered gets the
 same answer again, without a second step.
 
-Fail-safe behaviour (docs/failsafe.md): once it has commanded, every cycle in which it
+Fail-safe behaviour (README, *Fail-safe behaviour*): once it has commanded, every cycle in which it
 cannot compute a command from fresh data (odometry or reference older than
 ``state_timeout``, no reference covering the odometry, a failed step) sends a zero
 wrench instead, with z and K_hat held; inputs that are non-finite, beyond
