@@ -290,6 +290,28 @@ def _isolated_context():
     return context
 
 
+
+def _timed_exchanges(executor, publish, counter, count):
+    """Nanoseconds per exchange in 10 batches: ``publish()``, then spin until
+    ``counter[0]`` has grown by one. Warm-up (discovery) and a drain come first."""
+    for _ in range(50):
+        publish()
+        executor.spin_once(timeout_sec=0.01)
+    deadline = time.perf_counter() + 0.2          # drain what the warm-up left queued
+    while time.perf_counter() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+    batch = max(1, count // 10)
+    batches = []
+    for _ in range(10):
+        started = time.perf_counter_ns()
+        for _ in range(batch):
+            target = counter[0] + 1
+            publish()
+            while counter[0] < target:
+                executor.spin_once(timeout_sec=1.0)
+        batches.append((time.perf_counter_ns() - started) / batch)
+    return batches
+
 def message_costs(count=2000):
     """Per message type: publish, then ``spin_once`` until its callback ran (µs, median
     of batches); and a bare odometry -> wrench ping-pong between two nodes (steps/s).
@@ -325,24 +347,9 @@ def message_costs(count=2000):
             publisher = sender.create_publisher(type(message), f"bench_{index}", 10)
             subscription = receiver.create_subscription(type(message), f"bench_{index}",
                                                         on_message, 10)
-            for _ in range(50):                          # discovery and warm-up
-                publisher.publish(message)
-                executor.spin_once(timeout_sec=0.01)
-            # Drain what the warm-up left queued.
-            deadline = time.perf_counter() + 0.2
-            while time.perf_counter() < deadline:
-                executor.spin_once(timeout_sec=0.01)
-            batches = []
-            batch = max(1, count // 10)
-            for _ in range(10):
-                started = time.perf_counter_ns()
-                for _ in range(batch):
-                    target = received[0] + 1
-                    publisher.publish(message)
-                    while received[0] < target:
-                        executor.spin_once(timeout_sec=1.0)
-                batches.append((time.perf_counter_ns() - started) / batch / 1e3)
-            per_type[name] = statistics.median(batches)
+            batches = _timed_exchanges(executor, lambda p=publisher, m=message: p.publish(m),
+                                       received, count)
+            per_type[name] = statistics.median(batches) / 1e3
             if name != "geometry_msgs/Vector3Stamped":
                 # Each type measured with the same entities in the wait set.
                 sender.destroy_publisher(publisher)
@@ -421,23 +428,9 @@ def message_costs(count=2000):
         def on_command(_msg):
             answered[0] += 1
         plant.create_subscription(WrenchStamped, "bench_cmd", on_command, 10)
-        for _ in range(50):
-            odom_pub.publish(odometry)
-            executor.spin_once(timeout_sec=0.01)
-        deadline = time.perf_counter() + 0.2
-        while time.perf_counter() < deadline:
-            executor.spin_once(timeout_sec=0.01)
-        rates = []
-        batch = max(1, count // 10)
-        for _ in range(10):
-            started = time.perf_counter()
-            for _ in range(batch):
-                target = answered[0] + 1
-                odom_pub.publish(odometry)
-                while answered[0] < target:
-                    executor.spin_once(timeout_sec=1.0)
-            rates.append(batch / (time.perf_counter() - started))
-        return {"us_per_message": per_type, "ping_pong_steps_per_s": statistics.median(rates),
+        batches = _timed_exchanges(executor, lambda: odom_pub.publish(odometry), answered, count)
+        return {"us_per_message": per_type,
+                "ping_pong_steps_per_s": 1e9 / statistics.median(batches),
                 "idle_entities_us": idle}
     finally:
         executor.shutdown()
