@@ -1,7 +1,8 @@
 """Helper process for the recorder tests: publish numbered std_msgs/String on /numbers.
 
 Usage: python _bag_publisher.py RATE_HZ COUNT. Prints the number published so far
-after every message, so the test knows how many went out before it acted.
+after every 50th message and the last, so the test knows how many went out before it
+acted (at most 49 more than printed) without filling a pipe nobody reads yet.
 """
 
 import sys
@@ -25,7 +26,8 @@ def main():
         start = time.monotonic()
         for k in range(count):
             publisher.publish(String(data=str(k)))
-            print(k + 1, flush=True)
+            if (k + 1) % 50 == 0 or k + 1 == count:
+                print(k + 1, flush=True)
             time.sleep(max(0.0, start + (k + 1) / rate - time.monotonic()))
         time.sleep(0.5)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -204,8 +204,8 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_reads_it(tmp_path, st
         counts = {topic: count for topic, (_, count) in bag_summary(recovered).items()}
     numbers = [int(m.data) for _, m in read_bag(recovered)["/numbers"]]
     assert numbers == list(range(len(numbers))), "recovered messages must be a gap-free prefix"
-    lost = published - len(numbers)
-    assert lost <= rate * 1.0, f"lost {lost} of {published} messages"
+    lost = published - len(numbers)      # published is a lower bound (printed every 50)
+    assert lost <= rate * 1.0, f"lost {lost} of at least {published} messages"
     assert counts == {"/numbers": len(numbers)}
 
 
