@@ -92,6 +92,20 @@ class RosHarness:
         self._rclpy.try_shutdown(context=self.context)
 
 
+def localhost_harness(env):
+    """A :class:`RosHarness` that reaches processes started with ``env`` (their domain,
+    discovery on this host), while the rest of the tests keep discovery off."""
+    saved = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+    try:
+        return RosHarness(domain_id=int(env["ROS_DOMAIN_ID"]))
+    finally:
+        if saved is None:
+            os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+        else:
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = saved
+
+
 @pytest.fixture
 def make_ros():
     """Factory of :class:`RosHarness` (``make_ros(args=[...])``), all closed afterwards."""

@@ -16,7 +16,7 @@ from rcl_interfaces.msg import Log
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from conftest import RosHarness, subprocess_env
+from conftest import localhost_harness, subprocess_env
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
 from vessel_control.nodes.conversions import (ns_to_stamp, stamp_to_ns, state_to_odometry,
                                               vector3_to_array, wrench_to_vector)
@@ -208,12 +208,7 @@ def test_a_signal_makes_the_controller_send_one_zero_wrench_before_it_exits(stop
         [os.path.join(os.path.dirname(sys.executable), "adaptive_controller"), "--ros-args",
          "-p", "mode:=realtime", "-p", "rate_hz:=50.0"],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    saved = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    try:
-        ros = RosHarness(domain_id=int(env["ROS_DOMAIN_ID"]))
-    finally:
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = saved
+    ros = localhost_harness(env)
     try:
         commands = ros.collect(WrenchStamped, "cmd_wrench", 1000)
         ros.start(TrajectoryGenerator)

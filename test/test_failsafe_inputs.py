@@ -184,6 +184,20 @@ def _stamp(bench, kind):
     return max(0, bench.k - (3 if kind == "older" else 0)) * STEP
 
 
+
+def _run_and_report(ros, bench, check, seen):
+    """Run the property, let the last answers arrive, check every command; print the
+    counts (the figures of the fail-safe table) and return ``(commands, node)``."""
+    check()
+    ros.spin_for(0.1)
+    taus = bench.check_commands()
+    node = bench.node
+    print(f"{len(seen)} messages: {node.steps} steps, {node.dropped_messages} dropped, "
+          f"{node.out_of_order_messages} out of order, {node.zero_wrench_cycles} zero, "
+          f"{len(taus)} commands")
+    assert len(seen) >= EXAMPLES
+    return taus, node
+
 def test_generated_odometry_never_gives_a_bad_command(ros):
     bench = Bench(ros)
     bench.fresh_reference()
@@ -204,14 +218,7 @@ def test_generated_odometry_never_gives_a_bad_command(ros):
         bench.send("odom", msg)
         seen.append(1)
 
-    check()
-    ros.spin_for(0.1)
-    taus = bench.check_commands()
-    node = bench.node
-    print(f"{len(seen)} messages: {node.steps} steps, {node.dropped_messages} dropped, "
-          f"{node.out_of_order_messages} out of order, {node.zero_wrench_cycles} zero, "
-          f"{len(taus)} commands")
-    assert len(seen) >= EXAMPLES
+    taus, node = _run_and_report(ros, bench, check, seen)
     # The table of what happened, all of it exercised.
     assert node.dropped_messages >= 100 and node.out_of_order_messages >= 30
     assert node.steps >= 100 and len(taus) >= node.steps
@@ -252,13 +259,6 @@ def test_generated_references_never_give_a_bad_command(ros):
         bench.send("odom", bench.odometry(bench.k * STEP + STEP // 2))
         seen.append(1)
 
-    check()
-    ros.spin_for(0.1)
-    taus = bench.check_commands()
-    node = bench.node
-    print(f"{len(seen)} messages: {node.steps} steps, {node.dropped_messages} dropped, "
-          f"{node.out_of_order_messages} out of order, {node.zero_wrench_cycles} zero, "
-          f"{len(taus)} commands")
-    assert len(seen) >= EXAMPLES
+    taus, node = _run_and_report(ros, bench, check, seen)
     assert node.dropped_messages >= 100 and node.out_of_order_messages >= 10
     assert node.steps >= 50 and len(taus) >= node.steps

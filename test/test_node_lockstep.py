@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from nav_msgs.msg import Odometry
 
-from conftest import RosHarness, subprocess_env
+from conftest import localhost_harness, subprocess_env
 from vessel_control.config import (load_parameters_file, package_root, resolve_config,
                                    simulation_arguments)
 from vessel_control.metrics import result_metrics
@@ -136,12 +136,7 @@ def test_separate_processes_with_remapped_topics_follow_the_offline_run():
          config, *(remap if name != "trajectory_generator" else [])],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         for name in ("plant_simulator", "trajectory_generator", "adaptive_controller")]
-    saved = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    try:
-        ros = RosHarness(domain_id=int(env["ROS_DOMAIN_ID"]))
-    finally:
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = saved
+    ros = localhost_harness(env)
     try:
         # The run does not wait for this listener: it compares whatever part it hears.
         odometry = ros.collect(Odometry, "/vessel/odometry", 1000)
