@@ -22,7 +22,7 @@ from pathlib import Path
 
 import yaml
 
-from vessel_control.bag import read_bag
+from vessel_control.bag import bag_summary, read_bag
 from vessel_control.metrics import format_number, result_metrics
 from vessel_control.run_record import RunRecord
 
@@ -79,7 +79,6 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
 
     bag = find_bag(path)
     info = run_info(bag)
-    from vessel_control.bag import bag_summary
     topics = bag_summary(bag)
     internals = _internal_topics(topics, info)
     missing = [t for t in (odom_topic, command_topic) if t not in topics]
