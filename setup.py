@@ -30,7 +30,7 @@ setup(
     },
     entry_points={
         "console_scripts": [
-            "vessel_control = vessel_control.cli:main",
+            "vessel_control = vessel_control.commands.cli:main",
             "plant_simulator = vessel_control.nodes.plant_simulator:main",
             "trajectory_generator = vessel_control.nodes.trajectory_generator:main",
             "adaptive_controller = vessel_control.nodes.adaptive_controller:main",

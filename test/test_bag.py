@@ -13,9 +13,9 @@ import pytest
 from rosbags.highlevel import AnyReader
 from ruamel.yaml import YAML
 
-from vessel_control import cli
-from vessel_control.bag import BagWriter, bag_summary, qos_profile, read_bag, recover_bag, typestore
-from vessel_control.errors import ParameterError
+from vessel_control.commands import cli
+from vessel_control.bags.rosbag import BagWriter, bag_summary, qos_profile, read_bag, recover_bag, typestore
+from vessel_control.core.errors import ParameterError
 
 HERE = Path(__file__).resolve().parent
 # Subprocess tests talk over DDS on localhost: each gets a domain of its own, spread by

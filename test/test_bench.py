@@ -6,7 +6,7 @@ No figure is checked: timings on a shared machine are no pass/fail criterion.
 import importlib.util
 import json
 
-from vessel_control.cli import main
+from vessel_control.commands.cli import main
 
 HAVE_ROS = importlib.util.find_spec("rclpy") is not None
 

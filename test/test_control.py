@@ -1,4 +1,4 @@
-"""Tests of vessel_control.control: gain validation, the implicit sliding-surface step,
+"""Tests of vessel_control.core.control: gain validation, the implicit sliding-surface step,
 controller O in closed loop, the literal discretisation, actuator limits, the low-pass
 filter and the linearizing law L."""
 
@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, root
 
-from vessel_control.control import (AdaptiveController, AdaptiveGains, AdaptiveState,
+from vessel_control.core.control import (AdaptiveController, AdaptiveGains, AdaptiveState,
                                     LinearizingController, LowPassFilter, filter_signal,
                                     implicit_surface, signed_power, tracking_errors,
                                     unit_saturation)
-from vessel_control.disturbances import NoDisturbance, PaperDisturbance
-from vessel_control.errors import ParameterError, ShapeError
-from vessel_control.model import (PAPER_M, VesselModel, rotation, rotation_derivative,
+from vessel_control.core.disturbances import NoDisturbance, PaperDisturbance
+from vessel_control.core.errors import ParameterError, ShapeError
+from vessel_control.core.model import (PAPER_M, VesselModel, rotation, rotation_derivative,
                                   wrap_angle)
-from vessel_control.simulation import simulate_continuous, simulate_sampled
-from vessel_control.trajectories import EllipseTrajectory
+from vessel_control.core.simulation import simulate_continuous, simulate_sampled
+from vessel_control.core.trajectories import EllipseTrajectory
 
 ETA0 = (5.0, 7.5, 0.5)
 

@@ -1,4 +1,4 @@
-"""Tests of vessel_control.disturbances: the paper's delta, the other models, frames,
+"""Tests of vessel_control.core.disturbances: the paper's delta, the other models, frames,
 composition and the configuration builder."""
 
 import math
@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from vessel_control.disturbances import (CompositeDisturbance, ConstantDisturbance,
+from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDisturbance,
                                          Disturbance, GaussMarkovDisturbance, NoDisturbance,
                                          PaperDisturbance, SinusoidalDisturbance,
                                          disturbance_from_config)
-from vessel_control.errors import ParameterError, ShapeError
-from vessel_control.model import rotation
+from vessel_control.core.errors import ParameterError, ShapeError
+from vessel_control.core.model import rotation
 
 NU = np.array([0.3, -0.1, 0.05])
 

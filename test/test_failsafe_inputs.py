@@ -14,12 +14,12 @@ from rcl_interfaces.msg import Log
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
-from vessel_control.nodes.conversions import (ns_to_duration, ns_to_stamp,
+from vessel_control.messages.conversions import (ns_to_duration, ns_to_stamp,
                                               reference_to_trajectory_msg, state_to_odometry,
                                               wrench_to_vector, yaw_to_quaternion)
 from vessel_control.nodes.trajectory_generator import LATCHED
-from vessel_control.reference import ReferenceGrid
-from vessel_control.trajectories import EllipseTrajectory
+from vessel_control.core.reference import ReferenceGrid
+from vessel_control.core.trajectories import EllipseTrajectory
 
 STEP = 10_000_000
 TAU_MAX = np.array([5.0, 5.0, 1.0])

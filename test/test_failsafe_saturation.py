@@ -4,11 +4,11 @@ keeps the recovery's overshoot within a stated bound (core simulation, no ROS)."
 import numpy as np
 import pytest
 
-from vessel_control.control import AdaptiveController, AdaptiveGains
-from vessel_control.disturbances import Disturbance
-from vessel_control.model import VesselModel, rotation
-from vessel_control.simulation import simulate_sampled
-from vessel_control.trajectories import StationKeepingTrajectory
+from vessel_control.core.control import AdaptiveController, AdaptiveGains
+from vessel_control.core.disturbances import Disturbance
+from vessel_control.core.model import VesselModel, rotation
+from vessel_control.core.simulation import simulate_sampled
+from vessel_control.core.trajectories import StationKeepingTrajectory
 
 TAU_MAX = (2.0, 2.0, 0.5)          # N, N, N m: below what the mooring below needs
 HOLD = 10.0                        # s held in saturation

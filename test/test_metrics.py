@@ -1,12 +1,12 @@
-"""Tests of vessel_control.metrics on analytic signals."""
+"""Tests of vessel_control.core.metrics on analytic signals."""
 
 import math
 
 import numpy as np
 import pytest
 
-from vessel_control.errors import ShapeError
-from vessel_control.metrics import (chatter, compute_metrics, control_effort, iae, index_at,
+from vessel_control.core.errors import ShapeError
+from vessel_control.core.metrics import (chatter, compute_metrics, control_effort, iae, index_at,
                                     performance_index, result_metrics, rms, roughness,
                                     settling_times)
 

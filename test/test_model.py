@@ -1,4 +1,4 @@
-"""Tests of vessel_control.model: rotation, the robot-like form (3) and its properties,
+"""Tests of vessel_control.core.model: rotation, the robot-like form (3) and its properties,
 the right-hand side (1)-(2) and angle wrapping."""
 
 import math
@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from vessel_control.model import (PAPER_D, PAPER_M, VesselModel, rotation,
+from vessel_control.core.model import (PAPER_D, PAPER_M, VesselModel, rotation,
                                   rotation_derivative, wrap_angle)
-from vessel_control.simulation import integrate_plant, rk4_step
-from vessel_control.disturbances import NoDisturbance
+from vessel_control.core.simulation import integrate_plant, rk4_step
+from vessel_control.core.disturbances import NoDisturbance
 
 ANGLES = np.concatenate([np.linspace(-4.0 * math.pi, 4.0 * math.pi, 73),
                          [0.0, math.pi, -math.pi, 1e3, -1e3, 1e-9]])

@@ -10,15 +10,15 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from vessel_control.control import AdaptiveController, AdaptiveGains, LinearizingController
-from vessel_control.model import VesselModel
+from vessel_control.core.control import AdaptiveController, AdaptiveGains, LinearizingController
+from vessel_control.core.model import VesselModel
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
-from vessel_control.nodes.conversions import (reference_to_trajectory_msg, stamp_to_ns,
+from vessel_control.messages.conversions import (reference_to_trajectory_msg, stamp_to_ns,
                                               state_to_odometry, vector3_to_array,
                                               wrench_to_vector)
 from vessel_control.nodes.trajectory_generator import LATCHED, TrajectoryGenerator
-from vessel_control.reference import ReferenceGrid
-from vessel_control.trajectories import EllipseTrajectory
+from vessel_control.core.reference import ReferenceGrid
+from vessel_control.core.trajectories import EllipseTrajectory
 
 H = 0.01
 LOCKSTEP = {"mode": "lockstep", "rate_hz": 100.0}

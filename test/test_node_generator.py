@@ -8,11 +8,11 @@ from nav_msgs.msg import Path
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from vessel_control.model import wrap_angle
-from vessel_control.nodes.conversions import (ns_to_stamp, quaternion_to_yaw, stamp_to_ns,
+from vessel_control.core.model import wrap_angle
+from vessel_control.messages.conversions import (ns_to_stamp, quaternion_to_yaw, stamp_to_ns,
                                               trajectory_msg_to_reference)
 from vessel_control.nodes.trajectory_generator import LATCHED, TrajectoryGenerator
-from vessel_control.trajectories import (EllipseTrajectory, RestToRestTrajectory,
+from vessel_control.core.trajectories import (EllipseTrajectory, RestToRestTrajectory,
                                          StationKeepingTrajectory)
 
 CASES = {

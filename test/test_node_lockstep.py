@@ -11,13 +11,13 @@ import pytest
 from nav_msgs.msg import Odometry
 
 from conftest import localhost_harness, subprocess_env
-from vessel_control.config import (load_parameters_file, package_root, resolve_config,
+from vessel_control.params.config import (load_parameters_file, package_root, resolve_config,
                                    simulation_arguments)
-from vessel_control.metrics import result_metrics
-from vessel_control.model import wrap_angle
-from vessel_control.nodes.conversions import odometry_to_state, stamp_to_ns
-from vessel_control.scenario import run_scenario
-from vessel_control.simulation import simulate_continuous, simulate_sampled
+from vessel_control.core.metrics import result_metrics
+from vessel_control.core.model import wrap_angle
+from vessel_control.messages.conversions import odometry_to_state, stamp_to_ns
+from vessel_control.commands.run import run_scenario
+from vessel_control.core.simulation import simulate_continuous, simulate_sampled
 
 FIELDS = ("eta", "nu", "tau", "e", "e_dot", "s", "z", "k_hat", "eta_d", "eta_d_dot",
           "disturbance")

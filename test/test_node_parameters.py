@@ -14,7 +14,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
 from conftest import subprocess_env
-from vessel_control.config import (CONTROLLER_PARAMETERS, GENERATOR_PARAMETERS,
+from vessel_control.params.config import (CONTROLLER_PARAMETERS, GENERATOR_PARAMETERS,
                                    PLANT_PARAMETERS, load_parameters_file, node_parameters,
                                    package_root, resolve_config, simulation_arguments)
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode

@@ -9,14 +9,14 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Log
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from vessel_control.disturbances import (CompositeDisturbance, ConstantDisturbance,
+from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDisturbance,
                                          GaussMarkovDisturbance, NoDisturbance,
                                          PaperDisturbance, SinusoidalDisturbance)
-from vessel_control.model import VesselModel, wrap_angle
-from vessel_control.nodes.conversions import (odometry_to_state, stamp_to_ns,
+from vessel_control.core.model import VesselModel, wrap_angle
+from vessel_control.messages.conversions import (odometry_to_state, stamp_to_ns,
                                               vector_to_wrench, wrench_to_vector)
 from vessel_control.nodes.plant_simulator import PlantSimulator
-from vessel_control.simulation import integrate_plant
+from vessel_control.core.simulation import integrate_plant
 
 RATE = 50.0
 H = 1.0 / RATE

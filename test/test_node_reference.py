@@ -6,16 +6,16 @@ import math
 import numpy as np
 import pytest
 
-from vessel_control.config import ParameterSpec, controller_settings, plant_settings
-from vessel_control.errors import ParameterError
-from vessel_control.nodes.conversions import (MessageError, ns_to_duration, ns_to_stamp,
+from vessel_control.params.config import ParameterSpec, controller_settings, plant_settings
+from vessel_control.core.errors import ParameterError
+from vessel_control.messages.conversions import (MessageError, ns_to_duration, ns_to_stamp,
                                               odometry_to_state, quaternion_to_yaw,
                                               reference_to_trajectory_msg, stamp_to_ns,
                                               state_to_odometry, trajectory_msg_to_reference,
                                               yaw_to_quaternion)
-from vessel_control.reference import (ReferenceGrid, SampledReference, grid_ns,
+from vessel_control.core.reference import (ReferenceGrid, SampledReference, grid_ns,
                                       quintic_hermite, unwrap_yaw, unwrap_yaw_sequence)
-from vessel_control.trajectories import EllipseTrajectory, RestToRestTrajectory
+from vessel_control.core.trajectories import EllipseTrajectory, RestToRestTrajectory
 
 
 def test_quintic_hermite_reproduces_a_quintic_exactly():

@@ -7,10 +7,10 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from vessel_control import cli
-from vessel_control.analysis import load_run, metrics_of
-from vessel_control.bag import bag_summary, read_bag
-from vessel_control.scenario import run_scenario
+from vessel_control.commands import cli
+from vessel_control.commands.analyze import load_run, metrics_of
+from vessel_control.bags.rosbag import bag_summary, read_bag
+from vessel_control.commands.run import run_scenario
 
 
 def _same(a, b):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from vessel_control.run_record import RunRecord, StampedTable
+from vessel_control.bags.run_record import RunRecord, StampedTable
 
 
 def test_table_keeps_rows_sorted_and_the_last_of_a_repeated_stamp():

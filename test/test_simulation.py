@@ -1,4 +1,4 @@
-"""Tests of vessel_control.simulation: the integrators, sampled vs continuous-time runs,
+"""Tests of vessel_control.core.simulation: the integrators, sampled vs continuous-time runs,
 and the paper's two experiments against their targets."""
 
 import math
@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from vessel_control import metrics
-from vessel_control.control import AdaptiveController, LinearizingController
-from vessel_control.disturbances import GaussMarkovDisturbance, NoDisturbance, PaperDisturbance
-from vessel_control.errors import ParameterError
-from vessel_control.model import VesselModel
-from vessel_control.simulation import (integrate_plant, rk4_plant, rk4_step,
+from vessel_control.core import metrics
+from vessel_control.core.control import AdaptiveController, LinearizingController
+from vessel_control.core.disturbances import GaussMarkovDisturbance, NoDisturbance, PaperDisturbance
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.model import VesselModel
+from vessel_control.core.simulation import (integrate_plant, rk4_plant, rk4_step,
                                        simulate_continuous, simulate_sampled)
-from vessel_control.trajectories import EllipseTrajectory, RestToRestTrajectory
+from vessel_control.core.trajectories import EllipseTrajectory, RestToRestTrajectory
 
 ELLIPSE_ETA0 = (5.0, 7.5, 0.5)
 REST_ETA0 = (0.1, 0.1, 0.5)

@@ -1,4 +1,4 @@
-"""Tests of vessel_control.trajectories: the Bezier blend, the three references, their
+"""Tests of vessel_control.core.trajectories: the Bezier blend, the three references, their
 derivatives, and the unwrapped ellipse yaw in closed loop."""
 
 import math
@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from numpy.polynomial import Polynomial
 
-from vessel_control.control import AdaptiveController, tracking_errors
-from vessel_control.disturbances import PaperDisturbance
-from vessel_control.errors import ParameterError
-from vessel_control.model import VesselModel, wrap_angle
-from vessel_control.simulation import simulate_sampled
-from vessel_control.trajectories import (EllipseTrajectory, RestToRestTrajectory,
+from vessel_control.core.control import AdaptiveController, tracking_errors
+from vessel_control.core.disturbances import PaperDisturbance
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.model import VesselModel, wrap_angle
+from vessel_control.core.simulation import simulate_sampled
+from vessel_control.core.trajectories import (EllipseTrajectory, RestToRestTrajectory,
                                          StationKeepingTrajectory, bezier_blend,
                                          trajectory_from_config)
 

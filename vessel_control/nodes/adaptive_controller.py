@@ -33,15 +33,15 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from vessel_control.config import CONTROLLER_NODE, CONTROLLER_PARAMETERS, controller_settings
-from vessel_control.control import AdaptiveController
-from vessel_control.errors import VesselControlError
+from vessel_control.params.config import CONTROLLER_NODE, CONTROLLER_PARAMETERS, controller_settings
+from vessel_control.core.control import AdaptiveController
+from vessel_control.core.errors import VesselControlError
 from vessel_control.nodes.common import DiagnosticsReporter, ValidatedParameters, run
-from vessel_control.nodes.conversions import (MessageError, odometry_to_state,
+from vessel_control.messages.conversions import (MessageError, odometry_to_state,
                                               trajectory_msg_to_reference, vector_stamped,
                                               vector_to_wrench)
 from vessel_control.nodes.trajectory_generator import LATCHED
-from vessel_control.reference import unwrap_yaw
+from vessel_control.core.reference import unwrap_yaw
 
 _THROTTLE = 5.0
 #: Lockstep odometry comes from the simulator, reliable, so that no step is lost.
@@ -115,7 +115,7 @@ class AdaptiveControllerNode(Node):
 
     @property
     def settings(self):
-        """The validated :class:`~vessel_control.config.ControllerSettings` in force."""
+        """The validated :class:`~vessel_control.params.config.ControllerSettings` in force."""
         return self._params.settings
 
     @property

@@ -20,8 +20,8 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from vessel_control.bag import STORAGES, BagWriter, qos_profile
-from vessel_control.errors import ParameterError
+from vessel_control.bags.rosbag import STORAGES, BagWriter, qos_profile
+from vessel_control.core.errors import ParameterError
 
 
 def message_class(msgtype):

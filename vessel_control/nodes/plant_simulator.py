@@ -8,8 +8,8 @@ WrenchStamped, Earth- or body-frame by its header.frame_id, added to the configu
 model and held until the next one).
 
 Between steps the command is held and the plant is integrated with the core's
-:func:`~vessel_control.simulation.integrate_plant`, over ``[k h, k h + h]`` with
-``h = 1 / rate_hz``, exactly as :func:`~vessel_control.simulation.simulate_sampled` does.
+:func:`~vessel_control.core.simulation.integrate_plant`, over ``[k h, k h + h]`` with
+``h = 1 / rate_hz``, exactly as :func:`~vessel_control.core.simulation.simulate_sampled` does.
 
 Commands and disturbances that are not finite or in another frame are dropped (the last
 good one is held), counted and warned about. If the state becomes non-finite the plant
@@ -26,14 +26,14 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from vessel_control.config import PLANT_NODE, PLANT_PARAMETERS, plant_settings
-from vessel_control.disturbances import CompositeDisturbance, ConstantDisturbance
+from vessel_control.params.config import PLANT_NODE, PLANT_PARAMETERS, plant_settings
+from vessel_control.core.disturbances import CompositeDisturbance, ConstantDisturbance
 from vessel_control.nodes.common import DiagnosticsReporter, ValidatedParameters, run
-from vessel_control.nodes.conversions import (MessageError, ns_to_stamp, stamp_to_ns,
+from vessel_control.messages.conversions import (MessageError, ns_to_stamp, stamp_to_ns,
                                               state_to_odometry, vector_to_wrench,
                                               wrench_to_vector)
-from vessel_control.reference import grid_ns
-from vessel_control.simulation import integrate_plant
+from vessel_control.core.reference import grid_ns
+from vessel_control.core.simulation import integrate_plant
 
 #: Lockstep start-up: how often (wall-clock s) the first odometry is sent again until a
 #: controller answers it, so that a controller that comes up late does not miss it.
@@ -93,7 +93,7 @@ class PlantSimulator(Node):
     # --- state ------------------------------------------------------------------------
     @property
     def settings(self):
-        """The validated :class:`~vessel_control.config.PlantSettings` in force."""
+        """The validated :class:`~vessel_control.params.config.PlantSettings` in force."""
         return self._params.settings
 
     @property

@@ -2,8 +2,8 @@
 
 It subscribes to the plant's odometry and applied disturbance, the command and the
 controller's internals, and keeps every value by stamp in a
-:class:`~vessel_control.run_record.RunRecord`, which assembles the rows of a core
-:class:`~vessel_control.simulation.SimulationResult`, one per control step.
+:class:`~vessel_control.bags.run_record.RunRecord`, which assembles the rows of a core
+:class:`~vessel_control.core.simulation.SimulationResult`, one per control step.
 """
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
@@ -12,9 +12,9 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from vessel_control.nodes.conversions import (odometry_to_state, stamp_to_ns,
+from vessel_control.messages.conversions import (odometry_to_state, stamp_to_ns,
                                               vector3_to_array, wrench_to_vector)
-from vessel_control.run_record import RunRecord
+from vessel_control.bags.run_record import RunRecord
 
 #: Deep enough that a burst of messages in realtime mode is not lost.
 RECORD_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)

@@ -24,11 +24,11 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from vessel_control.config import GENERATOR_NODE, GENERATOR_PARAMETERS, generator_settings
+from vessel_control.params.config import GENERATOR_NODE, GENERATOR_PARAMETERS, generator_settings
 from vessel_control.nodes.common import ValidatedParameters, run
-from vessel_control.nodes.conversions import (poses_to_path, reference_to_trajectory_msg,
+from vessel_control.messages.conversions import (poses_to_path, reference_to_trajectory_msg,
                                               stamp_to_ns)
-from vessel_control.reference import ReferenceGrid, grid_ns
+from vessel_control.core.reference import ReferenceGrid, grid_ns
 
 #: QoS of the reference topics: late subscribers get the latest message.
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -68,7 +68,7 @@ class TrajectoryGenerator(Node):
 
     @property
     def settings(self):
-        """The validated :class:`~vessel_control.config.GeneratorSettings`."""
+        """The validated :class:`~vessel_control.params.config.GeneratorSettings`."""
         return self._params.settings
 
     def _on_new_settings(self, settings, changed):

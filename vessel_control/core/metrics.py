@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from vessel_control.errors import ShapeError
+from vessel_control.core.errors import ShapeError
 
 DOF_NAMES = ("x", "y", "psi")
 
@@ -158,6 +158,6 @@ def compute_metrics(t, e, e_dot, tau, horizons=(), tolerance=0.05, chatter_after
 
 
 def result_metrics(result, horizons=(), tolerance=0.05, chatter_after=20.0):
-    """:func:`compute_metrics` of a :class:`~vessel_control.simulation.SimulationResult`."""
+    """:func:`compute_metrics` of a :class:`~vessel_control.core.simulation.SimulationResult`."""
     return compute_metrics(result.t, result.e, result.e_dot, result.tau, horizons, tolerance,
                            chatter_after)

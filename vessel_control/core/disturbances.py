@@ -14,9 +14,9 @@ import math
 
 import numpy as np
 
-from vessel_control._validate import as_vector, positive, scalar
-from vessel_control.errors import ParameterError
-from vessel_control.model import rotation
+from vessel_control.core.validate import as_vector, positive, scalar
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.model import rotation
 
 FRAMES = ("earth", "body")
 

@@ -2,8 +2,8 @@
 
 import sys
 
-from vessel_control.bag import recover_bag
-from vessel_control.errors import ParameterError
+from vessel_control.bags.rosbag import recover_bag
+from vessel_control.core.errors import ParameterError
 
 
 def add_arguments(parser):

@@ -1,6 +1,6 @@
 """Benchmarks of the nodes over DDS, for ``vessel_control bench`` (sections 3 to 5).
 
-* :func:`lockstep_loop`: the whole system of :func:`vessel_control.scenario.run_scenario`
+* :func:`lockstep_loop`: the whole system of :func:`vessel_control.commands.run.run_scenario`
   (with its defaults: the three nodes and whatever records the run) in lockstep, steps
   per second and real-time factor.
 * :func:`lockstep_breakdown`: one more lockstep run with every callback and every
@@ -66,7 +66,7 @@ def _environment(**values):
 
 
 def _run_scenario(duration):
-    from vessel_control.scenario import run_scenario
+    from vessel_control.commands.run import run_scenario
     with _scratch_directory():
         return run_scenario(CONFIG, duration=duration)
 
@@ -100,7 +100,7 @@ def lockstep_bag(duration=30.0):
     """
     import inspect
 
-    from vessel_control.scenario import run_scenario
+    from vessel_control.commands.run import run_scenario
     if "bag" not in inspect.signature(run_scenario).parameters:
         return None
     with _scratch_directory() as scratch:
@@ -259,11 +259,11 @@ def _sample_messages():
     import numpy as np
     from rosgraph_msgs.msg import Clock
 
-    from vessel_control.nodes.conversions import (ns_to_stamp, reference_to_trajectory_msg,
+    from vessel_control.messages.conversions import (ns_to_stamp, reference_to_trajectory_msg,
                                                   state_to_odometry, vector_stamped,
                                                   vector_to_wrench)
-    from vessel_control.reference import ReferenceGrid
-    from vessel_control.trajectories import EllipseTrajectory
+    from vessel_control.core.reference import ReferenceGrid
+    from vessel_control.core.trajectories import EllipseTrajectory
     messages = {
         "nav_msgs/Odometry": state_to_odometry(np.array([1.0, 2.0, 0.3]),
                                                np.array([0.1, 0.0, 0.01]), 10**9,
@@ -446,7 +446,7 @@ def _domain_id():
 
 
 def _node_command(executable, extra):
-    from vessel_control.config import resolve_config
+    from vessel_control.params.config import resolve_config
     path = resolve_config(CONFIG)
     found = shutil.which(executable, path=os.path.dirname(sys.executable)) \
         or shutil.which(executable)
@@ -502,7 +502,7 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from vessel_control.nodes.conversions import stamp_to_ns
+    from vessel_control.messages.conversions import stamp_to_ns
 
     load_before = list(os.getloadavg())
     domain = _domain_id()
@@ -657,7 +657,7 @@ def status():
     return values
 
 import rclpy
-from vessel_control.scenario import run_scenario
+from vessel_control.commands.run import run_scenario
 traced = sys.argv[3] == 'traced'
 if traced:
     import tracemalloc

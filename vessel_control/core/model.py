@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vessel_control._validate import as_matrix, positive_definite
+from vessel_control.core.validate import as_matrix, positive_definite
 
 #: Inertia matrix M of the paper's Section 4 (the supply vessel of its ref. [14]).
 PAPER_M = np.array([[1.1274, 0.0, 0.0],

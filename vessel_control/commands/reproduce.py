@@ -17,8 +17,8 @@ import os
 import sys
 import time
 
-from vessel_control.experiments import ellipse_experiment, rest_to_rest_experiment
-from vessel_control.metrics import format_number, result_metrics
+from vessel_control.params.experiments import ellipse_experiment, rest_to_rest_experiment
+from vessel_control.core.metrics import format_number, result_metrics
 
 #: What the paper reports (Section 4); settling times are read off its Figure 2.
 PAPER_REPORTED = {
@@ -174,7 +174,7 @@ def metrics_table(experiments, runs):
 
 
 def write_figures(out, runs):
-    from vessel_control import plotting   # matplotlib only when figures are drawn
+    from vessel_control.commands import figures as plotting   # matplotlib only when figures are drawn
     ellipse = runs["ellipse"]
     o_runs = [r for (law, _), (r, _) in ellipse.items() if law == "O" and r is not None]
     paths = [

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from vessel_control.errors import ParameterError, ShapeError
+from vessel_control.core.errors import ParameterError, ShapeError
 
 
 def as_vector(name, value, size=3):

@@ -7,7 +7,7 @@ range, read-only flag) and turns a mapping ``{name: value}`` into validated core
 (:func:`plant_settings`, :func:`generator_settings`, :func:`controller_settings`). The
 nodes declare their parameters from these tables and call the same builders at start-up
 and on every runtime change, so a value is accepted or refused in one place, with or
-without ROS. Every :class:`~vessel_control.errors.ParameterError` raised here starts with
+without ROS. Every :class:`~vessel_control.core.errors.ParameterError` raised here starts with
 the full parameter name.
 
 It also reads parameters files (:func:`load_parameters_file`, :func:`node_parameters`) and
@@ -23,14 +23,14 @@ from typing import Any
 
 import numpy as np
 
-from vessel_control.control import AdaptiveController, AdaptiveGains, LinearizingController
-from vessel_control.disturbances import (CompositeDisturbance, ConstantDisturbance,
+from vessel_control.core.control import AdaptiveController, AdaptiveGains, LinearizingController
+from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDisturbance,
                                          GaussMarkovDisturbance, NoDisturbance,
                                          PaperDisturbance, SinusoidalDisturbance)
-from vessel_control.errors import ParameterError
-from vessel_control.model import PAPER_D, PAPER_M, VesselModel
-from vessel_control.simulation import INTEGRATORS
-from vessel_control.trajectories import (EllipseTrajectory, RestToRestTrajectory,
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.model import PAPER_D, PAPER_M, VesselModel
+from vessel_control.core.simulation import INTEGRATORS
+from vessel_control.core.trajectories import (EllipseTrajectory, RestToRestTrajectory,
                                          StationKeepingTrajectory)
 
 PLANT_NODE = "plant_simulator"
@@ -688,7 +688,7 @@ def node_parameters(document, node_name, namespace="/"):
 
 def package_root():
     """The directory that holds the package's source checkout (setup.py, config/)."""
-    return os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    return os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def config_search_path():
@@ -729,7 +729,7 @@ def resolve_config(path):
 
 
 def simulation_arguments(document):
-    """Keyword arguments of :func:`vessel_control.simulation.simulate_sampled` for the
+    """Keyword arguments of :func:`vessel_control.core.simulation.simulate_sampled` for the
     set-up of a loaded parameters file (all three nodes' sections).
 
     The offline counterpart of running the three nodes on the same file: the same

@@ -17,11 +17,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vessel_control._validate import as_vector, positive
-from vessel_control.control import AdaptiveController, LinearizingController, LowPassFilter
-from vessel_control.disturbances import NoDisturbance
-from vessel_control.errors import ParameterError
-from vessel_control.model import rotation
+from vessel_control.core.validate import as_vector, positive
+from vessel_control.core.control import AdaptiveController, LinearizingController, LowPassFilter
+from vessel_control.core.disturbances import NoDisturbance
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.model import rotation
 
 INTEGRATORS = ("rk4", "accurate")
 

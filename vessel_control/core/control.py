@@ -39,10 +39,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from vessel_control._validate import (as_vector, non_negative, positive, positive_vector,
+from vessel_control.core.validate import (as_vector, non_negative, positive, positive_vector,
                                       scalar)
-from vessel_control.errors import ParameterError
-from vessel_control.model import VesselModel, rotation, wrap_angle
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.model import VesselModel, rotation, wrap_angle
 
 SIGMA_KINDS = ("saturation", "tanh")
 PROPORTIONAL_KINDS = ("power", "saturated")

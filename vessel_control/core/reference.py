@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from vessel_control.errors import ParameterError, ShapeError
+from vessel_control.core.errors import ParameterError, ShapeError
 
 _TWO_PI = 2.0 * math.pi
 

@@ -2,15 +2,15 @@
 
 All three are Earth-frame quantities (m, rad; m/s, rad/s; m/s^2, rad/s^2), shape (3,)
 each. The yaw reference is returned unwrapped (continuous); tracking errors are
-wrapped where they are formed (:func:`vessel_control.model.wrap_angle`).
+wrapped where they are formed (:func:`vessel_control.core.model.wrap_angle`).
 """
 
 import math
 
 import numpy as np
 
-from vessel_control._validate import as_vector, positive, scalar
-from vessel_control.errors import ParameterError
+from vessel_control.core.validate import as_vector, positive, scalar
+from vessel_control.core.errors import ParameterError
 
 
 class Trajectory:

@@ -6,7 +6,7 @@ The plant simulator, trajectory generator and controller run in one process, in 
 ROS context, on one SingleThreadedExecutor, with the parameters of CONFIG (a ROS 2
 parameters file, the same that ``ros2 run ... --ros-args --params-file`` takes). A
 recorder node collects odometry, commands and the controller's internals from their
-topics; the metrics of the core (:func:`vessel_control.metrics.result_metrics`) are
+topics; the metrics of the core (:func:`vessel_control.core.metrics.result_metrics`) are
 computed from those records.
 
 In lockstep mode (the default) the plant publishes ``/clock`` and steps only when the
@@ -28,10 +28,10 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from vessel_control.config import MODES, load_parameters_file, resolve_config
-from vessel_control.errors import ParameterError, VesselControlError
-from vessel_control.metrics import result_metrics
-from vessel_control.reference import grid_ns
+from vessel_control.params.config import MODES, load_parameters_file, resolve_config
+from vessel_control.core.errors import ParameterError, VesselControlError
+from vessel_control.core.metrics import result_metrics
+from vessel_control.core.reference import grid_ns
 
 DEFAULT_DURATION = 40.0
 #: A lockstep run that makes no progress for this long (wall s) has stalled.
@@ -44,8 +44,8 @@ REALTIME_GRACE = 10.0
 class ScenarioRun:
     """The outcome of :func:`run_scenario`."""
 
-    result: object          # vessel_control.simulation.SimulationResult, rows from topics
-    metrics: dict           # vessel_control.metrics.result_metrics of result
+    result: object          # vessel_control.core.simulation.SimulationResult, rows from topics
+    metrics: dict           # vessel_control.core.metrics.result_metrics of result
     info: dict = field(default_factory=dict)
 
     def as_dict(self):
@@ -81,10 +81,10 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
     ----------
     config : str
         A parameters file, or the name of one of the package's (``ellipse``,
-        ``config/rest_to_rest.yaml``; see :func:`vessel_control.config.resolve_config`).
+        ``config/rest_to_rest.yaml``; see :func:`vessel_control.params.config.resolve_config`).
     duration : float
         Simulated time (s), > 0. In lockstep the run has ``duration * rate_hz`` steps
-        plus the initial sample, like :func:`vessel_control.simulation.simulate_sampled`.
+        plus the initial sample, like :func:`vessel_control.core.simulation.simulate_sampled`.
     mode : {"lockstep", "realtime"}
         Overrides the file's ``mode`` of the plant and the controller. The generator
         uses sim time (the plant's ``/clock``) in lockstep and the system clock in
@@ -422,7 +422,7 @@ def main(args):
         stream.write("\n")
     figures = []
     if not args.no_figures:
-        from vessel_control.analysis import draw_run
+        from vessel_control.commands.analyze import draw_run
         figures = draw_run(run.result, os.path.join(folder, "figures"))
     print(f"run folder: {folder} (metrics.json, params/"
           f"{', bag/' if not args.no_bag else ''}"

@@ -2,7 +2,7 @@
 
 ``vessel_control analyze RUN_OR_BAG [RUN_OR_BAG ...]`` reads each bag (a run folder of
 ``vessel_control run`` or a bag folder), rebuilds the run's rows exactly as the live run
-did (:class:`~vessel_control.run_record.RunRecord`, from the messages' header stamps),
+did (:class:`~vessel_control.bags.run_record.RunRecord`, from the messages' header stamps),
 computes the core's metrics and draws the figures. Given two or more runs it also
 draws the paper's comparison figures (6 and 7, with I(t) of each) and prints a side-by-
 side metrics table.
@@ -22,9 +22,9 @@ from pathlib import Path
 
 import yaml
 
-from vessel_control.bag import bag_summary, read_bag
-from vessel_control.metrics import format_number, result_metrics
-from vessel_control.run_record import RunRecord
+from vessel_control.bags.rosbag import bag_summary, read_bag
+from vessel_control.core.metrics import format_number, result_metrics
+from vessel_control.bags.run_record import RunRecord
 
 RUN_INFO_KEY = "vessel_control.run"
 INTERNAL_NAMES = ("e", "e_dot", "s", "eta_d", "z", "k_hat")
@@ -74,7 +74,7 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
     (SimulationResult, dict, Path)
         The rows, the run description (``None`` for a bag recorded elsewhere) and the bag.
     """
-    from vessel_control.nodes.conversions import (odometry_to_state, stamp_to_ns,
+    from vessel_control.messages.conversions import (odometry_to_state, stamp_to_ns,
                                                   vector3_to_array, wrench_to_vector)
 
     bag = find_bag(path)
@@ -122,7 +122,7 @@ def metrics_of(result, info):
 
 def draw_run(result, folder):
     """The figures of one run into ``folder``; returns their paths."""
-    from vessel_control import plotting
+    from vessel_control.commands import figures as plotting
 
     os.makedirs(folder, exist_ok=True)
     runs = [result]
@@ -140,7 +140,7 @@ def draw_run(result, folder):
 
 def draw_comparison(results, folder):
     """The paper's Figures 6 and 7 for several runs into ``folder``."""
-    from vessel_control import plotting
+    from vessel_control.commands import figures as plotting
 
     os.makedirs(folder, exist_ok=True)
     return [plotting.save(plotting.comparison_response(results, "Comparison: response and I(t)"),

@@ -6,11 +6,11 @@ import sys
 
 #: Subcommands: (name, module with add_arguments(parser), one-line summary).
 COMMANDS = (
-    ("run", "scenario", "run a scenario: the three nodes over topics, recorded to a bag"),
-    ("reproduce", "reproduce", "reproduce the paper's two experiments (figures, metrics)"),
-    ("analyze", "analysis", "metrics and figures from recorded runs; compare several"),
-    ("recover", "recover", "make a readable bag of one whose recording was killed"),
-    ("bench", "bench", "benchmarks: control step, offline loop, loop over DDS"),
+    ("run", "vessel_control.commands.run", "run a scenario: the three nodes over topics, recorded to a bag"),
+    ("reproduce", "vessel_control.commands.reproduce", "reproduce the paper's two experiments (figures, metrics)"),
+    ("analyze", "vessel_control.commands.analyze", "metrics and figures from recorded runs; compare several"),
+    ("recover", "vessel_control.commands.recover", "make a readable bag of one whose recording was killed"),
+    ("bench", "vessel_control.bench.core", "benchmarks: control step, offline loop, loop over DDS"),
 )
 
 
@@ -21,7 +21,7 @@ def build_parser():
                     "scenarios, analysis.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, module, summary in COMMANDS:
-        commands = importlib.import_module(f"vessel_control.{module}")
+        commands = importlib.import_module(module)
         commands.add_arguments(sub.add_parser(
             name, help=summary, description=commands.__doc__.strip().splitlines()[0]))
     return parser

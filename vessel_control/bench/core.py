@@ -18,8 +18,8 @@ import time
 
 import numpy as np
 
-from vessel_control.control import AdaptiveController, AdaptiveGains
-from vessel_control.experiments import ellipse_experiment
+from vessel_control.core.control import AdaptiveController, AdaptiveGains
+from vessel_control.params.experiments import ellipse_experiment
 
 
 def machine_description():
@@ -105,7 +105,7 @@ def offline_loop(rate_hz=100.0, duration=60.0, substeps=1, repeats=3):
     started = time.perf_counter()
     reference = experiment.run("O", rate_hz, integrator="accurate")
     reference_wall = time.perf_counter() - started
-    from vessel_control.metrics import result_metrics
+    from vessel_control.core.metrics import result_metrics
     fast_metrics = result_metrics(fast, horizons=(40.0,))
     reference_metrics = result_metrics(reference, horizons=(40.0,))
     return {
@@ -154,7 +154,7 @@ def run_command(args):
     results["offline"] = offline_loop(duration=10.0 if quick else 60.0,
                                       repeats=1 if quick else 3)
     if ros:
-        from vessel_control import bench_dds
+        from vessel_control.bench import dds as bench_dds
         step(3, "lockstep closed loop over DDS")
         results["lockstep"] = bench_dds.lockstep_loop(duration=2.0 if quick else 30.0,
                                                       repeats=1 if quick else 3, say=_say)

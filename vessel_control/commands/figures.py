@@ -1,6 +1,6 @@
 """Figures of closed-loop runs (matplotlib, no display needed).
 
-Every function takes one or more :class:`~vessel_control.simulation.SimulationResult`
+Every function takes one or more :class:`~vessel_control.core.simulation.SimulationResult`
 (or any object with the same arrays) and returns a matplotlib Figure; ``save``
 writes it as PNG. The figure numbers in the docstrings are the paper's.
 """
@@ -13,9 +13,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (backend first)
 import numpy as np  # noqa: E402
 
-from vessel_control.control import filter_signal  # noqa: E402
-from vessel_control.metrics import performance_index  # noqa: E402
-from vessel_control.model import rotation  # noqa: E402
+from vessel_control.core.control import filter_signal  # noqa: E402
+from vessel_control.core.metrics import performance_index  # noqa: E402
+from vessel_control.core.model import rotation  # noqa: E402
 
 POSE_LABELS = ("x [m]", "y [m]", r"$\psi$ [rad]")
 ERROR_LABELS = (r"$e_{T1}$ [m]", r"$e_{T2}$ [m]", r"$e_{T3}$ [rad]")

@@ -2,12 +2,12 @@
 
 from dataclasses import dataclass, field
 
-from vessel_control.control import AdaptiveController, AdaptiveGains, LinearizingController
-from vessel_control.disturbances import PaperDisturbance
-from vessel_control.errors import ParameterError
-from vessel_control.model import VesselModel
-from vessel_control.simulation import simulate_continuous, simulate_sampled
-from vessel_control.trajectories import EllipseTrajectory, RestToRestTrajectory
+from vessel_control.core.control import AdaptiveController, AdaptiveGains, LinearizingController
+from vessel_control.core.disturbances import PaperDisturbance
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.model import VesselModel
+from vessel_control.core.simulation import simulate_continuous, simulate_sampled
+from vessel_control.core.trajectories import EllipseTrajectory, RestToRestTrajectory
 
 LAWS = ("O", "L")
 

@@ -1,0 +1,1 @@
+"""Benchmarks of the control step, the offline loop and the loop over DDS."""

@@ -1,0 +1,1 @@
+"""The ``vessel_control`` command line: run, reproduce, analyze, recover, and the figures."""

@@ -1,0 +1,1 @@
+"""ROS messages and the core's arrays: reading fields and building messages."""
