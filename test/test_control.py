@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, root
 
-from vessel_control.core.control import (AdaptiveController, AdaptiveGains, AdaptiveState,
-                                    LinearizingController, LowPassFilter, filter_signal,
-                                    implicit_surface, signed_power, tracking_errors,
-                                    unit_saturation)
+from vessel_control.bench.numpy_step import step_numpy
+from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains, AdaptiveState
+from vessel_control.core.control import (LinearizingController, signed_power, tracking_errors,
+                                         unit_saturation)
+from vessel_control.core.filters import filter_signal, LowPassFilter
+from vessel_control.core.implicit import implicit_surface
 from vessel_control.core.disturbances import NoDisturbance, PaperDisturbance
 from vessel_control.core.errors import ParameterError, ShapeError
 from vessel_control.core.model import (PAPER_M, VesselModel, rotation, rotation_derivative,
@@ -648,7 +650,7 @@ def test_step_matches_step_numpy_along_a_run(changes):
     for k in range(len(run.t)):
         eta_d, eta_d_dot, eta_d_ddot = traj.sample(run.t[k])
         a = fast.step(run.eta[k], run.nu[k], eta_d, eta_d_dot, eta_d_ddot)
-        b = slow.step_numpy(run.eta[k], run.nu[k], eta_d, eta_d_dot, eta_d_ddot)
+        b = step_numpy(slow, run.eta[k], run.nu[k], eta_d, eta_d_dot, eta_d_ddot)
         for name in ("tau", "tau_n", "e", "e_dot", "s", "z", "k_hat"):
             np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-10,
                                        atol=1e-10, err_msg=name)

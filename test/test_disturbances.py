@@ -8,8 +8,7 @@ import pytest
 
 from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDisturbance,
                                          Disturbance, GaussMarkovDisturbance, NoDisturbance,
-                                         PaperDisturbance, SinusoidalDisturbance,
-                                         disturbance_from_config)
+                                         PaperDisturbance, SinusoidalDisturbance)
 from vessel_control.core.errors import ParameterError, ShapeError
 from vessel_control.core.model import rotation
 
@@ -221,72 +220,6 @@ def test_composition_refuses_non_disturbance():
         PaperDisturbance() + 3.0
     with pytest.raises(ParameterError, match="Disturbance"):
         CompositeDisturbance([PaperDisturbance(), "wind"])
-
-
-# --- configuration ------------------------------------------------------------------------
-def test_from_config_builds_each_type():
-    """Every type builds the right class with the given arguments."""
-    eta = np.array([0.0, 0.0, 0.4])
-    assert isinstance(disturbance_from_config(None), NoDisturbance)
-    assert isinstance(disturbance_from_config({"type": "none"}), NoDisturbance)
-    paper = disturbance_from_config({"type": "paper", "scale": 0.5})
-    assert isinstance(paper, PaperDisturbance)
-    np.testing.assert_allclose(paper.earth_force(2.0, eta, NU), 0.5 * paper_delta(2.0, 0.4))
-    const = disturbance_from_config({"type": "constant", "value": [1, 2, 3], "frame": "body"})
-    assert isinstance(const, ConstantDisturbance) and const.frame == "body"
-    np.testing.assert_array_equal(const.body_force(0.0, eta, NU), [1.0, 2.0, 3.0])
-    sines = disturbance_from_config({"type": "sinusoids", "amplitudes": [[1, 0, 0]],
-                                     "frequencies": [[0.5, 0, 0]]})
-    assert isinstance(sines, SinusoidalDisturbance)
-    np.testing.assert_allclose(sines.earth_force(1.0, eta, NU), [math.sin(0.5), 0.0, 0.0])
-    gm = disturbance_from_config({"type": "gauss_markov", "sigma": [1, 1, 1],
-                                  "time_constant": 3.0, "dt": 0.05, "seed": 11})
-    assert isinstance(gm, GaussMarkovDisturbance)
-    assert gm.time_constant == 3.0 and gm.dt == 0.05 and gm.seed == 11
-    total = disturbance_from_config({"type": "sum", "parts": [{"type": "paper"},
-                                                              {"type": "constant",
-                                                               "value": [1, 0, 0]}]})
-    assert isinstance(total, CompositeDisturbance) and len(total.parts) == 2
-    np.testing.assert_allclose(total.earth_force(2.0, eta, NU),
-                               paper_delta(2.0, 0.4) + [1.0, 0.0, 0.0], atol=1e-13)
-
-
-@pytest.mark.parametrize("config, field", [
-    ({"type": "hurricane"}, "type"),
-    ({"scale": 1.0}, "type"),
-    ("paper", "type"),
-    ({"type": "paper", "scale": "big"}, "scale"),
-    ({"type": "paper", "strength": 2.0}, "strength"),
-    ({"type": "constant", "value": [1.0, 2.0]}, "value"),
-    ({"type": "constant", "value": [[1.0, 2.0, 3.0]]}, "value"),
-    ({"type": "constant", "value": [1.0, math.nan, 0.0]}, "value"),
-    ({"type": "constant", "value": ["a", "b", "c"]}, "value"),
-    ({"type": "constant", "value": [1, 2, 3], "frame": "ned"}, "frame"),
-    ({"type": "sinusoids", "amplitudes": [[1.0, 2.0]], "frequencies": [[1.0, 2.0]]},
-     "amplitudes"),
-    ({"type": "sinusoids", "amplitudes": [[1.0, 2.0, 3.0]],
-      "frequencies": [[1.0, 2.0, 3.0], [1.0, 2.0, 3.0]]}, "frequencies"),
-    ({"type": "sinusoids", "amplitudes": [[1.0, 2.0, 3.0]], "frequencies": [[1.0, 2.0, 3.0]],
-      "phases": [0.0, 1.0]}, "phases"),
-    ({"type": "sinusoids", "amplitudes": [[1.0, 2.0, 3.0]], "frequencies": [[1.0, -2.0, 3.0]]},
-     "frequencies"),
-    ({"type": "sinusoids", "amplitudes": [["x", 2.0, 3.0]], "frequencies": [[1.0, 2.0, 3.0]]},
-     "amplitudes"),
-    ({"type": "gauss_markov", "sigma": [1.0, 1.0], "time_constant": 1.0}, "sigma"),
-    ({"type": "gauss_markov", "sigma": [1.0, -1.0, 1.0], "time_constant": 1.0}, "sigma"),
-    ({"type": "gauss_markov", "sigma": [1.0, 1.0, 1.0], "time_constant": 0.0}, "time_constant"),
-    ({"type": "gauss_markov", "sigma": [1.0, 1.0, 1.0], "time_constant": 1.0, "dt": -0.1}, "dt"),
-    ({"type": "gauss_markov", "sigma": [1.0, 1.0, 1.0], "time_constant": 1.0,
-      "mean": [0.0, 0.0]}, "mean"),
-    ({"type": "gauss_markov", "time_constant": 1.0}, "sigma"),
-    ({"type": "sum", "parts": [{"type": "paper"}, {"type": "gale"}]}, "type"),
-    ({"type": "sum", "parts": {"type": "paper"}}, "parts"),
-    ({"type": "sum", "parts": 3}, "parts"),
-])
-def test_from_config_refuses_bad_input(config, field):
-    """Unknown types, bad shapes and bad values raise ParameterError naming the field."""
-    with pytest.raises(ParameterError, match=field):
-        disturbance_from_config(config)
 
 
 def test_shape_errors_are_parameter_errors_and_value_errors():

@@ -4,7 +4,7 @@ keeps the recovery's overshoot within a stated bound (core simulation, no ROS)."
 import numpy as np
 import pytest
 
-from vessel_control.core.control import AdaptiveController, AdaptiveGains
+from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains
 from vessel_control.core.disturbances import Disturbance
 from vessel_control.core.model import VesselModel, rotation
 from vessel_control.core.simulation import simulate_sampled

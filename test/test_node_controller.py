@@ -10,7 +10,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from vessel_control.core.control import AdaptiveController, AdaptiveGains, LinearizingController
+from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains
+from vessel_control.core.control import LinearizingController
 from vessel_control.core.model import VesselModel
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
 from vessel_control.messages.conversions import (reference_to_trajectory_msg, stamp_to_ns,

@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 from numpy.polynomial import Polynomial
 
-from vessel_control.core.control import AdaptiveController, tracking_errors
+from vessel_control.core.adaptive import AdaptiveController
+from vessel_control.core.control import tracking_errors
 from vessel_control.core.disturbances import PaperDisturbance
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import VesselModel, wrap_angle
 from vessel_control.core.simulation import simulate_sampled
 from vessel_control.core.trajectories import (EllipseTrajectory, RestToRestTrajectory,
-                                         StationKeepingTrajectory, bezier_blend,
-                                         trajectory_from_config)
+                                         StationKeepingTrajectory, bezier_blend)
 
 #: Phi of EQUATIONS.md as an independent polynomial.
 PHI = Polynomial([0, 0, 0, 0, 0, 252, -1050, 1800, -1575, 700, -126])
@@ -193,21 +193,6 @@ def test_ellipse_paper_values():
     assert EllipseTrajectory.from_period(2 * math.pi / 0.2).angular_rate == pytest.approx(0.2)
     with pytest.raises(ParameterError, match="period"):
         EllipseTrajectory.from_period(0.0)
-
-
-def test_trajectory_from_config():
-    """The config builder makes each type and refuses unknown ones / bad arguments."""
-    assert isinstance(trajectory_from_config({"type": "ellipse"}), EllipseTrajectory)
-    traj = trajectory_from_config({"type": "rest_to_rest", "eta_final": [1, 2, 3], "t_final": 4})
-    np.testing.assert_allclose(traj.sample(4.0)[0], [1, 2, 3])
-    assert isinstance(trajectory_from_config({"type": "station_keeping"}),
-                      StationKeepingTrajectory)
-    with pytest.raises(ParameterError, match="type"):
-        trajectory_from_config({"type": "figure_eight"})
-    with pytest.raises(ParameterError, match="radius"):
-        trajectory_from_config({"type": "ellipse", "radius": 3})
-    with pytest.raises(ParameterError, match="eta_hold"):
-        trajectory_from_config({"type": "station_keeping", "eta_hold": [1, 2]})
 
 
 # --- yaw wrapping -------------------------------------------------------------------------

@@ -7,6 +7,7 @@ compare like with like on a shared, noisy machine. Timing never enters a pass/fa
 test; ``test/test_bench.py`` only checks that the command runs.
 """
 
+import functools
 import gc
 import json
 import math
@@ -18,7 +19,8 @@ import time
 
 import numpy as np
 
-from vessel_control.core.control import AdaptiveController, AdaptiveGains
+from vessel_control.bench.numpy_step import step_numpy
+from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains
 from vessel_control.params.experiments import ellipse_experiment
 
 
@@ -69,7 +71,7 @@ def time_control_step(repeats=5, rate_hz=100.0):
     variants = {
         "step_values (floats in, tuples out)": (controller.step_values, as_lists),
         "step (ControlOutput of numpy arrays)": (controller.step, inputs),
-        "step_numpy (plain numpy formulation)": (controller.step_numpy, inputs),
+        "step_numpy (plain numpy formulation)": (functools.partial(step_numpy, controller), inputs),
     }
     results = {}
     gc_was_enabled = gc.isenabled()

@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (backend first)
 import numpy as np  # noqa: E402
 
-from vessel_control.core.control import filter_signal  # noqa: E402
+from vessel_control.core.filters import filter_signal  # noqa: E402
 from vessel_control.core.metrics import performance_index  # noqa: E402
 from vessel_control.core.model import rotation  # noqa: E402
 

@@ -232,41 +232,7 @@ class CompositeDisturbance(Disturbance):
             part.reset()
 
 
-def disturbance_from_config(config):
-    """Build a disturbance from a mapping such as a YAML section.
-
-    ``{"type": "paper" | "none" | "constant" | "sinusoids" | "gauss_markov" | "sum", ...}``;
-    ``sum`` takes ``parts: [ ... ]``. Other keys are the model's constructor arguments.
-    """
-    if config is None:
-        return NoDisturbance()
-    if not isinstance(config, dict) or "type" not in config:
-        raise ParameterError(f"disturbance config must be a mapping with a 'type', got {config!r}")
-    kind = config["type"]
-    args = {key: value for key, value in config.items() if key != "type"}
-    builders = {
-        "none": NoDisturbance,
-        "paper": PaperDisturbance,
-        "constant": ConstantDisturbance,
-        "sinusoids": SinusoidalDisturbance,
-        "gauss_markov": GaussMarkovDisturbance,
-    }
-    if kind == "sum":
-        parts = args.get("parts", [])
-        if not isinstance(parts, (list, tuple)):
-            raise ParameterError(f"disturbance 'sum': parts must be a list, got {parts!r}")
-        return CompositeDisturbance([disturbance_from_config(part) for part in parts])
-    if kind not in builders:
-        raise ParameterError(
-            f"disturbance type must be one of {sorted(builders) + ['sum']}, got {kind!r}")
-    try:
-        return builders[kind](**args)
-    except TypeError as exc:
-        raise ParameterError(f"disturbance {kind!r}: {exc}") from exc
-
-
 __all__ = [
     "Disturbance", "NoDisturbance", "PaperDisturbance", "ConstantDisturbance",
-    "SinusoidalDisturbance", "GaussMarkovDisturbance", "CompositeDisturbance",
-    "disturbance_from_config",
+    "SinusoidalDisturbance", "GaussMarkovDisturbance", "CompositeDisturbance", "FRAMES",
 ]

@@ -42,10 +42,19 @@ def rotation_derivative(psi, r):
 
 def wrap_angle(angle):
     """Wrap an angle (rad, scalar or array) to (-pi, pi]."""
-    wrapped = np.remainder(np.asarray(angle, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+    if isinstance(angle, float):
+        # The scalar path of the control step: math is ~20 times faster than numpy here.
+        wrapped = math.fmod(angle + math.pi, _TWO_PI)
+        if wrapped <= 0.0:
+            wrapped += _TWO_PI
+        return wrapped - math.pi
+    wrapped = np.remainder(np.asarray(angle, dtype=float) + math.pi, _TWO_PI) - math.pi
     # remainder maps +pi to -pi; the interval is closed at +pi.
     wrapped = np.where(wrapped == -math.pi, math.pi, wrapped)
     return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
+
+
+_TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
@@ -139,8 +148,3 @@ class VesselModel:
         """F(eta) = R D R^T of (3), shape (3, 3)."""
         rot = rotation(psi)
         return rot @ self.D @ rot.T
-
-    def J_derivative(self, psi, r):
-        """dJ/dt along a motion with yaw rate ``r``, shape (3, 3)."""
-        rot, rot_dot = rotation(psi), rotation_derivative(psi, r)
-        return rot_dot @ self.M @ rot.T + rot @ self.M @ rot_dot.T

@@ -18,7 +18,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vessel_control.core.validate import as_vector, positive
-from vessel_control.core.control import AdaptiveController, LinearizingController, LowPassFilter
+from vessel_control.core.adaptive import AdaptiveController
+from vessel_control.core.control import LinearizingController
+from vessel_control.core.filters import LowPassFilter
 from vessel_control.core.disturbances import NoDisturbance
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import rotation
@@ -59,15 +61,6 @@ class SimulationResult:
                 "disturbance")}
         out.update(label=self.label, rate_hz=self.rate_hz)
         return out
-
-
-def rk4_step(func, t, x, h):
-    """One classical Runge-Kutta step of ``x_dot = func(t, x)``."""
-    k1 = func(t, x)
-    k2 = func(t + 0.5 * h, x + 0.5 * h * k1)
-    k3 = func(t + 0.5 * h, x + 0.5 * h * k2)
-    k4 = func(t + h, x + h * k3)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
 def rk4_plant(model, disturbance, state, tau, t0, t1, substeps=10):

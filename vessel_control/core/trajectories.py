@@ -113,23 +113,3 @@ class StationKeepingTrajectory(Trajectory):
 
     def sample(self, t):
         return self.eta_hold.copy(), np.zeros(3), np.zeros(3)
-
-
-def trajectory_from_config(config):
-    """Build a trajectory from a mapping: ``{"type": "ellipse" | "rest_to_rest" |
-    "station_keeping", ...constructor arguments}``."""
-    if not isinstance(config, dict) or "type" not in config:
-        raise ParameterError(f"trajectory config must be a mapping with a 'type', got {config!r}")
-    builders = {
-        "ellipse": EllipseTrajectory,
-        "rest_to_rest": RestToRestTrajectory,
-        "station_keeping": StationKeepingTrajectory,
-    }
-    kind = config["type"]
-    if kind not in builders:
-        raise ParameterError(f"trajectory type must be one of {sorted(builders)}, got {kind!r}")
-    args = {key: value for key, value in config.items() if key != "type"}
-    try:
-        return builders[kind](**args)
-    except TypeError as exc:
-        raise ParameterError(f"trajectory {kind!r}: {exc}") from exc

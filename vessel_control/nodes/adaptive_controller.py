@@ -34,7 +34,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from vessel_control.params.config import CONTROLLER_NODE, CONTROLLER_PARAMETERS, controller_settings
-from vessel_control.core.control import AdaptiveController
+from vessel_control.core.adaptive import AdaptiveController
 from vessel_control.core.errors import VesselControlError
 from vessel_control.nodes.common import DiagnosticsReporter, ValidatedParameters, run
 from vessel_control.messages.conversions import (MessageError, odometry_to_state,

@@ -23,7 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from vessel_control.core.control import AdaptiveController, AdaptiveGains, LinearizingController
+from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains
+from vessel_control.core.control import LinearizingController
 from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDisturbance,
                                          GaussMarkovDisturbance, NoDisturbance,
                                          PaperDisturbance, SinusoidalDisturbance)

@@ -2,7 +2,8 @@
 
 from dataclasses import dataclass, field
 
-from vessel_control.core.control import AdaptiveController, AdaptiveGains, LinearizingController
+from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains
+from vessel_control.core.control import LinearizingController
 from vessel_control.core.disturbances import PaperDisturbance
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import VesselModel
