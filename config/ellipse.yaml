@@ -79,3 +79,10 @@ adaptive_controller:
           0.0, -0.0124, 0.0308]
     frame_id: odom
     body_frame_id: base_link
+
+# Read by `vessel_control run` and `reproduce`, not by a node: the run's default length
+# and the instants at which the performance index I(t) is read besides the end.
+experiment:
+  ros__parameters:
+    duration: 40.0
+    horizons: [40.0]

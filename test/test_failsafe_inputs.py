@@ -251,6 +251,10 @@ def test_generated_references_never_give_a_bad_command(ros):
            joints=st.sampled_from([["base_link"]] * 9 + [[]]))
     def check(points, stamp, spacing, frame, joints):
         start = _stamp(bench, stamp)
+        if bench.k % 20 == 0:
+            # Now and then a good reference, so that steps happen whatever share of the
+            # generated ones is usable (Hypothesis's choices move with the package's code).
+            bench.fresh_reference()
         msg = MultiDOFJointTrajectory(joint_names=joints)
         msg.header.stamp = ns_to_stamp(start)
         msg.header.frame_id = frame

@@ -11,8 +11,8 @@ import pytest
 from nav_msgs.msg import Odometry
 
 from conftest import localhost_harness, subprocess_env
-from vessel_control.params.config import (load_parameters_file, package_root, resolve_config,
-                                   simulation_arguments)
+from vessel_control.params.experiments import load_experiment
+from vessel_control.params.files import load_parameters_file, package_root, resolve_config
 from vessel_control.core.metrics import result_metrics
 from vessel_control.core.model import wrap_angle
 from vessel_control.messages.conversions import odometry_to_state, stamp_to_ns
@@ -24,8 +24,7 @@ FIELDS = ("eta", "nu", "tau", "e", "e_dot", "s", "z", "k_hat", "eta_d", "eta_d_d
 
 
 def offline(config, duration):
-    return simulate_sampled(duration=duration,
-                            **simulation_arguments(load_parameters_file(resolve_config(config))))
+    return simulate_sampled(**load_experiment(config, duration).sampled_arguments())
 
 
 @pytest.fixture(scope="module")
@@ -58,10 +57,7 @@ def test_the_ellipse_over_topics_meets_the_targets(ellipse_runs):
     metrics = run.metrics
     settle = metrics["settling_time"]
     assert settle["x"] <= 6.0 and settle["y"] <= 3.0 and settle["psi"] <= 1.5, settle
-    continuous = simulate_continuous(**{key: value for key, value in simulation_arguments(
-        load_parameters_file(resolve_config("ellipse"))).items()
-        if key in ("controller", "trajectory", "model", "disturbance", "eta0", "nu0")},
-        duration=40.0)
+    continuous = load_experiment("ellipse", 40.0).run()
     index_continuous = result_metrics(continuous, horizons=(40.0,))["I"]["40"]
     assert abs(metrics["I"]["40"] - index_continuous) <= 0.2 * index_continuous
     assert max(metrics["chatter"].values()) <= 0.01, metrics["chatter"]

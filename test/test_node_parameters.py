@@ -14,9 +14,12 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
 from conftest import subprocess_env
-from vessel_control.params.config import (CONTROLLER_PARAMETERS, GENERATOR_PARAMETERS,
-                                   PLANT_PARAMETERS, load_parameters_file, node_parameters,
-                                   package_root, resolve_config, simulation_arguments)
+from vessel_control.params.controller import CONTROLLER_PARAMETERS
+from vessel_control.params.experiments import EXPERIMENT_SECTION, load_experiment
+from vessel_control.params.files import (load_parameters_file, node_parameters, package_root,
+                                         resolve_config)
+from vessel_control.params.generator import GENERATOR_PARAMETERS
+from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
 from vessel_control.nodes.common import STARTUP_ERRORS
 from vessel_control.nodes.plant_simulator import PlantSimulator
@@ -67,7 +70,8 @@ def test_parameters_files_load_into_the_nodes(make_ros, config):
     path = os.path.join(CONFIG_DIR, config)
     document = load_parameters_file(path)
     ros = make_ros(args=["--ros-args", "--params-file", path])
-    for node_name in document:
+    assert set(document) <= set(NODES) | {EXPERIMENT_SECTION}, sorted(document)
+    for node_name in sorted(set(document) & set(NODES)):
         node_class, _ = NODES[node_name]
         node = ros.start(node_class)
         values = node_parameters(document, node_name)
@@ -77,9 +81,8 @@ def test_parameters_files_load_into_the_nodes(make_ros, config):
         if "use_sim_time" in document[node_name]:
             assert node.get_parameter("use_sim_time").value == document[node_name][
                 "use_sim_time"]
-    if len(document) == 3:
-        arguments = simulation_arguments(document)
-        assert arguments["rate_hz"] == 100.0
+    if PLANT_NODE in document:
+        assert load_experiment(path).plant.rate_hz == 100.0
 
 
 def test_packaged_configs_are_found_by_name(tmp_path, monkeypatch):

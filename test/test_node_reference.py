@@ -6,7 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from vessel_control.params.config import ParameterSpec, controller_settings, plant_settings
+from vessel_control.params.controller import controller_settings
+
+from vessel_control.params.plant import plant_settings
+
+from vessel_control.params.schema import ParameterSpec
 from vessel_control.core.errors import ParameterError
 from vessel_control.messages.conversions import (MessageError, ns_to_duration, ns_to_stamp,
                                               odometry_to_state, quaternion_to_yaw,

@@ -17,8 +17,9 @@ import os
 import sys
 import time
 
-from vessel_control.params.experiments import ellipse_experiment, rest_to_rest_experiment
+from vessel_control.core.control import LAW_SYMBOLS, LAWS
 from vessel_control.core.metrics import format_number, result_metrics
+from vessel_control.params.experiments import ellipse_experiment, rest_to_rest_experiment
 
 #: What the paper reports (Section 4); settling times are read off its Figure 2.
 PAPER_REPORTED = {
@@ -101,26 +102,28 @@ def run_all(rates, ellipse_duration, rest_duration, integrator="rk4", substeps=1
     count = 0
     for experiment in experiments:
         runs[experiment.name] = {}
-        for law in ("O", "L"):
+        for law in LAWS:
+            short = LAW_SYMBOLS[law]
             for rate in modes:
                 count += 1
                 mode = "continuous" if rate is None else f"{rate:g} Hz"
-                prefix = f"[{count:2d}/{total}] {experiment.name:12s} {law} {mode:10s}"
+                prefix = f"[{count:2d}/{total}] {experiment.name:12s} {short} {mode:10s}"
                 started = time.perf_counter()
                 if verbose and not sys.stderr.isatty():
                     sys.stderr.write(prefix)
                     sys.stderr.flush()
                 try:
                     result = experiment.run(law, rate, integrator, substeps,
-                                            progress=_progress_printer(verbose, prefix))
+                                            progress=_progress_printer(verbose, prefix),
+                                            label=f"{experiment.name} {short} {mode}")
                 except (FloatingPointError, RuntimeError) as exc:
                     _finish_line(verbose, prefix, f"FAILED: {exc}")
-                    runs[experiment.name][(law, mode)] = (None, {"error": str(exc)})
+                    runs[experiment.name][(short, mode)] = (None, {"error": str(exc)})
                     continue
                 metrics = result_metrics(result, horizons=experiment.horizons)
                 metrics["wall_time"] = time.perf_counter() - started
                 _finish_line(verbose, prefix, f"done in {metrics['wall_time']:.1f} s")
-                runs[experiment.name][(law, mode)] = (result, metrics)
+                runs[experiment.name][(short, mode)] = (result, metrics)
     return experiments, runs
 
 
@@ -133,7 +136,8 @@ def metrics_table(experiments, runs):
                   + [f"I({experiment.duration:g} s)", "settle x [s]", "settle y [s]",
                      "settle psi [s]", "RMS e (x, y, psi)", "effort [N s]",
                      "chatter t>=20 s (X, Y, N)", "max |tau| (X, Y, N)"])
-        lines += [f"### {experiment.name} (eta0 = {experiment.eta0}, {experiment.duration:g} s)",
+        eta0 = tuple(experiment.plant.eta0.tolist())
+        lines += [f"### {experiment.name} (eta0 = {eta0}, {experiment.duration:g} s)",
                   "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         for (law, mode), (_, m) in runs[experiment.name].items():
             if "error" in m:
@@ -214,11 +218,12 @@ def run_command(args):
                                 args.integrator, args.substeps, verbose=not args.quiet)
     table = metrics_table(experiments, runs)
     figures = write_figures(args.out, runs)
-    gains = experiments[0].gains
+    gains = experiments[0].controller.gains
     data = {
         "setup": {
             "gains": {k: getattr(gains, k) for k in gains.__dataclass_fields__},
-            "M": experiments[0].model.M.tolist(), "D": experiments[0].model.D.tolist(),
+            "M": experiments[0].plant.model.M.tolist(),
+            "D": experiments[0].plant.model.D.tolist(),
             "integrator": args.integrator, "substeps": args.substeps, "rates_hz": args.rates,
             "disturbance": "paper delta(t, psi), Earth frame",
         },

@@ -28,7 +28,9 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from vessel_control.params.config import MODES, load_parameters_file, resolve_config
+from vessel_control.params.files import load_parameters_file, resolve_config
+
+from vessel_control.params.schema import MODES
 from vessel_control.core.errors import ParameterError, VesselControlError
 from vessel_control.core.metrics import result_metrics
 from vessel_control.core.reference import grid_ns
@@ -81,7 +83,7 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
     ----------
     config : str
         A parameters file, or the name of one of the package's (``ellipse``,
-        ``config/rest_to_rest.yaml``; see :func:`vessel_control.params.config.resolve_config`).
+        ``config/rest_to_rest.yaml``; see :func:`vessel_control.params.files.resolve_config`).
     duration : float
         Simulated time (s), > 0. In lockstep the run has ``duration * rate_hz`` steps
         plus the initial sample, like :func:`vessel_control.core.simulation.simulate_sampled`.

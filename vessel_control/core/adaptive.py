@@ -43,16 +43,30 @@ from vessel_control.core.control import (ControlOutput, signed_power, tracking_e
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.implicit import implicit_surface, implicit_surface_linear
 from vessel_control.core.model import wrap_angle
-from vessel_control.core.validate import (as_vector, non_negative, positive, positive_vector,
-                                          scalar)
+from vessel_control.core.validate import (NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF, Range,
+                                          as_vector, positive, scalar, vector_in)
 
 __all__ = ["AdaptiveController", "AdaptiveGains", "AdaptiveState", "DISCRETIZATIONS",
-           "PROPORTIONAL_KINDS", "SIGMA_KINDS", "THETA_KINDS"]
+           "GAIN_CHOICES", "GAIN_RANGES", "PROPORTIONAL_KINDS", "SIGMA_KINDS", "THETA_KINDS"]
 
 SIGMA_KINDS = ("saturation", "tanh")
 PROPORTIONAL_KINDS = ("power", "saturated")
 THETA_KINDS = ("error", "state")
 DISCRETIZATIONS = ("implicit", "explicit")
+
+#: The admissible values of each numeric gain (each element, for the vectors); the
+#: controller's ROS parameters declare their ranges from this table.
+GAIN_RANGES = {
+    "k_p": POSITIVE, "k_i": NON_NEGATIVE, "kappa": POSITIVE,
+    "rho": Range(0.0, 1.0, low_open=True),
+    "lam": POSITIVE, "beta": NON_NEGATIVE, "k_hat0": POSITIVE,
+    "sign_epsilon": POSITIVE, "dead_zone": NON_NEGATIVE, "nominal_inertia": POSITIVE,
+    "k_hat_max": POSITIVE_OR_INF, "z_max": POSITIVE_OR_INF, "tau_max": POSITIVE,
+}
+_VECTOR_GAINS = ("lam", "beta", "k_hat0", "nominal_inertia", "tau_max")
+#: The options of controller O and their choices.
+GAIN_CHOICES = {"proportional": PROPORTIONAL_KINDS, "sigma": SIGMA_KINDS,
+                "theta": THETA_KINDS, "discretization": DISCRETIZATIONS}
 
 
 def _floats(vector):
@@ -125,35 +139,19 @@ class AdaptiveGains:
     tau_max: tuple = None
 
     def __post_init__(self):
-        positive("k_p", self.k_p)
-        non_negative("k_i", self.k_i)
-        positive("kappa", self.kappa)
-        scalar("rho", self.rho, low=0.0, high=1.0, low_open=True)
-        positive_vector("lam", self.lam)
-        positive_vector("beta", self.beta, allow_zero=True)
-        positive_vector("k_hat0", self.k_hat0)
-        positive("sign_epsilon", self.sign_epsilon)
-        non_negative("dead_zone", self.dead_zone)
-        positive_vector("nominal_inertia", self.nominal_inertia)
-        for name, kinds in (("proportional", PROPORTIONAL_KINDS), ("sigma", SIGMA_KINDS),
-                            ("theta", THETA_KINDS), ("discretization", DISCRETIZATIONS)):
+        for name, bounds in GAIN_RANGES.items():
+            value = getattr(self, name)
+            if name in _VECTOR_GAINS:
+                if value is not None:
+                    object.__setattr__(self, name,
+                                       tuple(vector_in(name, value, bounds).tolist()))
+            else:
+                object.__setattr__(self, name, scalar(name, value, bounds))
+        for name, kinds in GAIN_CHOICES.items():
             if getattr(self, name) not in kinds:
                 raise ParameterError(f"{name} must be one of {kinds}, got {getattr(self, name)!r}")
-        for name in ("k_hat_max", "z_max"):
-            value = float(getattr(self, name))
-            if math.isnan(value) or value <= 0.0:
-                raise ParameterError(f"{name} must be > 0 (inf for no bound), got {value}")
-        if self.tau_max is not None:
-            positive_vector("tau_max", self.tau_max)
-        if np.any(np.asarray(self.k_hat0) > float(self.k_hat_max)):
+        if max(self.k_hat0) > self.k_hat_max:
             raise ParameterError("k_hat0 must not exceed k_hat_max")
-        for name in ("lam", "beta", "k_hat0", "nominal_inertia", "tau_max"):
-            value = getattr(self, name)
-            if value is not None:
-                object.__setattr__(self, name, tuple(float(v) for v in value))
-        for name in ("k_p", "k_i", "kappa", "rho", "sign_epsilon", "dead_zone", "k_hat_max",
-                     "z_max"):
-            object.__setattr__(self, name, float(getattr(self, name)))
 
     def with_(self, **changes):
         """A copy with some fields changed (validated again)."""

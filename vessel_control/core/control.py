@@ -10,14 +10,32 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import VesselModel, rotation, wrap_angle
 from vessel_control.core.validate import positive, positive_vector
 
-__all__ = ["ControlOutput", "LAWS", "LinearizingController", "signed_power",
-           "tracking_errors", "unit_saturation"]
+__all__ = ["ControlOutput", "LAWS", "LAW_SYMBOLS", "LinearizingController", "law_name",
+           "signed_power", "tracking_errors", "unit_saturation"]
 
 #: The two laws: controller O of (22)-(23) and the linearizing baseline L of (31).
 LAWS = ("adaptive", "linearizing")
+#: The paper's letters for them, used in tables and legends and accepted on the command
+#: line as aliases.
+LAW_SYMBOLS = {"adaptive": "O", "linearizing": "L"}
+
+
+def law_name(name):
+    """The law called ``name`` or by its letter (``O``, ``L``): 'adaptive' or 'linearizing'.
+
+    Raises
+    ------
+    ParameterError
+        For any other name.
+    """
+    for law, symbol in LAW_SYMBOLS.items():
+        if name in (law, symbol):
+            return law
+    raise ParameterError(f"law must be one of {', '.join(LAWS)} (or O, L), got {name!r}")
 
 
 def unit_saturation(x):

@@ -1,6 +1,11 @@
 """Argument checks shared by the core's constructors (numpy only)."""
 
+__all__ = ["ANY", "NON_NEGATIVE", "POSITIVE", "POSITIVE_OR_INF", "Range", "as_matrix",
+           "as_vector", "non_negative", "positive", "positive_definite", "positive_vector",
+           "scalar", "vector_in"]
+
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -59,40 +64,90 @@ def positive_definite(name, matrix, symmetric=True):
     return matrix
 
 
-def scalar(name, value, low=None, high=None, low_open=False, high_open=False):
-    """Return ``value`` as a finite float within the given bounds."""
+@dataclass(frozen=True)
+class Range:
+    """The admissible interval of a number: ``low`` to ``high``, either end open or absent.
+
+    ``allow_inf`` admits +-inf (for "no bound" parameters). The core's constructors
+    check their arguments with these, and the ROS parameter tables declare their ranges
+    from the same objects, so each interval is written once.
+    """
+
+    low: float = None
+    high: float = None
+    low_open: bool = False
+    high_open: bool = False
+    allow_inf: bool = False
+
+    def text(self):
+        """The interval in the usual notation, e.g. ``(0, inf)`` or ``[0, 1]``."""
+        low = "-inf" if self.low is None else f"{self.low:g}"
+        high = "inf" if self.high is None else f"{self.high:g}"
+        closed_high = (self.high is None and self.allow_inf) or (
+            self.high is not None and not self.high_open)
+        return (f"{'(' if self.low_open or self.low is None else '['}{low}, {high}"
+                f"{']' if closed_high else ')'}")
+
+    def as_kwargs(self):
+        """The fields as keyword arguments (of a parameter spec)."""
+        return dict(low=self.low, high=self.high, low_open=self.low_open,
+                    high_open=self.high_open, allow_inf=self.allow_inf)
+
+    def check(self, name, number):
+        """Return ``number`` (a float) if it lies in the interval, else raise.
+
+        Raises
+        ------
+        ParameterError
+            ``"<name> must be finite, got nan"`` or ``"<name> must be in (0, inf), got 0"``.
+        """
+        if math.isnan(number) or (math.isinf(number) and not self.allow_inf):
+            raise ParameterError(f"{name} must be finite, got {number}")
+        too_low = self.low is not None and (number < self.low or
+                                            (self.low_open and number == self.low))
+        too_high = self.high is not None and (number > self.high or
+                                              (self.high_open and number == self.high))
+        if too_low or too_high:
+            raise ParameterError(f"{name} must be in {self.text()}, got {number:g}")
+        return number
+
+
+#: Common intervals.
+ANY = Range()
+POSITIVE = Range(0.0, low_open=True)
+NON_NEGATIVE = Range(0.0)
+POSITIVE_OR_INF = Range(0.0, low_open=True, allow_inf=True)
+
+
+def scalar(name, value, bounds=ANY):
+    """Return ``value`` as a float within ``bounds`` (a :class:`Range`)."""
+    if isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{name} must be a number, got {value!r}")
     try:
         number = float(value)
     except (TypeError, ValueError) as exc:
         raise ParameterError(f"{name} must be a number, got {value!r}") from exc
-    if not math.isfinite(number):
-        raise ParameterError(f"{name} must be finite, got {number}")
-    if low is not None and (number < low or (low_open and number == low)):
-        bracket = "(" if low_open else "["
-        raise ParameterError(
-            f"{name} must be in {bracket}{low}, {high if high is not None else 'inf'}"
-            f"{')' if high_open or high is None else ']'}, got {number}")
-    if high is not None and (number > high or (high_open and number == high)):
-        raise ParameterError(
-            f"{name} must be at most {high}{' (exclusive)' if high_open else ''}, got {number}")
-    return number
+    return bounds.check(name, number)
 
 
 def positive(name, value):
     """A finite number > 0."""
-    return scalar(name, value, low=0.0, low_open=True)
+    return scalar(name, value, POSITIVE)
 
 
 def non_negative(name, value):
     """A finite number >= 0."""
-    return scalar(name, value, low=0.0)
+    return scalar(name, value, NON_NEGATIVE)
 
 
-def positive_vector(name, value, size=3, allow_zero=False):
-    """A finite vector whose elements are all > 0 (or >= 0)."""
+def vector_in(name, value, bounds, size=3):
+    """A finite vector of ``size`` elements, each within ``bounds`` (named ``name[i]``)."""
     vector = as_vector(name, value, size)
-    bad = vector < 0.0 if allow_zero else vector <= 0.0
-    if np.any(bad):
-        relation = ">= 0" if allow_zero else "> 0"
-        raise ParameterError(f"{name} must have every element {relation}, got {vector.tolist()}")
+    for i, element in enumerate(vector.tolist()):
+        bounds.check(f"{name}[{i}]", element)
     return vector
+
+
+def positive_vector(name, value, size=3):
+    """A finite vector whose elements are all > 0."""
+    return vector_in(name, value, POSITIVE, size)

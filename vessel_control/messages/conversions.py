@@ -121,7 +121,7 @@ _ODOM_TWIST = ("twist.twist.linear.x", "twist.twist.linear.y", "twist.twist.angu
 def odometry_to_state(msg, limits=None):
     """``(stamp_ns, eta, nu)`` of a ``nav_msgs/Odometry``; yaw in (-pi, pi].
 
-    ``limits`` (an :class:`~vessel_control.params.config.InputLimits`), when given, bounds the
+    ``limits`` (an :class:`~vessel_control.params.controller.InputLimits`), when given, bounds the
     position and velocity magnitudes and the quaternion's distance from unit norm.
     Raises :class:`MessageError` naming the first non-finite or out-of-bound field.
     """
@@ -215,7 +215,7 @@ def trajectory_msg_to_reference(msg, limits=None):
 
     Every point must carry one transform, one velocity and one acceleration (the
     controller never combines samples of different instants), with strictly increasing
-    times. ``limits`` (an :class:`~vessel_control.params.config.InputLimits`), when given,
+    times. ``limits`` (an :class:`~vessel_control.params.controller.InputLimits`), when given,
     bounds the magnitudes of positions, velocities and accelerations and the
     quaternions' distance from unit norm. Raises :class:`MessageError` naming the point
     and field otherwise.

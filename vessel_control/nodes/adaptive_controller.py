@@ -33,7 +33,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from vessel_control.params.config import CONTROLLER_NODE, CONTROLLER_PARAMETERS, controller_settings
+from vessel_control.params.controller import (CONTROLLER_NODE, CONTROLLER_PARAMETERS,
+                                               controller_settings)
 from vessel_control.core.adaptive import AdaptiveController
 from vessel_control.core.errors import VesselControlError
 from vessel_control.nodes.common import DiagnosticsReporter, ValidatedParameters, run
@@ -115,7 +116,7 @@ class AdaptiveControllerNode(Node):
 
     @property
     def settings(self):
-        """The validated :class:`~vessel_control.params.config.ControllerSettings` in force."""
+        """The validated :class:`~vessel_control.params.controller.ControllerSettings` in force."""
         return self._params.settings
 
     @property

@@ -36,7 +36,7 @@ SHUTDOWN_POLL_PERIOD = 0.5
 
 
 def descriptor(spec):
-    """The ``ParameterDescriptor`` of a :class:`~vessel_control.params.config.ParameterSpec`."""
+    """The ``ParameterDescriptor`` of a :class:`~vessel_control.params.schema.ParameterSpec`."""
     desc = ParameterDescriptor(description=spec.description, type=_TYPES[spec.kind],
                                read_only=spec.read_only,
                                additional_constraints=spec.constraints())
@@ -63,7 +63,7 @@ class ValidatedParameters:
 
     At construction every parameter is declared with its descriptor (the ROS layer
     refuses wrong types and out-of-range scalars) and the whole set is built with
-    ``build(values)`` from :mod:`vessel_control.params.config`, which raises a
+    ``build(values)`` from :mod:`vessel_control.params`, which raises a
     ``ParameterError`` naming the parameter. Afterwards every ``set_parameters`` is
     built the same way on the candidate values: a refusal answers
     ``successful=False`` with the reason and keeps the old values; an acceptance

@@ -26,7 +26,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from vessel_control.params.config import PLANT_NODE, PLANT_PARAMETERS, plant_settings
+from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
 from vessel_control.core.disturbances import CompositeDisturbance, ConstantDisturbance
 from vessel_control.nodes.common import DiagnosticsReporter, ValidatedParameters, run
 from vessel_control.messages.conversions import (MessageError, ns_to_stamp, stamp_to_ns,
@@ -93,7 +93,7 @@ class PlantSimulator(Node):
     # --- state ------------------------------------------------------------------------
     @property
     def settings(self):
-        """The validated :class:`~vessel_control.params.config.PlantSettings` in force."""
+        """The validated :class:`~vessel_control.params.plant.PlantSettings` in force."""
         return self._params.settings
 
     @property

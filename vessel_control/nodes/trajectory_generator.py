@@ -24,7 +24,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from vessel_control.params.config import GENERATOR_NODE, GENERATOR_PARAMETERS, generator_settings
+from vessel_control.params.generator import (GENERATOR_NODE, GENERATOR_PARAMETERS,
+                                              generator_settings)
 from vessel_control.nodes.common import ValidatedParameters, run
 from vessel_control.messages.conversions import (poses_to_path, reference_to_trajectory_msg,
                                               stamp_to_ns)
@@ -68,7 +69,7 @@ class TrajectoryGenerator(Node):
 
     @property
     def settings(self):
-        """The validated :class:`~vessel_control.params.config.GeneratorSettings`."""
+        """The validated :class:`~vessel_control.params.generator.GeneratorSettings`."""
         return self._params.settings
 
     def _on_new_settings(self, settings, changed):

@@ -1,61 +1,123 @@
-"""The paper's two experiments (Section 4) as ready-made set-ups."""
+"""Offline experiments from parameters files: the same set-up the three nodes run.
 
-from dataclasses import dataclass, field
+A parameters file names the plant (model, disturbance, initial state, rate), the
+reference and the law; :func:`load_experiment` builds the core objects from it with the
+nodes' own builders, so an offline simulation (:meth:`Experiment.run`) and a run of the
+nodes over topics on the same file cannot disagree. The paper's two set-ups are the
+packaged ``config/ellipse.yaml`` and ``config/rest_to_rest.yaml``
+(:func:`ellipse_experiment`, :func:`rest_to_rest_experiment`).
 
-from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains
-from vessel_control.core.control import LinearizingController
-from vessel_control.core.disturbances import PaperDisturbance
+Besides the nodes' sections a file may hold an ``experiment`` section, which no node
+reads: the run's length and the instants at which I(t) is read.
+"""
+
+import os
+from dataclasses import dataclass, replace
+
+from vessel_control.core.control import LAWS
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.model import VesselModel
 from vessel_control.core.simulation import simulate_continuous, simulate_sampled
-from vessel_control.core.trajectories import EllipseTrajectory, RestToRestTrajectory
+from vessel_control.core.validate import NON_NEGATIVE, POSITIVE
+from vessel_control.params.controller import (CONTROLLER_NODE, ControllerSettings,
+                                              controller_settings)
+from vessel_control.params.files import load_parameters_file, node_parameters, resolve_config
+from vessel_control.params.generator import GENERATOR_NODE, GeneratorSettings, generator_settings
+from vessel_control.params.plant import PLANT_NODE, PlantSettings, plant_settings
+from vessel_control.params.schema import checked_values, named, spec
 
-LAWS = ("O", "L")
+__all__ = ["EXPERIMENT_PARAMETERS", "EXPERIMENT_SECTION", "Experiment",
+           "ellipse_experiment", "load_experiment", "rest_to_rest_experiment"]
+
+#: The section of a parameters file that describes the experiment rather than a node.
+EXPERIMENT_SECTION = "experiment"
+EXPERIMENT_PARAMETERS = (
+    spec("duration", 40.0, "simulated length of a run (s)", POSITIVE),
+    spec("horizons", [40.0], "instants at which I(t) is read besides the end (s)",
+         NON_NEGATIVE),
+)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Experiment:
-    """A closed-loop set-up: plant, disturbance, reference, initial state, horizon."""
+    """A closed-loop set-up read from a parameters file."""
 
     name: str
-    trajectory: object
-    eta0: tuple
-    nu0: tuple = (0.0, 0.0, 0.0)
-    duration: float = 40.0
-    horizons: tuple = ()          # times at which I(t) is read besides the end
-    model: VesselModel = field(default_factory=VesselModel)
-    disturbance: object = field(default_factory=PaperDisturbance)
-    gains: AdaptiveGains = field(default_factory=AdaptiveGains)
+    path: str
+    plant: PlantSettings
+    generator: GeneratorSettings
+    controller: ControllerSettings
+    duration: float
+    horizons: tuple
 
-    def controller(self, law):
-        """A fresh controller O (adaptive, model-free) or L (linearizing, knows M, D)."""
-        if law == "O":
-            return AdaptiveController(self.gains)
-        if law == "L":
-            return LinearizingController(self.model, k_p=self.gains.k_p, lam=self.gains.lam)
-        raise ParameterError(f"law must be one of {LAWS}, got {law!r}")
+    def with_duration(self, duration):
+        """The same set-up run for ``duration`` seconds."""
+        return replace(self, duration=POSITIVE.check("duration", float(duration)))
 
-    def run(self, law, rate_hz=None, integrator="accurate", substeps=10, progress=None):
-        """Simulate with ``law``; ``rate_hz=None`` runs the continuous-time loop."""
-        common = dict(controller=self.controller(law), trajectory=self.trajectory,
-                      model=self.model, disturbance=self.disturbance, eta0=self.eta0,
-                      nu0=self.nu0, duration=self.duration, progress=progress)
+    def make_law(self, law=None):
+        """A fresh controller of the file's law, or of ``law`` ('adaptive', 'linearizing')."""
+        if law is None:
+            return self.controller.make_law()
+        if law not in LAWS:
+            raise ParameterError(f"law must be one of {', '.join(LAWS)}, got {law!r}")
+        return replace(self.controller, law=law).make_law()
+
+    def sampled_arguments(self, law=None):
+        """Keyword arguments of :func:`~vessel_control.core.simulation.simulate_sampled`
+        for this set-up at the plant's rate, integrator and substeps."""
+        plant = self.plant
+        return dict(controller=self.make_law(law), trajectory=self.generator.trajectory,
+                    model=plant.model, disturbance=plant.disturbance, eta0=plant.eta0,
+                    nu0=plant.nu0, rate_hz=plant.rate_hz, integrator=plant.integrator,
+                    substeps=plant.substeps, duration=self.duration)
+
+    def run(self, law=None, rate_hz=None, integrator="accurate", substeps=10, progress=None,
+            label=None):
+        """Simulate with ``law`` offline; ``rate_hz=None`` runs the continuous-time loop."""
+        plant = self.plant
+        common = dict(controller=self.make_law(law), trajectory=self.generator.trajectory,
+                      model=plant.model, disturbance=plant.disturbance, eta0=plant.eta0,
+                      nu0=plant.nu0, duration=self.duration, progress=progress)
         mode = "continuous" if rate_hz is None else f"{rate_hz:g} Hz"
-        label = f"{self.name} {law} {mode}"
+        label = label or f"{self.name} {law or self.controller.law} {mode}"
         if rate_hz is None:
             return simulate_continuous(label=label, **common)
         return simulate_sampled(rate_hz=rate_hz, integrator=integrator, substeps=substeps,
                                 label=label, **common)
 
 
+def load_experiment(config, duration=None):
+    """The :class:`Experiment` of a parameters file (or a packaged config's name).
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no such file.
+    ParameterError
+        Naming the section and parameter a node (or the experiment section) refuses.
+    """
+    path = resolve_config(config)
+    document = load_parameters_file(path)
+    sections = {}
+    for section, build in ((PLANT_NODE, plant_settings), (GENERATOR_NODE, generator_settings),
+                           (CONTROLLER_NODE, controller_settings)):
+        with named(f"{path}: {section}: "):
+            sections[section] = build(node_parameters(document, section))
+    with named(f"{path}: {EXPERIMENT_SECTION}: "):
+        values = checked_values(EXPERIMENT_PARAMETERS,
+                                document.get(EXPERIMENT_SECTION, {}))
+    experiment = Experiment(
+        name=os.path.splitext(os.path.basename(path))[0], path=path,
+        plant=sections[PLANT_NODE], generator=sections[GENERATOR_NODE],
+        controller=sections[CONTROLLER_NODE], duration=values["duration"],
+        horizons=tuple(values["horizons"]))
+    return experiment if duration is None else experiment.with_duration(duration)
+
+
 def ellipse_experiment(duration=60.0):
-    """Experiment 1: the turning ellipse, eta(0) = (5 m, 7.5 m, 0.5 rad), v(0) = 0."""
-    return Experiment("ellipse", EllipseTrajectory(), eta0=(5.0, 7.5, 0.5), duration=duration,
-                      horizons=(40.0,))
+    """Experiment 1 of the paper: the turning ellipse (``config/ellipse.yaml``)."""
+    return load_experiment("ellipse", duration)
 
 
 def rest_to_rest_experiment(duration=40.0):
-    """Experiment 2: Bezier rest-to-rest to (10 m, 15 m, 0) in 15 s from (0.1, 0.1, 0.5)."""
-    return Experiment("rest_to_rest", RestToRestTrajectory(eta_final=(10.0, 15.0, 0.0),
-                                                           t_final=15.0),
-                      eta0=(0.1, 0.1, 0.5), duration=duration, horizons=(15.0,))
+    """Experiment 2 of the paper: rest to rest in 15 s (``config/rest_to_rest.yaml``)."""
+    return load_experiment("rest_to_rest", duration)

@@ -1,0 +1,159 @@
+"""The controller's parameters, its validated settings and the law they build."""
+
+import math
+from dataclasses import dataclass
+
+from vessel_control.core.adaptive import (GAIN_CHOICES, GAIN_RANGES, AdaptiveController,
+                                          AdaptiveGains)
+from vessel_control.core.control import LAWS, LinearizingController
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.model import VesselModel
+from vessel_control.core.validate import POSITIVE, POSITIVE_OR_INF, Range
+from vessel_control.params.schema import (MODE_SPEC, MODEL_SPECS, checked_values, frame_names,
+                                          model_from_values, named, spec)
+
+__all__ = ["CONTROLLER_NODE", "CONTROLLER_PARAMETERS", "ControllerSettings", "InputLimits",
+           "controller_settings"]
+
+CONTROLLER_NODE = "adaptive_controller"
+
+
+def _gain(name, default, description, **kwargs):
+    """A ``gains.*`` parameter whose range or choices are controller O's own."""
+    if name in GAIN_CHOICES:
+        kwargs["choices"] = GAIN_CHOICES[name]
+    return spec(f"gains.{name}", default, description, GAIN_RANGES.get(name), **kwargs)
+
+
+CONTROLLER_PARAMETERS = (
+    MODE_SPEC,
+    spec("law", "adaptive",
+         "adaptive: controller O (22)-(23); linearizing: the model-based law L (31), which "
+         "uses model.M and model.D", choices=LAWS, read_only=True),
+    spec("rate_hz", 100.0,
+         "control rate (Hz) in realtime mode; the control period h of the discrete law in "
+         "both modes (in lockstep it must equal the plant's rate_hz)", POSITIVE,
+         read_only=True),
+    _gain("k_p", 10.0, "proportional gain k_p of (22) and (31)"),
+    _gain("k_i", 25.0, "gain k_I of the saturated integral term of (22)"),
+    _gain("kappa", 0.1, "leakage kappa of z_dot = s - kappa z (1/s)"),
+    _gain("rho", 1.0, "exponent rho of [s]^rho"),
+    _gain("lam", [1.0, 2.0, 2.0], "diagonal of Lambda in s = e_dot + Lambda e (1/s)", length=3),
+    _gain("beta", [0.01, 0.01, 0.01], "leakage beta_i of the adaptive gains (23)", length=3),
+    _gain("k_hat0", [0.1, 0.1, 0.1], "initial adaptive gains K_i(0)", length=3,
+          read_only=True),
+    _gain("proportional", "power", "power: k_p [s]^rho of (22); saturated: k_p sigma[s] of (30)",
+          read_only=True),
+    _gain("sigma", "saturation", "bounded function of the integral term", read_only=True),
+    _gain("theta", "error",
+          "theta of (23): error = ||[e_T, e_T_dot]||, state = ||[eta, eta_dot]||",
+          read_only=True),
+    _gain("sign_epsilon", 0.001, "smoothing of sign(s) = s / (||s|| + eps), explicit form"),
+    _gain("dead_zone", 0.0, "adaptation stops while ||s|| <= dead_zone (15)"),
+    _gain("discretization", "implicit",
+          "implicit (backward-Euler switching term) or explicit (literal (22)-(23))",
+          read_only=True),
+    _gain("nominal_inertia", [1.0, 1.0, 0.1],
+          "lower estimate m_i of the Earth-frame inertia per axis (kg, kg, kg m^2), implicit "
+          "form only; stable for true inertia J_i > m_i / 2", length=3),
+    _gain("k_hat_max", math.inf, "upper bound of each K_i (.inf for none)"),
+    _gain("z_max", math.inf, "bound of each element of z (.inf for none)"),
+    spec("tau_max", [math.inf] * 3,
+         "body-frame actuator limits [X (N), Y (N), N (N m)]; .inf on every axis for none",
+         POSITIVE_OR_INF, length=3),
+    *MODEL_SPECS,
+    spec("frame_id", "odom",
+         "Earth-fixed frame expected in the odometry's and the reference's header",
+         read_only=True),
+    spec("body_frame_id", "base_link",
+         "body frame expected as the odometry's child_frame_id; frame of cmd_wrench",
+         read_only=True),
+    spec("state_timeout", 0.5,
+         "a zero wrench is sent while the odometry or the reference is older than this "
+         "(s): in realtime the age is the clock minus the latest stamp, in lockstep the "
+         "odometry's stamp minus the latest reference's (.inf to disable)", POSITIVE_OR_INF),
+    spec("input_limits.position", 1.0e6,
+         "odometry and reference positions beyond this magnitude (m) are dropped", POSITIVE),
+    spec("input_limits.velocity", 100.0,
+         "odometry and reference velocities beyond this magnitude (m/s, rad/s) are dropped",
+         POSITIVE),
+    spec("input_limits.acceleration", 1000.0,
+         "reference accelerations beyond this magnitude (m/s^2, rad/s^2) are dropped",
+         POSITIVE),
+    spec("input_limits.quaternion_tolerance", 0.01,
+         "orientations whose quaternion norm differs from 1 by more than this are dropped",
+         Range(0.0, 1.0, low_open=True)),
+)
+
+
+@dataclass(frozen=True)
+class InputLimits:
+    """Bounds beyond which an input value is taken for a fault, not a measurement.
+
+    ``position`` (m), ``velocity`` (m/s and rad/s), ``acceleration`` (m/s^2, rad/s^2)
+    bound the magnitude of each element; ``quaternion_tolerance`` bounds
+    ``| ||q|| - 1 |`` of an orientation.
+    """
+
+    position: float = 1.0e6
+    velocity: float = 100.0
+    acceleration: float = 1000.0
+    quaternion_tolerance: float = 0.01
+
+
+_GAIN_FIELDS = ("k_p", "k_i", "kappa", "rho", "lam", "beta", "k_hat0", "proportional",
+                "sigma", "theta", "sign_epsilon", "dead_zone", "discretization",
+                "nominal_inertia", "k_hat_max", "z_max")
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Everything the controller node needs, validated."""
+
+    mode: str
+    law: str
+    rate_hz: float
+    gains: AdaptiveGains
+    model: VesselModel
+    tau_max: tuple
+    frame_id: str
+    body_frame_id: str
+    state_timeout: float
+    input_limits: "InputLimits"
+
+    @property
+    def dt(self):
+        """Control period h = 1 / rate_hz (s)."""
+        return 1.0 / self.rate_hz
+
+    def make_law(self):
+        """A fresh core controller (O or L) for these settings."""
+        if self.law == "adaptive":
+            return AdaptiveController(self.gains, self.dt)
+        return LinearizingController(self.model, self.gains.k_p, self.gains.lam, self.dt,
+                                     self.tau_max)
+
+
+def controller_settings(values):
+    """:class:`ControllerSettings` from a mapping of controller parameter values."""
+    v = checked_values(CONTROLLER_PARAMETERS, values)
+    frame_names(v, "frame_id", "body_frame_id")
+    tau_max = v["tau_max"]
+    if all(math.isinf(x) for x in tau_max):
+        tau_max = None
+    elif any(math.isinf(x) for x in tau_max):
+        raise ParameterError(
+            f"tau_max must be finite on every axis or .inf on every axis, got {tau_max}")
+    else:
+        tau_max = tuple(tau_max)
+    with named("gains."):
+        gains = AdaptiveGains(**{name: v[f"gains.{name}"] for name in _GAIN_FIELDS},
+                              tau_max=tau_max)
+    return ControllerSettings(
+        mode=v["mode"], law=v["law"], rate_hz=v["rate_hz"], gains=gains,
+        model=model_from_values(v),
+        tau_max=tau_max, frame_id=v["frame_id"], body_frame_id=v["body_frame_id"],
+        state_timeout=v["state_timeout"],
+        input_limits=InputLimits(v["input_limits.position"], v["input_limits.velocity"],
+                                 v["input_limits.acceleration"],
+                                 v["input_limits.quaternion_tolerance"]))

@@ -1,0 +1,153 @@
+"""The plant simulator's parameters, its validated settings and the core objects they build."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vessel_control.core.disturbances import (FRAMES, CompositeDisturbance, ConstantDisturbance,
+                                              GaussMarkovDisturbance, NoDisturbance,
+                                              PaperDisturbance, SinusoidalDisturbance)
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.model import VesselModel
+from vessel_control.core.simulation import INTEGRATORS
+from vessel_control.core.validate import NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF, Range
+from vessel_control.params.schema import (MODE_SPEC, MODEL_SPECS, checked_values, frame_names,
+                                          model_from_values, named, spec)
+
+__all__ = ["DISTURBANCE_MODELS", "PLANT_NODE", "PLANT_PARAMETERS", "PlantSettings",
+           "disturbance_from_parameters", "plant_settings"]
+
+PLANT_NODE = "plant_simulator"
+DISTURBANCE_MODELS = ("none", "paper", "constant", "sinusoids", "gauss_markov")
+
+PLANT_PARAMETERS = (
+    MODE_SPEC,
+    spec("rate_hz", 100.0, "plant step rate (Hz); odometry is published once per step",
+         POSITIVE, read_only=True),
+    spec("integrator", "rk4",
+         "plant integration between steps: rk4 (fixed substeps) or accurate (DOP853)",
+         choices=INTEGRATORS, read_only=True),
+    spec("substeps", 10, "RK4 steps per plant step", Range(1), read_only=True),
+    *MODEL_SPECS,
+    spec("initial.eta", [0.0, 0.0, 0.0],
+         "initial pose [x (m), y (m), psi (rad)] in frame_id", length=3, read_only=True),
+    spec("initial.nu", [0.0, 0.0, 0.0],
+         "initial body-frame velocity [u (m/s), v (m/s), r (rad/s)]", length=3,
+         read_only=True),
+    spec("frame_id", "odom", "Earth-fixed frame of the published pose", read_only=True),
+    spec("child_frame_id", "base_link",
+         "body frame of the published twist and of cmd_wrench", read_only=True),
+    spec("disturbance.models", ["none"],
+         "disturbance models summed into d_E of (1); the external 'disturbance' topic "
+         "is added on top", choices=DISTURBANCE_MODELS),
+    spec("disturbance.paper.scale", 1.0,
+         "scale of the paper's Earth-frame delta(t, psi) of Section 4"),
+    spec("disturbance.constant.value", [0.0, 0.0, 0.0],
+         "constant force/moment [X (N), Y (N), N (N m)]", length=3),
+    spec("disturbance.constant.frame", "earth", "frame of the constant force", choices=FRAMES),
+    spec("disturbance.sinusoids.amplitudes", [0.0, 0.0, 0.0],
+         "amplitudes a_k (N, N, N m), K rows of 3 for sum_k a_k sin(w_k t + phi_k)",
+         multiple_of=3),
+    spec("disturbance.sinusoids.frequencies", [0.0, 0.0, 0.0],
+         "angular frequencies w_k (rad/s), K rows of 3", NON_NEGATIVE, multiple_of=3),
+    spec("disturbance.sinusoids.phases", [0.0, 0.0, 0.0],
+         "phases phi_k (rad), K rows of 3", multiple_of=3),
+    spec("disturbance.sinusoids.frame", "earth", "frame of the sinusoids", choices=FRAMES),
+    spec("disturbance.gauss_markov.sigma", [0.0, 0.0, 0.0],
+         "stationary standard deviation per axis (N, N, N m)", NON_NEGATIVE, length=3),
+    spec("disturbance.gauss_markov.time_constant", 10.0, "correlation time T (s)", POSITIVE),
+    spec("disturbance.gauss_markov.dt", 0.01,
+         "grid on which the Gauss-Markov force is drawn and held (s)", POSITIVE),
+    spec("disturbance.gauss_markov.seed", 0, "seed of the Gauss-Markov noise", Range(0)),
+    spec("disturbance.gauss_markov.mean", [0.0, 0.0, 0.0],
+         "mean force added to the Gauss-Markov process (N, N, N m)", length=3),
+    spec("disturbance.gauss_markov.frame", "earth", "frame of the Gauss-Markov force",
+         choices=FRAMES),
+    spec("lockstep.timeout", 1.0,
+         "lockstep: wall-clock seconds to wait for the command answering the latest "
+         "odometry before stepping with the last command held (.inf: wait forever)",
+         POSITIVE_OR_INF),
+)
+
+
+def _rows(values, name):
+    return np.reshape(values[name], (-1, 3))
+
+
+def _one_disturbance(kind, values):
+    if kind == "paper":
+        return PaperDisturbance(values["disturbance.paper.scale"])
+    if kind == "constant":
+        return ConstantDisturbance(values["disturbance.constant.value"],
+                                   values["disturbance.constant.frame"])
+    if kind == "sinusoids":
+        return SinusoidalDisturbance(_rows(values, "disturbance.sinusoids.amplitudes"),
+                                     _rows(values, "disturbance.sinusoids.frequencies"),
+                                     _rows(values, "disturbance.sinusoids.phases"),
+                                     values["disturbance.sinusoids.frame"])
+    if kind == "gauss_markov":
+        return GaussMarkovDisturbance(values["disturbance.gauss_markov.sigma"],
+                                      values["disturbance.gauss_markov.time_constant"],
+                                      dt=values["disturbance.gauss_markov.dt"],
+                                      seed=values["disturbance.gauss_markov.seed"],
+                                      frame=values["disturbance.gauss_markov.frame"],
+                                      mean=values["disturbance.gauss_markov.mean"])
+    raise ParameterError(
+        f"disturbance.models entries must be among {DISTURBANCE_MODELS}, got {kind!r}")
+
+
+def disturbance_from_parameters(values):
+    """The disturbance named by ``disturbance.models``, from checked plant values."""
+    models = values["disturbance.models"]
+    if len(set(models)) != len(models):
+        raise ParameterError(f"disturbance.models must not repeat a model, got {models}")
+    if "none" in models and len(models) > 1:
+        raise ParameterError(f"disturbance.models: 'none' cannot be combined, got {models}")
+    parts = []
+    for kind in models:
+        if kind != "none":
+            with named(f"disturbance.{kind}."):
+                parts.append(_one_disturbance(kind, values))
+    if not parts:
+        return NoDisturbance()
+    return parts[0] if len(parts) == 1 else CompositeDisturbance(parts)
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """Everything the plant simulator needs, validated."""
+
+    mode: str
+    rate_hz: float
+    integrator: str
+    substeps: int
+    model: VesselModel
+    disturbance: object
+    eta0: np.ndarray
+    nu0: np.ndarray
+    frame_id: str
+    child_frame_id: str
+    lockstep_timeout: float
+
+    @property
+    def dt(self):
+        """Step period h = 1 / rate_hz (s), as the offline simulation computes it."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def period_ns(self):
+        """Step period in nanoseconds (float; exact when 1e9 / rate_hz is an integer)."""
+        return 1e9 / self.rate_hz
+
+
+def plant_settings(values):
+    """:class:`PlantSettings` from a mapping of plant parameter values."""
+    v = checked_values(PLANT_PARAMETERS, values)
+    frame_names(v, "frame_id", "child_frame_id")
+    return PlantSettings(
+        mode=v["mode"], rate_hz=v["rate_hz"], integrator=v["integrator"],
+        substeps=v["substeps"], model=model_from_values(v),
+        disturbance=disturbance_from_parameters(v),
+        eta0=np.array(v["initial.eta"]), nu0=np.array(v["initial.nu"]),
+        frame_id=v["frame_id"], child_frame_id=v["child_frame_id"],
+        lockstep_timeout=v["lockstep.timeout"])
