@@ -18,8 +18,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from conftest import localhost_harness, subprocess_env
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
-from vessel_control.messages.conversions import (ns_to_stamp, stamp_to_ns, state_to_odometry,
-                                              vector3_to_array, wrench_to_vector)
+from vessel_control.messages.build import ns_to_stamp, state_to_odometry
+from vessel_control.messages.read import stamp_to_ns, vector3_to_array, wrench_to_vector
 from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 
 MS = 1_000_000

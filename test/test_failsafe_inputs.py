@@ -14,9 +14,10 @@ from rcl_interfaces.msg import Log
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
-from vessel_control.messages.conversions import (ns_to_duration, ns_to_stamp,
-                                              reference_to_trajectory_msg, state_to_odometry,
-                                              wrench_to_vector, yaw_to_quaternion)
+from vessel_control.messages.build import (ns_to_duration, ns_to_stamp,
+                                           reference_to_trajectory_msg, state_to_odometry,
+                                           yaw_to_quaternion)
+from vessel_control.messages.read import wrench_to_vector
 from vessel_control.nodes.trajectory_generator import LATCHED
 from vessel_control.core.reference import ReferenceGrid
 from vessel_control.core.trajectories import EllipseTrajectory

@@ -13,7 +13,8 @@ from rcl_interfaces.msg import Log
 from test_node_plant import TAU, assert_state, offline, start_plant
 from vessel_control.core.disturbances import NoDisturbance
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
-from vessel_control.messages.conversions import stamp_to_ns, vector_to_wrench, wrench_to_vector
+from vessel_control.messages.build import vector_to_wrench
+from vessel_control.messages.read import stamp_to_ns, wrench_to_vector
 from vessel_control.nodes.plant_simulator import PlantSimulator
 from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 

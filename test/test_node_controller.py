@@ -14,9 +14,8 @@ from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains
 from vessel_control.core.control import LinearizingController
 from vessel_control.core.model import VesselModel
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
-from vessel_control.messages.conversions import (reference_to_trajectory_msg, stamp_to_ns,
-                                              state_to_odometry, vector3_to_array,
-                                              wrench_to_vector)
+from vessel_control.messages.build import reference_to_trajectory_msg, state_to_odometry
+from vessel_control.messages.read import stamp_to_ns, vector3_to_array, wrench_to_vector
 from vessel_control.nodes.trajectory_generator import LATCHED, TrajectoryGenerator
 from vessel_control.core.reference import ReferenceGrid
 from vessel_control.core.trajectories import EllipseTrajectory

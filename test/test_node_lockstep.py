@@ -15,7 +15,7 @@ from vessel_control.params.experiments import load_experiment
 from vessel_control.params.files import load_parameters_file, package_root, resolve_config
 from vessel_control.core.metrics import result_metrics
 from vessel_control.core.model import wrap_angle
-from vessel_control.messages.conversions import odometry_to_state, stamp_to_ns
+from vessel_control.messages.read import odometry_to_state, stamp_to_ns
 from vessel_control.commands.run import run_scenario
 from vessel_control.core.simulation import simulate_continuous, simulate_sampled
 

@@ -13,8 +13,8 @@ from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDist
                                          GaussMarkovDisturbance, NoDisturbance,
                                          PaperDisturbance, SinusoidalDisturbance)
 from vessel_control.core.model import VesselModel, wrap_angle
-from vessel_control.messages.conversions import (odometry_to_state, stamp_to_ns,
-                                              vector_to_wrench, wrench_to_vector)
+from vessel_control.messages.build import vector_to_wrench
+from vessel_control.messages.read import odometry_to_state, stamp_to_ns, wrench_to_vector
 from vessel_control.nodes.plant_simulator import PlantSimulator
 from vessel_control.core.simulation import integrate_plant
 

@@ -12,11 +12,11 @@ from vessel_control.params.plant import plant_settings
 
 from vessel_control.params.schema import ParameterSpec
 from vessel_control.core.errors import ParameterError
-from vessel_control.messages.conversions import (MessageError, ns_to_duration, ns_to_stamp,
-                                              odometry_to_state, quaternion_to_yaw,
-                                              reference_to_trajectory_msg, stamp_to_ns,
-                                              state_to_odometry, trajectory_msg_to_reference,
-                                              yaw_to_quaternion)
+from vessel_control.messages.build import (ns_to_duration, ns_to_stamp,
+                                           reference_to_trajectory_msg, state_to_odometry,
+                                           yaw_to_quaternion)
+from vessel_control.messages.read import (MessageError, odometry_to_state, quaternion_to_yaw,
+                                          stamp_to_ns, trajectory_msg_to_reference)
 from vessel_control.core.reference import (ReferenceGrid, SampledReference, grid_ns,
                                       quintic_hermite, unwrap_yaw, unwrap_yaw_sequence)
 from vessel_control.core.trajectories import EllipseTrajectory, RestToRestTrajectory

@@ -25,6 +25,8 @@ import yaml
 from vessel_control.bags.rosbag import bag_summary, read_bag
 from vessel_control.core.metrics import format_number, result_metrics
 from vessel_control.bags.run_record import RunRecord
+from vessel_control.messages.read import (odometry_to_state, stamp_to_ns, vector3_to_array,
+                                          wrench_to_vector)
 
 RUN_INFO_KEY = "vessel_control.run"
 INTERNAL_NAMES = ("e", "e_dot", "s", "eta_d", "z", "k_hat")
@@ -74,9 +76,6 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
     (SimulationResult, dict, Path)
         The rows, the run description (``None`` for a bag recorded elsewhere) and the bag.
     """
-    from vessel_control.messages.conversions import (odometry_to_state, stamp_to_ns,
-                                                  vector3_to_array, wrench_to_vector)
-
     bag = find_bag(path)
     info = run_info(bag)
     topics = bag_summary(bag)

@@ -38,9 +38,9 @@ from vessel_control.params.controller import (CONTROLLER_NODE, CONTROLLER_PARAME
 from vessel_control.core.adaptive import AdaptiveController
 from vessel_control.core.errors import VesselControlError
 from vessel_control.nodes.common import DiagnosticsReporter, ValidatedParameters, run
-from vessel_control.messages.conversions import (MessageError, odometry_to_state,
-                                              trajectory_msg_to_reference, vector_stamped,
-                                              vector_to_wrench)
+from vessel_control.messages.build import vector_stamped, vector_to_wrench
+from vessel_control.messages.read import (MessageError, odometry_to_state,
+                                          trajectory_msg_to_reference)
 from vessel_control.nodes.trajectory_generator import LATCHED
 from vessel_control.core.reference import unwrap_yaw
 

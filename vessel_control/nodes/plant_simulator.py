@@ -29,9 +29,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
 from vessel_control.core.disturbances import CompositeDisturbance, ConstantDisturbance
 from vessel_control.nodes.common import DiagnosticsReporter, ValidatedParameters, run
-from vessel_control.messages.conversions import (MessageError, ns_to_stamp, stamp_to_ns,
-                                              state_to_odometry, vector_to_wrench,
-                                              wrench_to_vector)
+from vessel_control.messages.build import ns_to_stamp, state_to_odometry, vector_to_wrench
+from vessel_control.messages.read import MessageError, stamp_to_ns, wrench_to_vector
 from vessel_control.core.reference import grid_ns
 from vessel_control.core.simulation import integrate_plant
 

@@ -12,8 +12,8 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from vessel_control.messages.conversions import (odometry_to_state, stamp_to_ns,
-                                              vector3_to_array, wrench_to_vector)
+from vessel_control.messages.read import (odometry_to_state, stamp_to_ns, vector3_to_array,
+                                           wrench_to_vector)
 from vessel_control.bags.run_record import RunRecord
 
 #: Deep enough that a burst of messages in realtime mode is not lost.

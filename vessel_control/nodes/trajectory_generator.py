@@ -27,8 +27,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from vessel_control.params.generator import (GENERATOR_NODE, GENERATOR_PARAMETERS,
                                               generator_settings)
 from vessel_control.nodes.common import ValidatedParameters, run
-from vessel_control.messages.conversions import (poses_to_path, reference_to_trajectory_msg,
-                                              stamp_to_ns)
+from vessel_control.messages.build import poses_to_path, reference_to_trajectory_msg
+from vessel_control.messages.read import stamp_to_ns
 from vessel_control.core.reference import ReferenceGrid, grid_ns
 
 #: QoS of the reference topics: late subscribers get the latest message.

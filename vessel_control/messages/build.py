@@ -1,0 +1,127 @@
+"""Building ROS messages from the core's arrays (imports the message packages).
+
+The inverse of :mod:`vessel_control.messages.read`, with the same frames and integer
+nanosecond stamps; values are float64 in the messages and stay bit-exact, except yaw,
+which goes through a quaternion (about 1e-16 rad).
+"""
+
+import math
+
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import (PoseStamped, Quaternion, Transform, Twist, Vector3,
+                               Vector3Stamped, WrenchStamped)
+from nav_msgs.msg import Odometry, Path
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from vessel_control.messages.read import NS_PER_S
+
+__all__ = ["ns_to_duration", "ns_to_stamp", "poses_to_path", "reference_to_trajectory_msg",
+           "state_to_odometry", "vector_stamped", "vector_to_wrench", "yaw_to_quaternion"]
+
+
+def ns_to_stamp(ns):
+    """Integer nanoseconds (>= 0) to ``builtin_interfaces/Time``."""
+    sec, nanosec = divmod(int(ns), NS_PER_S)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def ns_to_duration(ns):
+    """Integer nanoseconds to ``builtin_interfaces/Duration`` (nanosec in [0, 1e9))."""
+    sec, nanosec = divmod(int(ns), NS_PER_S)
+    return Duration(sec=sec, nanosec=nanosec)
+
+
+def yaw_to_quaternion(psi):
+    """Rotation by ``psi`` (rad) about z as a ``geometry_msgs/Quaternion``."""
+    return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * psi), w=math.cos(0.5 * psi))
+
+
+def _vector3(values):
+    return Vector3(x=float(values[0]), y=float(values[1]), z=float(values[2]))
+
+
+def state_to_odometry(eta, nu, stamp_ns, frame_id, child_frame_id):
+    """``nav_msgs/Odometry`` of the pose ``eta`` (Earth) and body velocity ``nu``.
+
+    Pose ``[x, y, psi]`` in ``frame_id``; twist ``[u, v, r]`` in ``child_frame_id``
+    (linear.x surge, linear.y sway, angular.z yaw rate). Covariances stay zero.
+    """
+    msg = Odometry()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    msg.pose.pose.position.x = float(eta[0])
+    msg.pose.pose.position.y = float(eta[1])
+    msg.pose.pose.orientation = yaw_to_quaternion(float(eta[2]))
+    msg.twist.twist.linear.x = float(nu[0])
+    msg.twist.twist.linear.y = float(nu[1])
+    msg.twist.twist.angular.z = float(nu[2])
+    return msg
+
+
+def vector_to_wrench(tau, stamp_ns, frame_id):
+    """``geometry_msgs/WrenchStamped`` of a planar ``[X, Y, N]`` in ``frame_id``."""
+    msg = WrenchStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.wrench.force.x = float(tau[0])
+    msg.wrench.force.y = float(tau[1])
+    msg.wrench.torque.z = float(tau[2])
+    return msg
+
+
+def vector_stamped(values, stamp_ns, frame_id):
+    """``geometry_msgs/Vector3Stamped`` of a 3-vector (x, y, psi components)."""
+    msg = Vector3Stamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.vector = _vector3(values)
+    return msg
+
+
+def reference_to_trajectory_msg(reference, frame_id, child_frame_id):
+    """``trajectory_msgs/MultiDOFJointTrajectory`` of a :class:`SampledReference`.
+
+    One joint named ``child_frame_id`` (the vessel). Each point is one sample: transform
+    (x, y and yaw in ``frame_id``), velocity (Earth-frame rates: linear.x = x_dot,
+    linear.y = y_dot, angular.z = psi_dot) and acceleration (the same layout).
+    ``header.stamp`` is the stamp of the first point, ``time_from_start`` counts from it.
+    """
+    msg = MultiDOFJointTrajectory()
+    first = reference.first_ns
+    msg.header.stamp = ns_to_stamp(first)
+    msg.header.frame_id = frame_id
+    msg.joint_names = [child_frame_id]
+    points = []
+    for k, t_ns in enumerate(reference.times_ns):
+        eta, eta_dot, eta_ddot = reference.eta[k], reference.eta_dot[k], reference.eta_ddot[k]
+        transform = Transform()
+        transform.translation = Vector3(x=float(eta[0]), y=float(eta[1]), z=0.0)
+        transform.rotation = yaw_to_quaternion(float(eta[2]))
+        velocity = Twist(linear=Vector3(x=float(eta_dot[0]), y=float(eta_dot[1]), z=0.0),
+                         angular=Vector3(x=0.0, y=0.0, z=float(eta_dot[2])))
+        acceleration = Twist(linear=Vector3(x=float(eta_ddot[0]), y=float(eta_ddot[1]), z=0.0),
+                             angular=Vector3(x=0.0, y=0.0, z=float(eta_ddot[2])))
+        points.append(MultiDOFJointTrajectoryPoint(
+            transforms=[transform], velocities=[velocity], accelerations=[acceleration],
+            time_from_start=ns_to_duration(int(t_ns) - first)))
+    msg.points = points
+    return msg
+
+
+def poses_to_path(times_ns, eta, frame_id):
+    """``nav_msgs/Path`` through the poses ``eta`` (N, 3) stamped ``times_ns``."""
+    msg = Path()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = ns_to_stamp(int(times_ns[0]))
+    poses = []
+    for t_ns, pose in zip(times_ns, eta):
+        stamped = PoseStamped()
+        stamped.header.frame_id = frame_id
+        stamped.header.stamp = ns_to_stamp(int(t_ns))
+        stamped.pose.position.x = float(pose[0])
+        stamped.pose.position.y = float(pose[1])
+        stamped.pose.orientation = yaw_to_quaternion(float(pose[2]))
+        poses.append(stamped)
+    msg.poses = poses
+    return msg
