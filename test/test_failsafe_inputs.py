@@ -18,7 +18,7 @@ from vessel_control.messages.build import (ns_to_duration, ns_to_stamp,
                                            reference_to_trajectory_msg, state_to_odometry,
                                            yaw_to_quaternion)
 from vessel_control.messages.read import wrench_to_vector
-from vessel_control.nodes.trajectory_generator import LATCHED
+from vessel_control.nodes.common import LATCHED
 from vessel_control.core.reference import ReferenceGrid
 from vessel_control.core.trajectories import EllipseTrajectory
 

@@ -16,7 +16,8 @@ from vessel_control.core.model import VesselModel
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
 from vessel_control.messages.build import reference_to_trajectory_msg, state_to_odometry
 from vessel_control.messages.read import stamp_to_ns, vector3_to_array, wrench_to_vector
-from vessel_control.nodes.trajectory_generator import LATCHED, TrajectoryGenerator
+from vessel_control.nodes.common import LATCHED
+from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 from vessel_control.core.reference import ReferenceGrid
 from vessel_control.core.trajectories import EllipseTrajectory
 

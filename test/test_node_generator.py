@@ -12,7 +12,8 @@ from vessel_control.core.model import wrap_angle
 from vessel_control.messages.build import ns_to_stamp
 from vessel_control.messages.read import (quaternion_to_yaw, stamp_to_ns,
                                           trajectory_msg_to_reference)
-from vessel_control.nodes.trajectory_generator import LATCHED, TrajectoryGenerator
+from vessel_control.nodes.common import LATCHED
+from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 from vessel_control.core.trajectories import (EllipseTrajectory, RestToRestTrajectory,
                                          StationKeepingTrajectory)
 

@@ -1,4 +1,5 @@
-"""Parameter declaration and the ``main()`` shared by the three nodes."""
+"""What the package's nodes share: a base class, parameter declaration, diagnostics and
+the ``main()`` of their executables."""
 
 import math
 import signal
@@ -8,10 +9,13 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
+from rclpy.clock import Clock, ClockType, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
-from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from vessel_control.core.errors import VesselControlError
@@ -155,6 +159,68 @@ class DiagnosticsReporter:
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = node.get_clock().now().to_msg()
         self._pub.publish(msg)
+
+
+#: QoS of the reference topics: late subscribers get the latest message.
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Throttle (s) of the warnings that a stream of bad messages would repeat.
+WARN_THROTTLE = 5.0
+
+
+class VesselNode(Node):
+    """A node of this package: parameters declared from its spec table and kept valid,
+    a fail-safe status on ``/diagnostics``, and the count of refused messages.
+
+    A subclass sets ``NODE_NAME``, ``PARAMETERS`` (its ParameterSpec table) and
+    ``build_settings`` (the builder of its settings from the parameter values), and may
+    override :meth:`_on_new_settings` and :meth:`_diagnostic_values`.
+    """
+
+    NODE_NAME = None
+    PARAMETERS = ()
+    #: Whether the node reports a fail-safe status on /diagnostics.
+    DIAGNOSTICS = True
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NODE_NAME, **kwargs)
+        self._params = ValidatedParameters(self, self.PARAMETERS, type(self).build_settings,
+                                           self._on_new_settings)
+        #: Messages refused (non-finite or out-of-bound values, wrong frames, malformed).
+        self.dropped_messages = 0
+        if self.DIAGNOSTICS:
+            self._diagnostics = DiagnosticsReporter(self, self._diagnostic_values)
+
+    @property
+    def settings(self):
+        """The validated settings in force (built from the parameters)."""
+        return self._params.settings
+
+    def _on_new_settings(self, settings, changed):
+        """A runtime parameter change was accepted; ``settings`` are already in force."""
+
+    def _diagnostic_values(self):
+        return {"dropped_messages": self.dropped_messages}
+
+    def drop(self, topic, reason):
+        """Count a refused message and say why (throttled)."""
+        self.dropped_messages += 1
+        self.warn_throttled(f"{topic}: dropped a message: {reason}")
+
+    def warn_throttled(self, text):
+        """A warning at most once per :data:`WARN_THROTTLE` seconds."""
+        self.get_logger().warning(text, throttle_duration_sec=WARN_THROTTLE)
+
+    def info_throttled(self, text):
+        """An info line at most once per :data:`WARN_THROTTLE` seconds."""
+        self.get_logger().info(text, throttle_duration_sec=WARN_THROTTLE)
+
+    def on_backward_jump(self, callback):
+        """Call ``callback(jump)`` when the node's clock jumps back (a simulation reset)."""
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
+                          on_clock_change=False),
+            post_callback=lambda jump: callback(jump) if jump.delta.nanoseconds < 0 else None)
 
 
 def _keep_awake():

@@ -23,33 +23,31 @@ import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
 from vessel_control.core.disturbances import CompositeDisturbance, ConstantDisturbance
-from vessel_control.nodes.common import DiagnosticsReporter, ValidatedParameters, run
-from vessel_control.messages.build import ns_to_stamp, state_to_odometry, vector_to_wrench
-from vessel_control.messages.read import MessageError, stamp_to_ns, wrench_to_vector
 from vessel_control.core.reference import grid_ns
 from vessel_control.core.simulation import integrate_plant
+from vessel_control.messages.build import ns_to_stamp, state_to_odometry, vector_to_wrench
+from vessel_control.messages.read import MessageError, stamp_to_ns, wrench_to_vector
+from vessel_control.nodes.common import WARN_THROTTLE, VesselNode, run
+from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
 
 #: Lockstep start-up: how often (wall-clock s) the first odometry is sent again until a
 #: controller answers it, so that a controller that comes up late does not miss it.
 STARTUP_RETRY_PERIOD = 0.1
-_THROTTLE = 5.0
 
 
-class PlantSimulator(Node):
+class PlantSimulator(VesselNode):
     """Simulated vessel: integrates the model, publishes odometry, takes wrenches."""
 
     NODE_NAME = PLANT_NODE
+    PARAMETERS = PLANT_PARAMETERS
+    build_settings = staticmethod(plant_settings)
 
     def __init__(self, **kwargs):
-        super().__init__(PLANT_NODE, **kwargs)
-        self._params = ValidatedParameters(self, PLANT_PARAMETERS, plant_settings,
-                                           self._on_new_settings)
-        settings = self._params.settings
+        super().__init__(**kwargs)
+        settings = self.settings
         self._state = np.concatenate([settings.eta0, settings.nu0])
         self._external = None
         self._disturbance = settings.disturbance
@@ -62,8 +60,6 @@ class PlantSimulator(Node):
         self.step_index = 0
         #: Lockstep steps taken with the command held because none answered in time.
         self.lockstep_timeouts = 0
-        #: Messages refused (non-finite values, wrong frame).
-        self.dropped_messages = 0
         #: Lockstep commands whose stamp did not match the latest odometry.
         self.stale_commands = 0
 
@@ -71,7 +67,6 @@ class PlantSimulator(Node):
         self._applied_pub = self.create_publisher(WrenchStamped, "disturbance/applied", 10)
         self.create_subscription(WrenchStamped, "cmd_wrench", self._on_command, 10)
         self.create_subscription(WrenchStamped, "disturbance", self._on_external, 10)
-        self._diagnostics = DiagnosticsReporter(self, self._diagnostic_values)
         self._diagnostics.update("ok", "stepping")
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timeout_timer = None
@@ -90,11 +85,6 @@ class PlantSimulator(Node):
             raise ValueError(f"mode must be realtime or lockstep, got {settings.mode!r}")
 
     # --- state ------------------------------------------------------------------------
-    @property
-    def settings(self):
-        """The validated :class:`~vessel_control.params.plant.PlantSettings` in force."""
-        return self._params.settings
-
     @property
     def state(self):
         """Current plant state ``[x, y, psi, u, v, r]`` (a copy)."""
@@ -184,7 +174,7 @@ class PlantSimulator(Node):
         self.get_logger().warning(
             f"no command answered the odometry of t = {self._stamp_ns * 1e-9:.3f} s within "
             f"{self.settings.lockstep_timeout:g} s; stepping with the last command held "
-            f"({self.lockstep_timeouts} so far)", throttle_duration_sec=_THROTTLE)
+            f"({self.lockstep_timeouts} so far)", throttle_duration_sec=WARN_THROTTLE)
         self._advance()
 
     def _on_retry(self):
@@ -192,25 +182,19 @@ class PlantSimulator(Node):
         if self._answered:
             self._retry_timer.cancel()
             return
-        self.get_logger().info("waiting for the first command on cmd_wrench",
-                               throttle_duration_sec=_THROTTLE)
+        self.info_throttled("waiting for the first command on cmd_wrench")
         self._publish_sample()
 
     # --- inputs -----------------------------------------------------------------------
-    def _drop(self, topic, reason):
-        self.dropped_messages += 1
-        self.get_logger().warning(f"{topic}: dropped a message: {reason}",
-                                  throttle_duration_sec=_THROTTLE)
-
     def _on_command(self, msg):
         settings = self.settings
         try:
             tau, ignored = wrench_to_vector(msg, "wrench")
         except MessageError as exc:
-            self._drop("cmd_wrench", f"{exc}; the last good command is held")
+            self.drop("cmd_wrench", f"{exc}; the last good command is held")
             return
         if msg.header.frame_id != settings.child_frame_id:
-            self._drop("cmd_wrench", f"header.frame_id must be the body frame "
+            self.drop("cmd_wrench", f"header.frame_id must be the body frame "
                                      f"{settings.child_frame_id!r}, got {msg.header.frame_id!r}")
             return
         if ignored and not self._warned_ignored:
@@ -233,18 +217,17 @@ class PlantSimulator(Node):
         try:
             value, ignored = wrench_to_vector(msg, "wrench")
         except MessageError as exc:
-            self._drop("disturbance", str(exc))
+            self.drop("disturbance", str(exc))
             return
         frames = {settings.frame_id: "earth", settings.child_frame_id: "body"}
         if msg.header.frame_id not in frames:
-            self._drop("disturbance", f"header.frame_id must be {settings.frame_id!r} (Earth) "
+            self.drop("disturbance", f"header.frame_id must be {settings.frame_id!r} (Earth) "
                                       f"or {settings.child_frame_id!r} (body), got "
                                       f"{msg.header.frame_id!r}")
             return
         if ignored:
-            self.get_logger().warning(
-                "disturbance: force.z, torque.x and torque.y are ignored by the planar model",
-                throttle_duration_sec=_THROTTLE)
+            self.warn_throttled(
+                "disturbance: force.z, torque.x and torque.y are ignored by the planar model")
         self._external = ConstantDisturbance(value, frames[msg.header.frame_id])
 
 

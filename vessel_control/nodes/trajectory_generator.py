@@ -17,35 +17,29 @@ time base again from the new time, as the first tick did.
 import math
 
 from nav_msgs.msg import Path
-from rclpy.clock import JumpThreshold
-from rclpy.duration import Duration
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from vessel_control.params.generator import (GENERATOR_NODE, GENERATOR_PARAMETERS,
-                                              generator_settings)
-from vessel_control.nodes.common import ValidatedParameters, run
+from vessel_control.core.reference import ReferenceGrid, grid_ns
 from vessel_control.messages.build import poses_to_path, reference_to_trajectory_msg
 from vessel_control.messages.read import stamp_to_ns
-from vessel_control.core.reference import ReferenceGrid, grid_ns
-
-#: QoS of the reference topics: late subscribers get the latest message.
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+from vessel_control.nodes.common import LATCHED, VesselNode, run
+from vessel_control.params.generator import (GENERATOR_NODE, GENERATOR_PARAMETERS,
+                                             generator_settings)
 
 
-class TrajectoryGenerator(Node):
+class TrajectoryGenerator(VesselNode):
     """Publishes the reference of a core trajectory, sampled on a fixed grid."""
 
     NODE_NAME = GENERATOR_NODE
+    PARAMETERS = GENERATOR_PARAMETERS
+    build_settings = staticmethod(generator_settings)
+    DIAGNOSTICS = False
 
     def __init__(self, **kwargs):
-        super().__init__(GENERATOR_NODE, **kwargs)
-        self._params = ValidatedParameters(self, GENERATOR_PARAMETERS, generator_settings,
-                                           self._on_new_settings)
-        settings = self._params.settings
+        super().__init__(**kwargs)
+        settings = self.settings
         self._reference_pub = self.create_publisher(MultiDOFJointTrajectory, "reference",
                                                     LATCHED)
         self._path_pub = self.create_publisher(Path, "reference/path", LATCHED)
@@ -54,10 +48,7 @@ class TrajectoryGenerator(Node):
         #: Restarts of the time base after a backward jump of the clock.
         self.clock_resets = 0
         self._clock_sub = None
-        self._jump_handle = self.get_clock().create_jump_callback(
-            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
-                          on_clock_change=False),
-            post_callback=self._on_time_jump)
+        self.on_backward_jump(self._on_time_jump)
         self.create_timer(1.0 / settings.publish_rate_hz, self._on_tick)
         if self.get_parameter("use_sim_time").value:
             # The first tick is the first /clock message, which may be time 0.
@@ -66,11 +57,6 @@ class TrajectoryGenerator(Node):
                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         else:
             self._begin(self.get_clock().now().nanoseconds)
-
-    @property
-    def settings(self):
-        """The validated :class:`~vessel_control.params.generator.GeneratorSettings`."""
-        return self._params.settings
 
     def _on_new_settings(self, settings, changed):
         if self.grid is None:
@@ -83,12 +69,12 @@ class TrajectoryGenerator(Node):
 
     def _on_time_jump(self, jump):
         """A backward jump of the clock: the time base starts again from the new time."""
-        delta = jump.delta.nanoseconds
-        if delta >= 0 or self.grid is None:
+        if self.grid is None:
             return
         self.clock_resets += 1
-        self.get_logger().warning(f"the clock jumped back by {-delta * 1e-9:.3f} s: "
-                                  f"restarting the trajectory's time base")
+        self.get_logger().warning(f"the clock jumped back by "
+                                  f"{-jump.delta.nanoseconds * 1e-9:.3f} s: restarting the "
+                                  f"trajectory's time base")
         self._begin(self.get_clock().now().nanoseconds)
 
     def _begin(self, now_ns):

@@ -1,0 +1,258 @@
+"""The fail-safe rules around a control law, on time-stamped inputs (no ROS).
+
+A controller node receives odometry and reference horizons as they come, out of order or
+stale at times, and must decide at every cycle whether to command, to send a zero wrench
+or to wait. :class:`ControlSupervisor` holds those rules and the law's inputs; the node
+only converts messages and publishes what :class:`Decision` says.
+
+The rules (README, *Fail-safe behaviour*):
+
+* An input whose stamp is older than, or equal to, one already used is ignored and counted.
+* Once the law has commanded, every cycle whose inputs are older than ``state_timeout``,
+  whose odometry no held reference covers, or whose step fails or gives non-finite values
+  answers with a zero wrench; z and K_hat are *held* (neither integrated nor reset) and the
+  law resumes from them when fresh data come. Before its first command it sends nothing.
+* Lockstep (``lockstep=True``): the law steps once per odometry and answers it with the
+  odometry's stamp; the same odometry again gets the same answer without a second step.
+  The age of the inputs is the odometry's stamp minus the newest reference's.
+* Realtime: :meth:`tick` steps with the latest odometry at the caller's clock; the age is
+  the clock minus the newest stamps.
+
+Stamps are integer nanoseconds.
+"""
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from vessel_control.core.errors import VesselControlError
+from vessel_control.core.reference import unwrap_yaw
+
+__all__ = ["COMMAND", "Decision", "ControlSupervisor", "IGNORE", "NOTHING", "REPEAT", "WAIT",
+           "ZERO"]
+
+#: Decisions: publish a command; publish a zero wrench; publish the previous answer
+#: again; log a wait (nothing published); an input was ignored; nothing to do.
+COMMAND, ZERO, REPEAT, WAIT, IGNORE, NOTHING = ("command", "zero", "repeat", "wait", "ignore",
+                                                "nothing")
+#: Reference horizons held for looking up the sample of an odometry's stamp.
+REFERENCES_HELD = 10
+
+
+@dataclass
+class Decision:
+    """What to do after an input or a tick.
+
+    ``stamp`` (ns) is the stamp of the command or zero wrench. For ``COMMAND``, ``output``
+    is the law's :class:`~vessel_control.core.control.ControlOutput` and ``eta_d`` the
+    reference pose it tracked; ``resumed`` names the outage it ends, if any. For ``ZERO``,
+    ``status`` is the short reason and ``detail`` the log text, ``starts_outage`` whether
+    it is the first of an outage. ``WAIT`` and ``IGNORE`` carry the text in ``detail``;
+    ``warn`` marks a wait worth a warning rather than an info line.
+    """
+
+    action: str
+    stamp: int = None
+    output: object = None
+    eta_d: object = None
+    status: str = None
+    detail: str = None
+    starts_outage: bool = False
+    resumed: str = None
+    warn: bool = False
+
+
+class ControlSupervisor:
+    """Runs ``law`` (a core controller with ``step`` and ``reset``) under the fail-safe rules.
+
+    Parameters
+    ----------
+    law : AdaptiveController or LinearizingController
+        The law; its ``state`` (for O) is saved before each step and restored if the
+        step fails.
+    state_timeout : float
+        Age (s) beyond which an input is stale (inf disables the check).
+    lockstep : bool
+        Step once per odometry (True) or on :meth:`tick` (False).
+    """
+
+    def __init__(self, law, state_timeout, lockstep):
+        self.law = law
+        self.state_timeout = state_timeout
+        self.lockstep = lockstep
+        self._references = deque(maxlen=REFERENCES_HELD)
+        self.clear_inputs()
+        self.commanded = False
+        #: Why zero wrenches are being sent, or None while commanding.
+        self.holding = None
+        #: Control steps taken.
+        self.steps = 0
+        #: Inputs ignored for a stamp older than, or equal to, one already used.
+        self.out_of_order = 0
+        #: Cycles answered with a zero wrench.
+        self.zero_wrench_cycles = 0
+        #: Steps that found no held reference covering the odometry's stamp.
+        self.missing_reference = 0
+
+    def clear_inputs(self):
+        """Forget every held input and stamp (after a backward jump of the clock)."""
+        self._references.clear()
+        self.reference_ns = None         # newest accepted reference's stamp
+        self._used_reference_ns = None   # stamp of the reference of the last step
+        self.odometry_ns = None          # newest accepted odometry's stamp
+        self._yaw = None
+        self._latest = None
+        self._pending = None
+        self.answered_ns = None
+
+    def reset(self):
+        """The law back to its initial state and every input forgotten."""
+        self.law.reset()
+        self.clear_inputs()
+
+    @property
+    def references_held(self):
+        """How many reference horizons are held."""
+        return len(self._references)
+
+    # --- inputs -----------------------------------------------------------------------
+    def add_reference(self, reference):
+        """Hold a :class:`~vessel_control.core.reference.SampledReference`; a Decision.
+
+        In lockstep an odometry waiting for a reference is answered now.
+        """
+        stamp = reference.first_ns
+        if any(held.first_ns == stamp for held in self._references):
+            return self._ignore(f"stamp {stamp * 1e-9:.9f} s is already held")
+        if self._used_reference_ns is not None and stamp < self._used_reference_ns:
+            return self._ignore(f"stamp {stamp * 1e-9:.9f} s is older than the reference "
+                                f"in use")
+        self._references.append(reference)
+        self.reference_ns = stamp if self.reference_ns is None else max(self.reference_ns,
+                                                                        stamp)
+        if self._pending is not None:
+            return self._answer_pending()
+        return Decision(NOTHING)
+
+    def add_odometry(self, stamp, eta, nu):
+        """Take a measured state (``eta`` Earth pose, ``nu`` body velocity); a Decision."""
+        if self.lockstep and self.answered_ns is not None:
+            if stamp == self.answered_ns:
+                # Answered already (the plant re-sends until it hears): the same answer.
+                self.out_of_order += 1
+                return Decision(REPEAT, stamp)
+            if stamp < self.answered_ns:
+                return self._ignore(f"stamp {stamp * 1e-9:.9f} s is older than the last "
+                                    f"answered one")
+        if self._pending is not None and self._pending[0] == stamp:
+            self.out_of_order += 1
+            return Decision(NOTHING)   # the same odometry again while waiting for a reference
+        if self.odometry_ns is not None and stamp <= self.odometry_ns:
+            return self._ignore(f"stamp {stamp * 1e-9:.9f} s is not newer than the last one, "
+                                f"{self.odometry_ns * 1e-9:.9f} s")
+        self.odometry_ns = stamp
+        eta = np.array(eta, dtype=float)
+        # Keep the measured yaw continuous, as the plant's own, across +-pi.
+        self._yaw = eta[2] if self._yaw is None else unwrap_yaw(self._yaw, eta[2])
+        eta[2] = self._yaw
+        if self.lockstep:
+            self._pending = (stamp, eta, nu)
+            return self._answer_pending()
+        self._latest = (stamp, eta, nu)
+        return Decision(NOTHING)
+
+    def _ignore(self, detail):
+        self.out_of_order += 1
+        return Decision(IGNORE, detail=detail)
+
+    # --- stepping ---------------------------------------------------------------------
+    def _stale(self, now):
+        """``(status, detail)`` if the inputs are too old at ``now`` (ns) to command."""
+        timeout = self.state_timeout
+        if self._latest is not None:
+            age = (now - self._latest[0]) * 1e-9
+            if age > timeout:
+                return (f"odometry older than state_timeout {timeout:g} s",
+                        f"the latest odometry is {age:.3f} s old")
+        age = (now - self.reference_ns) * 1e-9
+        if age > timeout:
+            return (f"reference older than state_timeout {timeout:g} s",
+                    f"the latest reference is {age:.3f} s old")
+        return None
+
+    def _reference_at(self, stamp):
+        """``(sample, reference stamp)`` of the newest reference covering ``stamp``."""
+        for reference in reversed(self._references):
+            if reference.covers(stamp):
+                return reference.sample(stamp), reference.first_ns
+        return None, None
+
+    def _answer_pending(self):
+        stamp, eta, nu = self._pending
+        if not self._references:
+            return Decision(WAIT, detail="waiting for the first reference")
+        stale = self._stale(stamp)
+        if stale is not None:
+            self._pending, self.answered_ns = None, stamp
+            return self._zero(stamp, *stale)
+        sample, reference_ns = self._reference_at(stamp)
+        if sample is None:
+            self.missing_reference += 1
+            return Decision(WAIT, detail=f"no reference covers t = {stamp * 1e-9:.3f} s yet; "
+                                         f"waiting for one", warn=True)
+        self._pending, self.answered_ns = None, stamp
+        return self._step(stamp, eta, nu, sample, reference_ns)
+
+    def tick(self, now):
+        """Realtime control cycle at ``now`` (ns) with the latest odometry; a Decision."""
+        if self._latest is None or not self._references:
+            missing = "odometry" if self._latest is None else "reference"
+            if self.commanded:
+                reason = f"no {missing} received since the last reset"
+                return self._zero(now, reason, reason)
+            return Decision(WAIT, detail=f"waiting for {missing}")
+        stamp, eta, nu = self._latest
+        stale = self._stale(now)
+        if stale is not None:
+            if self.commanded:
+                return self._zero(now, *stale)
+            return Decision(WAIT, detail=f"{stale[1]}; not commanding", warn=True)
+        sample, reference_ns = self._reference_at(stamp)
+        if sample is None:
+            self.missing_reference += 1
+            detail = f"no reference covers the odometry of t = {stamp * 1e-9:.3f} s"
+            if self.commanded:
+                return self._zero(now, "no reference covers the odometry's stamp", detail)
+            return Decision(WAIT, detail=f"{detail}; not commanding", warn=True)
+        return self._step(now, eta, nu, sample, reference_ns)
+
+    def _zero(self, stamp, status, detail):
+        """A zero wrench stamped ``stamp``; z and K_hat untouched."""
+        self.zero_wrench_cycles += 1
+        starts = self.holding is None
+        self.holding = status
+        return Decision(ZERO, stamp, status=status, detail=detail, starts_outage=starts)
+
+    def _step(self, stamp, eta, nu, sample, reference_ns):
+        law = self.law
+        before = getattr(law, "state", None)
+        try:
+            out = law.step(eta, nu, *sample)
+        except VesselControlError as exc:
+            return self._zero(stamp, "the control step failed", f"control step failed: {exc}")
+        after = getattr(law, "state", None)
+        values = (out.tau, out.e, out.e_dot, out.s, out.z, out.k_hat, sample[0])
+        if after is not None:
+            values += (after.z, after.k_hat)
+        if not all(np.all(np.isfinite(v)) for v in values):
+            if before is not None:
+                law.state = before
+            return self._zero(stamp, "the control step gave non-finite values",
+                              f"control step gave a non-finite command {out.tau}; state "
+                              f"restored")
+        resumed, self.holding = self.holding, None
+        self.steps += 1
+        self.commanded = True
+        self._used_reference_ns = reference_ns
+        return Decision(COMMAND, stamp, output=out, eta_d=sample[0], resumed=resumed)
