@@ -110,7 +110,7 @@ def test_stale_odometry_gives_a_zero_wrench_within_the_timeout_and_resumes_with_
     delay = (first_zero - last_odometry) * 1e-9
     assert TIMEOUT < delay <= TIMEOUT + PERIOD_NS * 1e-9 + 1e-12, delay
     assert zero == list(range(zero[0], 101))                   # zero in every later cycle
-    assert bench.node.zero_wrench_cycles == len(zero)
+    assert bench.node.supervisor.zero_wrench_cycles == len(zero)
     # Reported: one log line for the whole outage, and a WARN status on /diagnostics.
     assert ros.spin_until(lambda: any(
         s.level == DiagnosticStatus.WARN and "odometry older than state_timeout" in s.message
@@ -143,9 +143,9 @@ def test_stale_reference_gives_a_zero_wrench_within_the_timeout(ros):
         if not np.any(tau(bench.tick(stamp))):
             break
         assert stamp < 3_000 * MS
-    delay = (stamp - bench.node.reference_stamp_ns) * 1e-9
+    delay = (stamp - bench.node.supervisor.reference_ns) * 1e-9
     assert TIMEOUT < delay <= TIMEOUT + PERIOD_NS * 1e-9 + 1e-12, delay
-    assert bench.node.holding == f"reference older than state_timeout {TIMEOUT:g} s"
+    assert bench.node.supervisor.holding == f"reference older than state_timeout {TIMEOUT:g} s"
     for _ in range(5):
         stamp += PERIOD_NS
         assert not np.any(tau(bench.tick(stamp)))
@@ -183,22 +183,22 @@ def test_a_backward_clock_jump_resets_the_law_and_the_time_base_within_one_cycle
         assert stamp < restart + 500 * MS
     np.testing.assert_array_equal(bench.internal(bench.z, stamp), np.zeros(3))
     np.testing.assert_array_equal(bench.internal(bench.k_hat, stamp), K_HAT0)
-    assert bench.node.out_of_order_messages == 0
+    assert bench.node.supervisor.out_of_order == 0
 
 
 def test_out_of_order_and_repeated_odometry_is_ignored_and_counted(ros):
     bench = SimBench(ros)
     stamp = bench.start(300 * MS)
-    steps = bench.node.steps
+    steps = bench.node.supervisor.steps
     for old in (stamp, stamp - 5 * PERIOD_NS, 0):              # repeated, older, much older
         bench.odom_pub.publish(state_to_odometry(ETA + 1.0, NU, old, "odom", "base_link"))
-    assert ros.spin_until(lambda: bench.node.out_of_order_messages == 3)
-    assert bench.node.odometry_stamp_ns == stamp
+    assert ros.spin_until(lambda: bench.node.supervisor.out_of_order == 3)
+    assert bench.node.supervisor.odometry_ns == stamp
     bench.tick(stamp + PERIOD_NS, odometry=False)
     # The step used the odometry of `stamp` (ETA), not the ignored ones (ETA + 1).
     np.testing.assert_allclose(bench.internal(bench.e, stamp + PERIOD_NS), ETA, rtol=0,
                                atol=1e-12)
-    assert bench.node.steps == steps + 1 and bench.node.dropped_messages == 0
+    assert bench.node.supervisor.steps == steps + 1 and bench.node.dropped_messages == 0
 
 
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])

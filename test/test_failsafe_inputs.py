@@ -139,8 +139,8 @@ def test_out_of_order_and_repeated_references_are_ignored_and_counted(ros):
     bench.fresh_reference()                              # the same stamp again
     bench.k = 5
     bench.fresh_reference()                              # older than the one in use
-    assert bench.node.out_of_order_messages == 2 and bench.node.dropped_messages == 0
-    assert bench.node.references_held == 1
+    assert bench.node.supervisor.out_of_order == 2 and bench.node.dropped_messages == 0
+    assert bench.node.supervisor.references_held == 1
 
 
 # --- generated messages --------------------------------------------------------------
@@ -193,8 +193,8 @@ def _run_and_report(ros, bench, check, seen):
     ros.spin_for(0.1)
     taus = bench.check_commands()
     node = bench.node
-    print(f"{len(seen)} messages: {node.steps} steps, {node.dropped_messages} dropped, "
-          f"{node.out_of_order_messages} out of order, {node.zero_wrench_cycles} zero, "
+    print(f"{len(seen)} messages: {node.supervisor.steps} steps, {node.dropped_messages} dropped, "
+          f"{node.supervisor.out_of_order} out of order, {node.supervisor.zero_wrench_cycles} zero, "
           f"{len(taus)} commands")
     assert len(seen) >= EXAMPLES
     return taus, node
@@ -221,8 +221,8 @@ def test_generated_odometry_never_gives_a_bad_command(ros):
 
     taus, node = _run_and_report(ros, bench, check, seen)
     # The table of what happened, all of it exercised.
-    assert node.dropped_messages >= 100 and node.out_of_order_messages >= 30
-    assert node.steps >= 100 and len(taus) >= node.steps
+    assert node.dropped_messages >= 100 and node.supervisor.out_of_order >= 30
+    assert node.supervisor.steps >= 100 and len(taus) >= node.supervisor.steps
     assert np.any(np.abs(taus) == TAU_MAX)                 # saturated ones among them
 
 
@@ -265,5 +265,5 @@ def test_generated_references_never_give_a_bad_command(ros):
         seen.append(1)
 
     taus, node = _run_and_report(ros, bench, check, seen)
-    assert node.dropped_messages >= 100 and node.out_of_order_messages >= 10
-    assert node.steps >= 50 and len(taus) >= node.steps
+    assert node.dropped_messages >= 100 and node.supervisor.out_of_order >= 10
+    assert node.supervisor.steps >= 50 and len(taus) >= node.supervisor.steps

@@ -66,13 +66,13 @@ def test_a_non_finite_plant_stops_and_the_controller_falls_to_a_zero_wrench(ros)
     ros.start(TrajectoryGenerator)
     controller = ros.start(AdaptiveControllerNode, {"mode": "realtime", "rate_hz": rate,
                                                     "state_timeout": timeout})
-    assert ros.spin_until(lambda: controller.steps >= 20, timeout=20.0)
+    assert ros.spin_until(lambda: controller.supervisor.steps >= 20, timeout=20.0)
     # An absurd, finite external force: the state overflows in the next step.
     ros.publisher(WrenchStamped, "disturbance").publish(
         vector_to_wrench([1e308, 1e308, 1e308], 0, "odom"))
     assert ros.spin_until(lambda: not plant.running, timeout=10.0)
     published = len(odom)
-    last_used = controller.odometry_stamp_ns
+    last_used = controller.supervisor.odometry_ns
     assert ros.spin_until(lambda: any(
         stamp_to_ns(m.header.stamp) > last_used and not np.any(wrench_to_vector(m)[0])
         for m in commands), timeout=10.0)

@@ -102,7 +102,7 @@ def test_commands_equal_the_core_step_on_and_between_reference_points(ros):
             got, frame = bench.internal(name, stamp)
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12, err_msg=name)
             assert frame == ("" if name == "k_hat" else "odom")
-    assert bench.node.steps == len(stamps)
+    assert bench.node.supervisor.steps == len(stamps)
 
 
 def test_linearizing_law_uses_the_given_model(ros):
@@ -149,14 +149,14 @@ def test_a_repeated_odometry_gets_the_same_answer_without_a_second_step(ros):
     eta, nu = states(1)[0]
     first = bench.answer(0, eta, nu)
     again = bench.answer(0, eta, nu, count=2)
-    assert bench.node.steps == 1
+    assert bench.node.supervisor.steps == 1
     assert np.array_equal(wrench_to_vector(first)[0], wrench_to_vector(again)[0])
     # An older stamp than the answered one is refused.
     bench.answer(10_000_000, eta, nu)
-    repeated = bench.node.out_of_order_messages
+    repeated = bench.node.supervisor.out_of_order
     bench.odometry(5_000_000, eta, nu)
-    assert ros.spin_until(lambda: bench.node.out_of_order_messages == repeated + 1)
-    assert bench.node.steps == 2 and bench.node.dropped_messages == 0
+    assert ros.spin_until(lambda: bench.node.supervisor.out_of_order == repeated + 1)
+    assert bench.node.supervisor.steps == 2 and bench.node.dropped_messages == 0
 
 
 def test_waits_for_a_reference_that_covers_the_stamp(ros):
@@ -164,10 +164,10 @@ def test_waits_for_a_reference_that_covers_the_stamp(ros):
     eta, nu = states(1)[0]
     bench.odometry(0, eta, nu)
     ros.spin_for(0.2)
-    assert bench.commands == [] and bench.node.missing_reference == 0   # none received yet
+    assert bench.commands == [] and bench.node.supervisor.missing_reference == 0   # none received yet
     late = bench.publish_reference(500_000_000, 1_000_000_000)           # does not cover 0
     ros.spin_for(0.2)
-    assert bench.commands == [] and bench.node.missing_reference == 1
+    assert bench.commands == [] and bench.node.supervisor.missing_reference == 1
     reference = bench.publish_reference()
     assert ros.spin_until(lambda: len(bench.commands) == 1)
     expected = AdaptiveController(AdaptiveGains(), H).step(eta, nu, *reference.sample(0)).tau
@@ -217,9 +217,9 @@ def test_realtime_commands_on_its_timer_from_best_effort_odometry(ros):
     assert all(b > a for a, b in zip(stamps, stamps[1:]))   # the controller's clock
     # Odometry stops: once it is older than state_timeout, only zero wrenches follow.
     ros.spin_for(0.3)
-    settled = node.steps
+    settled = node.supervisor.steps
     ros.spin_for(0.3)
-    assert node.steps == settled and node.zero_wrench_cycles >= 1
+    assert node.supervisor.steps == settled and node.supervisor.zero_wrench_cycles >= 1
     assert len(commands) > settled
     assert all(not np.any(wrench_to_vector(m)[0]) for m in commands[settled:])
 

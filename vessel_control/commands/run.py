@@ -220,7 +220,7 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
             "lockstep_timeouts": plant.lockstep_timeouts,
             "dropped_messages": {node.get_name(): node.dropped_messages
                                  for node in (plant, controller)},
-            "missing_reference": controller.missing_reference,
+            "missing_reference": controller.supervisor.missing_reference,
         }
         metrics = result_metrics(result, horizons=(duration,))
         if bag_recorder is not None:

@@ -23,9 +23,11 @@ Stamps are integer nanoseconds.
 
 from collections import deque
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
+from vessel_control.core.control import ControlOutput
 from vessel_control.core.errors import VesselControlError
 from vessel_control.core.reference import unwrap_yaw
 
@@ -53,13 +55,13 @@ class Decision:
     """
 
     action: str
-    stamp: int = None
-    output: object = None
-    eta_d: object = None
-    status: str = None
-    detail: str = None
+    stamp: Optional[int] = None
+    output: Optional[ControlOutput] = None
+    eta_d: Optional[np.ndarray] = None
+    status: Optional[str] = None
+    detail: Optional[str] = None
     starts_outage: bool = False
-    resumed: str = None
+    resumed: Optional[str] = None
     warn: bool = False
 
 

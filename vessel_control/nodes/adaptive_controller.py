@@ -43,12 +43,10 @@ SHUTDOWN_ACK_TIMEOUT = 1.0
 _ZERO = np.zeros(3)
 
 
-class AdaptiveControllerNode(VesselNode):
+class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTROLLER_PARAMETERS,
+                             build=controller_settings):
     """Runs the core's discrete-time law on odometry and a reference horizon."""
 
-    NODE_NAME = CONTROLLER_NODE
-    PARAMETERS = CONTROLLER_PARAMETERS
-    build_settings = staticmethod(controller_settings)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -78,24 +76,16 @@ class AdaptiveControllerNode(VesselNode):
         if not lockstep:
             self.create_timer(settings.dt, self._on_tick)
 
-    # --- what tests and the scenario runner read --------------------------------------
-    law = property(lambda self: self._supervisor.law,
-                   doc="The core controller object (its ``state`` holds z and K_i for O).")
-    steps = property(lambda self: self._supervisor.steps, doc="Control steps taken.")
-    zero_wrench_cycles = property(lambda self: self._supervisor.zero_wrench_cycles,
-                                  doc="Cycles answered with a zero wrench.")
-    missing_reference = property(lambda self: self._supervisor.missing_reference,
-                                 doc="Steps that found no reference covering the odometry.")
-    out_of_order_messages = property(lambda self: self._supervisor.out_of_order,
-                                     doc="Inputs ignored for a stamp not newer than one used.")
-    odometry_stamp_ns = property(lambda self: self._supervisor.odometry_ns,
-                                 doc="Stamp (ns) of the newest odometry accepted, or None.")
-    reference_stamp_ns = property(lambda self: self._supervisor.reference_ns,
-                                  doc="Stamp (ns) of the newest reference accepted, or None.")
-    references_held = property(lambda self: self._supervisor.references_held,
-                               doc="How many reference messages are held for lookups.")
-    holding = property(lambda self: self._supervisor.holding,
-                       doc="Why the controller sends a zero wrench, or None while it commands.")
+    @property
+    def supervisor(self):
+        """The core's :class:`ControlSupervisor`: the law, its inputs and the counts of
+        steps, zero wrenches and ignored inputs."""
+        return self._supervisor
+
+    @property
+    def law(self):
+        """The core controller object (its ``state`` holds z and K_i for O)."""
+        return self._supervisor.law
 
     @property
     def internal_topics(self):
@@ -112,11 +102,11 @@ class AdaptiveControllerNode(VesselNode):
     def _diagnostic_values(self):
         settings = self.settings
         return {"mode": settings.mode, "law": settings.law,
-                "state_timeout": settings.state_timeout, "steps": self.steps,
-                "zero_wrench_cycles": self.zero_wrench_cycles,
+                "state_timeout": settings.state_timeout, "steps": self._supervisor.steps,
+                "zero_wrench_cycles": self._supervisor.zero_wrench_cycles,
                 "dropped_messages": self.dropped_messages,
-                "out_of_order_messages": self.out_of_order_messages,
-                "missing_reference": self.missing_reference,
+                "out_of_order_messages": self._supervisor.out_of_order,
+                "missing_reference": self._supervisor.missing_reference,
                 "clock_resets": self.clock_resets,
                 "odom_received": self.received["odom"],
                 "reference_received": self.received["reference"]}

@@ -172,15 +172,21 @@ class VesselNode(Node):
     """A node of this package: parameters declared from its spec table and kept valid,
     a fail-safe status on ``/diagnostics``, and the count of refused messages.
 
-    A subclass sets ``NODE_NAME``, ``PARAMETERS`` (its ParameterSpec table) and
-    ``build_settings`` (the builder of its settings from the parameter values), and may
-    override :meth:`_on_new_settings` and :meth:`_diagnostic_values`.
+    A subclass names itself, its ParameterSpec table and the builder of its settings
+    as class keywords, ``class Plant(VesselNode, name=..., parameters=..., build=...)``
+    (``diagnostics=False`` for no status), and may override :meth:`_on_new_settings` and
+    :meth:`_diagnostic_values`.
     """
 
     NODE_NAME = None
     PARAMETERS = ()
-    #: Whether the node reports a fail-safe status on /diagnostics.
     DIAGNOSTICS = True
+
+    def __init_subclass__(cls, name=None, parameters=(), build=None, diagnostics=True,
+                          **kwargs):
+        super().__init_subclass__(**kwargs)
+        cls.NODE_NAME, cls.PARAMETERS, cls.DIAGNOSTICS = name, parameters, diagnostics
+        cls.build_settings = staticmethod(build)
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)

@@ -38,12 +38,10 @@ from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_sett
 STARTUP_RETRY_PERIOD = 0.1
 
 
-class PlantSimulator(VesselNode):
+class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
+                     build=plant_settings):
     """Simulated vessel: integrates the model, publishes odometry, takes wrenches."""
 
-    NODE_NAME = PLANT_NODE
-    PARAMETERS = PLANT_PARAMETERS
-    build_settings = staticmethod(plant_settings)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -186,13 +184,20 @@ class PlantSimulator(VesselNode):
         self._publish_sample()
 
     # --- inputs -----------------------------------------------------------------------
+    def _read_wrench(self, msg, topic, consequence=""):
+        """``(tau, ignored)`` of a wrench, or None after dropping a malformed one."""
+        try:
+            return wrench_to_vector(msg, "wrench")
+        except MessageError as exc:
+            self.drop(topic, f"{exc}{consequence}")
+            return None
+
     def _on_command(self, msg):
         settings = self.settings
-        try:
-            tau, ignored = wrench_to_vector(msg, "wrench")
-        except MessageError as exc:
-            self.drop("cmd_wrench", f"{exc}; the last good command is held")
+        read = self._read_wrench(msg, "cmd_wrench", "; the last good command is held")
+        if read is None:
             return
+        tau, ignored = read
         if msg.header.frame_id != settings.child_frame_id:
             self.drop("cmd_wrench", f"header.frame_id must be the body frame "
                                      f"{settings.child_frame_id!r}, got {msg.header.frame_id!r}")
@@ -214,11 +219,10 @@ class PlantSimulator(VesselNode):
 
     def _on_external(self, msg):
         settings = self.settings
-        try:
-            value, ignored = wrench_to_vector(msg, "wrench")
-        except MessageError as exc:
-            self.drop("disturbance", str(exc))
+        read = self._read_wrench(msg, "disturbance")
+        if read is None:
             return
+        value, ignored = read
         frames = {settings.frame_id: "earth", settings.child_frame_id: "body"}
         if msg.header.frame_id not in frames:
             self.drop("disturbance", f"header.frame_id must be {settings.frame_id!r} (Earth) "

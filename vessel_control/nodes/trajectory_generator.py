@@ -29,13 +29,10 @@ from vessel_control.params.generator import (GENERATOR_NODE, GENERATOR_PARAMETER
                                              generator_settings)
 
 
-class TrajectoryGenerator(VesselNode):
+class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_PARAMETERS,
+                          build=generator_settings, diagnostics=False):
     """Publishes the reference of a core trajectory, sampled on a fixed grid."""
 
-    NODE_NAME = GENERATOR_NODE
-    PARAMETERS = GENERATOR_PARAMETERS
-    build_settings = staticmethod(generator_settings)
-    DIAGNOSTICS = False
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

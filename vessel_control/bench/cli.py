@@ -1,0 +1,189 @@
+"""Benchmarks: the control step, the offline closed loop and the nodes over DDS.
+
+``vessel_control bench`` measures the control step and the offline closed loop
+(:mod:`~vessel_control.bench.step`) and, with rclpy, the nodes over DDS: the lockstep
+loop, where its time goes and what a message costs (:mod:`~vessel_control.bench.dds`),
+the realtime latency (:mod:`~vessel_control.bench.realtime`) and the memory of a long
+run (:mod:`~vessel_control.bench.memory_probe`). It prints a Markdown table
+(:mod:`~vessel_control.bench.report`) with the machine it ran on, as measured
+(:mod:`~vessel_control.bench.machine`), and writes it to ``--out``; progress goes to
+stderr.
+
+Every figure in one table is measured in the same run, so ratios between rows compare
+like with like on a shared, noisy machine. Only a full run in which every section
+measured something writes the published table, ``docs/benchmarks.md``: a quick run
+(``--quick``) or an incomplete one writes elsewhere. Timing never enters a pass/fail
+test; ``test/test_bench.py`` checks that the command runs and what its report says.
+"""
+
+import importlib.util
+import json
+import os
+import sys
+import tempfile
+import time
+import traceback
+
+import vessel_control
+from vessel_control.bench.machine import describe, machine_info
+from vessel_control.bench.report import benchmark_table, missing_sections
+
+__all__ = ["PUBLISHED", "add_arguments", "measure", "output_path", "run_command"]
+
+#: The published table, relative to the checkout (and the default of a full run's --out).
+PUBLISHED = os.path.join("docs", "benchmarks.md")
+
+
+def add_arguments(parser):
+    """Add the options of ``vessel_control bench`` to ``parser``."""
+    parser.add_argument("--out", default=None,
+                        help=f"Markdown file for the table (default {PUBLISHED} for a full run; "
+                             "a quick run or one with a section not measured never writes "
+                             f"{PUBLISHED} but a file in {tempfile.gettempdir()}, named on "
+                             "stderr; an empty --out writes no file)")
+    parser.add_argument("--json", default=None, help="also write the raw figures as JSON here")
+    parser.add_argument("--quick", action="store_true",
+                        help="fewer repeats and shorter runs (a smoke run, not for the docs)")
+    parser.set_defaults(func=run_command)
+
+
+def _say(text):
+    sys.stderr.write(text + "\n")
+    sys.stderr.flush()
+
+
+def _ros_available():
+    return importlib.util.find_spec("rclpy") is not None
+
+
+def measure(quick=False, say=_say):
+    """Run every benchmark; return the figures (what ``--json`` writes).
+
+    A section that raises is recorded as ``{"not_measured": reason}`` (the traceback
+    goes to ``say``) and the run goes on.
+
+    Parameters
+    ----------
+    quick : bool
+        Fewer repeats and shorter runs.
+    say : callable
+        Takes each progress line.
+
+    Returns
+    -------
+    dict
+        ``machine`` (one line), ``machine_info``, ``date``, ``quick``, ``load_average``,
+        one entry per section and ``bench_wall_s``.
+    """
+    from vessel_control.bench import step as bench_step
+    info = machine_info()
+    results = {"machine": describe(info), "machine_info": info,
+               "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+               "quick": quick, "load_average": info["load_average"]}
+    started = time.perf_counter()
+    ros = _ros_available()
+    total = 5 if ros else 2
+
+    def step(index, text):
+        say(f"[{index}/{total}] {text} ({time.perf_counter() - started:.0f} s so far)")
+
+    def section(key, function, **options):
+        try:
+            results[key] = function(**options)
+        except Exception as error:      # recorded, reported, and the other sections run
+            say(traceback.format_exc().rstrip())
+            lines = str(error).strip().splitlines()
+            results[key] = {"not_measured": type(error).__name__
+                            + (f": {lines[0].rstrip(':;')}" if lines else "")}
+    step(1, "control step")
+    section("control_step", bench_step.time_control_step, repeats=1 if quick else 5)
+    step(2, "offline closed loop")
+    section("offline", bench_step.offline_loop, duration=10.0 if quick else 60.0,
+            repeats=1 if quick else 3)
+    if ros:
+        from vessel_control.bench import dds, memory_probe, realtime
+        step(3, "lockstep closed loop over DDS")
+        section("lockstep", dds.lockstep_loop, duration=2.0 if quick else 30.0,
+                repeats=1 if quick else 3, say=say)
+        if not quick:
+            say("      the same, recording a bag")
+            section("lockstep_bag", dds.lockstep_bag, duration=30.0)
+        say("      a timed run: where a step's time goes")
+        section("breakdown", dds.lockstep_breakdown, duration=1.0 if quick else 10.0)
+        say("      the cost of one message")
+        section("messages", dds.message_costs, count=100 if quick else 2000)
+        step(4, "realtime, three processes")
+        section("realtime", realtime.realtime_latency, duration=2.0 if quick else 20.0, say=say)
+        memory_duration = 2.0 if quick else 1800.0
+        step(5, f"memory of a {memory_duration:g} s lockstep run (in a subprocess)")
+        section("memory", memory_probe.memory_run, duration=memory_duration)
+        say("      a shorter run with tracemalloc: how much of it is the Python heap")
+        section("memory_traced", memory_probe.memory_run, duration=1.0 if quick else 60.0,
+                traced=True)
+    results["bench_wall_s"] = time.perf_counter() - started
+    say(f"done in {results['bench_wall_s']:.0f} s")
+    return results
+
+
+def _is_published(path):
+    """Tell whether ``path`` is the published table, here or in the package's checkout."""
+    checkout = os.path.dirname(os.path.dirname(os.path.abspath(vessel_control.__file__)))
+    published = {os.path.realpath(PUBLISHED), os.path.realpath(os.path.join(checkout, PUBLISHED))}
+    return os.path.realpath(path) in published
+
+
+def output_path(requested, quick, missing):
+    """Return where a run's report goes, and why if that is not where it was asked to.
+
+    Parameters
+    ----------
+    requested : str or None
+        ``--out``.
+    quick : bool
+        ``--quick``.
+    missing : list
+        The sections that measured nothing (:func:`~vessel_control.bench.report.missing_sections`).
+
+    Returns
+    -------
+    tuple
+        The path, and None or a line for stderr that says why the published table was
+        not written.
+    """
+    target = requested or PUBLISHED
+    if not _is_published(target) or not (quick or missing):
+        return target, None
+    kind = "quick" if quick else "incomplete"
+    why = ("a quick run" if quick else
+           "a run with sections not measured (" + ", ".join(key for key, _ in missing) + ")")
+    path = os.path.join(tempfile.gettempdir(), f"vessel_control-bench-{kind}.md")
+    return path, f"{why} does not write the published {PUBLISHED}; the table goes to {path}"
+
+
+def run_command(args):
+    """Run the benchmarks, print the table and write it (and the figures) out.
+
+    Returns
+    -------
+    int
+        0, or 1 where a section raised (its report says ``not measured``).
+    """
+    results = measure(args.quick)
+    missing = missing_sections(results)
+    for key, reason in missing:
+        _say(f"not measured: {key}: {reason}")
+    text = benchmark_table(results)
+    print(text)
+    if args.out != "":
+        path, why = output_path(args.out, args.quick, missing)
+        if why:
+            _say(why)
+        os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+        with open(path, "w", encoding="utf-8") as handle:
+            handle.write(text)
+        _say(f"table written to {path}")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as handle:
+            json.dump(results, handle, indent=2)
+    failed = any(isinstance(value, dict) and "not_measured" in value for value in results.values())
+    return 1 if failed else 0

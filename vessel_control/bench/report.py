@@ -1,0 +1,290 @@
+"""The Markdown report of a benchmark run, from the blocks of ``report_template.md``.
+
+The text is in the template; this module chooses the blocks and computes the figures
+they show. A section whose measurement failed or found no samples says
+``not measured: <reason>`` under its heading, and a single figure without samples
+prints ``not measured``: never ``nan``.
+"""
+
+import importlib.resources
+import math
+import re
+
+__all__ = ["NOT_MEASURED", "ReportTemplate", "benchmark_table", "missing_sections",
+           "section_reason"]
+
+#: The sections of a run: (key in the results, heading block), in the report's order.
+SECTIONS = (("control_step", "h_step"), ("offline", "h_offline"),
+            ("lockstep", "h_lockstep"), ("breakdown", "h_breakdown"),
+            ("messages", "h_messages"), ("realtime", "h_realtime"),
+            ("memory", "h_memory"), ("memory_traced", None))
+#: Sections that need rclpy.
+DDS_SECTIONS = ("lockstep", "breakdown", "messages", "realtime", "memory", "memory_traced")
+
+_BLOCK = re.compile(r"^<!-- (\w+) -->$", re.MULTILINE)
+
+
+class _NotMeasured:
+    """A figure without samples: formats as "not measured" whatever the format."""
+
+    def __format__(self, spec):
+        return "not measured"
+
+    def __str__(self):
+        return "not measured"
+
+
+NOT_MEASURED = _NotMeasured()
+
+
+def _missing(value):
+    return value is None or (isinstance(value, float) and math.isnan(value))
+
+
+def _figures(value):
+    """Return ``value`` with None and nan, also inside dicts, replaced by NOT_MEASURED."""
+    if isinstance(value, dict):
+        return {key: _figures(item) for key, item in value.items()}
+    return NOT_MEASURED if _missing(value) else value
+
+
+class ReportTemplate:
+    """The named blocks of a report template.
+
+    Parameters
+    ----------
+    text : str, optional
+        The template; by default ``report_template.md`` next to this module.
+    """
+
+    def __init__(self, text=None):
+        """Split ``text`` into its blocks."""
+        if text is None:
+            text = importlib.resources.files(__package__).joinpath(
+                "report_template.md").read_text(encoding="utf-8")
+        pieces = _BLOCK.split(text)
+        self.blocks = {name: body.strip("\n") for name, body in zip(pieces[1::2], pieces[2::2])}
+
+    def fill(self, block, /, **fields):
+        """Return ``block`` filled with ``fields`` (None and nan: "not measured")."""
+        return self.blocks[block].format_map(_figures(fields))
+
+
+def _verdict(ok):
+    return "**met**" if ok else "**missed**"
+
+
+def _mib(value):
+    return NOT_MEASURED if _missing(value) else f"{value / 2**20:.0f} MiB"
+
+
+def _kib(value):
+    return NOT_MEASURED if _missing(value) else f"{value / 1024:.2f} KiB"
+
+
+def section_reason(results, key, template):
+    """Return why section ``key`` of ``results`` has no figures, or None if it has them."""
+    if key not in results:
+        if key in DDS_SECTIONS and not results.get("machine_info", {}).get("rclpy"):
+            return template.fill("not_installed")
+        return "not run"
+    value = results[key]
+    if isinstance(value, dict) and "not_measured" in value:
+        return value["not_measured"]
+    if key == "realtime" and not value["odometries_answered"]:
+        return template.fill("unanswered", **value)
+    return None
+
+
+def missing_sections(results, template=None):
+    """Return ``(key, reason)`` of each section of ``results`` that measured nothing."""
+    template = template or ReportTemplate()
+    found = [(key, section_reason(results, key, template)) for key, _ in SECTIONS]
+    bag = results.get("lockstep_bag")
+    if isinstance(bag, dict) and "not_measured" in bag:
+        found.append(("lockstep_bag", bag["not_measured"]))
+    return [(key, reason) for key, reason in found if reason is not None]
+
+
+def _step(t, results, measured):
+    step = results["control_step"]
+    rows = [t.fill("step_row", name=name, **figures) for name, figures in step["variants"].items()]
+    return [t.fill("step", rows="\n".join(rows), timer_cost_ns=step["timer_cost_ns"])]
+
+
+def _offline(t, results, measured):
+    offline = results["offline"]
+    i40 = offline["I40_relative_difference"]
+    if _missing(i40):
+        i40 = t.fill("i40_short", **offline) if offline["duration_s"] < 40.0 else NOT_MEASURED
+    else:
+        i40 = f"{i40:.1e}"
+    return [t.fill("offline", **dict(offline, I40_relative_difference=i40))]
+
+
+def _lockstep(t, results, measured):
+    loop = results["lockstep"]
+    rows = [t.fill("lockstep_row", repeats=len(loop["runs"]),
+                   verdict=_verdict(loop["real_time_factor"] >= 20.0), **loop)]
+    bag = results.get("lockstep_bag")
+    if isinstance(bag, dict) and "not_measured" in bag:
+        rows.append(t.fill("lockstep_bag_missing_row", reason=bag["not_measured"]))
+    elif bag:
+        rows.append(t.fill("lockstep_bag_row", verdict=_verdict(bag["real_time_factor"] >= 20.0),
+                           **bag))
+    if "messages" in measured:
+        ping = results["messages"]["ping_pong_steps_per_s"]
+        rows.append(t.fill("ping_row", ping=ping, ping_factor=ping / loop["rate_hz"]))
+    parts = [t.fill("lockstep", rows="\n".join(rows))]
+    # (a few more than the steps: the initial sample, and its start-up repeats)
+    if (isinstance(bag, dict) and bag.get("bag_odometries")
+            and bag["bag_odometries"] > bag["steps"] + 10):
+        parts.append(t.fill("bag_drain", **bag))
+    return parts
+
+
+def _breakdown(t, results, measured):
+    cut = results["breakdown"]
+    step_us = cut["step_us"]
+
+    def share(value):
+        return t.fill("share", us=value, percent=100 * value / step_us)
+    callback_rows = [t.fill("callback_row", **row) for row in cut["callbacks"]
+                     if row["us_per_step"] >= 1.0]
+    publish_rows = [t.fill("publish_row", **row) for row in cut["publishes"]
+                    if row["us_per_step"] >= 1.0]
+    parts = [t.fill("breakdown", executor_python=share(cut["executor_python_us_per_step"]),
+                    wait=share(cut["wait_us_per_step"]),
+                    publish=share(cut["publish_us_per_step"]),
+                    callback=share(cut["callback_us_per_step"]),
+                    callback_rows="\n".join(callback_rows),
+                    publish_rows="\n".join(publish_rows), **cut)]
+    if "lockstep" in measured:
+        # What a loop exchanging only odometry and the command would cost, by the same figures.
+        cb = {(row["node"], row["topic"]): row["us_per_call"] for row in cut["callbacks"]}
+        pub = {row["topic"]: row["us_per_call"] for row in cut["publishes"]}
+        essential = (2 * cut["executor_us_per_callback"] + pub.get("/odom", 0.0)
+                     + pub.get("/cmd_wrench", 0.0) + cb.get(("adaptive_controller", "odom"), 0.0)
+                     + cb.get(("plant_simulator", "cmd_wrench"), 0.0))
+        parts.append(t.fill("essential", essential_us=essential, steps_per_s=1e6 / essential,
+                            factor=1e6 / essential / results["lockstep"]["rate_hz"]))
+    return parts
+
+
+def _messages(t, results, measured):
+    messages = results["messages"]
+    idle = messages["idle_entities_us"]
+    per_spin = {f"{kind}_empty": value for kind, value in idle["empty_spin_us_per_entity"].items()}
+    rows = [t.fill("message_row", name=name, us=value)
+            for name, value in messages["us_per_message"].items()]
+    return [t.fill("messages", rows="\n".join(rows), **idle, **per_spin)]
+
+
+def _after_messages(t, results, measured):
+    """Return the paragraphs after section 3's tables: entities, and why the target is missed."""
+    parts = []
+    if "breakdown" in measured:
+        entities = results["breakdown"].get("entities", {}).values()
+        parts.append(t.fill("entities",
+                            waitables=sum(counts["waitables"] for counts in entities),
+                            subscriptions=sum(counts["subscriptions"] for counts in entities)))
+    if {"lockstep", "breakdown", "messages"} <= measured:
+        loop, cut = results["lockstep"], results["breakdown"]
+        ping = results["messages"]["ping_pong_steps_per_s"]
+        if loop["real_time_factor"] < 20.0:
+            budget = 1e6 / (20 * loop["rate_hz"])
+            parts.append(t.fill("lockstep_missed", target_steps_per_s=20 * loop["rate_hz"],
+                                ping=ping, ping_factor=ping / loop["rate_hz"], budget_us=budget,
+                                ping_us=1e6 / ping, left_us=budget - 1e6 / ping,
+                                executor_us_per_callback=cut["executor_us_per_callback"],
+                                callbacks_per_step=cut["callbacks_per_step"]))
+    return parts
+
+
+def _realtime(t, results, measured):
+    realtime = results["realtime"]
+    names = {"latency": "latency_ms", "wait": "odom_to_control_step_ms",
+             "out": "control_step_to_receipt_ms", "transport": "odom_transport_ms",
+             "jitter": "control_period_jitter_ms", "plant": "plant_period_jitter_ms"}
+    rows = {short: realtime[key] for short, key in names.items()}
+    lat_p99, jitter_p99 = rows["latency"]["p99"], rows["jitter"]["p99"]
+    skipped = (" " + t.fill("skipped_periods")
+               if realtime["odometries"] < 0.98 * realtime["commands"] else "")
+    fields = dict(realtime, **rows, skipped=skipped,
+                  latency_verdict=None if lat_p99 is None else _verdict(lat_p99 <= 2.0),
+                  jitter_verdict=None if jitter_p99 is None else _verdict(jitter_p99 <= 1.0))
+    parts = [t.fill("realtime", **fields)]
+    if lat_p99 is not None and lat_p99 > 2.0:
+        parts.append(t.fill("latency_missed", wait_p50=rows["wait"]["p50"],
+                            out_p50=rows["out"]["p50"], out_p99=rows["out"]["p99"]))
+    if jitter_p99 is not None and jitter_p99 > 1.0:
+        parts.append(t.fill("jitter_missed", load_before=realtime.get("load_before", [0])[0],
+                            load_after=realtime.get("load_after", [0])[0],
+                            cpus=results.get("machine_info", {}).get("logical_cpus")))
+    return parts
+
+
+def _memory_cells(memory):
+    return dict(memory, rss_before_run=_mib(memory["rss_before_run"]),
+                peak_rss=_mib(memory["peak_rss"]), growth_per_step=_kib(memory["growth_per_step"]),
+                heap_growth_per_step=_kib(memory.get("heap_growth_per_step")),
+                python_heap_peak=_mib(memory.get("python_heap_peak")))
+
+
+def _memory(t, results, measured):
+    memory = results["memory"]
+    rows = [t.fill("memory_row", **_memory_cells(memory))]
+    if "memory_traced" in measured:
+        rows.append(t.fill("memory_traced_row", **_memory_cells(results["memory_traced"])))
+    else:
+        rows.append(t.fill("memory_traced_missing_row",
+                           reason=section_reason(results, "memory_traced", t)))
+    ru_maxrss, peak = memory.get("ru_maxrss"), memory["peak_rss"]
+    if ru_maxrss is None or abs(ru_maxrss - peak) <= 0.05 * peak:
+        note = t.fill("ru_maxrss_agrees")
+    else:
+        note = t.fill("ru_maxrss_differs", ru_maxrss=_mib(ru_maxrss))
+    return [t.fill("memory", rows="\n".join(rows), ru_maxrss=note)]
+
+
+#: Heading block -> what renders the section's body, given the measured sections.
+_BODIES = {"h_step": _step, "h_offline": _offline, "h_lockstep": _lockstep,
+           "h_breakdown": _breakdown, "h_messages": _messages, "h_realtime": _realtime,
+           "h_memory": _memory}
+
+
+def benchmark_table(results, template=None):
+    """Return the Markdown report of ``results`` (what ``vessel_control bench`` measured).
+
+    Parameters
+    ----------
+    results : dict
+        The figures of a run, as written by ``--json``.
+    template : ReportTemplate, optional
+        The text; by default ``report_template.md``.
+
+    Returns
+    -------
+    str
+        The report, blocks separated by a blank line, ending with a newline.
+    """
+    t = template or ReportTemplate()
+    load = results.get("load_average") or [None] * 3
+    parts = [t.fill("header", date=results["date"], machine=results["machine"],
+                    load1=load[0], load5=load[1], load15=load[2])]
+    if results.get("quick"):
+        parts.append(t.fill("quick_note"))
+    reasons = {key: section_reason(results, key, t) for key, _ in SECTIONS}
+    measured = {key for key, reason in reasons.items() if reason is None}
+    for key, heading in SECTIONS:
+        if heading is None:
+            continue
+        parts.append(t.fill(heading))
+        if key in measured:
+            parts += _BODIES[heading](t, results, measured)
+        else:
+            parts.append(t.fill("not_measured", reason=reasons[key]))
+        if heading == "h_messages":
+            parts += _after_messages(t, results, measured)
+    parts.append(t.fill("footer", minutes=results["bench_wall_s"] / 60))
+    return "\n\n".join(parts) + "\n"
