@@ -24,9 +24,9 @@ import tempfile
 import time
 import traceback
 
-import vessel_control
 from vessel_control.bench.machine import describe, machine_info
 from vessel_control.bench.report import benchmark_table, missing_sections
+from vessel_control.params.files import package_root
 
 __all__ = ["PUBLISHED", "add_arguments", "measure", "output_path", "run_command"]
 
@@ -127,7 +127,7 @@ def measure(quick=False, say=_say):
 
 def _is_published(path):
     """Tell whether ``path`` is the published table, here or in the package's checkout."""
-    checkout = os.path.dirname(os.path.dirname(os.path.abspath(vessel_control.__file__)))
+    checkout = package_root()
     published = {os.path.realpath(PUBLISHED), os.path.realpath(os.path.join(checkout, PUBLISHED))}
     return os.path.realpath(path) in published
 
