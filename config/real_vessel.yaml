@@ -11,9 +11,10 @@
 #
 # and a reference: `ros2 run vessel_control trajectory_generator` with its section below,
 # or any publisher of trajectory_msgs/MultiDOFJointTrajectory in the same layout
-# (transient-local, reliable; see docs/nodes.md).
+# (transient-local, reliable; see the README of vessel_control, section "The nodes").
 #
-# What the controller needs from the vessel (REP 103/105; see docs/nodes.md for NED):
+# What the controller needs from the vessel (REP 103/105; the README section "A vessel
+# that uses NED" converts from NED):
 #   odom        nav_msgs/Odometry: pose of base_link in frame_id (x east, y north, yaw
 #               counter-clockwise from east), twist in base_link (surge, sway, yaw rate).
 #               Best-effort (sensor data) and reliable publishers both work.
