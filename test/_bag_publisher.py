@@ -1,4 +1,5 @@
-"""Helper process for the recorder tests: publish numbered std_msgs/String on /numbers.
+"""
+Helper process for the recorder tests: publish numbered std_msgs/String on /numbers.
 
 Usage: python _bag_publisher.py RATE_HZ COUNT. Prints the number published so far
 after every 50th message and the last, so the test knows how many went out before it

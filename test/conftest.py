@@ -1,4 +1,5 @@
-"""Fixtures for the node tests: a private ROS context per test, isolated from the machine.
+"""
+Fixtures for the node tests: a private ROS context per test, isolated from the machine.
 
 Discovery is switched off for this process before any context initialises
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=OFF``): nodes in one context still talk to each other,
@@ -29,8 +30,12 @@ def subprocess_env(discovery="LOCALHOST"):
 
 
 class RosHarness:
-    """A private context with a SingleThreadedExecutor and a probe node for the test's
-    own publishers and subscriptions."""
+    """
+    A private context, executor and probe node for one test.
+
+    The context spins a SingleThreadedExecutor; the probe node carries the test's own
+    publishers and subscriptions.
+    """
 
     def __init__(self, args=None, domain_id=None):
         import rclpy
@@ -80,7 +85,7 @@ class RosHarness:
         return received
 
     def publisher(self, msg_type, topic, qos=10):
-        """A probe publisher on ``topic``, once a subscriber is matched (or after 2 s)."""
+        """Return a probe publisher on ``topic``, once a subscriber is matched (or after 2 s)."""
         pub = self.probe.create_publisher(msg_type, topic, qos)
         self.spin_until(lambda: pub.get_subscription_count() > 0, timeout=2.0)
         return pub
@@ -93,8 +98,12 @@ class RosHarness:
 
 
 def localhost_harness(env):
-    """A :class:`RosHarness` that reaches processes started with ``env`` (their domain,
-    discovery on this host), while the rest of the tests keep discovery off."""
+    """
+    Return a :class:`RosHarness` that reaches processes started with ``env``.
+
+    It joins their domain, with discovery on this host, while the rest of the tests keep
+    discovery off.
+    """
     saved = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
     try:
@@ -108,7 +117,11 @@ def localhost_harness(env):
 
 @pytest.fixture
 def make_ros():
-    """Factory of :class:`RosHarness` (``make_ros(args=[...])``), all closed afterwards."""
+    """
+    Yield a factory of :class:`RosHarness` objects, all closed afterwards.
+
+    Call it as ``make_ros(args=[...])``.
+    """
     harnesses = []
 
     def make(args=None, domain_id=None):
@@ -123,5 +136,5 @@ def make_ros():
 
 @pytest.fixture
 def ros(make_ros):
-    """A :class:`RosHarness` without command-line arguments."""
+    """Return a :class:`RosHarness` without command-line arguments."""
     return make_ros()

@@ -1,4 +1,5 @@
-"""A recorded run analysed in a Python that cannot import rclpy or any ROS message package.
+"""
+A recorded run analysed in a Python that cannot import rclpy or any ROS message package.
 
 The bag is recorded here, with ROS; the analysis runs in a subprocess whose import system
 refuses rclpy, rosidl, builtin_interfaces and every ``*_msgs`` / ``*_interfaces`` package, as
@@ -13,7 +14,7 @@ import pytest
 
 from vessel_control.commands.run import run_scenario
 
-BLOCKER = r'''
+BLOCKER = r"""
 import importlib.abc, sys
 
 BLOCKED_PREFIXES = ("rclpy", "rosidl", "rcl_interfaces", "builtin_interfaces", "rpyutils",
@@ -36,7 +37,7 @@ loaded = sorted(m for m in sys.modules
                 if m.split(".")[0].startswith(BLOCKED_PREFIXES) or m.endswith("_msgs"))
 print("LOADED", loaded)
 sys.exit(status)
-'''
+"""
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +61,7 @@ def test_the_blocker_blocks():
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                           timeout=120)
     assert done.stdout.split("\n")[:3] == ["blocked rclpy", "blocked nav_msgs.msg",
-                                          "blocked builtin_interfaces.msg"], done.stderr
+                                           "blocked builtin_interfaces.msg"], done.stderr
 
 
 def test_analyze_reads_a_run_without_ros(recorded_run, tmp_path):

@@ -2,19 +2,20 @@
 
 import itertools
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 from ruamel.yaml import YAML
 
+from vessel_control.bags.rosbag import (bag_summary, BagWriter, qos_profile, read_bag, recover_bag,
+                                        typestore)
 from vessel_control.commands import cli
-from vessel_control.bags.rosbag import BagWriter, bag_summary, qos_profile, read_bag, recover_bag, typestore
 from vessel_control.core.errors import ParameterError
 
 HERE = Path(__file__).resolve().parent
@@ -24,7 +25,7 @@ _DOMAINS = itertools.count(10 + (os.getpid() % 20) * 4)   # ROS-safe 10..89
 
 
 def odometry_messages(count):
-    """rclpy Odometry messages with distinct values, and their rclpy serialization."""
+    """Make rclpy Odometry messages with distinct values, and their rclpy serialization."""
     from nav_msgs.msg import Odometry
     from rclpy.serialization import serialize_message
 
@@ -132,7 +133,8 @@ def _start_recorder(bag, storage, domain):
 
 
 def _start_publisher(rate, count, domain):
-    return subprocess.Popen([sys.executable, str(HERE / "_bag_publisher.py"), str(rate), str(count)],
+    return subprocess.Popen([sys.executable, str(HERE / "_bag_publisher.py"), str(rate),
+                             str(count)],
                             env=_environment(domain), stdout=subprocess.PIPE, text=True)
 
 
@@ -177,8 +179,12 @@ def test_signal_closes_the_bag_with_every_message(tmp_path, stop):
 
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
 def test_sigkill_loses_at_most_the_last_second_and_recover_reads_it(tmp_path, storage):
-    """Killed while recording at 200 Hz: the bag cannot be read as it is, and
-    ``recover`` turns it into one that holds everything but at most the last second."""
+    """
+    A bag killed while recording at 200 Hz is recovered, all but at most the last second.
+
+    Killed while recording at 200 Hz, the bag cannot be read as it is, and ``recover``
+    turns it into one that holds everything but at most the last second.
+    """
     domain = next(_DOMAINS)
     bag = tmp_path / "bag"
     rate = 200.0
@@ -210,8 +216,12 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_reads_it(tmp_path, st
 
 
 def test_recorder_survives_a_burst_of_ten_times_the_nominal_rate(tmp_path):
-    """1000 messages/s (10x the 100 Hz of odometry) for 10 s: every message is in the
-    bag, in order, and the recorder reports no loss."""
+    """
+    The recorder takes 1000 messages/s for 10 s without loss.
+
+    1000 messages/s (10x the 100 Hz of odometry) for 10 s: every message is in the
+    bag, in order, and the recorder reports no loss.
+    """
     domain = next(_DOMAINS)
     bag = tmp_path / "bag"
     recorder = _start_recorder(bag, "mcap", domain)

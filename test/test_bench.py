@@ -1,4 +1,5 @@
-"""Tests of ``vessel_control bench``: a --quick run, its report, where the report goes.
+"""
+Tests of ``vessel_control bench``: a --quick run, its report, where the report goes.
 
 No timing is checked: timings on a shared machine are no pass/fail criterion. What is
 checked is what the report says (every section, a measured machine, no ``nan``), that a
@@ -63,7 +64,8 @@ def figures(quick_run):
 
 
 def _realtime_samples(count=100, period=10**7):
-    """Return synthetic receipts of the realtime measuring node.
+    """
+    Return synthetic receipts of the realtime measuring node.
 
     Odometry k at k periods (received 0.5 ms later); its command stamped 3 ms after it
     (received 1 ms later), internals ``eta_d + e`` = its position; and one command

@@ -1,6 +1,9 @@
-"""Tests of vessel_control.core.control: gain validation, the implicit sliding-surface step,
-controller O in closed loop, the literal discretisation, actuator limits, the low-pass
-filter and the linearizing law L."""
+"""
+Tests of vessel_control.core.control and controller O.
+
+Gain validation, the implicit sliding-surface step, controller O in closed loop, the
+literal discretisation, actuator limits, the low-pass filter and the linearizing law L.
+"""
 
 import math
 
@@ -12,12 +15,12 @@ from vessel_control.bench.numpy_step import step_numpy
 from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains, AdaptiveState
 from vessel_control.core.control import (LinearizingController, signed_power, tracking_errors,
                                          unit_saturation)
-from vessel_control.core.filters import filter_signal, LowPassFilter
-from vessel_control.core.implicit import implicit_surface
 from vessel_control.core.disturbances import NoDisturbance, PaperDisturbance
 from vessel_control.core.errors import ParameterError, ShapeError
-from vessel_control.core.model import (PAPER_M, VesselModel, rotation, rotation_derivative,
-                                  wrap_angle)
+from vessel_control.core.filters import filter_signal, LowPassFilter
+from vessel_control.core.implicit import implicit_surface
+from vessel_control.core.model import (PAPER_M, rotation, rotation_derivative, VesselModel,
+                                       wrap_angle)
 from vessel_control.core.simulation import simulate_continuous, simulate_sampled
 from vessel_control.core.trajectories import EllipseTrajectory
 
@@ -26,8 +29,12 @@ ETA0 = (5.0, 7.5, 0.5)
 
 # --- AdaptiveGains validation ----------------------------------------------------------
 def test_default_gains_are_the_papers():
-    """Defaults: k_p = 10, k_I = 25, kappa = 0.1, rho = 1, Lambda = diag(1, 2, 2),
-    beta_i = 0.01, K_i(0) = 0.1, implicit discretisation."""
+    """
+    The default gains are those of the paper.
+
+    Defaults: k_p = 10, k_I = 25, kappa = 0.1, rho = 1, Lambda = diag(1, 2, 2),
+    beta_i = 0.01, K_i(0) = 0.1, implicit discretisation.
+    """
     g = AdaptiveGains()
     assert (g.k_p, g.k_i, g.kappa, g.rho) == (10.0, 25.0, 0.1, 1.0)
     assert g.lam == (1.0, 2.0, 2.0) and g.beta == (0.01,) * 3 and g.k_hat0 == (0.1,) * 3
@@ -67,8 +74,11 @@ def test_default_gains_are_the_papers():
     ({"z_max": -1.0}, "z_max"),
 ])
 def test_adaptive_gains_refuse_bad_values(changes, name):
-    """Each bad value raises ParameterError naming the parameter, at construction and
-    through with_()."""
+    """
+    Each bad value raises ParameterError naming the parameter.
+
+    It does so at construction and through with_().
+    """
     with pytest.raises(ParameterError, match=name):
         AdaptiveGains(**changes)
     with pytest.raises(ParameterError, match=name):
@@ -82,7 +92,7 @@ def test_adaptive_gains_shape_errors_are_shape_errors():
 
 
 def test_adaptive_gains_normalised_and_valid_edges():
-    """rho = 1, beta = 0, k_i = 0 are valid; vectors become float tuples."""
+    """The edges rho = 1, beta = 0, k_i = 0 are valid; vectors become float tuples."""
     g = AdaptiveGains(rho=1, beta=[0, 0, 0], k_i=0, lam=np.array([1, 2, 3]), tau_max=[5, 5, 1])
     assert g.rho == 1.0 and g.beta == (0.0, 0.0, 0.0) and g.lam == (1.0, 2.0, 3.0)
     assert g.tau_max == (5.0, 5.0, 1.0)
@@ -90,7 +100,7 @@ def test_adaptive_gains_normalised_and_valid_edges():
 
 
 def test_controller_refuses_bad_arguments():
-    """AdaptiveController needs AdaptiveGains and a positive dt; step needs dt."""
+    """The AdaptiveController needs AdaptiveGains and a positive dt; step needs dt."""
     with pytest.raises(ParameterError, match="gains"):
         AdaptiveController(gains={"k_p": 10})
     with pytest.raises(ParameterError, match="dt"):
@@ -117,8 +127,12 @@ def test_controller_refuses_bad_arguments():
     ({"D": np.eye(2)}, "D must have shape", ShapeError),
 ])
 def test_vessel_model_refuses_bad_matrices(kwargs, name, error):
-    """VesselModel refuses non-symmetric / indefinite M, bad D, wrong shapes, NaN, inf,
-    naming the matrix; so LinearizingController can never be given such a model."""
+    """
+    The VesselModel refuses bad matrices, naming the matrix.
+
+    It refuses non-symmetric / indefinite M, bad D, wrong shapes, NaN and inf, so
+    LinearizingController can never be given such a model.
+    """
     with pytest.raises(error, match=name):
         VesselModel(**kwargs)
     with pytest.raises(error, match=name):
@@ -149,8 +163,11 @@ def phi(x, k_p, rho, proportional):
 
 
 def potential(x, s, a, k_p, gain, rho, proportional):
-    """The convex function whose minimiser solves the inclusion:
-    sum (x - s)^2 / 2a + sum Phi(x_i) + G ||x||, with Phi' = phi."""
+    """
+    Return the convex function whose minimiser solves the inclusion.
+
+    The function is sum (x - s)^2 / 2a + sum Phi(x_i) + G ||x||, with Phi' = phi.
+    """
     if proportional == "saturated":
         ax = np.abs(x)
         prop = np.where(ax <= 1.0, 0.5 * ax * ax, ax - 0.5)
@@ -161,8 +178,12 @@ def potential(x, s, a, k_p, gain, rho, proportional):
 
 
 def random_cases(seed, count=150):
-    """(s, a, k_p, G) with scales of s from 1e-3 to 10, A = h / m for h in [5 ms, 20 ms]
-    and m around the paper's nominal inertia, G from 0 to 60; both branches occur."""
+    """
+    Draw cases (s, a, k_p, G) in which both branches occur.
+
+    The scales of s go from 1e-3 to 10, A = h / m for h in [5 ms, 20 ms] and m around the
+    paper's nominal inertia, G from 0 to 60.
+    """
     rng = np.random.default_rng(seed)
     cases = []
     for k in range(count):
@@ -175,8 +196,11 @@ def random_cases(seed, count=150):
 
 
 def lhs_slope(x, a, k_p, gain, rho, proportional):
-    """Per-axis derivative of the left-hand side x_i + a_i (phi(x_i) + G x_i / r) at fixed r:
-    how much an error of the solver in x_i shows up in the residual."""
+    """
+    Per-axis derivative of the left-hand side x_i + a_i (phi(x_i) + G x_i / r) at fixed r.
+
+    It tells how much an error of the solver in x_i shows up in the residual.
+    """
     r = np.linalg.norm(x)
     if proportional == "saturated":
         dphi = np.where(np.abs(x) < 1.0, k_p, 0.0)
@@ -187,10 +211,12 @@ def lhs_slope(x, a, k_p, gain, rho, proportional):
 
 
 def check_inclusion(s, a, k_p, gain, rho, proportional, result, atol):
-    """s_+ + A (phi(s_+) + G s_+/||s_+||) = s when s_+ != 0, ||A^-1 s|| <= G when s_+ = 0.
+    """
+    s_+ + A (phi(s_+) + G s_+/||s_+||) = s when s_+ != 0, ||A^-1 s|| <= G when s_+ = 0.
 
     The residual may be as large as the solver's absolute accuracy in x (1e-14) times
-    the slope of the left-hand side, which is unbounded at x_i -> 0 for rho < 1."""
+    the slope of the left-hand side, which is unbounded at x_i -> 0 for rho < 1.
+    """
     norm = np.linalg.norm(result)
     if norm == 0.0:
         assert np.linalg.norm(s / a) <= gain * (1 + 1e-12)
@@ -203,9 +229,12 @@ def check_inclusion(s, a, k_p, gain, rho, proportional, result, atol):
 
 
 def reference_surface(s, a, k_p, gain, rho, proportional):
-    """An independent brute-force solution with scipy.optimize.brentq: for a trial
-    r = ||s_+|| each axis solves the scalar monotone equation
-    x (1 + a G / r) + a phi(x) = |s_i|, and r is the root of ||x(r)|| / r - 1."""
+    """
+    Solve the inclusion independently, by brute force with scipy.optimize.brentq.
+
+    For a trial r = ||s_+|| each axis solves the scalar monotone equation
+    x (1 + a G / r) + a phi(x) = |s_i|, and r is the root of ||x(r)|| / r - 1.
+    """
     if np.linalg.norm(s / a) <= gain:
         return np.zeros(3)
 
@@ -233,8 +262,12 @@ def reference_surface(s, a, k_p, gain, rho, proportional):
 @pytest.mark.parametrize("rho, proportional", [(1.0, "power"), (0.5, "power"),
                                                (0.2, "power"), (1.0, "saturated")])
 def test_implicit_surface_against_brute_force_brentq(rho, proportional):
-    """Every path (closed form and general) equals the nested-brentq brute-force solution
-    to 1e-13 absolute + 1e-9 relative, including the ill-conditioned tiny components."""
+    """
+    Every path equals the nested-brentq brute-force solution.
+
+    Both paths (closed form and general) agree with it to 1e-13 absolute + 1e-9 relative,
+    including the ill-conditioned tiny components.
+    """
     for s, a, k_p, gain in random_cases(40 + int(10 * rho), count=60):
         result = implicit_surface(s, a, k_p, gain, rho, proportional)
         expected = reference_surface(s, a, k_p, gain, rho, proportional)
@@ -242,9 +275,12 @@ def test_implicit_surface_against_brute_force_brentq(rho, proportional):
 
 
 def test_implicit_surface_rho1_against_scipy_root():
-    """Closed form (power, rho = 1) equals a brute-force scipy.optimize.root solve of
-    x + A (k_p x + G x / ||x||) = s started from s, on the cases with s_+ != 0
-    (atol 1e-9 relative to ||s||)."""
+    """
+    The closed form (power, rho = 1) equals a brute-force scipy.optimize.root solve.
+
+    The solve is of x + A (k_p x + G x / ||x||) = s started from s, on the cases with
+    s_+ != 0 (atol 1e-9 relative to ||s||).
+    """
     solved = 0
     for s, a, k_p, gain in random_cases(21):
         result = implicit_surface(s, a, k_p, gain, 1.0, "power")
@@ -265,9 +301,12 @@ def test_implicit_surface_rho1_against_scipy_root():
 
 
 def test_implicit_surface_general_path_agrees_with_closed_form_at_rho1():
-    """The general per-axis path equals the rho = 1 closed form where the equations
-    coincide: proportional="saturated" with every |s_+_i| < 1, and "power" with
-    rho = 1 - 1e-12 (which takes the general path). Agreement to 1e-9."""
+    """
+    The general per-axis path equals the rho = 1 closed form where the equations coincide.
+
+    They coincide for proportional="saturated" with every |s_+_i| < 1, and for "power"
+    with rho = 1 - 1e-12 (which takes the general path). Agreement to 1e-9.
+    """
     compared = 0
     for s, a, k_p, gain in random_cases(33):
         closed = implicit_surface(s, a, k_p, gain, 1.0, "power")
@@ -281,8 +320,12 @@ def test_implicit_surface_general_path_agrees_with_closed_form_at_rho1():
 
 
 def test_implicit_surface_special_cases():
-    """G = 0: s_+ = s / (1 + A k_p) exactly; s = 0 gives 0; ||A^-1 s|| = G is on the
-    zero branch; the saturated form beyond the knee is x = (s - a k_p) / (1 + a G / r)."""
+    """
+    The special cases of implicit_surface have exact solutions.
+
+    G = 0: s_+ = s / (1 + A k_p) exactly; s = 0 gives 0; ||A^-1 s|| = G is on the
+    zero branch; the saturated form beyond the knee is x = (s - a k_p) / (1 + a G / r).
+    """
     s = np.array([0.3, -0.2, 0.05])
     a = np.array([0.01, 0.01, 0.1])
     np.testing.assert_allclose(implicit_surface(s, a, 10.0, 0.0), s / (1.0 + a * 10.0),
@@ -299,9 +342,13 @@ def test_implicit_surface_special_cases():
 
 
 def test_step_command_is_the_implicit_law():
-    """step: tau_n = -(s - s_+)/A - k_I sigma[z] with s_+ from implicit_surface; far from
-    the surface this is the paper's -k_p s_+ - G s_+/||s_+|| - k_I sigma[z] at the
-    predicted s_+; near it the switching part is the linear -A^-1 s; tau = R^T tau_n."""
+    """
+    The command of step is the implicit law.
+
+    The command is tau_n = -(s - s_+)/A - k_I sigma[z] with s_+ from implicit_surface; far
+    from the surface this is the paper's -k_p s_+ - G s_+/||s_+|| - k_I sigma[z] at the
+    predicted s_+; near it the switching part is the linear -A^-1 s; tau = R^T tau_n.
+    """
     h = 0.01
     gains = AdaptiveGains()
     a = h / np.array(gains.nominal_inertia)
@@ -331,9 +378,12 @@ def test_step_command_is_the_implicit_law():
 @pytest.mark.parametrize("rho, proportional", [(1.0, "power"), (0.5, "power"),
                                                (1.0, "saturated")])
 def test_implicit_command_tends_to_continuous_law(rho, proportional):
-    """As h -> 0 the implicit command tends to the continuous law with the exact sign:
-    at s away from 0, |tau_n(h) - tau_n_cont| shrinks at least 5x per decade of h and is
-    below 1e-3 (relative) at h = 1e-6; the continuous law uses sign_epsilon = 1e-12."""
+    """
+    As h -> 0 the implicit command tends to the continuous law with the exact sign.
+
+    At s away from 0, |tau_n(h) - tau_n_cont| shrinks at least 5x per decade of h and is
+    below 1e-3 (relative) at h = 1e-6; the continuous law uses sign_epsilon = 1e-12.
+    """
     gains = AdaptiveGains(rho=rho, proportional=proportional, sign_epsilon=1e-12)
     traj = EllipseTrajectory()
     eta_d, eta_d_dot, _ = traj.sample(2.0)
@@ -353,9 +403,13 @@ def test_implicit_command_tends_to_continuous_law(rho, proportional):
 
 
 def test_continuous_law_pieces():
-    """continuous_law: tau_n = -k_p s - G s/(||s|| + eps) - k_I sigma[z],
+    """
+    The continuous law is made of the pieces of (22)-(23).
+
+    continuous_law: tau_n = -k_p s - G s/(||s|| + eps) - k_I sigma[z],
     z_dot = s - kappa z, K_dot = ||s|| [1, theta, theta^2] - beta K, theta = ||[e, e_dot]||;
-    with theta="state" theta = ||[eta, eta_dot]||; inside the dead zone K_dot = -beta K."""
+    with theta="state" theta = ||[eta, eta_dot]||; inside the dead zone K_dot = -beta K.
+    """
     traj = EllipseTrajectory()
     eta_d, eta_d_dot, _ = traj.sample(3.0)
     eta = eta_d + np.array([0.2, -0.1, 0.05])
@@ -391,8 +445,12 @@ def test_continuous_law_pieces():
 
 
 def test_state_updates_implicit_and_explicit():
-    """Implicit: z+ = (z + h s)/(1 + h kappa), K+ = (K + h ||s|| theta^i)/(1 + h beta);
-    explicit: forward Euler. The output reports the state used for the command."""
+    """
+    The state updates, implicit and explicit, are the stated formulas.
+
+    Implicit: z+ = (z + h s)/(1 + h kappa), K+ = (K + h ||s|| theta^i)/(1 + h beta);
+    explicit: forward Euler. The output reports the state used for the command.
+    """
     traj = EllipseTrajectory()
     eta_d, eta_d_dot, _ = traj.sample(0.0)
     eta, nu = np.array(ETA0), np.zeros(3)
@@ -427,9 +485,13 @@ def ellipse_run():
 
 
 def test_closed_loop_gains_positive_and_z_bounded(ellipse_run):
-    """In closed loop K_i stays > 0 (and does adapt), and every |z_i| <= max_k |s_i[k]| /
-    kappa: the implicit update z+ = (z + h s)/(1 + h kappa) maps that interval into
-    itself, so the bound is exact, not approximate."""
+    """
+    In closed loop K_i stays > 0 (and does adapt), and z stays within its exact bound.
+
+    Every |z_i| <= max_k |s_i[k]| / kappa: the implicit update
+    z+ = (z + h s)/(1 + h kappa) maps that interval into itself, so the bound is exact,
+    not approximate.
+    """
     r = ellipse_run
     assert np.all(np.isfinite(r.k_hat)) and np.all(r.k_hat > 0.0)
     assert r.k_hat[:, 0].max() > 0.1 + 1e-3
@@ -451,11 +513,15 @@ def test_closed_loop_z_max_and_k_hat_max_clamp():
 
 
 def test_explicit_discretization_diverges_on_the_ellipse():
-    """The literal law (22)-(23) with sign ~ s/(||s|| + 0.001), sampled at 100 Hz on the
+    """
+    The literal law diverges on the paper's ellipse, where the implicit form does not.
+
+    The literal law (22)-(23) with sign ~ s/(||s|| + 0.001), sampled at 100 Hz on the
     paper's ellipse, blows up within 0.1 s (FloatingPointError from simulate_sampled or
     non-finite values), while the implicit form over the same 0.1 s stays finite with
     commands below 1e4 (the largest, ~ 1.2e3, is the first response to the initial
-    error). This is the problem the implicit form solves."""
+    error). This is the problem the implicit form solves.
+    """
     def run(kind):
         return simulate_sampled(AdaptiveController(AdaptiveGains(discretization=kind)),
                                 EllipseTrajectory(), VesselModel(), PaperDisturbance(),
@@ -476,9 +542,12 @@ def test_explicit_discretization_diverges_on_the_ellipse():
 
 
 def test_tau_max_clips_and_freezes_state():
-    """With actuator limits the body-frame command is the clipped unlimited command,
-    tau_n = R tau, saturated is reported, and z, K_i only leak:
-    z+ = z / (1 + h kappa), K+ = K / (1 + h beta)."""
+    """
+    With actuator limits the command is clipped and the state only leaks.
+
+    The body-frame command is the clipped unlimited command, tau_n = R tau, saturated is
+    reported, and z, K_i only leak: z+ = z / (1 + h kappa), K+ = K / (1 + h beta).
+    """
     h = 0.01
     limits = np.array([0.5, 0.4, 0.05])
     traj = EllipseTrajectory()
@@ -516,8 +585,11 @@ def test_tau_max_in_closed_loop_and_for_L():
 # --- low-pass filter -----------------------------------------------------------------------
 @pytest.mark.parametrize("time_constant, dt", [(1.0, 0.01), (0.3, 0.02), (2.0, 0.1)])
 def test_low_pass_step_response(time_constant, dt):
-    """Unit step into G(s) = 1/(T s + 1) with the input held: y(k dt) = 1 - exp(-k dt / T)
-    exactly at the sample instants (1e-12)."""
+    """
+    The unit step response of G(s) = 1/(T s + 1) is exact at the sample instants.
+
+    With the input held, y(k dt) = 1 - exp(-k dt / T) at the sample instants (1e-12).
+    """
     lp = LowPassFilter(time_constant, dt)
     outputs = np.array([lp(np.ones(3)) for _ in range(500)])
     k = np.arange(1, 501)
@@ -528,9 +600,13 @@ def test_low_pass_step_response(time_constant, dt):
 
 
 def test_filter_signal_held_pulse_response():
-    """filter_signal of a held pulse (irregular sampling): each value is held from its
-    sample to the next, so with u = 1 before sample j and 0 from it,
-    out(t_k) = 1 - exp(-t_k/T) for k <= j and (1 - exp(-t_j/T)) exp(-(t_k - t_j)/T) after."""
+    """
+    The output of filter_signal for a held pulse with irregular sampling is exact.
+
+    Each value is held from its sample to the next, so with u = 1 before sample j and 0
+    from it, out(t_k) = 1 - exp(-t_k/T) for k <= j and
+    (1 - exp(-t_j/T)) exp(-(t_k - t_j)/T) after.
+    """
     rng = np.random.default_rng(8)
     times = np.concatenate([[0.0], np.cumsum(rng.uniform(0.005, 0.05, 300))])
     j = 150
@@ -570,8 +646,11 @@ def test_linearizing_command_formula():
 
 
 def test_linearizing_on_reference_is_feedforward():
-    """Exactly on the reference the command makes the plant follow it: the resulting
-    eta_ddot (model.derivative) equals eta_d_ddot."""
+    """
+    Exactly on the reference the command makes the plant follow it.
+
+    The resulting eta_ddot (model.derivative) equals eta_d_ddot.
+    """
     model = VesselModel()
     c = LinearizingController(model)
     for t in (0.0, 3.0, 11.0):
@@ -584,13 +663,17 @@ def test_linearizing_on_reference_is_feedforward():
 
 
 def test_linearizing_tracks_ellipse_with_decaying_error():
-    """L on the exact model without disturbance. With eta_r_dot = eta_dot - s the law
-    (31) cancels F eta_dot exactly, so J s_dot + (C + k_p) s = 0 and, by property 2,
+    """
+    Law L on the exact model without disturbance tracks the ellipse, its error decaying.
+
+    With eta_r_dot = eta_dot - s the law (31) cancels F eta_dot exactly, so
+    J s_dot + (C + k_p) s = 0 and, by property 2,
     V = s^T J s obeys V_dot = -2 k_p ||s||^2 <= -(2 k_p / j_max) V.
     Continuous run (Radau, rtol 1e-10): V(t) - V(0) = -2 k_p int_0^t ||s||^2 (trapezoid
     on a 2 ms grid, relative error < 1e-4), V non-increasing and below
     V(0) exp(-2 k_p t / j_max) (1 + 1e-6) + 1e-16; ||s|| has fallen by 1e-8 after 5 s
-    and e (which obeys e_dot = -Lambda e + s) is below 1e-6 at 20 s."""
+    and e (which obeys e_dot = -Lambda e + s) is below 1e-6 at 20 s.
+    """
     model = VesselModel()
     r = simulate_continuous(LinearizingController(model), EllipseTrajectory(), model,
                             NoDisturbance(), eta0=ETA0, duration=20.0, output_rate_hz=500.0,
@@ -611,8 +694,12 @@ def test_linearizing_tracks_ellipse_with_decaying_error():
 
 
 def test_linearizing_sampled_tracks_ellipse():
-    """Sampled at 100 Hz on the exact model without disturbance, the tracking error
-    decays too: below 1e-2 after 10 s (the remaining error is the zero-order hold's)."""
+    """
+    Law L sampled at 100 Hz tracks the ellipse too.
+
+    On the exact model without disturbance the tracking error decays: below 1e-2 after
+    10 s (the remaining error is the zero-order hold's).
+    """
     model = VesselModel()
     r = simulate_sampled(LinearizingController(model), EllipseTrajectory(), model,
                          NoDisturbance(), eta0=ETA0, duration=15.0, rate_hz=100.0,
@@ -635,9 +722,13 @@ def test_linearizing_sampled_tracks_ellipse():
 ], ids=["default", "explicit", "rho0.5", "saturated", "tanh-state", "dead-zone",
         "tau-max", "clamps"])
 def test_step_matches_step_numpy_along_a_run(changes):
-    """step (pure Python) and step_numpy (numpy) give the same command, internals and
-    state, sample after sample, fed the states of a 5 s closed-loop run at 50 Hz
-    (rtol 1e-10; the explicit form only over its first 0.06 s, before it diverges)."""
+    """
+    The methods step (pure Python) and step_numpy (numpy) agree along a run.
+
+    They give the same command, internals and state, sample after sample, fed the states
+    of a 5 s closed-loop run at 50 Hz (rtol 1e-10; the explicit form only over its first
+    0.06 s, before it diverges).
+    """
     gains = AdaptiveGains(**changes)
     h = 0.02
     duration = 0.06 if gains.discretization == "explicit" else 5.0

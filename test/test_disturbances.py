@@ -1,5 +1,9 @@
-"""Tests of vessel_control.core.disturbances: the paper's delta, the other models, frames,
-composition and the configuration builder."""
+"""
+Tests of vessel_control.core.disturbances.
+
+The paper's delta, the other models, frames, composition and the configuration
+builder.
+"""
 
 import math
 
@@ -7,8 +11,8 @@ import numpy as np
 import pytest
 
 from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDisturbance,
-                                         Disturbance, GaussMarkovDisturbance, NoDisturbance,
-                                         PaperDisturbance, SinusoidalDisturbance)
+                                              Disturbance, GaussMarkovDisturbance, NoDisturbance,
+                                              PaperDisturbance, SinusoidalDisturbance)
 from vessel_control.core.errors import ParameterError, ShapeError
 from vessel_control.core.model import rotation
 
@@ -32,7 +36,7 @@ def paper_delta(t, psi):
     (5.0 * math.pi, math.pi, [0.7, -0.25, -1.0]),
 ])
 def test_paper_disturbance_hand_values(t, psi, expected):
-    """PaperDisturbance equals delta(t, psi) at hand-evaluated points."""
+    """The PaperDisturbance equals delta(t, psi) at hand-evaluated points."""
     eta = np.array([3.0, -4.0, psi])
     np.testing.assert_allclose(PaperDisturbance().earth_force(t, eta, NU), expected, atol=1e-12)
 
@@ -74,7 +78,7 @@ def test_paper_disturbance_bounded():
 
 # --- other models ------------------------------------------------------------------------
 def test_no_disturbance_is_zero():
-    """NoDisturbance and the base class give zeros in both frames."""
+    """Both NoDisturbance and the base class give zeros in both frames."""
     for model in (NoDisturbance(), Disturbance()):
         eta = np.array([1.0, 2.0, 0.7])
         np.testing.assert_array_equal(model.body_force(1.0, eta, NU), np.zeros(3))
@@ -122,13 +126,17 @@ def test_sinusoids_formula():
 
 
 def gm_series(model, count, eta=np.zeros(3)):
-    """The Gauss-Markov force on its own grid t_k = k dt, through the public API."""
+    """Return the Gauss-Markov force on its own grid t_k = k dt, through the public API."""
     return np.array([model.force(k * model.dt, eta, NU) for k in range(count)])
 
 
 def test_gauss_markov_reproducible_and_seeded():
-    """Same seed -> same sequence (also after reset and in a fresh object); another
-    seed -> a different one; linear interpolation between grid points."""
+    """
+    The Gauss-Markov force is reproducible for a seed and differs between seeds.
+
+    Same seed -> same sequence (also after reset and in a fresh object); another
+    seed -> a different one; linear interpolation between grid points.
+    """
     a = GaussMarkovDisturbance([1.0, 0.5, 0.2], 2.0, dt=0.1, seed=7)
     b = GaussMarkovDisturbance([1.0, 0.5, 0.2], 2.0, dt=0.1, seed=7)
     c = GaussMarkovDisturbance([1.0, 0.5, 0.2], 2.0, dt=0.1, seed=8)
@@ -150,7 +158,8 @@ def test_gauss_markov_reproducible_and_seeded():
 
 
 def test_gauss_markov_statistics():
-    """Stationary std ~ sigma and lag-T autocorrelation ~ exp(-1).
+    """
+    Stationary std ~ sigma and lag-T autocorrelation ~ exp(-1).
 
     N = 2e5 samples of the AR(1) b[k+1] = a b[k] + ... with a = exp(-dt/T) = exp(-0.1).
     Standard errors (Bartlett's formulas for an AR(1)): of the sample variance / sigma^2,
@@ -176,8 +185,12 @@ def test_gauss_markov_statistics():
 
 
 def test_gauss_markov_mean_and_frame():
-    """mean shifts the force; sigma = 0 gives exactly the mean; an Earth-frame model
-    is rotated into the body frame."""
+    """
+    The mean shifts the Gauss-Markov force, and an Earth-frame model is rotated.
+
+    The mean shifts the force; sigma = 0 gives exactly the mean; an Earth-frame model
+    is rotated into the body frame.
+    """
     model = GaussMarkovDisturbance([0.0, 0.0, 0.0], 1.0, mean=(1.0, 2.0, 3.0), frame="earth")
     eta = np.array([0.0, 0.0, 0.8])
     np.testing.assert_allclose(model.earth_force(4.2, eta, NU), [1.0, 2.0, 3.0])
@@ -187,8 +200,12 @@ def test_gauss_markov_mean_and_frame():
 
 # --- composition --------------------------------------------------------------------------
 def test_composition_sums_body_forces():
-    """(a + b + c).body_force is the sum of the parts' body forces, whatever their frames;
-    nested sums are flattened; earth_force is R times the body sum."""
+    """
+    A sum of disturbances gives the sum of the parts' body forces, whatever their frames.
+
+    (a + b + c).body_force is the sum of the parts' body forces; nested sums are
+    flattened; earth_force is R times the body sum.
+    """
     a = PaperDisturbance()
     b = ConstantDisturbance([0.5, -0.5, 0.1], frame="body")
     c = SinusoidalDisturbance([[1.0, 1.0, 0.2]], [[0.3, 0.7, 1.1]], frame="earth")
@@ -223,7 +240,7 @@ def test_composition_refuses_non_disturbance():
 
 
 def test_shape_errors_are_parameter_errors_and_value_errors():
-    """ShapeError is a ParameterError is a ValueError, so callers may catch either."""
+    """A ShapeError is a ParameterError is a ValueError, so callers may catch either."""
     with pytest.raises(ShapeError):
         ConstantDisturbance([1.0, 2.0])
     assert issubclass(ShapeError, ParameterError) and issubclass(ParameterError, ValueError)

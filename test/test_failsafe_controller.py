@@ -1,25 +1,29 @@
-"""adaptive_controller fail-safe: stale input, resumption, out-of-order stamps, clock jumps,
-shutdown. Times are measured on simulated time (the test publishes /clock), so that the
-figures hold on a loaded machine."""
+"""
+The fail-safe of adaptive_controller: stale input, resumption, stamps and clock jumps.
+
+Covered: stale input, resumption, out-of-order stamps, clock jumps, shutdown. Times are
+measured on simulated time (the test publishes /clock), so that the figures hold on a
+loaded machine.
+"""
 
 import os
 import signal
 import subprocess
 import sys
 
-import numpy as np
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
 from rcl_interfaces.msg import Log
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from conftest import localhost_harness, subprocess_env
-from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
 from vessel_control.messages.build import ns_to_stamp, state_to_odometry
 from vessel_control.messages.read import stamp_to_ns, vector3_to_array, wrench_to_vector
+from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
 from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 
 MS = 1_000_000

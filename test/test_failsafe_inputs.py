@@ -1,26 +1,29 @@
-"""adaptive_controller under bad and hostile input: each bad field is dropped, counted and
-named; thousands of generated messages never make it publish a non-finite command or one
-beyond tau_max."""
+"""
+The adaptive_controller under bad and hostile input.
+
+Each bad field is dropped, counted and named; thousands of generated messages never
+make it publish a non-finite command or one beyond tau_max.
+"""
 
 import math
 
-import numpy as np
-import pytest
 from geometry_msgs.msg import Quaternion, Transform, Twist, Vector3, WrenchStamped
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
 from rcl_interfaces.msg import Log
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
+from vessel_control.core.reference import ReferenceGrid
+from vessel_control.core.trajectories import EllipseTrajectory
 from vessel_control.messages.build import (ns_to_duration, ns_to_stamp,
                                            reference_to_trajectory_msg, state_to_odometry,
                                            yaw_to_quaternion)
 from vessel_control.messages.read import wrench_to_vector
+from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
 from vessel_control.nodes.common import LATCHED
-from vessel_control.core.reference import ReferenceGrid
-from vessel_control.core.trajectories import EllipseTrajectory
 
 STEP = 10_000_000
 TAU_MAX = np.array([5.0, 5.0, 1.0])
@@ -154,7 +157,7 @@ QUATERNION = st.one_of(
     st.tuples(YAW, st.floats(0.5, 1.5)).map(lambda a: Quaternion(
         x=0.0, y=0.0, z=a[0].z * a[1], w=a[0].w * a[1])),
     st.tuples(WILD, WILD, WILD, WILD).map(lambda q: Quaternion(x=q[0], y=q[1], z=q[2],
-                                                              w=q[3])))
+                                                               w=q[3])))
 
 
 def values(count):
@@ -172,6 +175,8 @@ def _corrupt(drawn):
     for index, value in faults:
         sane[index] = value
     return tuple(sane)
+
+
 STAMP = st.sampled_from(["next", "next", "next", "same", "older"])
 FRAMES = st.sampled_from([("odom", "base_link")] * 8 + [("map", "base_link"),
                                                         ("odom", "imu")])
@@ -185,19 +190,23 @@ def _stamp(bench, kind):
     return max(0, bench.k - (3 if kind == "older" else 0)) * STEP
 
 
-
 def _run_and_report(ros, bench, check, seen):
-    """Run the property, let the last answers arrive, check every command; print the
-    counts (the figures of the fail-safe table) and return ``(commands, node)``."""
+    """
+    Run the property, let the last answers arrive, check every command.
+
+    Print the counts (the figures of the fail-safe table) and return
+    ``(commands, node)``.
+    """
     check()
     ros.spin_for(0.1)
     taus = bench.check_commands()
     node = bench.node
     print(f"{len(seen)} messages: {node.supervisor.steps} steps, {node.dropped_messages} dropped, "
-          f"{node.supervisor.out_of_order} out of order, {node.supervisor.zero_wrench_cycles} zero, "
-          f"{len(taus)} commands")
+          f"{node.supervisor.out_of_order} out of order, "
+          f"{node.supervisor.zero_wrench_cycles} zero, {len(taus)} commands")
     assert len(seen) >= EXAMPLES
     return taus, node
+
 
 def test_generated_odometry_never_gives_a_bad_command(ros):
     bench = Bench(ros)

@@ -1,5 +1,8 @@
-"""Bad parameter values, at start-up and at runtime: each refused with a reason that names
-it, and at runtime the running values stay."""
+"""
+Bad parameter values, at start-up and at runtime, each refused with a reason naming it.
+
+At runtime the running values stay.
+"""
 
 import math
 import re
@@ -86,7 +89,7 @@ def test_refused_at_start_up_naming_the_parameter(ros, node_class, base, name, v
 @pytest.mark.parametrize("node_class, base, name, value, message", TABLE,
                          ids=[_id(r) for r in TABLE])
 def test_refused_at_runtime_and_the_running_values_stay(ros, node_class, base, name, value,
-                                                       message):
+                                                        message):
     node = ros.start(node_class, base)
     before = node.get_parameter(name).value
     settings = node.settings

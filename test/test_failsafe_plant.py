@@ -1,20 +1,24 @@
-"""plant_simulator fail-safe: bad commands held over, a non-finite state stops it (and the
-controller falls to a zero wrench), disturbances in unknown frames refused."""
+"""
+The fail-safe of plant_simulator: bad commands, a non-finite state, unknown frames.
+
+Bad commands are held over, a non-finite state stops it (and the controller falls to a
+zero wrench), disturbances in unknown frames are refused.
+"""
 
 import math
 
-import numpy as np
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
 from rcl_interfaces.msg import Log
 
-from test_node_plant import TAU, assert_state, offline, start_plant
+from test_node_plant import assert_state, offline, start_plant, TAU
 from vessel_control.core.disturbances import NoDisturbance
-from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
 from vessel_control.messages.build import vector_to_wrench
 from vessel_control.messages.read import stamp_to_ns, wrench_to_vector
+from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
 from vessel_control.nodes.plant_simulator import PlantSimulator
 from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 

@@ -1,12 +1,16 @@
-"""Actuator limits: 10 s held in saturation, then released; the anti-windup of controller O
-keeps the recovery's overshoot within a stated bound (core simulation, no ROS)."""
+"""
+Actuator limits: 10 s held in saturation, then released.
+
+The anti-windup of controller O keeps the recovery's overshoot within a stated bound
+(core simulation, no ROS).
+"""
 
 import numpy as np
 import pytest
 
 from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains
 from vessel_control.core.disturbances import Disturbance
-from vessel_control.core.model import VesselModel, rotation
+from vessel_control.core.model import rotation, VesselModel
 from vessel_control.core.simulation import simulate_sampled
 from vessel_control.core.trajectories import StationKeepingTrajectory
 

@@ -1,4 +1,5 @@
-"""The package's folders are layers: each imports only the ones below it.
+"""
+The package's folders are layers: each imports only the ones below it.
 
     core < params < messages < bags < nodes < commands < bench
 

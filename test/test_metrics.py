@@ -7,28 +7,36 @@ import pytest
 
 from vessel_control.core.errors import ShapeError
 from vessel_control.core.metrics import (chatter, compute_metrics, control_effort, iae, index_at,
-                                    performance_index, result_metrics, rms, roughness,
-                                    settling_times)
+                                         performance_index, result_metrics, rms, roughness,
+                                         settling_times)
 
 
 def three(column):
-    """A (N,) signal repeated on the three axes."""
+    """Repeat an (N,) signal on the three axes."""
     return np.repeat(np.asarray(column, dtype=float)[:, None], 3, axis=1)
 
 
 # --- performance index ---------------------------------------------------------------------
 @pytest.mark.parametrize("c", [0.0, 0.5, -2.0])
 def test_index_of_constant_error(c):
-    """e = c on all three axes, e_dot = 0: I(t) = 3 c^2 at every t (the trapezoid is exact)."""
+    """
+    An error of c on all three axes and e_dot = 0 give I(t) = 3 c^2 at every t.
+
+    The trapezoid is exact here.
+    """
     t = np.linspace(0.0, 10.0, 101)
     index = performance_index(t, np.full((101, 3), c), np.zeros((101, 3)))
     np.testing.assert_allclose(index, 3.0 * c * c, rtol=1e-13, atol=1e-15)
 
 
 def test_index_of_exponential_error():
-    """e = exp(-t), e_dot = -exp(-t) on three axes: the integrand is 6 exp(-2t), so
-    I(t) = 3 (1 - exp(-2t)) / t, and I(0) = 6 (the limit). The trapezoid on a 1 ms grid
-    has relative error ~ h^2 (2)^2 / 12 = 3e-7; rtol 1e-6."""
+    """
+    The index of e = exp(-t), e_dot = -exp(-t) on three axes is 3 (1 - exp(-2t)) / t.
+
+    The integrand is 6 exp(-2t), so I(t) = 3 (1 - exp(-2t)) / t, and I(0) = 6 (the
+    limit). The trapezoid on a 1 ms grid has relative error ~ h^2 (2)^2 / 12 = 3e-7;
+    rtol 1e-6.
+    """
     t = np.linspace(0.0, 10.0, 10001)
     e = three(np.exp(-t))
     index = performance_index(t, e, -e)
@@ -39,8 +47,12 @@ def test_index_of_exponential_error():
 
 
 def test_index_mixes_error_and_rate():
-    """e = (t, 0, 0), e_dot = (1, 0, 0) on [0, 3]: integrand t^2 + 1,
-    I(t) = t^2 / 3 + 1 up to the trapezoid's h^2 / 6 on t^2 (h = 1e-3)."""
+    """
+    The index adds the error and its rate.
+
+    With e = (t, 0, 0), e_dot = (1, 0, 0) on [0, 3] the integrand is t^2 + 1, and
+    I(t) = t^2 / 3 + 1 up to the trapezoid's h^2 / 6 on t^2 (h = 1e-3).
+    """
     t = np.linspace(0.0, 3.0, 3001)
     e = np.zeros((len(t), 3))
     e[:, 0] = t
@@ -69,9 +81,13 @@ def test_index_at_interpolates_and_refuses_outside():
 
 # --- rms, iae ---------------------------------------------------------------------------------
 def test_rms_and_iae_of_sine():
-    """Over one period: rms(sin) = 1/sqrt(2), rms(2 cos) = sqrt(2), rms(c) = |c|;
+    """
+    The rms and iae over one period of sines and constants.
+
+    rms(sin) = 1/sqrt(2), rms(2 cos) = sqrt(2), rms(c) = |c|;
     iae(sin) = 4, iae(2 cos) = 8, iae(c) = 2 pi |c|. Trapezoid on 20001 points:
-    error ~ h^2 / 12 relative, below 1e-7; rtol 1e-6."""
+    error ~ h^2 / 12 relative, below 1e-7; rtol 1e-6.
+    """
     t = np.linspace(0.0, 2.0 * math.pi, 20001)
     signal = np.column_stack([np.sin(t), 2.0 * np.cos(t), np.full_like(t, -0.3)])
     np.testing.assert_allclose(rms(t, signal), [1 / math.sqrt(2), math.sqrt(2), 0.3], rtol=1e-6)
@@ -79,8 +95,12 @@ def test_rms_and_iae_of_sine():
 
 
 def test_rms_iae_of_linear_signal():
-    """e = t on [0, 2]: iae is exactly 2 (trapezoid exact on linear signals), rms
-    is sqrt(4/3) up to the trapezoid's error on t^2 (h = 1e-3)."""
+    """
+    The rms and iae of e = t on [0, 2].
+
+    The iae is exactly 2 (trapezoid exact on linear signals), the rms is sqrt(4/3) up to
+    the trapezoid's error on t^2 (h = 1e-3).
+    """
     t = np.linspace(0.0, 2.0, 2001)
     np.testing.assert_allclose(iae(t, three(t)), 2.0, rtol=1e-13)
     np.testing.assert_allclose(rms(t, three(t)), math.sqrt(4.0 / 3.0), rtol=1e-6)
@@ -95,8 +115,11 @@ def test_settling_never_leaves_band_is_t0():
 
 
 def test_settling_outside_at_end_is_inf():
-    """A signal outside the band at the last sample never settles (inf); the band edge
-    |e| = tolerance counts as outside."""
+    """
+    A signal outside the band at the last sample never settles (inf).
+
+    The band edge |e| = tolerance counts as outside.
+    """
     t = np.linspace(0.0, 1.0, 11)
     e = np.zeros((11, 3))
     e[-1, 0] = 0.2
@@ -108,8 +131,12 @@ def test_settling_outside_at_end_is_inf():
 
 
 def test_settling_of_exponential():
-    """e = exp(-t) (and -exp(-2t), 3 exp(-t/2)) settles in the 0.05 band at the first
-    grid point after ln(20), ln(20)/2, 2 ln(60)."""
+    """
+    Exponential errors settle in the 0.05 band at the first grid point past the crossing.
+
+    The errors e = exp(-t), -exp(-2t) and 3 exp(-t/2) settle at the first grid point
+    after ln(20), ln(20)/2 and 2 ln(60).
+    """
     t = np.linspace(0.0, 20.0, 20001)
     e = np.column_stack([np.exp(-t), -np.exp(-2 * t), 3.0 * np.exp(-t / 2)])
     out = settling_times(t, e, 0.05)
@@ -127,8 +154,12 @@ def test_settling_takes_last_exit():
 
 # --- effort and chatter ----------------------------------------------------------------------
 def test_control_effort_held_signal_exact():
-    """effort = sum ||tau_k|| (t_{k+1} - t_k), the last sample is not held:
-    tau = (3, 4, 0) for 1.5 s then (0, 0, 2) for 0.5 s gives 5 * 1.5 + 2 * 0.5 = 8.5."""
+    """
+    The control effort of a held signal is exact.
+
+    effort = sum ||tau_k|| (t_{k+1} - t_k), the last sample is not held:
+    tau = (3, 4, 0) for 1.5 s then (0, 0, 2) for 0.5 s gives 5 * 1.5 + 2 * 0.5 = 8.5.
+    """
     t = np.array([0.0, 0.5, 1.5, 1.75, 2.0])
     tau = np.array([[3.0, 4.0, 0.0], [3.0, 4.0, 0.0], [0.0, 0.0, 2.0], [0.0, 0.0, 2.0],
                     [1e6, 1e6, 1e6]])
@@ -136,9 +167,13 @@ def test_control_effort_held_signal_exact():
 
 
 def test_chatter_of_sawtooth():
-    """A sawtooth stepping +0.1 three times then -0.3 has a mean |step| of 0.15; a
+    """
+    The chatter of a sawtooth, a constant and a square wave.
+
+    A sawtooth stepping +0.1 three times then -0.3 has a mean |step| of 0.15; a
     constant has 0; a square wave of amplitude 1 alternating each sample has 2.
-    Only samples at or after `after` count; too few samples give nan."""
+    Only samples at or after `after` count; too few samples give nan.
+    """
     t = np.arange(0.0, 40.0, 0.5)
     k = np.arange(len(t))
     tau = np.column_stack([0.1 * (k % 4), np.full(len(t), 7.0), np.where(k % 2, 1.0, -1.0)])
@@ -185,8 +220,12 @@ def test_compute_metrics_and_result_metrics():
     rms, iae, settling_times, control_effort, chatter, roughness,
 ])
 def test_bad_shapes_raise_shape_error(func):
-    """Time not 1-D, fewer than two samples, not strictly increasing, or signals whose
-    row count differs from len(t): ShapeError."""
+    """
+    Bad shapes of time or signals raise ShapeError.
+
+    Time not 1-D, fewer than two samples, not strictly increasing, or signals whose
+    row count differs from len(t): ShapeError.
+    """
     good = np.zeros((5, 3))
     with pytest.raises(ShapeError, match="t must be"):
         func(np.zeros((5, 1)), good)
@@ -207,8 +246,12 @@ def test_one_dimensional_signal_is_a_column():
 
 
 def test_roughness_of_known_signals():
-    """Mean |second difference| after `after`: 0 for a ramp, 2 h^2 for t^2 on a grid of
-    step h, 4 for a +-1 square wave alternating each sample; nan with < 3 samples."""
+    """
+    The roughness of a ramp, a parabola and a square wave.
+
+    Mean |second difference| after `after`: 0 for a ramp, 2 h^2 for t^2 on a grid of
+    step h, 4 for a +-1 square wave alternating each sample; nan with < 3 samples.
+    """
     h = 0.1
     t = np.arange(0.0, 30.0, h)
     tau = np.column_stack([3.0 * t - 1.0, t * t, np.where(np.arange(len(t)) % 2, 1.0, -1.0)])

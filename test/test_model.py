@@ -1,16 +1,20 @@
-"""Tests of vessel_control.core.model: rotation, the robot-like form (3) and its properties,
-the right-hand side (1)-(2) and angle wrapping."""
+"""
+Tests of vessel_control.core.model.
+
+Rotation, the robot-like form (3) and its properties, the right-hand side (1)-(2)
+and angle wrapping.
+"""
 
 import math
 
 import numpy as np
 import pytest
-from reference_math import j_derivative, rk4_step
 
-from vessel_control.core.model import (PAPER_D, PAPER_M, VesselModel, rotation,
-                                  rotation_derivative, wrap_angle)
-from vessel_control.core.simulation import integrate_plant
+from reference_math import j_derivative, rk4_step
 from vessel_control.core.disturbances import NoDisturbance
+from vessel_control.core.model import (PAPER_D, PAPER_M, rotation, rotation_derivative,
+                                       VesselModel, wrap_angle)
+from vessel_control.core.simulation import integrate_plant
 
 ANGLES = np.concatenate([np.linspace(-4.0 * math.pi, 4.0 * math.pi, 73),
                          [0.0, math.pi, -math.pi, 1e3, -1e3, 1e-9]])
@@ -60,7 +64,8 @@ def test_rotation_known_values():
 
 
 def test_rotation_derivative_matches_finite_difference(rng):
-    """dR/dt along psi(t) = sin(1.3 t) + 0.4 t equals a central difference of R(psi(t)).
+    """
+    dR/dt along psi(t) = sin(1.3 t) + 0.4 t equals a central difference of R(psi(t)).
 
     Central difference with step 1e-5: truncation ~ h^2 |d3R/dt3| / 6 < 1e-9 here,
     rounding ~ 1e-16 / 1e-5 = 1e-11, so atol 1e-8 is safe and far below |dR/dt| ~ 1.
@@ -105,8 +110,12 @@ def test_inertia_J_symmetric_positive_definite_same_spectrum(model, psi):
 
 
 def test_property_1_bounds(model, rng):
-    """Property 1: j_L ||u||^2 <= u^T J u <= j_M ||u||^2 with j_L, j_M = extreme
-    eigenvalues of M, for random psi and u; the bounds are attained along eigenvectors."""
+    """
+    Property 1: j_L ||u||^2 <= u^T J u <= j_M ||u||^2, the extreme eigenvalues of M.
+
+    With j_L, j_M the extreme eigenvalues of M, for random psi and u; the bounds are
+    attained along eigenvectors.
+    """
     j_low, j_high = np.linalg.eigvalsh(model.M)[[0, -1]]
     psi_all, _, u_all = random_states(rng, 200)
     for psi, u in zip(psi_all, u_all):
@@ -139,8 +148,11 @@ def test_coriolis_C_equals_minus_R_M_S_RT(model, rng):
 
 
 def test_property_2_skew_symmetry(model, rng):
-    """Property 2: u^T (J_dot - 2 C) u = 0 for random psi, r, u (to rounding: the
-    individual terms are O(|r| ||M|| ||u||^2), we ask 1e-12 of that)."""
+    """
+    Property 2: u^T (J_dot - 2 C) u = 0 for random psi, r, u.
+
+    To rounding: the individual terms are O(|r| ||M|| ||u||^2), we ask 1e-12 of that.
+    """
     psi_all, r_all, u_all = random_states(rng, 200)
     for psi, r, u in zip(psi_all, r_all, u_all):
         matrix = j_derivative(model, psi, r) - 2.0 * model.C(psi, r)
@@ -159,8 +171,12 @@ def test_property_2_holds_for_a_random_inertia(rng):
 
 
 def test_j_derivative_matches_finite_difference(model, rng):
-    """j_derivative(model, psi, r) = d/dt J(psi(t)) along psi(t) = 0.5 + 0.8 t - 0.3 t^2,
-    r = psi_dot; central difference, step 1e-5, atol 1e-8 (truncation < 1e-9)."""
+    """
+    The j_derivative(model, psi, r) equals d/dt J(psi(t)) by a central difference.
+
+    Along psi(t) = 0.5 + 0.8 t - 0.3 t^2, r = psi_dot; central difference, step 1e-5,
+    atol 1e-8 (truncation < 1e-9).
+    """
     def psi(t):
         return 0.5 + 0.8 * t - 0.3 * t * t
 
@@ -172,7 +188,7 @@ def test_j_derivative_matches_finite_difference(model, rng):
 
 # --- right-hand side (1)-(2) ------------------------------------------------------------
 def test_derivative_formula(model, rng):
-    """derivative = [R(psi) nu, M^-1 (tau + d - D nu)], and d enters exactly like tau."""
+    """The derivative is [R(psi) nu, M^-1 (tau + d - D nu)], and d enters exactly like tau."""
     for _ in range(20):
         state = rng.normal(size=6) * 3.0
         tau, d = rng.normal(size=3), rng.normal(size=3)
@@ -195,16 +211,24 @@ def test_derivative_time_invariant_and_pure(model):
 
 
 def first_order(gain, inertia, damping, t):
-    """Closed-form response of m v_dot + d v = f from rest: v = f/d (1 - exp(-d t/m)) and
-    its integral f/d (t - m/d (1 - exp(-d t / m)))."""
+    """
+    Closed-form response of m v_dot + d v = f from rest.
+
+    The velocity is v = f/d (1 - exp(-d t/m)) and its integral
+    f/d (t - m/d (1 - exp(-d t / m))).
+    """
     decay = 1.0 - np.exp(-damping * t / inertia)
     return gain / damping * decay, gain / damping * (t - inertia / damping * decay)
 
 
 def test_constant_surge_sway_from_rest_closed_form():
-    """Diagonal M, D, constant tau = (X, Y, 0) from rest with psi0 = 0.6: psi stays put,
+    """
+    A constant surge and sway force from rest gives the closed-form response.
+
+    Diagonal M, D, constant tau = (X, Y, 0) from rest with psi0 = 0.6: psi stays put,
     u and v are first-order responses and x, y their integrals rotated by R(psi0).
-    RK4 at h = 0.01 s over 20 s: global error ~ 1e-11, asked 1e-8."""
+    RK4 at h = 0.01 s over 20 s: global error ~ 1e-11, asked 1e-8.
+    """
     m, d = np.array([2.0, 3.0, 0.5]), np.array([0.4, 0.9, 0.2])
     model = VesselModel(M=np.diag(m), D=np.diag(d))
     tau = np.array([1.5, -0.7, 0.0])
@@ -222,8 +246,12 @@ def test_constant_surge_sway_from_rest_closed_form():
 
 
 def test_constant_yaw_moment_from_rest_closed_form():
-    """Diagonal M, D, tau = (0, 0, N): r(t) and psi(t) are the first-order response and
-    its integral, x and y stay at rest (integrate_plant, rk4, 100 substeps/s)."""
+    """
+    A constant yaw moment from rest gives the closed-form response.
+
+    Diagonal M, D, tau = (0, 0, N): r(t) and psi(t) are the first-order response and
+    its integral, x and y stay at rest (integrate_plant, rk4, 100 substeps/s).
+    """
     m, d = np.array([2.0, 3.0, 0.5]), np.array([0.4, 0.9, 0.2])
     model = VesselModel(M=np.diag(m), D=np.diag(d))
     tau = np.array([0.0, 0.0, 0.3])
@@ -234,9 +262,12 @@ def test_constant_yaw_moment_from_rest_closed_form():
 
 
 def test_robot_form_3(model, rng):
-    """Form (3): J eta_ddot + C eta_dot + F eta_dot = R (tau + d) for random states, with
-    eta_ddot = dR/dt nu + R nu_dot from model.derivative, cross-checked by a central
-    difference of eta_dot along the flow (step 1e-6, atol 1e-6)."""
+    """
+    Form (3): J eta_ddot + C eta_dot + F eta_dot = R (tau + d) for random states.
+
+    With eta_ddot = dR/dt nu + R nu_dot from model.derivative, cross-checked by a central
+    difference of eta_dot along the flow (step 1e-6, atol 1e-6).
+    """
     for _ in range(50):
         state = np.concatenate([rng.uniform(-20, 20, 2), rng.uniform(-7, 7, 1),
                                 rng.normal(size=3) * [2.0, 1.0, 1.5]])
@@ -285,8 +316,12 @@ def test_wrap_angle_pi_exact():
 
 
 def test_wrap_angle_arrays_interval_and_congruence(rng):
-    """On arrays: same shape, every value in (-pi, pi], and angle - wrap(angle) a
-    multiple of 2 pi (to 1e-9 for |angle| <= 1e3)."""
+    """
+    On arrays wrap_angle keeps the shape and maps into (-pi, pi] by whole turns.
+
+    Same shape, every value in (-pi, pi], and angle - wrap(angle) a multiple of 2 pi
+    (to 1e-9 for |angle| <= 1e3).
+    """
     angles = np.concatenate([rng.uniform(-1e3, 1e3, 1000),
                              np.arange(-9, 10) * math.pi])
     wrapped = wrap_angle(angles)
@@ -309,7 +344,7 @@ def test_wrap_angle_identity_inside_interval(rng):
 def test_derivative_values_matches_derivative(model, rng):
     """The pure-float right-hand side used by the RK4 fast path equals derivative()."""
     other = VesselModel(M=np.diag([2.0, 3.0, 0.5]), D=[[0.4, 0.1, 0.0], [0.0, 0.9, 0.05],
-                                                        [0.0, -0.05, 0.2]])
+                                                       [0.0, -0.05, 0.2]])
     for m in (model, other):
         for _ in range(50):
             state = rng.normal(size=6) * [10, 10, 5, 2, 1, 1]

@@ -2,10 +2,10 @@
 
 import math
 
-import numpy as np
-import pytest
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -13,13 +13,13 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains
 from vessel_control.core.control import LinearizingController
 from vessel_control.core.model import VesselModel
-from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
-from vessel_control.messages.build import reference_to_trajectory_msg, state_to_odometry
-from vessel_control.messages.read import stamp_to_ns, vector3_to_array, wrench_to_vector
-from vessel_control.nodes.common import LATCHED
-from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 from vessel_control.core.reference import ReferenceGrid
 from vessel_control.core.trajectories import EllipseTrajectory
+from vessel_control.messages.build import reference_to_trajectory_msg, state_to_odometry
+from vessel_control.messages.read import stamp_to_ns, vector3_to_array, wrench_to_vector
+from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
+from vessel_control.nodes.common import LATCHED
+from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 
 H = 0.01
 LOCKSTEP = {"mode": "lockstep", "rate_hz": 100.0}
@@ -65,7 +65,7 @@ class Bench:
 
 
 def states(count, yaw0=0.3, seed=4):
-    """A smooth random walk of poses and velocities, one per step."""
+    """Return a smooth random walk of poses and velocities, one per step."""
     rng = np.random.default_rng(seed)
     eta = np.array([4.0, 8.0, yaw0])
     nu = np.array([0.5, -0.2, 0.1])
@@ -164,7 +164,8 @@ def test_waits_for_a_reference_that_covers_the_stamp(ros):
     eta, nu = states(1)[0]
     bench.odometry(0, eta, nu)
     ros.spin_for(0.2)
-    assert bench.commands == [] and bench.node.supervisor.missing_reference == 0   # none received yet
+    # none received yet
+    assert bench.commands == [] and bench.node.supervisor.missing_reference == 0
     late = bench.publish_reference(500_000_000, 1_000_000_000)           # does not cover 0
     ros.spin_for(0.2)
     assert bench.commands == [] and bench.node.supervisor.missing_reference == 1

@@ -2,20 +2,20 @@
 
 import math
 
+from nav_msgs.msg import Path
 import numpy as np
 import pytest
-from nav_msgs.msg import Path
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from vessel_control.core.model import wrap_angle
+from vessel_control.core.trajectories import (EllipseTrajectory, RestToRestTrajectory,
+                                              StationKeepingTrajectory)
 from vessel_control.messages.build import ns_to_stamp
 from vessel_control.messages.read import (quaternion_to_yaw, stamp_to_ns,
                                           trajectory_msg_to_reference)
 from vessel_control.nodes.common import LATCHED
 from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
-from vessel_control.core.trajectories import (EllipseTrajectory, RestToRestTrajectory,
-                                         StationKeepingTrajectory)
 
 CASES = {
     "ellipse": ({"trajectory.type": "ellipse"}, EllipseTrajectory()),

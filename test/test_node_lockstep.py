@@ -1,23 +1,27 @@
-"""All three nodes together: lockstep against the offline core, the paper's targets, the
-``vessel_control run`` command, realtime mode and separate processes."""
+"""
+All three nodes together.
+
+Lockstep against the offline core, the paper's targets, the ``vessel_control run``
+command, realtime mode and separate processes.
+"""
 
 import json
 import os
 import subprocess
 import sys
 
+from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
-from nav_msgs.msg import Odometry
 
 from conftest import localhost_harness, subprocess_env
-from vessel_control.params.experiments import load_experiment
-from vessel_control.params.files import load_parameters_file, package_root, resolve_config
+from vessel_control.commands.run import run_scenario
 from vessel_control.core.metrics import result_metrics
 from vessel_control.core.model import wrap_angle
+from vessel_control.core.simulation import simulate_sampled
 from vessel_control.messages.read import odometry_to_state, stamp_to_ns
-from vessel_control.commands.run import run_scenario
-from vessel_control.core.simulation import simulate_continuous, simulate_sampled
+from vessel_control.params.experiments import load_experiment
+from vessel_control.params.files import package_root, resolve_config
 
 FIELDS = ("eta", "nu", "tau", "e", "e_dot", "s", "z", "k_hat", "eta_d", "eta_d_dot",
           "disturbance")
@@ -29,7 +33,7 @@ def offline(config, duration):
 
 @pytest.fixture(scope="module")
 def ellipse_runs():
-    """The ellipse for 40 s at 100 Hz: over topics in lockstep, and offline."""
+    """Run the ellipse for 40 s at 100 Hz: over topics in lockstep, and offline."""
     run = run_scenario("ellipse", duration=40.0, mode="lockstep")
     return run, offline("ellipse", 40.0)
 

@@ -1,8 +1,8 @@
 """Parameters: descriptors, parameters files, refusal at start-up and at runtime."""
 
 import math
-import re
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -14,16 +14,16 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
 from conftest import subprocess_env
+from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
+from vessel_control.nodes.common import STARTUP_ERRORS
+from vessel_control.nodes.plant_simulator import PlantSimulator
+from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 from vessel_control.params.controller import CONTROLLER_PARAMETERS
 from vessel_control.params.experiments import EXPERIMENT_SECTION, load_experiment
 from vessel_control.params.files import (load_parameters_file, node_parameters, package_root,
                                          resolve_config)
 from vessel_control.params.generator import GENERATOR_PARAMETERS
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS
-from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
-from vessel_control.nodes.common import STARTUP_ERRORS
-from vessel_control.nodes.plant_simulator import PlantSimulator
-from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 
 NODES = {"plant_simulator": (PlantSimulator, PLANT_PARAMETERS),
          "trajectory_generator": (TrajectoryGenerator, GENERATOR_PARAMETERS),

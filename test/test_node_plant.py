@@ -2,21 +2,21 @@
 
 import math
 
-import numpy as np
-import pytest
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
 from rcl_interfaces.msg import Log
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDisturbance,
-                                         GaussMarkovDisturbance, NoDisturbance,
-                                         PaperDisturbance, SinusoidalDisturbance)
+                                              GaussMarkovDisturbance, NoDisturbance,
+                                              PaperDisturbance, SinusoidalDisturbance)
 from vessel_control.core.model import VesselModel, wrap_angle
+from vessel_control.core.simulation import integrate_plant
 from vessel_control.messages.build import vector_to_wrench
 from vessel_control.messages.read import odometry_to_state, stamp_to_ns, wrench_to_vector
 from vessel_control.nodes.plant_simulator import PlantSimulator
-from vessel_control.core.simulation import integrate_plant
 
 RATE = 50.0
 H = 1.0 / RATE
@@ -25,8 +25,8 @@ NU0 = [0.5, 0.1, 0.2]
 TAU = np.array([2.0, -1.0, 0.5])
 BASE = {"mode": "lockstep", "rate_hz": RATE, "initial.eta": ETA0, "initial.nu": NU0}
 
-SINUSOIDS = dict(amplitudes=[0.3, 0.2, 0.1, 0.1, 0.0, 0.05],
-                 frequencies=[0.5, 1.0, 2.0, 3.0, 0.0, 1.5])
+SINUSOIDS = {"amplitudes": [0.3, 0.2, 0.1, 0.1, 0.0, 0.05],
+             "frequencies": [0.5, 1.0, 2.0, 3.0, 0.0, 1.5]}
 DISTURBANCES = {
     "none": ({}, NoDisturbance()),
     "paper": ({"disturbance.models": ["paper"]}, PaperDisturbance()),
@@ -66,7 +66,8 @@ def assert_state(msg, expected, atol=1e-12):
 
 
 class Answerer:
-    """Plays the controller: answers the odometry of each step with a command.
+    """
+    Plays the controller: answers the odometry of each step with a command.
 
     Subscribes before the plant starts, so that the first odometry is heard.
     """

@@ -1,25 +1,26 @@
-"""The pure helpers behind the nodes: reference grid and interpolation, parameter specs,
-message conversions."""
+"""
+The pure helpers behind the nodes.
+
+Reference grid and interpolation, parameter specs, message conversions.
+"""
 
 import math
 
 import numpy as np
 import pytest
 
-from vessel_control.params.controller import controller_settings
-
-from vessel_control.params.plant import plant_settings
-
-from vessel_control.params.schema import ParameterSpec
 from vessel_control.core.errors import ParameterError
+from vessel_control.core.reference import (grid_ns, quintic_hermite, ReferenceGrid,
+                                           SampledReference, unwrap_yaw, unwrap_yaw_sequence)
+from vessel_control.core.trajectories import EllipseTrajectory, RestToRestTrajectory
 from vessel_control.messages.build import (ns_to_duration, ns_to_stamp,
                                            reference_to_trajectory_msg, state_to_odometry,
                                            yaw_to_quaternion)
 from vessel_control.messages.read import (MessageError, odometry_to_state, quaternion_to_yaw,
                                           stamp_to_ns, trajectory_msg_to_reference)
-from vessel_control.core.reference import (ReferenceGrid, SampledReference, grid_ns,
-                                      quintic_hermite, unwrap_yaw, unwrap_yaw_sequence)
-from vessel_control.core.trajectories import EllipseTrajectory, RestToRestTrajectory
+from vessel_control.params.controller import controller_settings
+from vessel_control.params.plant import plant_settings
+from vessel_control.params.schema import ParameterSpec
 
 
 def test_quintic_hermite_reproduces_a_quintic_exactly():

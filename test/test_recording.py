@@ -1,15 +1,15 @@
 """Runs recorded to bags: nothing lost, metrics from the bag equal the live ones, analyze."""
 
+from collections import Counter
 import json
 import math
-from collections import Counter
 
 import numpy as np
 import pytest
 
+from vessel_control.bags.rosbag import bag_summary, read_bag
 from vessel_control.commands import cli
 from vessel_control.commands.analyze import load_run, metrics_of
-from vessel_control.bags.rosbag import bag_summary, read_bag
 from vessel_control.commands.run import run_scenario
 
 
@@ -20,7 +20,7 @@ def _same(a, b):
 
 @pytest.fixture(scope="module")
 def ellipse_run(tmp_path_factory):
-    """A 25 s lockstep ellipse run recorded to MCAP, with every publish counted."""
+    """Run a 25 s lockstep ellipse recorded to MCAP, with every publish counted."""
     from rclpy.publisher import Publisher
 
     published = Counter()
@@ -71,7 +71,7 @@ def test_messages_are_stamped_with_sim_time_on_receipt(ellipse_run):
 
 
 def test_metrics_from_the_bag_equal_the_live_metrics(ellipse_run):
-    """analyze's rebuild from the bag gives the live rows and metrics exactly."""
+    """The rebuild of analyze from the bag gives the live rows and metrics exactly."""
     run, bag, _ = ellipse_run
     result, info, _ = load_run(bag)
     assert info["rows"] == run.info["steps"] + 1 == len(result.t)
@@ -83,7 +83,11 @@ def test_metrics_from_the_bag_equal_the_live_metrics(ellipse_run):
 
 
 def test_analyze_command_on_one_run_and_on_two(ellipse_run, tmp_path, capsys):
-    """analyze prints the table and writes the figures; with two runs, the comparison."""
+    """
+    The analyze command prints the table and writes the figures.
+
+    With two runs it writes the comparison.
+    """
     run, bag, _ = ellipse_run
     assert cli.main(["analyze", str(bag), "--out", str(tmp_path / "one")]) == 0
     for name in ("pose.png", "errors.png", "control.png", "xy.png", "gains_and_surface.png",

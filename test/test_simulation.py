@@ -1,21 +1,26 @@
-"""Tests of vessel_control.core.simulation: the integrators, sampled vs continuous-time runs,
-and the paper's two experiments against their targets."""
+"""
+Tests of vessel_control.core.simulation.
+
+The integrators, sampled vs continuous-time runs, and the paper's two experiments
+against their targets.
+"""
 
 import math
 
 import numpy as np
 import pytest
-from reference_math import rk4_step
 from scipy.integrate import solve_ivp
 
+from reference_math import rk4_step
 from vessel_control.core import metrics
 from vessel_control.core.adaptive import AdaptiveController
 from vessel_control.core.control import LinearizingController
-from vessel_control.core.disturbances import GaussMarkovDisturbance, NoDisturbance, PaperDisturbance
+from vessel_control.core.disturbances import (GaussMarkovDisturbance, NoDisturbance,
+                                              PaperDisturbance)
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import VesselModel
-from vessel_control.core.simulation import (integrate_plant, rk4_plant,
-                                       simulate_continuous, simulate_sampled)
+from vessel_control.core.simulation import (integrate_plant, rk4_plant, simulate_continuous,
+                                            simulate_sampled)
 from vessel_control.core.trajectories import EllipseTrajectory, RestToRestTrajectory
 
 ELLIPSE_ETA0 = (5.0, 7.5, 0.5)
@@ -25,8 +30,12 @@ MODEL = VesselModel()
 
 # --- integrators ---------------------------------------------------------------------------
 def test_rk4_step_exact_for_cubic():
-    """RK4 integrates x_dot = 3 t^2 + 2 t + 1 (a polynomial in t of degree < 4) exactly,
-    and x_dot = x to the Taylor polynomial of degree 4 in one step."""
+    """
+    RK4 is exact for a cubic in t and for one step of x_dot = x to degree 4.
+
+    It integrates x_dot = 3 t^2 + 2 t + 1 (a polynomial in t of degree < 4) exactly,
+    and x_dot = x to the Taylor polynomial of degree 4 in one step.
+    """
     x = rk4_step(lambda t, x: np.array([3 * t * t + 2 * t + 1]), 1.0, np.array([0.0]), 0.5)
     np.testing.assert_allclose(x, [(1.5 ** 3 + 1.5 ** 2 + 1.5) - 3.0], rtol=1e-14)
     h = 0.1
@@ -35,8 +44,11 @@ def test_rk4_step_exact_for_cubic():
 
 
 def test_rk4_plant_matches_rk4_step_on_derivative():
-    """The tuple fast path rk4_plant is the same scheme as rk4_step on model.derivative
-    with the disturbance's body_force (1e-12 after 50 substeps)."""
+    """
+    The tuple fast path rk4_plant is the same scheme as rk4_step on model.derivative.
+
+    With the disturbance's body_force (1e-12 after 50 substeps).
+    """
     disturbance = PaperDisturbance() + GaussMarkovDisturbance([0.5, 0.5, 0.1], 1.0, seed=4)
     tau = np.array([0.7, -0.3, 0.05])
     state = np.array([1.0, 2.0, 0.3, 0.5, -0.2, 0.1])
@@ -55,12 +67,16 @@ def test_rk4_plant_matches_rk4_step_on_derivative():
 
 
 def test_rk4_order_of_convergence():
-    """Open-loop plant, constant tau = (1, 0.5, 0.1), paper disturbance, 5 s from rest,
+    """
+    RK4 of the open-loop plant converges with order 4.
+
+    Open-loop plant, constant tau = (1, 0.5, 0.1), paper disturbance, 5 s from rest,
     against DOP853 at rtol = atol = 1e-12 (its own error ~ 1e-11, measured against
     rtol 1e-13): with h = 0.01, 0.005, 0.0025 the errors are ~ 6e-7 ... 2e-9, well above
     the reference's, and the observed orders log2(err(h) / err(h/2)) are in [3.5, 4.5].
     (Larger h are pre-asymptotic: the disturbance's 2 sin(psi) yaw moment spins the
-    vessel up to ~ 10 rad/s.)"""
+    vessel up to ~ 10 rad/s.)
+    """
     tau = np.array([1.0, 0.5, 0.1])
     disturbance = PaperDisturbance()
 
@@ -81,8 +97,12 @@ def test_rk4_order_of_convergence():
 
 
 def test_integrate_plant_rk4_and_accurate_agree_over_a_period():
-    """Over one 10 ms control period (10 RK4 substeps) from a moving state, 'rk4' and
-    'accurate' (DOP853, 1e-10) agree to 1e-8; over 20 ms at 50 Hz too."""
+    """
+    The integrators 'rk4' and 'accurate' agree over a control period.
+
+    Over one 10 ms control period (10 RK4 substeps) from a moving state, 'rk4' and
+    'accurate' (DOP853, 1e-10) agree to 1e-8; over 20 ms at 50 Hz too.
+    """
     disturbance = PaperDisturbance()
     rng = np.random.default_rng(3)
     for _ in range(10):
@@ -117,8 +137,11 @@ def test_simulate_sampled_refuses_bad_arguments(kwargs, name):
 
 
 def test_simulate_sampled_grid_and_hold():
-    """Rows are the control samples k / rate; the logged tau is held over each period, so
-    re-integrating the plant with the logged commands reproduces the logged states."""
+    """
+    Rows are the control samples k / rate, and the logged tau is held over each period.
+
+    So re-integrating the plant with the logged commands reproduces the logged states.
+    """
     r = simulate_sampled(AdaptiveController(), EllipseTrajectory(), MODEL, PaperDisturbance(),
                          eta0=ELLIPSE_ETA0, duration=1.0, rate_hz=50.0, substeps=4)
     assert r.t.shape == (51,) and r.eta.shape == (51, 3)
@@ -143,10 +166,13 @@ def test_simulations_are_reproducible():
 
 # --- continuous-time vs sampled ------------------------------------------------------------
 def test_linearizing_sampled_1khz_matches_continuous_rest_to_rest():
-    """L sampled at 1 kHz vs the continuous law on the rest-to-rest (paper disturbance,
-    20 s, covering the whole 15 s manoeuvre): on the common 1 ms grid the tracking
-    errors agree to 1e-3 (measured 4e-4, against an initial yaw error of 0.5 rad), the
-    position errors to 2e-4, and I(15), I(20) to 1e-3 relative."""
+    """
+    Law L sampled at 1 kHz matches the continuous law on the rest-to-rest.
+
+    With the paper disturbance over 20 s, covering the whole 15 s manoeuvre: on the common
+    1 ms grid the tracking errors agree to 1e-3 (measured 4e-4, against an initial yaw
+    error of 0.5 rad), the position errors to 2e-4, and I(15), I(20) to 1e-3 relative.
+    """
     sampled = simulate_sampled(LinearizingController(), RestToRestTrajectory(), MODEL,
                                PaperDisturbance(), eta0=REST_ETA0, duration=20.0,
                                rate_hz=1000.0, integrator="rk4", substeps=1)
@@ -198,8 +224,11 @@ def test_ellipse_sampled_finite(ellipse_sampled):
 
 @pytest.mark.parametrize("axis, limit", [(0, 6.0), (1, 3.0), (2, 1.5)], ids=["x", "y", "psi"])
 def test_ellipse_settling_times(ellipse_sampled, axis, limit):
-    """Settling times (|e| < 0.05 for good): x <= 6 s, y <= 3 s, psi <= 1.5 s (the paper
-    reports about 5 s, 2 s and 1 s)."""
+    """
+    Settling times (|e| < 0.05 for good): x <= 6 s, y <= 3 s, psi <= 1.5 s.
+
+    The paper reports about 5 s, 2 s and 1 s.
+    """
     settling = metrics.settling_times(ellipse_sampled.t, ellipse_sampled.e, tolerance=0.05)
     assert settling[axis] <= limit, settling
 
@@ -223,9 +252,12 @@ def test_ellipse_chatter(ellipse_sampled):
 
 
 def test_ellipse_rk4_metrics_match_accurate():
-    """With rk4 (10 substeps) the plant integration changes the metrics by < 1e-6:
-    the faster integrator is interchangeable with 'accurate' for these targets
-    (50 Hz, 20 s)."""
+    """
+    With rk4 (10 substeps) the plant integration changes the metrics by < 1e-6.
+
+    The faster integrator is interchangeable with 'accurate' for these targets
+    (50 Hz, 20 s).
+    """
     runs = [simulate_sampled(AdaptiveController(), EllipseTrajectory(), MODEL,
                              PaperDisturbance(), eta0=ELLIPSE_ETA0, duration=20.0,
                              rate_hz=50.0, integrator=integrator, substeps=10)
@@ -255,8 +287,12 @@ def rest_to_rest_pair(request):
 
 @pytest.mark.parametrize("horizon", [15.0, 40.0], ids=["I15", "I40"])
 def test_rest_to_rest_adaptive_beats_linearizing(rest_to_rest_pair, horizon):
-    """O beats the model-based L: I_O < I_L at the end of the manoeuvre (15 s) and at the
-    end of the run (40 s), at 50 and 100 Hz."""
+    """
+    Law O beats the model-based L on the rest-to-rest.
+
+    I_O < I_L at the end of the manoeuvre (15 s) and at the end of the run (40 s), at 50
+    and 100 Hz.
+    """
     values = {}
     for name, r in rest_to_rest_pair.items():
         assert np.all(np.isfinite(r.e)) and np.all(np.isfinite(r.tau))

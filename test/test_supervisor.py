@@ -8,8 +8,8 @@ import pytest
 from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.reference import ReferenceGrid
-from vessel_control.core.supervisor import (COMMAND, IGNORE, NOTHING, REPEAT, WAIT, ZERO,
-                                            ControlSupervisor)
+from vessel_control.core.supervisor import (COMMAND, ControlSupervisor, IGNORE, NOTHING, REPEAT,
+                                            WAIT, ZERO)
 from vessel_control.core.trajectories import EllipseTrajectory
 
 STEP = 10_000_000                       # 10 ms in ns

@@ -1,11 +1,15 @@
-"""Tests of vessel_control.core.trajectories: the Bezier blend, the three references, their
-derivatives, and the unwrapped ellipse yaw in closed loop."""
+"""
+Tests of vessel_control.core.trajectories.
+
+The Bezier blend, the three references, their derivatives, and the unwrapped ellipse
+yaw in closed loop.
+"""
 
 import math
 
 import numpy as np
-import pytest
 from numpy.polynomial import Polynomial
+import pytest
 
 from vessel_control.core.adaptive import AdaptiveController
 from vessel_control.core.control import tracking_errors
@@ -13,8 +17,8 @@ from vessel_control.core.disturbances import PaperDisturbance
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import VesselModel, wrap_angle
 from vessel_control.core.simulation import simulate_sampled
-from vessel_control.core.trajectories import (EllipseTrajectory, RestToRestTrajectory,
-                                         StationKeepingTrajectory, bezier_blend)
+from vessel_control.core.trajectories import (bezier_blend, EllipseTrajectory,
+                                              RestToRestTrajectory, StationKeepingTrajectory)
 
 #: Phi of EQUATIONS.md as an independent polynomial.
 PHI = Polynomial([0, 0, 0, 0, 0, 252, -1050, 1800, -1575, 700, -126])
@@ -39,8 +43,11 @@ def test_bezier_matches_polynomial_inside():
 
 @pytest.mark.parametrize("order", [1, 2, 3, 4])
 def test_bezier_first_four_derivatives_vanish_at_both_ends(order):
-    """Derivatives 1..4 of Phi are zero at 0 and at 1, the fifth is not at 0 (so the
-    check would catch a lower-order polynomial)."""
+    """
+    Derivatives 1..4 of Phi are zero at 0 and at 1.
+
+    The fifth is not at 0 (so the check would catch a lower-order polynomial).
+    """
     derivative = PHI.deriv(order)
     scale = np.abs(derivative.coef).max()
     assert abs(derivative(0.0)) <= 1e-12 * scale
@@ -49,13 +56,17 @@ def test_bezier_first_four_derivatives_vanish_at_both_ends(order):
 
 
 def test_bezier_third_and_fourth_derivative_by_finite_differences():
-    """Derivatives 3 and 4 from one-sided differences of the returned Phi'' vanish at
+    """
+    Derivatives 3 and 4 of Phi, by finite differences, vanish at both ends.
+
+    Derivatives 3 and 4 from one-sided differences of the returned Phi'' vanish at
     both ends: the estimates are small against the interior size of the third and
     fourth derivatives (below 5e-3 of their maxima on [0, 1], with step 1e-4 at 0 and
     1e-3 at 1, where rounding of Phi'' is larger), and they shrink at least linearly
     with the step (halving it divides them by at least 1/0.6), as they must when the
     limit is 0: a non-zero derivative would leave them constant. In the interior the
-    same estimates follow the polynomial, so the method does detect non-zero values."""
+    same estimates follow the polynomial, so the method does detect non-zero values.
+    """
     def dd(tau):
         return bezier_blend(tau)[2]
 
@@ -85,8 +96,12 @@ def test_bezier_third_and_fourth_derivative_by_finite_differences():
 
 
 def test_bezier_clamped_and_monotone():
-    """tau outside [0, 1] is clamped; Phi is non-decreasing and within [0, 1] (to the
-    rounding of a sum of terms up to ~ 2e3 in size, 1e-12)."""
+    """
+    The blend clamps tau to [0, 1] and is monotone within [0, 1].
+
+    A tau outside [0, 1] is clamped; Phi is non-decreasing and within [0, 1] (to the
+    rounding of a sum of terms up to ~ 2e3 in size, 1e-12).
+    """
     assert bezier_blend(-3.0) == (0.0, 0.0, 0.0)
     assert bezier_blend(7.0) == (1.0, 0.0, 0.0)
     values = np.array([bezier_blend(tau)[0] for tau in np.linspace(0, 1, 2001)])
@@ -98,8 +113,12 @@ def test_bezier_clamped_and_monotone():
 
 # --- rest-to-rest --------------------------------------------------------------------------
 def test_rest_to_rest_end_values_random_poses():
-    """Between arbitrary poses and times: eta_d = eta_start, zero rates, at and before
-    t_start; eta_d = eta_final, zero rates, at and after t_final."""
+    """
+    Between arbitrary poses and times the rest-to-rest holds its end values.
+
+    eta_d = eta_start, zero rates, at and before t_start; eta_d = eta_final, zero rates,
+    at and after t_final.
+    """
     rng = np.random.default_rng(10)
     for _ in range(20):
         start, final = rng.uniform(-50, 50, 3), rng.uniform(-50, 50, 3)
@@ -142,8 +161,12 @@ def central_difference_check(traj, times, h, atol, rtol):
 
 
 def test_ellipse_derivatives_finite_differences():
-    """Ellipse (paper's and a faster, off-centre one): h = 1e-5, truncation h^2 a w^3 / 6
-    < 1e-9, rounding 1e-16 * 20 / 1e-5 = 2e-10; atol 1e-7."""
+    """
+    The ellipse's derivatives agree with finite differences.
+
+    Ellipse (paper's and a faster, off-centre one): h = 1e-5, truncation h^2 a w^3 / 6
+    < 1e-9, rounding 1e-16 * 20 / 1e-5 = 2e-10; atol 1e-7.
+    """
     times = np.linspace(0.0, 80.0, 41)
     central_difference_check(EllipseTrajectory(), times, 1e-5, atol=1e-7, rtol=0)
     fast = EllipseTrajectory(semi_axis_x=3.0, semi_axis_y=7.0, angular_rate=1.3, yaw_rate=-0.5,
@@ -152,9 +175,13 @@ def test_ellipse_derivatives_finite_differences():
 
 
 def test_rest_to_rest_derivatives_finite_differences():
-    """Rest-to-rest, paper's and random ones: h = 1e-5 span; the blend's third
+    """
+    The rest-to-rest derivatives agree with finite differences.
+
+    Rest-to-rest, paper's and random ones: h = 1e-5 span; the blend's third
     derivative is at most ~ 1e2 / span^3, so the truncation is < 1e-6 |delta|;
-    rtol 1e-6 and atol 1e-6 (|delta| <= 60) cover it."""
+    rtol 1e-6 and atol 1e-6 (|delta| <= 60) cover it.
+    """
     rng = np.random.default_rng(11)
     trajs = [RestToRestTrajectory()]
     for _ in range(5):
@@ -207,8 +234,12 @@ def test_ellipse_yaw_reference_is_unwrapped():
 
 
 def test_tracking_error_wraps_across_pi():
-    """A vessel at psi = pi - 0.01 tracking psi_d = -pi + 0.01 (the same heading after
-    wrapping) has e_psi = -0.02, not 2 pi - 0.02; adding turns to either changes nothing."""
+    """
+    The yaw tracking error wraps across pi.
+
+    A vessel at psi = pi - 0.01 tracking psi_d = -pi + 0.01 (the same heading after
+    wrapping) has e_psi = -0.02, not 2 pi - 0.02; adding turns to either changes nothing.
+    """
     eta_d = np.array([0.0, 0.0, -math.pi + 0.01])
     for turns in (-2, 0, 1, 5):
         eta = np.array([0.0, 0.0, math.pi - 0.01 + 2 * math.pi * turns])
@@ -218,19 +249,23 @@ def test_tracking_error_wraps_across_pi():
 
 @pytest.fixture(scope="module")
 def ellipse_60s():
-    """The paper's Experiment 1 for 60 s, controller O sampled at 50 Hz."""
+    """Run the paper's Experiment 1 for 60 s, controller O sampled at 50 Hz."""
     return simulate_sampled(AdaptiveController(), EllipseTrajectory(), VesselModel(),
                             PaperDisturbance(), eta0=(5.0, 7.5, 0.5), duration=60.0,
                             rate_hz=50.0, integrator="rk4", substeps=5)
 
 
 def test_ellipse_yaw_error_continuous_over_60s(ellipse_60s):
-    """Over 60 s psi_d winds to pi/2 + 12 rad (past pi and 3 pi, where a wrapped
+    """
+    Over 60 s the yaw error stays continuous while psi_d winds past pi and 3 pi.
+
+    Over 60 s psi_d winds to pi/2 + 12 rad (past pi and 3 pi, where a wrapped
     reference would jump) while the yaw error stays continuous: no sample-to-sample
     jump above 0.2 rad anywhere (a wrap would be ~ 2 pi; the largest step, ~ 0.12 rad,
     comes in the first 0.1 s while e_psi converges from its initial -1.07 rad), and none
     above 0.01 rad after 2 s. Every signal is finite and e_psi is the wrapped difference
-    of the (unwrapped) plant and reference yaws."""
+    of the (unwrapped) plant and reference yaws.
+    """
     r = ellipse_60s
     for name in ("eta", "nu", "e", "e_dot", "s", "z", "k_hat", "tau"):
         assert np.all(np.isfinite(getattr(r, name))), name

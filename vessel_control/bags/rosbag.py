@@ -1,5 +1,8 @@
-"""rosbag2 bags written and read with ``rosbags`` (no rclpy): the recorder's storage
-and the recovery of a bag whose writer was killed.
+"""
+Bags in rosbag2 format, written and read with ``rosbags`` (no rclpy).
+
+They are the recorder's storage; this module also recovers a bag whose writer was
+killed.
 
 A bag is a folder with ``metadata.yaml`` and one storage file, MCAP (``.mcap``,
 Jazzy's default) or sqlite3 (``.db3``), in rosbag2 metadata version 9 so that
@@ -14,16 +17,20 @@ MCAP file no footer); :func:`recover_bag` rebuilds a readable bag from it.
 """
 
 import os
+from pathlib import Path
 import shutil
 import sqlite3
 import time
-from pathlib import Path
 
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import get_typestore, Stores
 
 from vessel_control.core.errors import ParameterError
+
+__all__ = ["BagWriter", "STORAGES", "bag_summary", "qos_profile", "read_bag", "recover_bag",
+           "typestore"]
 
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 _TYPESTORE = None
@@ -32,7 +39,7 @@ _INFINITE = QosTime(9223372036, 854775807)
 
 
 def typestore():
-    """The ROS 2 Jazzy type store (message definitions and CDR codecs), cached."""
+    """Return the ROS 2 Jazzy type store, message definitions and CDR codecs (cached)."""
     global _TYPESTORE
     if _TYPESTORE is None:
         _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -40,7 +47,8 @@ def typestore():
 
 
 def qos_profile(reliable=True, transient_local=False, depth=10):
-    """A rosbags QoS description for a topic's ``offered_qos_profiles``.
+    """
+    Return a rosbags QoS description for a topic's ``offered_qos_profiles``.
 
     ``ros2 bag play`` replays each topic with the QoS recorded here.
     """
@@ -51,7 +59,8 @@ def qos_profile(reliable=True, transient_local=False, depth=10):
 
 
 class BagWriter:
-    """Write serialized (CDR) ROS 2 messages to a rosbag2 bag, crash-tolerantly.
+    """
+    Write serialized (CDR) ROS 2 messages to a rosbag2 bag, crash-tolerantly.
 
     Parameters
     ----------
@@ -63,6 +72,7 @@ class BagWriter:
 
     Use :meth:`open` and :meth:`close` in ``try/finally``: rosbags' context manager
     discards the bag on any exception, Ctrl-C included.
+
     """
 
     def __init__(self, path, storage="mcap", flush_period=0.5):
@@ -82,7 +92,7 @@ class BagWriter:
         self.counts = {}
         self.is_open = False
 
-    def open(self):
+    def open(self):  # noqa: A003 (the public name, as rosbags' Writer.open)
         """Create the bag folder and its storage file."""
         self._writer.open()
         self.is_open = True
@@ -162,7 +172,8 @@ def _recovered_messages_sqlite(path):
 
 
 def recover_bag(source, destination=None, storage="mcap"):
-    """Rebuild a readable bag from one whose writer was killed.
+    """
+    Rebuild a readable bag from one whose writer was killed.
 
     Parameters
     ----------
@@ -177,6 +188,7 @@ def recover_bag(source, destination=None, storage="mcap"):
     -------
     (Path, dict)
         The new bag and the count of messages recovered per topic.
+
     """
     source = Path(source)
     if not source.exists():
@@ -189,7 +201,8 @@ def recover_bag(source, destination=None, storage="mcap"):
         folder = source
     else:
         data_file, folder = source, source.parent
-    destination = Path(destination) if destination else folder.with_name(folder.name + "_recovered")
+    destination = (Path(destination) if destination
+                   else folder.with_name(folder.name + "_recovered"))
     if data_file.suffix == ".mcap":
         messages = _recovered_messages_mcap(data_file)
     elif data_file.suffix == ".db3":
@@ -215,7 +228,8 @@ def recover_bag(source, destination=None, storage="mcap"):
 
 
 def read_bag(path, topics=None):
-    """All messages of a bag, decoded: ``{topic: [(timestamp_ns, message), ...]}``.
+    """
+    All messages of a bag, decoded: ``{topic: [(timestamp_ns, message), ...]}``.
 
     ``topics`` limits the topics read. Types are decoded with the Jazzy type store.
     """

@@ -1,4 +1,5 @@
-"""The rows of a closed-loop run keyed by stamp, assembled into a core result.
+"""
+The rows of a closed-loop run keyed by stamp, assembled into a core result.
 
 Filled from the run's topics while it runs (:class:`~vessel_control.nodes.recorder.
 ScenarioRecorder`) or from its bag afterwards (:mod:`vessel_control.commands.analyze`); both
@@ -15,10 +16,12 @@ from vessel_control.core.model import rotation
 from vessel_control.core.reference import unwrap_yaw_sequence
 from vessel_control.core.simulation import SimulationResult
 
+__all__ = ["RunRecord", "StampedTable"]
 
 
 class StampedTable:
-    """Rows of ``width`` floats by integer stamp (ns), kept sorted and compact.
+    """
+    Rows of ``width`` floats by integer stamp (ns), kept sorted and compact.
 
     8 bytes per number and per stamp, so a long run's history costs a few tens of bytes
     per row (a dict of numpy arrays costs about 250). A stamp given twice keeps the last
@@ -71,7 +74,7 @@ class StampedTable:
         return np.array(self._values, dtype=float).reshape(-1, self.width)
 
     def rows(self, stamps):
-        """The rows of exactly these stamps, (N, width); KeyError if one is missing."""
+        """Return the rows of exactly these stamps, (N, width); KeyError if one is missing."""
         keys = self.stamps()
         stamps = np.asarray(stamps, dtype=np.int64)
         index = np.searchsorted(keys, stamps)
@@ -90,12 +93,14 @@ class StampedTable:
 
 
 class RunRecord:
-    """Odometry, commands, applied disturbance and controller internals by stamp (ns).
+    """
+    Odometry, commands, applied disturbance and controller internals by stamp (ns).
 
     Parameters
     ----------
     internal_names : iterable of str
         The internals the controller publishes (``z`` and ``k_hat`` only for law O).
+
     """
 
     def __init__(self, internal_names):
@@ -117,8 +122,12 @@ class RunRecord:
         self.internals[name][stamp] = values
 
     def has_step(self, stamp, with_state=False):
-        """Whether the command and every internal of the step stamped ``stamp`` arrived,
-        and with ``with_state`` also the odometry and applied disturbance of that stamp."""
+        """
+        Return whether the command and every internal of the step stamped ``stamp`` arrived.
+
+        With ``with_state``, also whether the odometry and applied disturbance of that stamp
+        arrived.
+        """
         if with_state and not (stamp in self.odometry and stamp in self.applied):
             return False
         return stamp in self.commands and all(stamp in table for table in self.internals.values())
@@ -128,7 +137,8 @@ class RunRecord:
         return self.commands.stamps().tolist()
 
     def result(self, stamps, origin_ns, rate_hz=np.nan, label="", same_stamp=False):
-        """A :class:`SimulationResult` with one row per control step ``stamps`` (ns).
+        """
+        Build a :class:`SimulationResult` with one row per control step ``stamps`` (ns).
 
         Each row takes the command and internals of its stamp, and the odometry and
         applied disturbance of the same stamp (``same_stamp``, lockstep) or the latest at
@@ -140,6 +150,7 @@ class RunRecord:
         ------
         ValueError
             If a row has no command, internal or odometry.
+
         """
         stamps = [int(s) for s in stamps]
         missing = [s for s in stamps if not self.has_step(s, with_state=same_stamp)]

@@ -1,4 +1,5 @@
-"""Benchmarks of the control step, the offline loop and the loop over DDS.
+"""
+Benchmarks of the control step, the offline loop and the loop over DDS.
 
 ``vessel_control bench`` is :mod:`vessel_control.bench.cli`; the measurements are in
 :mod:`~vessel_control.bench.step` (core only), :mod:`~vessel_control.bench.dds`,

@@ -1,4 +1,5 @@
-"""Benchmarks: the control step, the offline closed loop and the nodes over DDS.
+"""
+Benchmarks: the control step, the offline closed loop and the nodes over DDS.
 
 ``vessel_control bench`` measures the control step and the offline closed loop
 (:mod:`~vessel_control.bench.step`) and, with rclpy, the nodes over DDS: the lockstep
@@ -57,7 +58,8 @@ def _ros_available():
 
 
 def measure(quick=False, say=_say):
-    """Run every benchmark; return the figures (what ``--json`` writes).
+    """
+    Run every benchmark; return the figures (what ``--json`` writes).
 
     A section that raises is recorded as ``{"not_measured": reason}`` (the traceback
     goes to ``say``) and the run goes on.
@@ -74,6 +76,7 @@ def measure(quick=False, say=_say):
     dict
         ``machine`` (one line), ``machine_info``, ``date``, ``quick``, ``load_average``,
         one entry per section and ``bench_wall_s``.
+
     """
     from vessel_control.bench import step as bench_step
     info = machine_info()
@@ -133,7 +136,8 @@ def _is_published(path):
 
 
 def output_path(requested, quick, missing):
-    """Return where a run's report goes, and why if that is not where it was asked to.
+    """
+    Return where a run's report goes, and why if that is not where it was asked to.
 
     Parameters
     ----------
@@ -149,6 +153,7 @@ def output_path(requested, quick, missing):
     tuple
         The path, and None or a line for stderr that says why the published table was
         not written.
+
     """
     target = requested or PUBLISHED
     if not _is_published(target) or not (quick or missing):
@@ -161,12 +166,14 @@ def output_path(requested, quick, missing):
 
 
 def run_command(args):
-    """Run the benchmarks, print the table and write it (and the figures) out.
+    """
+    Run the benchmarks, print the table and write it (and the figures) out.
 
     Returns
     -------
     int
         0, or 1 where a section raised (its report says ``not measured``).
+
     """
     results = measure(args.quick)
     missing = missing_sections(results)

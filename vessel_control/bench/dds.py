@@ -1,4 +1,5 @@
-"""Benchmarks of the nodes over DDS in one process, for ``vessel_control bench`` (section 3).
+"""
+Benchmarks of the nodes over DDS in one process, for ``vessel_control bench`` (section 3).
 
 * :func:`lockstep_loop`: the whole system of :func:`vessel_control.commands.run.run_scenario`
   (with its defaults: the three nodes and whatever records the run) in lockstep, steps
@@ -67,7 +68,8 @@ def _run_scenario(duration, **options):
 
 
 def lockstep_loop(duration=30.0, repeats=3, say=None):
-    """Measure steps per second and real-time factor of ``run_scenario`` in lockstep.
+    """
+    Measure steps per second and real-time factor of ``run_scenario`` in lockstep.
 
     Parameters
     ----------
@@ -83,6 +85,7 @@ def lockstep_loop(duration=30.0, repeats=3, say=None):
     dict
         ``runs`` (each run's figures) and the medians ``steps_per_s``,
         ``real_time_factor`` and ``wall_s``, with ``duration_s``, ``rate_hz``, ``steps``.
+
     """
     runs = []
     for index in range(repeats):
@@ -103,13 +106,15 @@ def lockstep_loop(duration=30.0, repeats=3, say=None):
 
 
 def lockstep_bag(duration=30.0):
-    """Measure one lockstep run recording a bag, as ``vessel_control run`` does by default.
+    """
+    Measure one lockstep run recording a bag, as ``vessel_control run`` does by default.
 
     Returns
     -------
     dict or None
         Steps, wall time of the loop and of the whole call, real-time factor and the
         messages in the bag; None where :func:`run_scenario` records no bags.
+
     """
     from vessel_control.commands.run import run_scenario
     if "bag" not in inspect.signature(run_scenario).parameters:
@@ -139,7 +144,8 @@ def _per_step_rows(counts, steps, names):
 
 
 def lockstep_breakdown(duration=10.0):
-    """Split the wall time of a lockstep step into its parts, from one timed run.
+    """
+    Split the wall time of a lockstep step into its parts, from one timed run.
 
     Every callback and ``publish`` is timed (a ``perf_counter_ns`` pair, ~0.1 µs, per
     call). The rest of the loop's wall time is the executor's: building the wait set,
@@ -151,6 +157,7 @@ def lockstep_breakdown(duration=10.0):
         Per step: callbacks, publishes and executor waits, and the µs of each part;
         ``callbacks`` (node, topic) and ``publishes`` (topic) rows, the costliest first;
         ``entities``, what each node brought to the executor.
+
     """
     with CallTimer() as timer:
         run = _run_scenario(duration)
@@ -214,7 +221,8 @@ def _isolated_context():
 
 
 def _timed_exchanges(executor, publish, counter, count, warmup=50):
-    """Return nanoseconds per exchange in 10 batches of publish-and-spin.
+    """
+    Return nanoseconds per exchange in 10 batches of publish-and-spin.
 
     An exchange is ``publish()``, then ``spin_once`` until ``counter[0]`` has grown by
     one. ``warmup`` exchanges without waiting (discovery) and a 0.2 s drain of what is
@@ -240,7 +248,8 @@ def _timed_exchanges(executor, publish, counter, count, warmup=50):
 
 
 def _idle_entity_costs(executor, context, vector_pub, vector, counter, on_message, count):
-    """Measure what each idle entity in the executor adds to a message and to an empty spin.
+    """
+    Measure what each idle entity in the executor adds to a message and to an empty spin.
 
     rclpy rebuilds the wait set, every entity included, on each ``spin_once``. A node's
     subscriptions and publishers come with QoS event handlers (waitables of their own)
@@ -290,7 +299,8 @@ def _idle_entity_costs(executor, context, vector_pub, vector, counter, on_messag
 
 
 def message_costs(count=2000):
-    """Measure what one message costs in rclpy, and the rate of a bare ping-pong.
+    """
+    Measure what one message costs in rclpy, and the rate of a bare ping-pong.
 
     Per message type: publish, then ``spin_once`` until its callback ran (µs, median of
     batches); what idle entities add to that; and a bare odometry -> wrench ping-pong
@@ -301,6 +311,7 @@ def message_costs(count=2000):
     -------
     dict
         ``us_per_message`` per type, ``ping_pong_steps_per_s`` and ``idle_entities_us``.
+
     """
     import rclpy
     from geometry_msgs.msg import WrenchStamped

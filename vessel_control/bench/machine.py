@@ -1,4 +1,5 @@
-"""The machine a benchmark ran on, as measured at the start of the run.
+"""
+The machine a benchmark ran on, as measured at the start of the run.
 
 Nothing here is written in: the CPU model comes from ``/proc/cpuinfo``, the number of
 logical CPUs from :func:`os.cpu_count` (and those this process may run on from
@@ -83,7 +84,8 @@ def _distribution_version(module):
 
 
 def machine_info():
-    """Measure the machine: CPU, memory, load, operating system and versions.
+    """
+    Measure the machine: CPU, memory, load, operating system and versions.
 
     Returns
     -------
@@ -92,6 +94,7 @@ def machine_info():
         ``memory_total``, ``memory_available`` (bytes), ``load_average`` (1, 5 and
         15 min), ``system``, ``python``, ``numpy``, ``rclpy`` and ``rmw`` (None where
         not known or not installed).
+
     """
     import numpy as np
     usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
@@ -116,7 +119,8 @@ def machine_info():
 
 
 def describe(info):
-    """Return the one-line description of a :func:`machine_info` for the report.
+    """
+    Return the one-line description of a :func:`machine_info` for the report.
 
     Parameters
     ----------
@@ -129,6 +133,7 @@ def describe(info):
         ``"<CPU model>, <n> logical CPUs (<k> usable by this process), <x> GiB of memory
         (<y> GiB available), <system> <release>, Python <version>, numpy <version>, rclpy
         <version> (<RMW>)"``, every figure as measured; a part not known is left out.
+
     """
     parts = [info["cpu_model"] or "unknown CPU"]
     cpus = f"{info['logical_cpus']} logical CPUs"

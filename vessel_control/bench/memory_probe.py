@@ -1,4 +1,5 @@
-"""The memory of a long lockstep run, measured in a fresh process (section 5).
+"""
+The memory of a long lockstep run, measured in a fresh process (section 5).
 
 :func:`memory_run` starts ``python -m vessel_control.bench.memory_probe CONFIG DURATION
 plain|traced`` in a scratch directory and reads the JSON line it prints last. The probe
@@ -15,7 +16,7 @@ import sys
 import tempfile
 import time
 
-__all__ = ["main", "memory_run", "probe"]
+__all__ = ["CONFIG", "main", "memory_run", "probe"]
 
 CONFIG = "ellipse"
 _MODULE = "vessel_control.bench.memory_probe"
@@ -33,7 +34,8 @@ def _status():
 
 
 def probe(config, duration, traced=False):
-    """Run ``run_scenario(config, duration)`` in this process and measure its memory.
+    """
+    Run ``run_scenario(config, duration)`` in this process and measure its memory.
 
     Parameters
     ----------
@@ -51,6 +53,7 @@ def probe(config, duration, traced=False):
         ``rss_before_run``, ``rss_end``, ``peak_rss`` (VmHWM), ``ru_maxrss``,
         ``python_heap_peak`` (None unless traced), ``samples`` (fraction done, VmRSS,
         heap growth at each progress report), ``steps``, ``wall_s``, ``real_time_factor``.
+
     """
     import rclpy  # noqa: F401  (imported before the first measurement, as in any run)
 
@@ -81,7 +84,8 @@ def probe(config, duration, traced=False):
 
 
 def memory_run(duration=1800.0, traced=False):
-    """Measure the peak resident memory of one lockstep run, in a fresh process.
+    """
+    Measure the peak resident memory of one lockstep run, in a fresh process.
 
     Parameters
     ----------
@@ -96,6 +100,7 @@ def memory_run(duration=1800.0, traced=False):
         What :func:`probe` measured, with ``duration_s``, ``growth_per_step`` (RSS,
         bytes) and ``heap_growth_per_step`` (None where not traced or where the run made
         fewer than two progress reports).
+
     """
     with tempfile.TemporaryDirectory(prefix="vessel_control-bench-") as scratch:
         done = subprocess.run([sys.executable, "-m", _MODULE, CONFIG, repr(duration),

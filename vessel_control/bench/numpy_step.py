@@ -1,4 +1,5 @@
-"""Controller O's discrete step written plainly with numpy arrays.
+"""
+Controller O's discrete step written plainly with numpy arrays.
 
 The baseline against which the benchmarks time the package's float step
 (:meth:`~vessel_control.core.adaptive.AdaptiveController.step`), and the independent
@@ -20,7 +21,8 @@ __all__ = ["step_numpy"]
 
 
 def step_numpy(controller, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None):
-    """One step of ``controller`` (an AdaptiveController with ``dt`` set), in numpy.
+    """
+    One step of ``controller`` (an AdaptiveController with ``dt`` set), in numpy.
 
     Same arguments (after the controller) and same :class:`ControlOutput` as its
     ``step``, and the same update of its state.

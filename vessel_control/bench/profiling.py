@@ -1,18 +1,20 @@
-"""A call timer for rclpy: every callback, ``publish`` and executor wait of a run, timed.
+"""
+A call timer for rclpy: every callback, ``publish`` and executor wait of a run, timed.
 
 :class:`CallTimer` patches rclpy's classes while it is active (a context manager) and
 restores them on leaving; :func:`vessel_control.bench.dds.lockstep_breakdown` uses it to
 split a lockstep step's wall time into the nodes' work, publishing and the executor.
 """
 
-import time
 from collections import defaultdict
+import time
 
 __all__ = ["CallTimer"]
 
 
 class CallTimer:
-    """Time the callbacks and ``publish`` calls of the nodes created while it is active.
+    """
+    Time the callbacks and ``publish`` calls of the nodes created while it is active.
 
     Inside ``with CallTimer() as timer:``, rclpy's ``Node.create_subscription``,
     ``Node.create_timer``, ``Publisher.publish``, ``Executor.add_node`` and the rcl wait
@@ -30,6 +32,7 @@ class CallTimer:
         when it was added to an executor.
     waits : list
         ``[calls, ns]`` of the executor's rcl waits (blocked until a message arrives).
+
     """
 
     def __init__(self):

@@ -86,7 +86,8 @@ def _probe_subscriptions(node, recording, odoms, commands, errors, samples):
 
 
 def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
-    """Measure latency odometry -> command and the control period's jitter, nodes in processes.
+    """
+    Measure latency odometry -> command and the control period's jitter, nodes in processes.
 
     The plant, generator and controller run as separate processes in realtime mode
     (wall-clock timers at the file's ``rate_hz``) in a domain of their own, discovery
@@ -109,6 +110,7 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
     dict
         What :func:`latency_figures` returns, with ``load_before`` and ``load_after``
         (:func:`os.getloadavg`).
+
     """
     import rclpy
     from rclpy.context import Context
@@ -168,7 +170,8 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
 
 
 def _first_answers(odoms, odom_stamps, commands, errors, samples, period_ns):
-    """Match each command to the odometry it was computed from, by its internals.
+    """
+    Match each command to the odometry it was computed from, by its internals.
 
     Returns
     -------
@@ -176,6 +179,7 @@ def _first_answers(odoms, odom_stamps, commands, errors, samples, period_ns):
         ``{odometry index: (command stamp, command receipt)}`` of the first command
         computed from each odometry, the number of commands whose internals matched no
         odometry, and the number of commands that came without internals.
+
     """
     first_answer = {}
     unmatched = without_internals = 0
@@ -200,7 +204,8 @@ def _first_answers(odoms, odom_stamps, commands, errors, samples, period_ns):
 
 
 def latency_figures(odoms, commands, errors, samples, period_ns=10**7):
-    """Compute the realtime figures from what the measuring node received.
+    """
+    Compute the realtime figures from what the measuring node received.
 
     Parameters
     ----------
@@ -219,6 +224,7 @@ def latency_figures(odoms, commands, errors, samples, period_ns=10**7):
         Counts (``commands``, ``odometries``, ``odometries_answered`` ...) and, per
         figure, a :func:`~vessel_control.bench.stats.summary` in ms (None figures where
         there were no samples).
+
     """
     odoms.sort()
     commands.sort()

@@ -1,4 +1,5 @@
-"""The Markdown report of a benchmark run, from the blocks of ``report_template.md``.
+"""
+The Markdown report of a benchmark run, from the blocks of ``report_template.md``.
 
 The text is in the template; this module chooses the blocks and computes the figures
 they show. A section whose measurement failed or found no samples says
@@ -10,8 +11,8 @@ import importlib.resources
 import math
 import re
 
-__all__ = ["NOT_MEASURED", "ReportTemplate", "benchmark_table", "missing_sections",
-           "section_reason"]
+__all__ = ["DDS_SECTIONS", "NOT_MEASURED", "ReportTemplate", "SECTIONS", "benchmark_table",
+           "missing_sections", "section_reason"]
 
 #: The sections of a run: (key in the results, heading block), in the report's order.
 SECTIONS = (("control_step", "h_step"), ("offline", "h_offline"),
@@ -49,12 +50,14 @@ def _figures(value):
 
 
 class ReportTemplate:
-    """The named blocks of a report template.
+    """
+    The named blocks of a report template.
 
     Parameters
     ----------
     text : str, optional
         The template; by default ``report_template.md`` next to this module.
+
     """
 
     def __init__(self, text=None):
@@ -254,7 +257,8 @@ _BODIES = {"h_step": _step, "h_offline": _offline, "h_lockstep": _lockstep,
 
 
 def benchmark_table(results, template=None):
-    """Return the Markdown report of ``results`` (what ``vessel_control bench`` measured).
+    """
+    Return the Markdown report of ``results`` (what ``vessel_control bench`` measured).
 
     Parameters
     ----------
@@ -267,6 +271,7 @@ def benchmark_table(results, template=None):
     -------
     str
         The report, blocks separated by a blank line, ending with a newline.
+
     """
     t = template or ReportTemplate()
     load = results.get("load_average") or [None] * 3

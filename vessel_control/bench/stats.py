@@ -6,7 +6,8 @@ __all__ = ["percentile", "summary"]
 
 
 def percentile(values, q):
-    """Return the nearest-rank percentile ``q`` of ``values``.
+    """
+    Return the nearest-rank percentile ``q`` of ``values``.
 
     Parameters
     ----------
@@ -20,6 +21,7 @@ def percentile(values, q):
     float or None
         The smallest sample with at least ``q`` % of the samples at or below it (numpy's
         ``percentile(..., method="inverted_cdf")``), or None where there are no samples.
+
     """
     ordered = sorted(values)
     if not ordered:
@@ -28,7 +30,8 @@ def percentile(values, q):
 
 
 def summary(values):
-    """Return the p50, p99, maximum and count of ``values`` (None for the figures of none).
+    """
+    Return the p50, p99, maximum and count of ``values`` (None for the figures of none).
 
     Parameters
     ----------
@@ -39,6 +42,7 @@ def summary(values):
     -------
     dict
         ``{"p50", "p99", "max", "n"}``.
+
     """
     return {"p50": percentile(values, 50), "p99": percentile(values, 99),
             "max": max(values) if values else None, "n": len(values)}

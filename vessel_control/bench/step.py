@@ -23,7 +23,8 @@ def _call_figures(samples_ns):
 
 
 def recorded_inputs(rate_hz=100.0, duration=40.0):
-    """Return the controller inputs (eta, nu, eta_d, eta_d_dot) along a closed-loop ellipse run.
+    """
+    Return the controller inputs (eta, nu, eta_d, eta_d_dot) along a closed-loop ellipse run.
 
     Parameters
     ----------
@@ -36,13 +37,15 @@ def recorded_inputs(rate_hz=100.0, duration=40.0):
     -------
     list of tuple
         One ``(eta, nu, eta_d, eta_d_dot)`` of numpy arrays per control period.
+
     """
     run = ellipse_experiment(duration).run("adaptive", rate_hz, integrator="rk4", substeps=1)
     return [(run.eta[k], run.nu[k], run.eta_d[k], run.eta_d_dot[k]) for k in range(len(run.t))]
 
 
 def time_control_step(repeats=5, rate_hz=100.0):
-    """Time one discrete-time step of law O per call, in three formulations.
+    """
+    Time one discrete-time step of law O per call, in three formulations.
 
     The inputs replay a closed-loop ellipse run in order (transient included), so the
     implicit solve does the work it does in a real run. Each call is timed alone with
@@ -60,6 +63,7 @@ def time_control_step(repeats=5, rate_hz=100.0):
     dict
         ``timer_cost_ns`` and, per formulation in ``variants``, ``median_us``, ``p99_us``
         and ``samples``.
+
     """
     inputs = recorded_inputs(rate_hz)
     as_lists = [tuple(x.tolist() for x in row) for row in inputs]
@@ -96,7 +100,8 @@ def time_control_step(repeats=5, rate_hz=100.0):
 
 
 def offline_loop(rate_hz=100.0, duration=60.0, substeps=1, repeats=3):
-    """Measure simulated seconds per wall second of the ellipse, core only, and its accuracy.
+    """
+    Measure simulated seconds per wall second of the ellipse, core only, and its accuracy.
 
     The plant is integrated with RK4 (``substeps`` per period); the same run with
     DOP853 at rtol 1e-10 is the reference for the accuracy columns.
@@ -118,6 +123,7 @@ def offline_loop(rate_hz=100.0, duration=60.0, substeps=1, repeats=3):
         Wall times and real-time factors of both runs, the largest pose difference
         between them and the relative difference of their I(40 s) (None for a run
         shorter than 40 s).
+
     """
     from vessel_control.core.metrics import result_metrics
     experiment = ellipse_experiment(duration)

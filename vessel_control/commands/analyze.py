@@ -1,4 +1,5 @@
-"""Analysis of recorded runs: metrics and figures from rosbag2 bags.
+"""
+Analysis of recorded runs: metrics and figures from rosbag2 bags.
 
 ``vessel_control analyze RUN_OR_BAG [RUN_OR_BAG ...]`` reads each bag (a run folder of
 ``vessel_control run`` or a bag folder), rebuilds the run's rows exactly as the live run
@@ -17,23 +18,26 @@ has its internals.
 import json
 import math
 import os
-import sys
 from pathlib import Path
+import sys
 
 import yaml
 
 from vessel_control.bags.rosbag import bag_summary, read_bag
-from vessel_control.core.metrics import format_number, result_metrics
 from vessel_control.bags.run_record import RunRecord
+from vessel_control.core.metrics import format_number, result_metrics
 from vessel_control.messages.read import (odometry_to_state, stamp_to_ns, vector3_to_array,
                                           wrench_to_vector)
+
+__all__ = ["INTERNAL_NAMES", "RUN_INFO_KEY", "add_arguments", "draw_comparison", "draw_run",
+           "find_bag", "load_run", "metrics_of", "metrics_table", "run_command", "run_info"]
 
 RUN_INFO_KEY = "vessel_control.run"
 INTERNAL_NAMES = ("e", "e_dot", "s", "eta_d", "z", "k_hat")
 
 
 def find_bag(path):
-    """The bag folder of a run folder (``RUN/bag``) or of a bag folder itself."""
+    """Return the bag folder of a run folder (``RUN/bag``) or of a bag folder itself."""
     path = Path(path)
     if (path / "metadata.yaml").exists():
         return path
@@ -48,7 +52,7 @@ def find_bag(path):
 
 
 def run_info(bag):
-    """The run description stored by ``vessel_control run``, or None."""
+    """Return the run description stored by ``vessel_control run``, or None."""
     with open(Path(bag) / "metadata.yaml", encoding="utf-8") as handle:
         meta = yaml.safe_load(handle)["rosbag2_bagfile_information"]
     text = (meta.get("custom_data") or {}).get(RUN_INFO_KEY)
@@ -69,12 +73,14 @@ def _internal_topics(topics, info):
 
 def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
              applied_topic="/disturbance/applied"):
-    """Rebuild a run from its bag.
+    """
+    Rebuild a run from its bag.
 
     Returns
     -------
     (SimulationResult, dict, Path)
         The rows, the run description (``None`` for a bag recorded elsewhere) and the bag.
+
     """
     bag = find_bag(path)
     info = run_info(bag)
@@ -114,13 +120,13 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
 
 
 def metrics_of(result, info):
-    """The core's metrics of a loaded run, at the horizons the live run used."""
+    """Compute the core's metrics of a loaded run, at the horizons the live run used."""
     horizons = tuple(info["horizons"]) if info else ()
     return result_metrics(result, horizons=horizons)
 
 
 def draw_run(result, folder):
-    """The figures of one run into ``folder``; returns their paths."""
+    """Draw the figures of one run into ``folder``; return their paths."""
     from vessel_control.commands import figures as plotting
 
     os.makedirs(folder, exist_ok=True)
@@ -138,7 +144,7 @@ def draw_run(result, folder):
 
 
 def draw_comparison(results, folder):
-    """The paper's Figures 6 and 7 for several runs into ``folder``."""
+    """Draw the paper's Figures 6 and 7 for several runs into ``folder``."""
     from vessel_control.commands import figures as plotting
 
     os.makedirs(folder, exist_ok=True)
@@ -150,7 +156,7 @@ def draw_comparison(results, folder):
 
 
 def metrics_table(labels, metrics):
-    """A Markdown table with one column per run."""
+    """Format a Markdown table with one column per run."""
     rows = [("I(end)", lambda m: m["I"]["end"], "{:.4g}")]
     horizons = sorted({key for m in metrics for key in m["I"] if key != "end"}, key=float)
     rows += [(f"I({h} s)", lambda m, h=h: m["I"].get(h), "{:.4g}") for h in horizons]
@@ -165,7 +171,8 @@ def metrics_table(labels, metrics):
     rows.append(("duration [s]", lambda m: m["duration"], "{:.4g}"))
     lines = ["| metric | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
     for name, get, fmt in rows:
-        lines.append(f"| {name} | " + " | ".join(format_number(get(m), fmt) for m in metrics) + " |")
+        cells = " | ".join(format_number(get(m), fmt) for m in metrics)
+        lines.append(f"| {name} | " + cells + " |")
     return "\n".join(lines)
 
 
@@ -201,7 +208,8 @@ def run_command(args):
         out = Path(args.out)
     elif single:
         bag = loaded[0][2]
-        out = (bag.parent / "figures") if bag.name == "bag" else bag.with_name(bag.name + "_figures")
+        out = ((bag.parent / "figures") if bag.name == "bag"
+               else bag.with_name(bag.name + "_figures"))
     else:
         out = Path("results/comparison")
     labels, metrics, figures = [], [], []

@@ -4,12 +4,18 @@ import argparse
 import importlib
 import sys
 
+__all__ = ["COMMANDS", "build_parser", "main"]
+
 #: Subcommands: (name, module with add_arguments(parser), one-line summary).
 COMMANDS = (
-    ("run", "vessel_control.commands.run", "run a scenario: the three nodes over topics, recorded to a bag"),
-    ("reproduce", "vessel_control.commands.reproduce", "reproduce the paper's two experiments (figures, metrics)"),
-    ("analyze", "vessel_control.commands.analyze", "metrics and figures from recorded runs; compare several"),
-    ("recover", "vessel_control.commands.recover", "make a readable bag of one whose recording was killed"),
+    ("run", "vessel_control.commands.run",
+     "run a scenario: the three nodes over topics, recorded to a bag"),
+    ("reproduce", "vessel_control.commands.reproduce",
+     "reproduce the paper's two experiments (figures, metrics)"),
+    ("analyze", "vessel_control.commands.analyze",
+     "metrics and figures from recorded runs; compare several"),
+    ("recover", "vessel_control.commands.recover",
+     "make a readable bag of one whose recording was killed"),
     ("bench", "vessel_control.bench.cli", "benchmarks: control step, offline loop, loop over DDS"),
 )
 

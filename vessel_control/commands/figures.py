@@ -1,11 +1,10 @@
-"""Figures of closed-loop runs (matplotlib, no display needed).
+"""
+Figures of closed-loop runs (matplotlib, no display needed).
 
 Every function takes one or more :class:`~vessel_control.core.simulation.SimulationResult`
 (or any object with the same arrays) and returns a matplotlib Figure; ``save``
 writes it as PNG. The figure numbers in the docstrings are the paper's.
 """
-
-import math
 
 import matplotlib
 
@@ -16,6 +15,9 @@ import numpy as np  # noqa: E402
 from vessel_control.core.filters import filter_signal  # noqa: E402
 from vessel_control.core.metrics import performance_index  # noqa: E402
 from vessel_control.core.model import rotation  # noqa: E402
+
+__all__ = ["ERROR_LABELS", "POSE_LABELS", "STYLES", "TAU_LABELS", "comparison_errors",
+           "comparison_response", "control", "errors", "internals", "pose", "save", "xy_path"]
 
 POSE_LABELS = ("x [m]", "y [m]", r"$\psi$ [rad]")
 ERROR_LABELS = (r"$e_{T1}$ [m]", r"$e_{T2}$ [m]", r"$e_{T3}$ [rad]")
@@ -66,7 +68,8 @@ def errors(results, title="Tracking error (Figure 3)", band=0.05):
 
 
 def control(results, title="Control action (Figure 4)", filter_time_constant=1.0, frame="body"):
-    """The command per axis, raw (thin) and through G(s) = 1/(Ts + 1) as the paper plots it.
+    """
+    Plot the command per axis, raw (thin) and through G(s) = 1/(Ts + 1) as the paper does.
 
     ``frame="earth"`` plots ``tau_n = R tau`` instead of the body-frame command.
     """
@@ -94,7 +97,7 @@ def control(results, title="Control action (Figure 4)", filter_time_constant=1.0
 
 
 def xy_path(results, title="xy phase portrait (Figure 5)"):
-    """The path in the plane against the reference."""
+    """Plot the path in the plane against the reference."""
     figure, ax = plt.subplots(figsize=(6.5, 6.5))
     figure.suptitle(title)
     reference = results[0]
@@ -108,6 +111,29 @@ def xy_path(results, title="xy phase portrait (Figure 5)"):
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
+    return figure
+
+
+def _finish_panels(figure, axes, legends, time_labels):
+    """
+    Finish a grid of panels: a light grid on each, then legends and time-axis labels.
+
+    Parameters
+    ----------
+    figure : matplotlib.figure.Figure
+        Returned as it is.
+    axes : ndarray of matplotlib.axes.Axes, shape (rows, columns)
+        The panels.
+    legends, time_labels : sequence of (row, column)
+        The panels that get a legend, and those that get the ``t [s]`` label.
+
+    """
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    for row, column in legends:
+        axes[row, column].legend(fontsize=7)
+    for row, column in time_labels:
+        axes[row, column].set_xlabel("t [s]")
     return figure
 
 
@@ -135,13 +161,7 @@ def comparison_response(results, title="O and L on the rest-to-rest manoeuvre (F
     axes[3, 0].set_yscale("log")
     axes[3, 1].axis("off")
     axes[2, 1].tick_params(labelbottom=True)
-    for ax in axes.flat:
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
-    axes[3, 0].legend(fontsize=7)
-    axes[3, 0].set_xlabel("t [s]")
-    axes[2, 1].set_xlabel("t [s]")
-    return figure
+    return _finish_panels(figure, axes, legends=((0, 0), (3, 0)), time_labels=((3, 0), (2, 1)))
 
 
 def comparison_errors(results, title="Errors and control actions of O and L (Figure 7)",
@@ -158,13 +178,7 @@ def comparison_errors(results, title="Errors and control actions of O and L (Fig
     for i in range(3):
         axes[i, 0].set_ylabel(ERROR_LABELS[i])
         axes[i, 1].set_ylabel(TAU_LABELS[i])
-    for ax in axes.flat:
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
-    axes[0, 1].legend(fontsize=7)
-    axes[2, 0].set_xlabel("t [s]")
-    axes[2, 1].set_xlabel("t [s]")
-    return figure
+    return _finish_panels(figure, axes, legends=((0, 0), (0, 1)), time_labels=((2, 0), (2, 1)))
 
 
 def internals(results, title="Adaptive gains, sliding surface and integrator"):

@@ -5,6 +5,8 @@ import sys
 from vessel_control.bags.rosbag import recover_bag
 from vessel_control.core.errors import ParameterError
 
+__all__ = ["add_arguments", "run_command"]
+
 
 def add_arguments(parser):
     parser.add_argument("bag", help="the damaged bag folder, or its .mcap / .db3 file")

@@ -1,4 +1,5 @@
-"""Reproduce the paper's two experiments: figures 2-7, a metrics table and its data.
+"""
+Reproduce the paper's two experiments: figures 2-7, a metrics table and its data.
 
 Runs the turning ellipse (Experiment 1) and the rest-to-rest manoeuvre
 (Experiment 2) with controller O and the linearizing baseline L, in continuous
@@ -21,6 +22,9 @@ from vessel_control.core.control import LAW_SYMBOLS, LAWS
 from vessel_control.core.metrics import format_number, result_metrics
 from vessel_control.params.experiments import ellipse_experiment, rest_to_rest_experiment
 
+__all__ = ["PAPER_REPORTED", "add_arguments", "metrics_table", "positive_float", "positive_int",
+           "run_all", "run_command", "write_figures"]
+
 #: What the paper reports (Section 4); settling times are read off its Figure 2.
 PAPER_REPORTED = {
     "ellipse": {"settling_time": {"x": 5.0, "y": 2.0, "psi": 1.0}},
@@ -29,7 +33,7 @@ PAPER_REPORTED = {
 
 
 def positive_float(text):
-    """argparse type: a finite number > 0."""
+    """Parse a finite number > 0 (an argparse type)."""
     try:
         value = float(text)
     except ValueError:
@@ -40,7 +44,7 @@ def positive_float(text):
 
 
 def positive_int(text):
-    """argparse type: an integer >= 1."""
+    """Parse an integer >= 1 (an argparse type)."""
     try:
         value = int(text)
     except ValueError:
@@ -128,7 +132,7 @@ def run_all(rates, ellipse_duration, rest_duration, integrator="rk4", substeps=1
 
 
 def metrics_table(experiments, runs):
-    """The Markdown table of all runs, with the paper's reported values."""
+    """Format the Markdown table of all runs, with the paper's reported values."""
     lines = []
     for experiment in experiments:
         horizons = [f"{h:g}" for h in experiment.horizons]
@@ -161,7 +165,8 @@ def metrics_table(experiments, runs):
             for (law, mode), (_, m) in runs["ellipse"].items():
                 if law == "O" and mode != "continuous" and "I" in m and "I" in continuous:
                     ratio = m["I"]["40"] / continuous["I"]["40"]
-                    lines.append(f"- O {mode}: I(40 s) is {ratio:.3f} x the continuous-time value.")
+                    lines.append(f"- O {mode}: I(40 s) is {ratio:.3f} x the continuous-time "
+                                 f"value.")
         else:
             paper = PAPER_REPORTED["rest_to_rest"]["I"]
             lines.append(f"Paper: I_O ~ {paper['O']:g}, I_L = {paper['L']:g} "
@@ -178,7 +183,8 @@ def metrics_table(experiments, runs):
 
 
 def write_figures(out, runs):
-    from vessel_control.commands import figures as plotting   # matplotlib only when figures are drawn
+    # matplotlib only when figures are drawn
+    from vessel_control.commands import figures as plotting
     ellipse = runs["ellipse"]
     o_runs = [r for (law, _), (r, _) in ellipse.items() if law == "O" and r is not None]
     paths = [

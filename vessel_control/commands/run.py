@@ -1,4 +1,5 @@
-"""Run a scenario from a parameters file: the three nodes over topics, print the metrics.
+"""
+Run a scenario from a parameters file: the three nodes over topics, print the metrics.
 
 ``vessel_control run CONFIG [--duration S] [--mode lockstep|realtime] [--out DIR]``
 
@@ -19,6 +20,7 @@ for its context), so a batch run never publishes a ``/clock`` onto a ROS graph i
 ``--visible`` makes them reachable by other processes per the usual ``ROS_*`` settings.
 """
 
+from dataclasses import dataclass, field
 import importlib.util
 import json
 import math
@@ -26,14 +28,15 @@ import os
 import shutil
 import sys
 import time
-from dataclasses import dataclass, field
 
-from vessel_control.params.files import load_parameters_file, resolve_config
-
-from vessel_control.params.schema import MODES
 from vessel_control.core.errors import ParameterError, VesselControlError
 from vessel_control.core.metrics import result_metrics
 from vessel_control.core.reference import grid_ns
+from vessel_control.params.files import load_parameters_file, resolve_config
+from vessel_control.params.schema import MODES
+
+__all__ = ["DEFAULT_DURATION", "REALTIME_GRACE", "RUN_TOPICS", "STALL_TIMEOUT", "ScenarioRun",
+           "add_arguments", "format_metrics", "main", "run_scenario"]
 
 DEFAULT_DURATION = 40.0
 #: A lockstep run that makes no progress for this long (wall s) has stalled.
@@ -51,7 +54,7 @@ class ScenarioRun:
     info: dict = field(default_factory=dict)
 
     def as_dict(self):
-        """The metrics and the run's description, JSON-ready."""
+        """Return the metrics and the run's description, JSON-ready."""
         return dict(self.info, metrics=self.metrics)
 
 
@@ -77,7 +80,8 @@ class _IsolatedDiscovery:
 
 def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=True,
                  progress=None, bag=None, storage="mcap", law=None):
-    """Run the three nodes on the parameters file ``config`` for ``duration`` seconds.
+    """
+    Run the three nodes on the parameters file ``config`` for ``duration`` seconds.
 
     Parameters
     ----------
@@ -114,6 +118,7 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
         For a missing file, or parameters a node refuses (naming the parameter).
     RuntimeError
         If the run stalls.
+
     """
     import rclpy
     from rclpy.context import Context
@@ -144,7 +149,7 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
         try:
             # Services nobody outside an isolated run can reach only slow its executor.
             common = [Parameter("start_type_description_service", value=not isolated)]
-            kwargs = dict(context=context, start_parameter_services=not isolated)
+            kwargs = {"context": context, "start_parameter_services": not isolated}
             bag_recorder = None
             if bag is not None:
                 # First, so that it hears every node declare its parameters.
@@ -318,7 +323,7 @@ def _spin_realtime(executor, recorder, duration, progress):
 
 
 def format_metrics(run):
-    """A short human-readable summary of a :class:`ScenarioRun`."""
+    """Format a short human-readable summary of a :class:`ScenarioRun`."""
     info, m = run.info, run.metrics
     settle = m["settling_time"]
     lines = [

@@ -1,4 +1,5 @@
-"""Controller O: the adaptive PID + adaptive sliding surface of (22)-(23) and (30).
+"""
+Controller O: the adaptive PID + adaptive sliding surface of (22)-(23) and (30).
 
 The law computes the Earth-frame generalized force ``tau_n`` and sends the body-frame
 command ``tau = R^T(psi) tau_n`` (the paper's (3): ``tau_n = R tau``).
@@ -33,8 +34,8 @@ state and the gains are updated implicitly in their leakage terms:
 smooth sign and forward-Euler updates, for comparison.
 """
 
-import math
 from dataclasses import dataclass, field, replace
+import math
 
 import numpy as np
 
@@ -43,8 +44,8 @@ from vessel_control.core.control import (ControlOutput, signed_power, tracking_e
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.implicit import implicit_surface, implicit_surface_linear
 from vessel_control.core.model import wrap_angle
-from vessel_control.core.validate import (NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF, Range,
-                                          as_vector, positive, scalar, vector_in)
+from vessel_control.core.validate import (as_vector, NON_NEGATIVE, POSITIVE, positive,
+                                          POSITIVE_OR_INF, Range, scalar, vector_in)
 
 __all__ = ["AdaptiveController", "AdaptiveGains", "AdaptiveState", "DISCRETIZATIONS",
            "GAIN_CHOICES", "GAIN_RANGES", "PROPORTIONAL_KINDS", "SIGMA_KINDS", "THETA_KINDS"]
@@ -79,7 +80,8 @@ def _floats(vector):
 
 @dataclass(frozen=True)
 class AdaptiveGains:
-    """Gains and options of controller O. Defaults are the paper's Section 4.
+    """
+    Gains and options of controller O. Defaults are the paper's Section 4.
 
     Parameters
     ----------
@@ -118,6 +120,7 @@ class AdaptiveGains:
     tau_max : array_like, shape (3,), optional
         Body-frame actuator limits (N, N, N m); the command is clipped and the
         integrator and gains are frozen while it is (anti-windup).
+
     """
 
     k_p: float = 10.0
@@ -154,7 +157,7 @@ class AdaptiveGains:
             raise ParameterError("k_hat0 must not exceed k_hat_max")
 
     def with_(self, **changes):
-        """A copy with some fields changed (validated again)."""
+        """Return a copy with some fields changed (validated again)."""
         return replace(self, **changes)
 
 
@@ -167,7 +170,8 @@ class AdaptiveState:
 
 
 class AdaptiveController:
-    """Controller O of the paper, with explicit state and a ``step``.
+    """
+    Controller O of the paper, with explicit state and a ``step``.
 
     Parameters
     ----------
@@ -175,6 +179,7 @@ class AdaptiveController:
         Gains and options.
     dt : float, optional
         Control period h (s) for :meth:`step`; required for the discrete forms.
+
     """
 
     def __init__(self, gains=None, dt=None):
@@ -209,7 +214,7 @@ class AdaptiveController:
 
     @property
     def state(self):
-        """The integrator z and gains K_i as an :class:`AdaptiveState` (copies)."""
+        """Get or set the integrator z and gains K_i as an :class:`AdaptiveState` (copies)."""
         return AdaptiveState(np.array(self._z), np.array(self._k))
 
     @state.setter
@@ -252,7 +257,7 @@ class AdaptiveController:
 
     # --- continuous time -------------------------------------------------------------
     def continuous_law(self, eta, nu, eta_d, eta_d_dot, z, k_hat):
-        """The literal continuous-time law: ``(tau_n, z_dot, k_hat_dot, s)``."""
+        """Evaluate the literal continuous-time law: ``(tau_n, z_dot, k_hat_dot, s)``."""
         g = self.gains
         _, _, s, theta, _ = self.surface(eta, nu, eta_d, eta_d_dot)
         s_norm = math.sqrt(float(np.dot(s, s)))
@@ -265,7 +270,8 @@ class AdaptiveController:
 
     # --- discrete time ---------------------------------------------------------------
     def step(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None):
-        """One control step at period ``dt``: compute the command, advance the state.
+        """
+        One control step at period ``dt``: compute the command, advance the state.
 
         Pure Python on floats: numpy's per-call cost would dominate on 3-vectors (the
         plain numpy formulation, kept as a cross-check, is in the benchmarks).
@@ -284,6 +290,7 @@ class AdaptiveController:
         Returns
         -------
         ControlOutput
+
         """
         values = self.step_values(eta, nu, eta_d, eta_d_dot)
         rows = np.array(values[:7])
@@ -291,7 +298,11 @@ class AdaptiveController:
                              z=rows[5], k_hat=rows[6], saturated=values[7])
 
     def step_values(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None):
-        """:meth:`step` returning plain tuples: ``(tau, tau_n, e, e_dot, s, z, k_hat, saturated)``."""
+        """
+        Take one :meth:`step`, returning plain tuples instead of a :class:`ControlOutput`.
+
+        They are ``(tau, tau_n, e, e_dot, s, z, k_hat, saturated)``.
+        """
         if self._dt is None:
             raise ParameterError("dt must be set to use the discrete-time step")
         g, h = self.gains, self._dt

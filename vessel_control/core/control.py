@@ -1,4 +1,5 @@
-"""What both control laws share, and the model-based linearizing law L of (31).
+"""
+What both control laws share, and the model-based linearizing law L of (31).
 
 Both laws compute the Earth-frame generalized force ``tau_n`` from the tracking errors
 (19) and send the body-frame command ``tau = R^T(psi) tau_n`` (the paper's (3):
@@ -11,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.model import VesselModel, rotation, wrap_angle
+from vessel_control.core.model import rotation, VesselModel, wrap_angle
 from vessel_control.core.validate import positive, positive_vector
 
 __all__ = ["ControlOutput", "LAWS", "LAW_SYMBOLS", "LinearizingController", "law_name",
@@ -25,12 +26,14 @@ LAW_SYMBOLS = {"adaptive": "O", "linearizing": "L"}
 
 
 def law_name(name):
-    """The law called ``name`` or by its letter (``O``, ``L``): 'adaptive' or 'linearizing'.
+    """
+    Return the law called ``name`` or by its letter (``O``, ``L``): 'adaptive' or 'linearizing'.
 
     Raises
     ------
     ParameterError
         For any other name.
+
     """
     for law, symbol in LAW_SYMBOLS.items():
         if name in (law, symbol):
@@ -49,7 +52,8 @@ def signed_power(x, rho):
 
 
 def tracking_errors(eta, nu, eta_d, eta_d_dot):
-    """Earth-frame tracking errors ``e_T = eta - eta_d`` and ``e_T_dot`` of (19).
+    """
+    Earth-frame tracking errors ``e_T = eta - eta_d`` and ``e_T_dot`` of (19).
 
     The yaw error is wrapped to (-pi, pi], so a reference that winds past +-pi
     causes no 2 pi jump. ``nu`` is the body-frame velocity; ``eta_dot = R(psi) nu``.
@@ -75,7 +79,8 @@ class ControlOutput:
 
 
 class LinearizingController:
-    """The model-based linearizing law L of (31), our Slotine-Li reading.
+    """
+    The model-based linearizing law L of (31), our Slotine-Li reading.
 
     ``tau_n = J eta_r_ddot + C eta_r_dot + F eta_dot - k_p s`` with
     ``eta_r_dot = eta_d_dot - Lambda e_T`` and ``eta_r_ddot = eta_d_ddot - Lambda e_T_dot``.
@@ -90,6 +95,7 @@ class LinearizingController:
         Diagonal of Lambda, each > 0.
     tau_max : array_like, shape (3,), optional
         Body-frame actuator limits.
+
     """
 
     def __init__(self, model=None, k_p=10.0, lam=(1.0, 2.0, 2.0), dt=None, tau_max=None):
@@ -100,7 +106,7 @@ class LinearizingController:
         self._tau_max = None if tau_max is None else positive_vector("tau_max", tau_max)
 
     def reset(self):
-        """The law has no state."""
+        """Do nothing: the law has no state."""
 
     def command(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot):
         """``(tau, tau_n, e, e_dot, s)`` for the given state and reference."""
@@ -125,7 +131,7 @@ class LinearizingController:
                 (0.0, 0.0, 0.0), out.saturated)
 
     def step(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot):
-        """One control step (the law is static): a :class:`ControlOutput`."""
+        """Compute one control step as a :class:`ControlOutput` (the law is static)."""
         tau, tau_n, e, e_dot, s = self.command(eta, nu, eta_d, eta_d_dot, eta_d_ddot)
         saturated = False
         if self._tau_max is not None and np.any(np.abs(tau) > self._tau_max):

@@ -1,4 +1,5 @@
-"""Disturbance models: the unknown ``d_E`` of (1).
+"""
+Disturbance models: the unknown ``d_E`` of (1).
 
 A disturbance is an object with ``body_force(t, eta, nu) -> d`` returning the
 body-frame force/moment (3,) that enters (1). Models defined in the Earth frame
@@ -14,9 +15,9 @@ import math
 
 import numpy as np
 
-from vessel_control.core.validate import as_vector, positive, scalar
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import rotation
+from vessel_control.core.validate import as_vector, positive, scalar
 
 FRAMES = ("earth", "body")
 
@@ -33,11 +34,11 @@ class Disturbance:
     frame = "body"
 
     def force(self, t, eta, nu):
-        """The force in this model's own ``frame``, shape (3,)."""
+        """Return the force in this model's own ``frame``, shape (3,)."""
         return np.zeros(3)
 
     def body_force(self, t, eta, nu):
-        """The body-frame disturbance ``d_E`` entering (1), shape (3,)."""
+        """Return the body-frame disturbance ``d_E`` entering (1), shape (3,)."""
         value = self.force(t, eta, nu)
         if self.frame == "earth":
             return rotation(eta[2]).T @ value
@@ -48,7 +49,7 @@ class Disturbance:
         return tuple(self.body_force(t, eta, nu).tolist())
 
     def earth_force(self, t, eta, nu):
-        """The same disturbance expressed in the Earth frame (``delta = R d_E``)."""
+        """Return the same disturbance expressed in the Earth frame (``delta = R d_E``)."""
         value = self.force(t, eta, nu)
         if self.frame == "body":
             return rotation(eta[2]) @ value
@@ -69,7 +70,8 @@ class NoDisturbance(Disturbance):
 
 
 class PaperDisturbance(Disturbance):
-    """The Earth-frame delta(t, psi) of the paper's Section 4.
+    """
+    The Earth-frame delta(t, psi) of the paper's Section 4.
 
     ``delta = [1 + 0.2 sin(0.1t) + cos(psi)/2, 0.25 cos(0.2t) + sin(psi)/2,
     sin(0.1t) cos(0.2t) + 2 sin(psi)]`` (our reading of "cos psi 2" as cos(psi)/2),
@@ -110,13 +112,15 @@ class ConstantDisturbance(Disturbance):
 
 
 class SinusoidalDisturbance(Disturbance):
-    """Sum of sinusoids ``sum_k a_k sin(w_k t + phi_k)`` per axis, in ``frame``.
+    """
+    Sum of sinusoids ``sum_k a_k sin(w_k t + phi_k)`` per axis, in ``frame``.
 
     Parameters
     ----------
     amplitudes, frequencies, phases : array_like, shape (K, 3)
         Amplitude (N or N m), angular frequency (rad/s) and phase (rad) of each
         of the K components on each axis. ``phases`` defaults to zero.
+
     """
 
     def __init__(self, amplitudes, frequencies, phases=None, frame="earth"):
@@ -153,7 +157,8 @@ class SinusoidalDisturbance(Disturbance):
 
 
 class GaussMarkovDisturbance(Disturbance):
-    """First-order Gauss-Markov force, seeded: ``b_dot = -b / T + w``.
+    """
+    First-order Gauss-Markov force, seeded: ``b_dot = -b / T + w``.
 
     Discretised exactly on a grid of ``dt``:
     ``b[k+1] = a b[k] + sigma sqrt(1 - a^2) n[k]``, ``a = exp(-dt / T)``, so that
@@ -204,7 +209,8 @@ class CompositeDisturbance(Disturbance):
         flat = []
         for part in parts:
             if not isinstance(part, Disturbance):
-                raise ParameterError(f"disturbance parts must be Disturbance objects, got {part!r}")
+                raise ParameterError(f"disturbance parts must be Disturbance objects, "
+                                     f"got {part!r}")
             flat.extend(part.parts if isinstance(part, CompositeDisturbance) else [part])
         self.parts = flat
 

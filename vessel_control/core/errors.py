@@ -1,9 +1,12 @@
-"""Exceptions raised at the boundary of the numerical core.
+"""
+Exceptions raised at the boundary of the numerical core.
 
 Every error names the parameter or field that is wrong, so that a node can turn
 it into a rejected parameter (``SetParametersResult(successful=False)``) or a
 logged, counted and dropped message.
 """
+
+__all__ = ["ParameterError", "ShapeError", "VesselControlError"]
 
 
 class VesselControlError(ValueError):

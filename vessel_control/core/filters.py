@@ -1,6 +1,10 @@
-"""The first-order low-pass G(s) = 1 / (T s + 1) through which the paper plots the
-control effort (Figures 4 and 7), and which :func:`~vessel_control.core.simulation.
-simulate_sampled` can put in the loop (``command_filter``)."""
+"""
+The first-order low-pass G(s) = 1 / (T s + 1) of the paper's control-effort plots.
+
+The paper plots the control effort through it (Figures 4 and 7), and
+:func:`~vessel_control.core.simulation.simulate_sampled` can put it in the loop
+(``command_filter``).
+"""
 
 import math
 
@@ -12,7 +16,8 @@ __all__ = ["LowPassFilter", "filter_signal"]
 
 
 class LowPassFilter:
-    """``G(s) = 1 / (T s + 1)`` per axis, discretised exactly for a zero-order-held input.
+    """
+    ``G(s) = 1 / (T s + 1)`` per axis, discretised exactly for a zero-order-held input.
 
     ``y+ = a y + (1 - a) u`` with ``a = exp(-h / T)`` over a step of length ``h``.
 
@@ -24,6 +29,7 @@ class LowPassFilter:
         Default step h (s), > 0; :meth:`advance` may be given another.
     initial : array_like, shape (3,)
         Output before the first step.
+
     """
 
     def __init__(self, time_constant=1.0, dt=0.01, initial=(0.0, 0.0, 0.0)):
@@ -47,7 +53,8 @@ class LowPassFilter:
 
 
 def filter_signal(times, values, time_constant=1.0):
-    """A sampled signal (N, 3) through G(s), each value held until the next sample.
+    """
+    Pass a sampled signal (N, 3) through G(s), each value held until the next sample.
 
     Returns the output at each sample instant (N, 3), starting from 0; the samples may
     be irregular.

@@ -1,4 +1,5 @@
-"""The implicit (backward-Euler) step of the switching and proportional terms of (22).
+"""
+The implicit (backward-Euler) step of the switching and proportional terms of (22).
 
 Solves ``s_+ + A (phi(s_+) + G Sign(s_+)) = s_k`` for ``s_+`` (``A = diag(h / m_i)``,
 ``G = sum_i K_i theta^i``, ``Sign`` the set-valued vector sign), the discrete form of the
@@ -14,7 +15,8 @@ __all__ = ["implicit_surface", "implicit_surface_linear"]
 
 
 def implicit_surface_linear(s0, s1, s2, a, c, gain):
-    """:func:`implicit_surface` for rho = 1 and the power law, on floats.
+    """
+    :func:`implicit_surface` for rho = 1 and the power law, on floats.
 
     ``a`` (the diagonal of A = h / m) and ``c = 1 + a k_p`` are per-axis tuples; returns
     ``s_+`` as three floats. Given ``r = ||s_+||`` each axis has the closed form
@@ -66,7 +68,8 @@ def _illinois(func, low, high, f_low, f_high, tol=1e-14, max_iter=100):
 
 
 def implicit_surface(s, a, k_p, gain, rho=1.0, proportional="power"):
-    """Solve the backward-Euler step ``s_+ + A (phi(s_+) + G Sign(s_+)) = s`` for ``s_+``.
+    """
+    Solve the backward-Euler step ``s_+ + A (phi(s_+) + G Sign(s_+)) = s`` for ``s_+``.
 
     Parameters
     ----------
@@ -83,6 +86,7 @@ def implicit_surface(s, a, k_p, gain, rho=1.0, proportional="power"):
     -------
     ndarray, shape (3,)
         ``s_+``; the operator is maximal monotone, so the solution is unique.
+
     """
     scaled_norm = math.sqrt(float(np.sum((s / a) ** 2)))
     if scaled_norm <= gain:

@@ -1,4 +1,5 @@
-"""Performance metrics of a closed-loop run (numpy only).
+"""
+Performance metrics of a closed-loop run (numpy only).
 
 All functions take time stamps ``t`` (N,) in seconds and signals (N, 3) sampled at
 those times; signals that are held between samples (a sampled command) are
@@ -10,6 +11,9 @@ import math
 import numpy as np
 
 from vessel_control.core.errors import ShapeError
+
+__all__ = ["DOF_NAMES", "chatter", "compute_metrics", "control_effort", "format_number", "iae",
+           "index_at", "performance_index", "result_metrics", "rms", "roughness", "settling_times"]
 
 DOF_NAMES = ("x", "y", "psi")
 
@@ -32,7 +36,8 @@ def _check(t, *signals):
 
 
 def performance_index(t, e, e_dot):
-    """The paper's ``I(t) = (1/t) int_0^t (||e_T||^2 + ||e_T_dot||^2) dtau``, shape (N,).
+    """
+    Return the paper's ``I(t) = (1/t) int_0^t (||e_T||^2 + ||e_T_dot||^2) dtau``, shape (N,).
 
     ``I(0)`` is the limit, the integrand at 0.
     """
@@ -68,7 +73,8 @@ def iae(t, signal):
 
 
 def settling_times(t, e, tolerance=0.05):
-    """Per column, the time after which ``|e|`` stays below ``tolerance``.
+    """
+    Per column, the time after which ``|e|`` stays below ``tolerance``.
 
     0 if it never leaves the band, ``inf`` if it is outside at the last sample.
     """
@@ -101,7 +107,8 @@ def chatter(t, tau, after=20.0):
 
 
 def roughness(t, tau, after=20.0):
-    """Mean ``|tau[k+1] - 2 tau[k] + tau[k-1]|`` per axis at or after ``after`` s.
+    """
+    Mean ``|tau[k+1] - 2 tau[k] + tau[k-1]|`` per axis at or after ``after`` s.
 
     The second difference of a smooth command is of order h^2, while switching
     (chattering) shows at its full amplitude, so this separates chattering from the
@@ -115,7 +122,7 @@ def roughness(t, tau, after=20.0):
 
 
 def format_number(value, fmt="{:.3g}"):
-    """A metric for a table: nan (not measured) as '-', inf (never settled) as 'never'."""
+    """Format a metric for a table: nan (not measured) as '-', inf (never settled) as 'never'."""
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     if isinstance(value, float) and math.isinf(value):
@@ -124,17 +131,24 @@ def format_number(value, fmt="{:.3g}"):
 
 
 def compute_metrics(t, e, e_dot, tau, horizons=(), tolerance=0.05, chatter_after=20.0):
-    """All metrics of one run as a JSON-ready dict.
+    """
+    All metrics of one run as a JSON-ready dict.
 
     Parameters
     ----------
     t : array_like, shape (N,)
+        Sample times (s), strictly increasing.
     e, e_dot : array_like, shape (N, 3)
         Tracking error and its rate (Earth frame, yaw wrapped).
     tau : array_like, shape (N, 3)
         Body-frame command.
     horizons : sequence of float
         Times at which to read ``I``; the end of the run is always included.
+    tolerance : float
+        Band of the settling times: ``|e|`` must stay below it.
+    chatter_after : float
+        Time (s) from which the chatter and the roughness of the command are measured.
+
     """
     t, e, e_dot, tau = _check(t, e, e_dot, tau)
     index = performance_index(t, e, e_dot)

@@ -1,4 +1,5 @@
-"""The 3-DOF surface vessel model of the paper, equations (1)-(3).
+"""
+The 3-DOF surface vessel model of the paper, equations (1)-(3).
 
 Notation follows Fossen and the paper:
 
@@ -11,12 +12,14 @@ The state of the plant is ``x = [eta, nu]`` (6,), and :func:`VesselModel.derivat
 is the pure function ``f(t, x, tau, d) -> x_dot`` that every integrator calls.
 """
 
-import math
 from dataclasses import dataclass, field
+import math
 
 import numpy as np
 
 from vessel_control.core.validate import as_matrix, positive_definite
+
+__all__ = ["PAPER_D", "PAPER_M", "VesselModel", "rotation", "rotation_derivative", "wrap_angle"]
 
 #: Inertia matrix M of the paper's Section 4 (the supply vessel of its ref. [14]).
 PAPER_M = np.array([[1.1274, 0.0, 0.0],
@@ -59,7 +62,8 @@ _TWO_PI = 2.0 * math.pi
 
 @dataclass(frozen=True)
 class VesselModel:
-    """Vessel model (1)-(2) with inertia ``M`` and damping ``D``.
+    """
+    Vessel model (1)-(2) with inertia ``M`` and damping ``D``.
 
     Parameters
     ----------
@@ -73,6 +77,7 @@ class VesselModel:
     ------
     ParameterError
         If M is not symmetric positive definite or D not positive definite.
+
     """
 
     M: np.ndarray = field(default_factory=lambda: PAPER_M.copy())
@@ -89,7 +94,8 @@ class VesselModel:
         object.__setattr__(self, "_D_rows", tuple(map(tuple, damping.tolist())))
 
     def derivative(self, t, state, tau, d=None):
-        """Right-hand side of (1)-(2): ``x_dot = f(t, x, tau, d)``.
+        """
+        Right-hand side of (1)-(2): ``x_dot = f(t, x, tau, d)``.
 
         Parameters
         ----------
@@ -107,6 +113,7 @@ class VesselModel:
         ndarray, shape (6,)
             ``[eta_dot, nu_dot]`` with ``eta_dot = R(psi) nu`` (2) and
             ``nu_dot = M^-1 (tau + d - D nu)`` (1).
+
         """
         nu = state[3:6]
         force = np.asarray(tau, dtype=float) - self.D @ nu
@@ -118,7 +125,8 @@ class VesselModel:
         return out
 
     def derivative_values(self, state, tau, d):
-        """:meth:`derivative` on plain floats: ``state`` (6,), ``tau``, ``d`` (3,) tuples.
+        """
+        :meth:`derivative` on plain floats: ``state`` (6,), ``tau``, ``d`` (3,) tuples.
 
         Returns a tuple of six floats; the same arithmetic as :meth:`derivative`.
         """
@@ -136,15 +144,15 @@ class VesselModel:
 
     # Earth-frame, robot-like form (3).
     def J(self, psi):
-        """J(eta) = R M R^T of (3), shape (3, 3)."""
+        """Return J = R M R^T of (3) at yaw ``psi``, shape (3, 3)."""
         rot = rotation(psi)
         return rot @ self.M @ rot.T
 
     def C(self, psi, r):
-        """C(eta, eta_dot) = R M dR^T/dt of (3), shape (3, 3); ``r`` is the yaw rate."""
+        """Return C = R M dR^T/dt of (3) at yaw ``psi`` and yaw rate ``r``, shape (3, 3)."""
         return rotation(psi) @ self.M @ rotation_derivative(psi, r).T
 
     def F(self, psi):
-        """F(eta) = R D R^T of (3), shape (3, 3)."""
+        """Return F = R D R^T of (3) at yaw ``psi``, shape (3, 3)."""
         rot = rotation(psi)
         return rot @ self.D @ rot.T

@@ -1,4 +1,5 @@
-"""A reference sampled on a time grid, and its interpolation (numpy only).
+"""
+A reference sampled on a time grid, and its interpolation (numpy only).
 
 The trajectory generator publishes the reference as points ``(t_j, eta_d, eta_d_dot,
 eta_d_ddot)`` on a grid of integer nanosecond stamps; the controller reads the sample
@@ -19,11 +20,15 @@ import numpy as np
 
 from vessel_control.core.errors import ParameterError, ShapeError
 
+__all__ = ["ReferenceGrid", "SampledReference", "grid_ns", "quintic_hermite", "unwrap_yaw",
+           "unwrap_yaw_sequence"]
+
 _TWO_PI = 2.0 * math.pi
 
 
 def grid_ns(index, period, origin_ns=0):
-    """Integer stamp (ns) of sample ``index`` of a grid of ``period`` ns from ``origin_ns``.
+    """
+    Integer stamp (ns) of sample ``index`` of a grid of ``period`` ns from ``origin_ns``.
 
     Rounded sample by sample, so the grid never drifts from ``index * period``.
     """
@@ -31,7 +36,8 @@ def grid_ns(index, period, origin_ns=0):
 
 
 class ReferenceGrid:
-    """A trajectory sampled on the grid ``t_j = start + j / sample_rate_hz``.
+    """
+    A trajectory sampled on the grid ``t_j = start + j / sample_rate_hz``.
 
     Point ``j`` holds ``trajectory.sample(j * h)`` with ``h = 1 / sample_rate_hz``, the
     time the offline simulation uses for its sample ``j`` at the same rate. Before the
@@ -45,6 +51,7 @@ class ReferenceGrid:
         Stamp (ns) of trajectory time 0.
     sample_rate_hz : float
         Points per second, > 0.
+
     """
 
     def __init__(self, trajectory, start_ns, sample_rate_hz):
@@ -67,8 +74,12 @@ class ReferenceGrid:
         return self.trajectory.sample(index * self.h)
 
     def indices(self, first_ns, last_ns):
-        """Indices of the points spanning ``[first_ns, last_ns]``: the last point at or
-        before ``first_ns`` to the first point at or after ``last_ns``."""
+        """
+        Return the indices of the points spanning ``[first_ns, last_ns]``.
+
+        They run from the last point at or before ``first_ns`` to the first point at or
+        after ``last_ns``.
+        """
         low = math.floor((first_ns - self.start_ns) / self.period_ns)
         high = math.ceil((last_ns - self.start_ns) / self.period_ns)
         while self.stamp(low) > first_ns:
@@ -78,7 +89,7 @@ class ReferenceGrid:
         return range(low, high + 1)
 
     def window(self, first_ns, last_ns):
-        """The points spanning ``[first_ns, last_ns]`` as a :class:`SampledReference`."""
+        """Return the points spanning ``[first_ns, last_ns]`` as a :class:`SampledReference`."""
         indices = self.indices(first_ns, last_ns)
         samples = [self.point(j) for j in indices]
         return SampledReference([self.stamp(j) for j in indices],
@@ -87,7 +98,8 @@ class ReferenceGrid:
 
 
 def quintic_hermite(s, h, p0, v0, a0, p1, v1, a1):
-    """Quintic Hermite segment on ``[0, h]`` evaluated at ``s * h``, ``0 <= s <= 1``.
+    """
+    Quintic Hermite segment on ``[0, h]`` evaluated at ``s * h``, ``0 <= s <= 1``.
 
     The polynomial has position, rate and acceleration ``(p0, v0, a0)`` at the start and
     ``(p1, v1, a1)`` at the end of the segment (``h`` seconds long).
@@ -95,6 +107,7 @@ def quintic_hermite(s, h, p0, v0, a0, p1, v1, a1):
     Returns
     -------
     (p, v, a) : ndarray, each the shape of ``p0``
+
     """
     dp = p1 - p0
     c1 = v0 * h
@@ -109,7 +122,8 @@ def quintic_hermite(s, h, p0, v0, a0, p1, v1, a1):
 
 
 class SampledReference:
-    """Reference points on strictly increasing integer stamps, interpolated on demand.
+    """
+    Reference points on strictly increasing integer stamps, interpolated on demand.
 
     Parameters
     ----------
@@ -119,6 +133,7 @@ class SampledReference:
         Earth-frame pose, rate and acceleration at each stamp. The yaw column may be
         wrapped: it is unwrapped along the points (each step taken as the shortest turn),
         so a reference winding past +-pi interpolates without a jump.
+
     """
 
     def __init__(self, times_ns, eta, eta_dot, eta_ddot):
@@ -152,12 +167,14 @@ class SampledReference:
         return self.first_ns <= t_ns <= self.last_ns
 
     def sample(self, t_ns):
-        """``(eta_d, eta_d_dot, eta_d_ddot)`` at stamp ``t_ns`` (ns), each shape (3,).
+        """
+        ``(eta_d, eta_d_dot, eta_d_ddot)`` at stamp ``t_ns`` (ns), each shape (3,).
 
         Raises
         ------
         ParameterError
             If ``t_ns`` is outside ``[first_ns, last_ns]`` (no extrapolation).
+
         """
         t_ns = int(t_ns)
         if not self.covers(t_ns):
@@ -175,7 +192,8 @@ class SampledReference:
 
 
 def unwrap_yaw(previous, yaw):
-    """The angle equal to ``yaw`` modulo 2 pi that is nearest to ``previous`` (rad).
+    """
+    Return the angle equal to ``yaw`` modulo 2 pi that is nearest to ``previous`` (rad).
 
     ``yaw`` itself, bit for bit, when it is already within pi of ``previous``.
     """

@@ -1,4 +1,5 @@
-"""Closed-loop simulation of the vessel with a controller, offline (no ROS).
+"""
+Closed-loop simulation of the vessel with a controller, offline (no ROS).
 
 Two modes:
 
@@ -11,26 +12,30 @@ Two modes:
   against which the sampled forms are judged.
 """
 
+from dataclasses import dataclass, field
 import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from vessel_control.core.validate import as_vector, positive
 from vessel_control.core.adaptive import AdaptiveController
 from vessel_control.core.control import LinearizingController
-from vessel_control.core.filters import LowPassFilter
 from vessel_control.core.disturbances import NoDisturbance
 from vessel_control.core.errors import ParameterError
+from vessel_control.core.filters import LowPassFilter
 from vessel_control.core.model import rotation
+from vessel_control.core.validate import as_vector, positive
+
+__all__ = ["INTEGRATORS", "SimulationResult", "integrate_plant", "rk4_plant",
+           "simulate_continuous", "simulate_sampled"]
 
 INTEGRATORS = ("rk4", "accurate")
 
 
 @dataclass
 class SimulationResult:
-    """Time histories of a closed-loop run, each row one instant of ``t``.
+    """
+    Time histories of a closed-loop run, each row one instant of ``t``.
 
     For sampled runs the rows are the control samples and ``tau`` is the command
     held from that sample to the next; for continuous runs the rows are the
@@ -64,7 +69,8 @@ class SimulationResult:
 
 
 def rk4_plant(model, disturbance, state, tau, t0, t1, substeps=10):
-    """Classical RK4 of the plant on plain floats, ``tau`` held; returns a 6-tuple.
+    """
+    Classical RK4 of the plant on plain floats, ``tau`` held; returns a 6-tuple.
 
     The same scheme as :func:`rk4_step` on :meth:`VesselModel.derivative`, written on
     tuples because numpy's per-call overhead dominates on 6-vectors.
@@ -91,7 +97,8 @@ def rk4_plant(model, disturbance, state, tau, t0, t1, substeps=10):
 
 def integrate_plant(model, disturbance, state, tau, t0, t1, integrator="rk4", substeps=10,
                     rtol=1e-10, atol=1e-10):
-    """Advance the plant from ``t0`` to ``t1`` with the command ``tau`` held.
+    """
+    Advance the plant from ``t0`` to ``t1`` with the command ``tau`` held.
 
     Returns the state (6,) at ``t1``.
     """
@@ -119,16 +126,19 @@ def _initial_state(eta0, nu0):
 def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
                      nu0=(0, 0, 0), duration=40.0, rate_hz=100.0, integrator="rk4",
                      substeps=10, command_filter=None, label="", progress=None):
-    """Run the loop with the controller sampled at ``rate_hz`` and its command held.
+    """
+    Run the loop with the controller sampled at ``rate_hz`` and its command held.
 
     Parameters
     ----------
     controller : AdaptiveController or LinearizingController
         Its ``dt`` is set to ``1 / rate_hz`` and its state reset.
     trajectory : Trajectory
+        The reference, sampled at each control instant.
     model : VesselModel
         The true plant.
     disturbance : Disturbance, optional
+        Acting on the plant (none by default); reset before the run.
     eta0, nu0 : array_like, shape (3,)
         Initial pose (Earth) and velocity (body).
     duration : float
@@ -141,12 +151,15 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         RK4 steps per control period.
     command_filter : float, optional
         Time constant T of G(s) = 1/(T s + 1) put on the command in the loop.
+    label : str
+        Label of the result.
     progress : callable, optional
         Called as ``progress(fraction)`` now and then.
 
     Returns
     -------
     SimulationResult
+
     """
     rate_hz = positive("rate_hz", rate_hz)
     duration = positive("duration", duration)
@@ -198,7 +211,8 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
 def simulate_continuous(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
                         nu0=(0, 0, 0), duration=40.0, output_rate_hz=1000.0, method="Radau",
                         rtol=1e-8, atol=1e-9, label="", progress=None):
-    """Integrate plant and continuous-time law as one stiff ODE.
+    """
+    Integrate plant and continuous-time law as one stiff ODE.
 
     The state is ``[eta, nu, z, K_0, K_1, K_2]`` (12,) for controller O and
     ``[eta, nu]`` for L. Outputs are read on a grid of ``output_rate_hz``.

@@ -1,4 +1,5 @@
-"""The fail-safe rules around a control law, on time-stamped inputs (no ROS).
+"""
+The fail-safe rules around a control law, on time-stamped inputs (no ROS).
 
 A controller node receives odometry and reference horizons as they come, out of order or
 stale at times, and must decide at every cycle whether to command, to send a zero wrench
@@ -31,8 +32,8 @@ from vessel_control.core.control import ControlOutput
 from vessel_control.core.errors import VesselControlError
 from vessel_control.core.reference import unwrap_yaw
 
-__all__ = ["COMMAND", "Decision", "ControlSupervisor", "IGNORE", "NOTHING", "REPEAT", "WAIT",
-           "ZERO"]
+__all__ = ["COMMAND", "ControlSupervisor", "Decision", "IGNORE", "NOTHING", "REFERENCES_HELD",
+           "REPEAT", "WAIT", "ZERO"]
 
 #: Decisions: publish a command; publish a zero wrench; publish the previous answer
 #: again; log a wait (nothing published); an input was ignored; nothing to do.
@@ -44,7 +45,8 @@ REFERENCES_HELD = 10
 
 @dataclass
 class Decision:
-    """What to do after an input or a tick.
+    """
+    What to do after an input or a tick.
 
     ``stamp`` (ns) is the stamp of the command or zero wrench. For ``COMMAND``, ``output``
     is the law's :class:`~vessel_control.core.control.ControlOutput` and ``eta_d`` the
@@ -66,7 +68,8 @@ class Decision:
 
 
 class ControlSupervisor:
-    """Runs ``law`` (a core controller with ``step`` and ``reset``) under the fail-safe rules.
+    """
+    Runs ``law`` (a core controller with ``step`` and ``reset``) under the fail-safe rules.
 
     Parameters
     ----------
@@ -77,6 +80,7 @@ class ControlSupervisor:
         Age (s) beyond which an input is stale (inf disables the check).
     lockstep : bool
         Step once per odometry (True) or on :meth:`tick` (False).
+
     """
 
     def __init__(self, law, state_timeout, lockstep):
@@ -109,7 +113,7 @@ class ControlSupervisor:
         self.answered_ns = None
 
     def reset(self):
-        """The law back to its initial state and every input forgotten."""
+        """Reset the law to its initial state and forget every input."""
         self.law.reset()
         self.clear_inputs()
 
@@ -120,7 +124,8 @@ class ControlSupervisor:
 
     # --- inputs -----------------------------------------------------------------------
     def add_reference(self, reference):
-        """Hold a :class:`~vessel_control.core.reference.SampledReference`; a Decision.
+        """
+        Hold a :class:`~vessel_control.core.reference.SampledReference`; a Decision.
 
         In lockstep an odometry waiting for a reference is answered now.
         """
@@ -230,7 +235,7 @@ class ControlSupervisor:
         return self._step(now, eta, nu, sample, reference_ns)
 
     def _zero(self, stamp, status, detail):
-        """A zero wrench stamped ``stamp``; z and K_hat untouched."""
+        """Decide a zero wrench stamped ``stamp``; z and K_hat are left untouched."""
         self.zero_wrench_cycles += 1
         starts = self.holding is None
         self.holding = status

@@ -1,4 +1,5 @@
-"""Desired trajectories: ``sample(t) -> (eta_d, eta_d_dot, eta_d_ddot)``, analytically.
+"""
+Desired trajectories: ``sample(t) -> (eta_d, eta_d_dot, eta_d_ddot)``, analytically.
 
 All three are Earth-frame quantities (m, rad; m/s, rad/s; m/s^2, rad/s^2), shape (3,)
 each. The yaw reference is returned unwrapped (continuous); tracking errors are
@@ -9,8 +10,11 @@ import math
 
 import numpy as np
 
-from vessel_control.core.validate import as_vector, positive, scalar
 from vessel_control.core.errors import ParameterError
+from vessel_control.core.validate import as_vector, positive, scalar
+
+__all__ = ["EllipseTrajectory", "RestToRestTrajectory", "StationKeepingTrajectory", "Trajectory",
+           "bezier_blend"]
 
 
 class Trajectory:
@@ -21,13 +25,14 @@ class Trajectory:
         raise NotImplementedError
 
     def sample_many(self, times):
-        """Samples at an array of times, three arrays of shape (N, 3)."""
+        """Sample at an array of times: three arrays of shape (N, 3)."""
         samples = [self.sample(float(t)) for t in np.asarray(times, dtype=float)]
         return tuple(np.array([s[k] for s in samples]).reshape(-1, 3) for k in range(3))
 
 
 class EllipseTrajectory(Trajectory):
-    """The turning ellipse of the paper's Experiment 1.
+    """
+    The turning ellipse of the paper's Experiment 1.
 
     ``eta_d(t) = [cx + ax sin(w t), cy + ay cos(w t), psi0 + yaw_rate t]``; the
     paper's values are ``ax = 10 m, ay = 15 m, w = 0.2 rad/s, yaw_rate = 0.2 rad/s,
@@ -59,7 +64,8 @@ class EllipseTrajectory(Trajectory):
 
 
 def bezier_blend(tau):
-    """Phi(tau) of the paper's Experiment 2 and its first two derivatives in tau.
+    """
+    Phi(tau) of the paper's Experiment 2 and its first two derivatives in tau.
 
     ``Phi = tau^5 (252 - 1050 tau + 1800 tau^2 - 1575 tau^3 + 700 tau^4 - 126 tau^5)``,
     the degree-10 polynomial with ``Phi(0) = 0, Phi(1) = 1`` and its first four
@@ -80,7 +86,8 @@ def bezier_blend(tau):
 
 
 class RestToRestTrajectory(Trajectory):
-    """Rest-to-rest manoeuvre of Experiment 2 between two poses and times.
+    """
+    Rest-to-rest manoeuvre of Experiment 2 between two poses and times.
 
     ``eta_d(t) = eta_start + Phi((t - t_start) / (t_final - t_start)) (eta_final - eta_start)``.
     The paper's case is ``eta_start = 0, eta_final = (10 m, 15 m, 0), t in [0, 15 s]``.

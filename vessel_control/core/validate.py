@@ -4,8 +4,8 @@ __all__ = ["ANY", "NON_NEGATIVE", "POSITIVE", "POSITIVE_OR_INF", "Range", "as_ma
            "as_vector", "non_negative", "positive", "positive_definite", "positive_vector",
            "scalar", "vector_in"]
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
@@ -13,7 +13,8 @@ from vessel_control.core.errors import ParameterError, ShapeError
 
 
 def as_vector(name, value, size=3):
-    """Return ``value`` as a finite float vector of length ``size``.
+    """
+    Return ``value`` as a finite float vector of length ``size``.
 
     Raises
     ------
@@ -21,6 +22,7 @@ def as_vector(name, value, size=3):
         If the value does not have ``size`` elements.
     ParameterError
         If an element is NaN or infinite.
+
     """
     try:
         array = np.asarray(value, dtype=float)
@@ -66,7 +68,8 @@ def positive_definite(name, matrix, symmetric=True):
 
 @dataclass(frozen=True)
 class Range:
-    """The admissible interval of a number: ``low`` to ``high``, either end open or absent.
+    """
+    The admissible interval of a number: ``low`` to ``high``, either end open or absent.
 
     ``allow_inf`` admits +-inf (for "no bound" parameters). The core's constructors
     check their arguments with these, and the ROS parameter tables declare their ranges
@@ -80,7 +83,7 @@ class Range:
     allow_inf: bool = False
 
     def text(self):
-        """The interval in the usual notation, e.g. ``(0, inf)`` or ``[0, 1]``."""
+        """Return the interval in the usual notation, e.g. ``(0, inf)`` or ``[0, 1]``."""
         low = "-inf" if self.low is None else f"{self.low:g}"
         high = "inf" if self.high is None else f"{self.high:g}"
         closed_high = (self.high is None and self.allow_inf) or (
@@ -89,17 +92,19 @@ class Range:
                 f"{']' if closed_high else ')'}")
 
     def as_kwargs(self):
-        """The fields as keyword arguments (of a parameter spec)."""
-        return dict(low=self.low, high=self.high, low_open=self.low_open,
-                    high_open=self.high_open, allow_inf=self.allow_inf)
+        """Return the fields as keyword arguments (of a parameter spec)."""
+        return {"low": self.low, "high": self.high, "low_open": self.low_open,
+                "high_open": self.high_open, "allow_inf": self.allow_inf}
 
     def check(self, name, number):
-        """Return ``number`` (a float) if it lies in the interval, else raise.
+        """
+        Return ``number`` (a float) if it lies in the interval, else raise.
 
         Raises
         ------
         ParameterError
             ``"<name> must be finite, got nan"`` or ``"<name> must be in (0, inf), got 0"``.
+
         """
         if math.isnan(number) or (math.isinf(number) and not self.allow_inf):
             raise ParameterError(f"{name} must be finite, got {number}")
@@ -131,17 +136,17 @@ def scalar(name, value, bounds=ANY):
 
 
 def positive(name, value):
-    """A finite number > 0."""
+    """Return ``value`` as a finite number > 0."""
     return scalar(name, value, POSITIVE)
 
 
 def non_negative(name, value):
-    """A finite number >= 0."""
+    """Return ``value`` as a finite number >= 0."""
     return scalar(name, value, NON_NEGATIVE)
 
 
 def vector_in(name, value, bounds, size=3):
-    """A finite vector of ``size`` elements, each within ``bounds`` (named ``name[i]``)."""
+    """Return a finite vector of ``size`` elements, each within ``bounds`` (named ``name[i]``)."""
     vector = as_vector(name, value, size)
     for i, element in enumerate(vector.tolist()):
         bounds.check(f"{name}[{i}]", element)
@@ -149,5 +154,5 @@ def vector_in(name, value, bounds, size=3):
 
 
 def positive_vector(name, value, size=3):
-    """A finite vector whose elements are all > 0."""
+    """Return a finite vector whose elements are all > 0."""
     return vector_in(name, value, POSITIVE, size)

@@ -1,1 +1,3 @@
 """ROS messages and the core's arrays: reading fields and building messages."""
+
+__all__ = []

@@ -1,4 +1,5 @@
-"""Building ROS messages from the core's arrays (imports the message packages).
+"""
+Building ROS messages from the core's arrays (imports the message packages).
 
 The inverse of :mod:`vessel_control.messages.read`, with the same frames and integer
 nanosecond stamps; values are float64 in the messages and stay bit-exact, except yaw,
@@ -41,7 +42,8 @@ def _vector3(values):
 
 
 def state_to_odometry(eta, nu, stamp_ns, frame_id, child_frame_id):
-    """``nav_msgs/Odometry`` of the pose ``eta`` (Earth) and body velocity ``nu``.
+    """
+    ``nav_msgs/Odometry`` of the pose ``eta`` (Earth) and body velocity ``nu``.
 
     Pose ``[x, y, psi]`` in ``frame_id``; twist ``[u, v, r]`` in ``child_frame_id``
     (linear.x surge, linear.y sway, angular.z yaw rate). Covariances stay zero.
@@ -80,7 +82,8 @@ def vector_stamped(values, stamp_ns, frame_id):
 
 
 def reference_to_trajectory_msg(reference, frame_id, child_frame_id):
-    """``trajectory_msgs/MultiDOFJointTrajectory`` of a :class:`SampledReference`.
+    """
+    ``trajectory_msgs/MultiDOFJointTrajectory`` of a :class:`SampledReference`.
 
     One joint named ``child_frame_id`` (the vessel). Each point is one sample: transform
     (x, y and yaw in ``frame_id``), velocity (Earth-frame rates: linear.x = x_dot,

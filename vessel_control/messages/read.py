@@ -1,4 +1,5 @@
-"""Reading ROS messages into the core's arrays, without ROS.
+"""
+Reading ROS messages into the core's arrays, without ROS.
 
 Every function here reads fields by attribute only, so it takes the messages of rclpy and
 the ones rosbags deserializes from a bag alike, and this module imports no rclpy and no
@@ -36,7 +37,8 @@ def stamp_to_ns(stamp):
 
 
 def quaternion_to_yaw(q, field="orientation", tolerance=None):
-    """Yaw (rad, in (-pi, pi]) of a quaternion: the z-y-x (heading) angle of REP 103.
+    """
+    Yaw (rad, in (-pi, pi]) of a quaternion: the z-y-x (heading) angle of REP 103.
 
     Roll and pitch, if any, are ignored. Raises :class:`MessageError` for a non-finite
     or zero quaternion, and, when ``tolerance`` is given, for one whose norm differs
@@ -55,7 +57,7 @@ def quaternion_to_yaw(q, field="orientation", tolerance=None):
 
 
 def _finite(fields, values):
-    """The values as an array; MessageError naming the first non-finite field."""
+    """Return the values as an array; raise MessageError naming the first non-finite field."""
     for field, value in zip(fields, values):
         if not math.isfinite(value):
             raise MessageError(f"{field} must be finite, got {value}")
@@ -63,7 +65,7 @@ def _finite(fields, values):
 
 
 def _bounded(fields, values, bound, unit):
-    """MessageError naming the first field whose magnitude exceeds ``bound``."""
+    """Raise MessageError naming the first field whose magnitude exceeds ``bound``."""
     for field, value in zip(fields, values):
         if not abs(value) <= bound:
             raise MessageError(f"{field} = {value:g} is beyond the bound {bound:g} {unit}")
@@ -74,7 +76,8 @@ _ODOM_TWIST = ("twist.twist.linear.x", "twist.twist.linear.y", "twist.twist.angu
 
 
 def odometry_to_state(msg, limits=None):
-    """``(stamp_ns, eta, nu)`` of a ``nav_msgs/Odometry``; yaw in (-pi, pi].
+    """
+    ``(stamp_ns, eta, nu)`` of a ``nav_msgs/Odometry``; yaw in (-pi, pi].
 
     ``limits`` (an :class:`~vessel_control.params.controller.InputLimits`), when given, bounds the
     position and velocity magnitudes and the quaternion's distance from unit norm.
@@ -94,7 +97,8 @@ def odometry_to_state(msg, limits=None):
 
 
 def wrench_to_vector(msg, field="wrench"):
-    """``(tau, ignored)`` of a ``WrenchStamped``: ``tau = [force.x, force.y, torque.z]``.
+    """
+    ``(tau, ignored)`` of a ``WrenchStamped``: ``tau = [force.x, force.y, torque.z]``.
 
     ``ignored`` is True when force.z, torque.x or torque.y is non-zero (a planar model has
     no use for them). Raises :class:`MessageError` if a used component is not finite.
@@ -107,12 +111,13 @@ def wrench_to_vector(msg, field="wrench"):
 
 
 def vector3_to_array(vector):
-    """The (3,) array of a ``geometry_msgs/Vector3``."""
+    """Return the (3,) array of a ``geometry_msgs/Vector3``."""
     return np.array([vector.x, vector.y, vector.z], dtype=float)
 
 
 def trajectory_msg_to_reference(msg, limits=None):
-    """A :class:`SampledReference` from a ``MultiDOFJointTrajectory`` of one joint.
+    """
+    Build a :class:`SampledReference` from a ``MultiDOFJointTrajectory`` of one joint.
 
     Every point must carry one transform, one velocity and one acceleration (the
     controller never combines samples of different instants), with strictly increasing

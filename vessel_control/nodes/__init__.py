@@ -1,1 +1,3 @@
 """ROS 2 nodes of vessel_control: thin translations between messages and the core."""
+
+__all__ = []

@@ -1,4 +1,5 @@
-"""``adaptive_controller``: controller O (or L) between odometry and wrench commands.
+"""
+``adaptive_controller``: controller O (or L) between odometry and wrench commands.
 
 Subscribes ``odom`` (nav_msgs/Odometry) and ``reference`` (the generator's
 MultiDOFJointTrajectory horizon). For each control step it takes the reference sample of
@@ -20,21 +21,23 @@ the law on a backward jump of the clock, sends one zero wrench at shutdown and r
 its status on ``/diagnostics``.
 """
 
-import numpy as np
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
+import numpy as np
 from rclpy.duration import Duration
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from vessel_control.core.adaptive import AdaptiveController
-from vessel_control.core.supervisor import COMMAND, IGNORE, REPEAT, WAIT, ZERO, ControlSupervisor
+from vessel_control.core.supervisor import COMMAND, ControlSupervisor, IGNORE, REPEAT, WAIT, ZERO
 from vessel_control.messages.build import vector_stamped, vector_to_wrench
 from vessel_control.messages.read import (MessageError, odometry_to_state,
                                           trajectory_msg_to_reference)
-from vessel_control.nodes.common import LATCHED, VesselNode, run
+from vessel_control.nodes.common import LATCHED, run, VesselNode
 from vessel_control.params.controller import (CONTROLLER_NODE, CONTROLLER_PARAMETERS,
                                               controller_settings)
+
+__all__ = ["AdaptiveControllerNode", "LOCKSTEP_ODOM_QOS", "SHUTDOWN_ACK_TIMEOUT", "main"]
 
 #: Lockstep odometry comes from the simulator, reliable, so that no step is lost.
 LOCKSTEP_ODOM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -46,7 +49,6 @@ _ZERO = np.zeros(3)
 class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTROLLER_PARAMETERS,
                              build=controller_settings):
     """Runs the core's discrete-time law on odometry and a reference horizon."""
-
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -78,13 +80,17 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
 
     @property
     def supervisor(self):
-        """The core's :class:`ControlSupervisor`: the law, its inputs and the counts of
-        steps, zero wrenches and ignored inputs."""
+        """
+        Return the core's :class:`ControlSupervisor`.
+
+        It holds the law, its inputs and the counts of steps, zero wrenches and ignored
+        inputs.
+        """
         return self._supervisor
 
     @property
     def law(self):
-        """The core controller object (its ``state`` holds z and K_i for O)."""
+        """Return the core controller object (its ``state`` holds z and K_i for O)."""
         return self._supervisor.law
 
     @property
@@ -186,7 +192,7 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
             publisher.publish(message)
 
     def _command(self, decision):
-        """The messages of a command and its internals, ``[(publisher, message)]``."""
+        """Return the messages of a command and its internals, ``[(publisher, message)]``."""
         if decision.resumed is not None:
             self.get_logger().info(f"fresh data again ({decision.resumed} before); "
                                    f"commanding, with z and K_hat as held")
@@ -202,7 +208,7 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
 
     # --- clock jumps and shutdown -----------------------------------------------------
     def _on_time_jump(self, jump):
-        """A backward jump of the node's clock: reset the law and forget every stamp."""
+        """Handle a backward jump of the node's clock: reset the law and forget every stamp."""
         self._supervisor.reset()
         self._answer = ()
         self.clock_resets += 1

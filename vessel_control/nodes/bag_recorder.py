@@ -1,4 +1,5 @@
-"""``bag_recorder``: record topics to a rosbag2 bag (MCAP or sqlite3) with rosbags.
+"""
+``bag_recorder``: record topics to a rosbag2 bag (MCAP or sqlite3) with rosbags.
 
 Each message is stored as received (serialized CDR, no decoding) and stamped with
 the time it arrived on this node's clock, the simulated time when ``use_sim_time``
@@ -20,12 +21,14 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from vessel_control.bags.rosbag import STORAGES, BagWriter, qos_profile
+from vessel_control.bags.rosbag import BagWriter, qos_profile, STORAGES
 from vessel_control.core.errors import ParameterError
+
+__all__ = ["BagRecorder", "main", "message_class", "parse_topic_spec"]
 
 
 def message_class(msgtype):
-    """The Python class of ``pkg/msg/Name`` (the type string of the ROS graph)."""
+    """Return the Python class of ``pkg/msg/Name`` (the type string of the ROS graph)."""
     try:
         package, kind, name = msgtype.split("/")
         return getattr(importlib.import_module(f"{package}.{kind}"), name)
@@ -93,7 +96,8 @@ class BagRecorder(Node):
         return self.writer.path
 
     def add_topic(self, topic, msgtype, reliable=True, latched=False):
-        """Record ``topic`` of ``msgtype`` from now on, with the QoS its publishers offer.
+        """
+        Record ``topic`` of ``msgtype`` from now on, with the QoS its publishers offer.
 
         For topics whose publishers do not exist yet (a run being set up), so that even
         their first message is recorded; the bag stores the fully qualified name.
@@ -104,7 +108,7 @@ class BagRecorder(Node):
             self._subscribe(name, msgtype, reliable=reliable, latched=latched)
 
     def set_run_info(self, key, value):
-        """A string stored in the bag's ``metadata.yaml`` under ``custom_data``."""
+        """Store a string in the bag's ``metadata.yaml`` under ``custom_data``."""
         self.writer.set_custom_data(key, value)
 
     def _subscribe(self, topic, msgtype, publishers=(), reliable=None, latched=None):
@@ -154,8 +158,11 @@ class BagRecorder(Node):
             f"({self.lost[topic]} in all)", throttle_duration_sec=1.0)
 
     def close(self):
-        """Close the bag (index and metadata.yaml), reporting what was recorded and lost;
-        safe to call twice."""
+        """
+        Close the bag (index and metadata.yaml), reporting what was recorded and lost.
+
+        It is safe to call twice.
+        """
         if self.writer.is_open:
             lost = sum(self.lost.values())
             self.get_logger().info(

@@ -1,14 +1,18 @@
-"""What the package's nodes share: a base class, parameter declaration, diagnostics and
-the ``main()`` of their executables."""
+"""
+What the package's nodes share.
+
+A base class, parameter declaration, diagnostics and the ``main()`` of their
+executables.
+"""
 
 import math
 import signal
 import sys
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
+import rclpy
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
@@ -19,6 +23,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from vessel_control.core.errors import VesselControlError
+
+__all__ = ["DIAGNOSTICS_PERIOD", "DIAGNOSTIC_LEVELS", "DiagnosticsReporter", "LATCHED", "RCLError",
+           "SHUTDOWN_POLL_PERIOD", "STARTUP_ERRORS", "ValidatedParameters", "VesselNode",
+           "WARN_THROTTLE", "descriptor", "run"]
 
 _TYPES = {
     "double": ParameterType.PARAMETER_DOUBLE,
@@ -40,7 +48,11 @@ SHUTDOWN_POLL_PERIOD = 0.5
 
 
 def descriptor(spec):
-    """The ``ParameterDescriptor`` of a :class:`~vessel_control.params.schema.ParameterSpec`."""
+    """
+    Return the ``ParameterDescriptor`` of a parameter spec.
+
+    The spec is a :class:`~vessel_control.params.schema.ParameterSpec`.
+    """
     desc = ParameterDescriptor(description=spec.description, type=_TYPES[spec.kind],
                                read_only=spec.read_only,
                                additional_constraints=spec.constraints())
@@ -63,7 +75,8 @@ def _plain(value):
 
 
 class ValidatedParameters:
-    """Declares a node's parameters from specs and keeps them valid.
+    """
+    Declares a node's parameters from specs and keeps them valid.
 
     At construction every parameter is declared with its descriptor (the ROS layer
     refuses wrong types and out-of-range scalars) and the whole set is built with
@@ -122,7 +135,8 @@ DIAGNOSTIC_LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
 
 
 class DiagnosticsReporter:
-    """One ``diagnostic_msgs/DiagnosticStatus`` of a node on ``/diagnostics``.
+    """
+    One ``diagnostic_msgs/DiagnosticStatus`` of a node on ``/diagnostics``.
 
     :meth:`update` publishes at once when the level or message changes; a steady timer
     publishes the latest status every :data:`DIAGNOSTICS_PERIOD` seconds, so that it
@@ -169,8 +183,11 @@ WARN_THROTTLE = 5.0
 
 
 class VesselNode(Node):
-    """A node of this package: parameters declared from its spec table and kept valid,
-    a fail-safe status on ``/diagnostics``, and the count of refused messages.
+    """
+    A node of this package, with validated parameters, diagnostics and a count of drops.
+
+    Its parameters are declared from its spec table and kept valid, it reports a
+    fail-safe status on ``/diagnostics``, and it counts refused messages.
 
     A subclass names itself, its ParameterSpec table and the builder of its settings
     as class keywords, ``class Plant(VesselNode, name=..., parameters=..., build=...)``
@@ -199,11 +216,11 @@ class VesselNode(Node):
 
     @property
     def settings(self):
-        """The validated settings in force (built from the parameters)."""
+        """Return the validated settings in force (built from the parameters)."""
         return self._params.settings
 
     def _on_new_settings(self, settings, changed):
-        """A runtime parameter change was accepted; ``settings`` are already in force."""
+        """React to an accepted runtime parameter change; ``settings`` are already in force."""
 
     def _diagnostic_values(self):
         return {"dropped_messages": self.dropped_messages}
@@ -214,11 +231,11 @@ class VesselNode(Node):
         self.warn_throttled(f"{topic}: dropped a message: {reason}")
 
     def warn_throttled(self, text):
-        """A warning at most once per :data:`WARN_THROTTLE` seconds."""
+        """Log a warning at most once per :data:`WARN_THROTTLE` seconds."""
         self.get_logger().warning(text, throttle_duration_sec=WARN_THROTTLE)
 
     def info_throttled(self, text):
-        """An info line at most once per :data:`WARN_THROTTLE` seconds."""
+        """Log an info line at most once per :data:`WARN_THROTTLE` seconds."""
         self.get_logger().info(text, throttle_duration_sec=WARN_THROTTLE)
 
     def on_backward_jump(self, callback):
@@ -234,7 +251,8 @@ def _keep_awake():
 
 
 def run(node_class, args=None):
-    """Entry point of a node executable: build, spin on a SingleThreadedExecutor, shut down.
+    """
+    Entry point of a node executable: build, spin on a SingleThreadedExecutor, shut down.
 
     SIGINT and SIGTERM end the spin; the node's ``on_shutdown()``, if it has one, then
     runs while the context is still up (the controller sends its zero wrench there).

@@ -1,4 +1,5 @@
-"""``plant_simulator``: the vessel model (1)-(2) integrated and published as odometry.
+"""
+``plant_simulator``: the vessel model (1)-(2) integrated and published as odometry.
 
 Publishes ``odom`` (nav_msgs/Odometry: pose in ``frame_id``, body twist in
 ``child_frame_id``) and ``disturbance/applied`` (the body-frame d_E it applied at that
@@ -19,9 +20,9 @@ stops: no more steps and no more odometry, an error in the log and an ERROR stat
 
 import math
 
-import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
+import numpy as np
 from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -30,8 +31,10 @@ from vessel_control.core.reference import grid_ns
 from vessel_control.core.simulation import integrate_plant
 from vessel_control.messages.build import ns_to_stamp, state_to_odometry, vector_to_wrench
 from vessel_control.messages.read import MessageError, stamp_to_ns, wrench_to_vector
-from vessel_control.nodes.common import WARN_THROTTLE, VesselNode, run
+from vessel_control.nodes.common import run, VesselNode, WARN_THROTTLE
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
+
+__all__ = ["PlantSimulator", "STARTUP_RETRY_PERIOD", "main"]
 
 #: Lockstep start-up: how often (wall-clock s) the first odometry is sent again until a
 #: controller answers it, so that a controller that comes up late does not miss it.
@@ -41,7 +44,6 @@ STARTUP_RETRY_PERIOD = 0.1
 class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
                      build=plant_settings):
     """Simulated vessel: integrates the model, publishes odometry, takes wrenches."""
-
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -85,12 +87,16 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
     # --- state ------------------------------------------------------------------------
     @property
     def state(self):
-        """Current plant state ``[x, y, psi, u, v, r]`` (a copy)."""
+        """Return the current plant state ``[x, y, psi, u, v, r]`` (a copy)."""
         return self._state.copy()
 
     @property
     def running(self):
-        """False once the state became non-finite: no odometry is published after that."""
+        """
+        Return whether the plant runs: False once its state became non-finite.
+
+        No odometry is published after that.
+        """
         return self._running
 
     @property
@@ -200,7 +206,7 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         tau, ignored = read
         if msg.header.frame_id != settings.child_frame_id:
             self.drop("cmd_wrench", f"header.frame_id must be the body frame "
-                                     f"{settings.child_frame_id!r}, got {msg.header.frame_id!r}")
+                                    f"{settings.child_frame_id!r}, got {msg.header.frame_id!r}")
             return
         if ignored and not self._warned_ignored:
             self._warned_ignored = True
@@ -226,8 +232,8 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         frames = {settings.frame_id: "earth", settings.child_frame_id: "body"}
         if msg.header.frame_id not in frames:
             self.drop("disturbance", f"header.frame_id must be {settings.frame_id!r} (Earth) "
-                                      f"or {settings.child_frame_id!r} (body), got "
-                                      f"{msg.header.frame_id!r}")
+                                     f"or {settings.child_frame_id!r} (body), got "
+                                     f"{msg.header.frame_id!r}")
             return
         if ignored:
             self.warn_throttled(

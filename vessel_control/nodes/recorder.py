@@ -1,4 +1,5 @@
-"""A node that records a closed-loop run from its topics, for ``vessel_control run``.
+"""
+A node that records a closed-loop run from its topics, for ``vessel_control run``.
 
 It subscribes to the plant's odometry and applied disturbance, the command and the
 controller's internals, and keeps every value by stamp in a
@@ -12,22 +13,26 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from vessel_control.messages.read import (odometry_to_state, stamp_to_ns, vector3_to_array,
-                                           wrench_to_vector)
 from vessel_control.bags.run_record import RunRecord
+from vessel_control.messages.read import (odometry_to_state, stamp_to_ns, vector3_to_array,
+                                          wrench_to_vector)
+
+__all__ = ["RECORD_QOS", "ScenarioRecorder"]
 
 #: Deep enough that a burst of messages in realtime mode is not lost.
 RECORD_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class ScenarioRecorder(Node):
-    """Records odometry, commands, disturbance and controller internals by stamp.
+    """
+    Records odometry, commands, disturbance and controller internals by stamp.
 
     Parameters
     ----------
     internal_topics : dict
         ``{name: topic}`` of the controller's internals (``e``, ``e_dot``, ``s``,
         ``eta_d`` and, for controller O, ``z`` and ``k_hat``).
+
     """
 
     def __init__(self, internal_topics, **kwargs):

@@ -1,4 +1,5 @@
-"""``trajectory_generator``: the desired trajectory as a horizon of consistent samples.
+"""
+``trajectory_generator``: the desired trajectory as a horizon of consistent samples.
 
 Publishes ``reference`` (trajectory_msgs/MultiDOFJointTrajectory, one joint named
 ``child_frame_id``): at every tick (``publish_rate_hz`` on the node's clock, so on
@@ -21,18 +22,19 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from vessel_control.core.reference import ReferenceGrid, grid_ns
+from vessel_control.core.reference import grid_ns, ReferenceGrid
 from vessel_control.messages.build import poses_to_path, reference_to_trajectory_msg
 from vessel_control.messages.read import stamp_to_ns
-from vessel_control.nodes.common import LATCHED, VesselNode, run
+from vessel_control.nodes.common import LATCHED, run, VesselNode
 from vessel_control.params.generator import (GENERATOR_NODE, GENERATOR_PARAMETERS,
                                              generator_settings)
+
+__all__ = ["TrajectoryGenerator", "main"]
 
 
 class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_PARAMETERS,
                           build=generator_settings, diagnostics=False):
     """Publishes the reference of a core trajectory, sampled on a fixed grid."""
-
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -65,7 +67,7 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
         self._publish_path()
 
     def _on_time_jump(self, jump):
-        """A backward jump of the clock: the time base starts again from the new time."""
+        """Handle a backward jump of the clock: the time base starts again from the new time."""
         if self.grid is None:
             return
         self.clock_resets += 1

@@ -1,2 +1,7 @@
-"""Parameters: each node's parameter table, its validated settings and the core objects
-they build, the shared schema, and parameters-file handling. Imports the core only."""
+"""
+Parameters: each node's parameter table, its validated settings and their core objects.
+
+Also the shared schema and parameters-file handling. Imports the core only.
+"""
+
+__all__ = []

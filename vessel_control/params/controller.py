@@ -1,16 +1,16 @@
 """The controller's parameters, its validated settings and the law they build."""
 
-import math
 from dataclasses import dataclass
+import math
 
-from vessel_control.core.adaptive import (GAIN_CHOICES, GAIN_RANGES, AdaptiveController,
-                                          AdaptiveGains)
+from vessel_control.core.adaptive import (AdaptiveController, AdaptiveGains, GAIN_CHOICES,
+                                          GAIN_RANGES)
 from vessel_control.core.control import LAWS, LinearizingController
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import VesselModel
 from vessel_control.core.validate import POSITIVE, POSITIVE_OR_INF, Range
-from vessel_control.params.schema import (MODE_SPEC, MODEL_SPECS, checked_values, frame_names,
-                                          model_from_values, named, spec)
+from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,
+                                          model_from_values, MODEL_SPECS, named, spec)
 
 __all__ = ["CONTROLLER_NODE", "CONTROLLER_PARAMETERS", "ControllerSettings", "InputLimits",
            "controller_settings"]
@@ -19,7 +19,7 @@ CONTROLLER_NODE = "adaptive_controller"
 
 
 def _gain(name, default, description, **kwargs):
-    """A ``gains.*`` parameter whose range or choices are controller O's own."""
+    """Declare a ``gains.*`` parameter whose range or choices are controller O's own."""
     if name in GAIN_CHOICES:
         kwargs["choices"] = GAIN_CHOICES[name]
     return spec(f"gains.{name}", default, description, GAIN_RANGES.get(name), **kwargs)
@@ -88,7 +88,8 @@ CONTROLLER_PARAMETERS = (
 
 @dataclass(frozen=True)
 class InputLimits:
-    """Bounds beyond which an input value is taken for a fault, not a measurement.
+    """
+    Bounds beyond which an input value is taken for a fault, not a measurement.
 
     ``position`` (m), ``velocity`` (m/s and rad/s), ``acceleration`` (m/s^2, rad/s^2)
     bound the magnitude of each element; ``quaternion_tolerance`` bounds
@@ -127,7 +128,7 @@ class ControllerSettings:
         return 1.0 / self.rate_hz
 
     def make_law(self):
-        """A fresh core controller (O or L) for these settings."""
+        """Make a fresh core controller (O or L) for these settings."""
         if self.law == "adaptive":
             return AdaptiveController(self.gains, self.dt)
         return LinearizingController(self.model, self.gains.k_p, self.gains.lam, self.dt,

@@ -1,4 +1,5 @@
-"""Offline experiments from parameters files: the same set-up the three nodes run.
+"""
+Offline experiments from parameters files: the same set-up the three nodes run.
 
 A parameters file names the plant (model, disturbance, initial state, rate), the
 reference and the law; :func:`load_experiment` builds the core objects from it with the
@@ -11,18 +12,18 @@ Besides the nodes' sections a file may hold an ``experiment`` section, which no 
 reads: the run's length and the instants at which I(t) is read.
 """
 
-import os
 from dataclasses import dataclass, replace
+import os
 
 from vessel_control.core.control import LAWS
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.simulation import simulate_continuous, simulate_sampled
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE
-from vessel_control.params.controller import (CONTROLLER_NODE, ControllerSettings,
-                                              controller_settings)
+from vessel_control.params.controller import (CONTROLLER_NODE, controller_settings,
+                                              ControllerSettings)
 from vessel_control.params.files import load_parameters_file, node_parameters, resolve_config
-from vessel_control.params.generator import GENERATOR_NODE, GeneratorSettings, generator_settings
-from vessel_control.params.plant import PLANT_NODE, PlantSettings, plant_settings
+from vessel_control.params.generator import GENERATOR_NODE, generator_settings, GeneratorSettings
+from vessel_control.params.plant import PLANT_NODE, plant_settings, PlantSettings
 from vessel_control.params.schema import checked_values, named, spec
 
 __all__ = ["EXPERIMENT_PARAMETERS", "EXPERIMENT_SECTION", "Experiment",
@@ -50,11 +51,11 @@ class Experiment:
     horizons: tuple
 
     def with_duration(self, duration):
-        """The same set-up run for ``duration`` seconds."""
+        """Return the same set-up run for ``duration`` seconds."""
         return replace(self, duration=POSITIVE.check("duration", float(duration)))
 
     def make_law(self, law=None):
-        """A fresh controller of the file's law, or of ``law`` ('adaptive', 'linearizing')."""
+        """Make a fresh controller of the file's law, or of ``law`` ('adaptive', 'linearizing')."""
         if law is None:
             return self.controller.make_law()
         if law not in LAWS:
@@ -62,21 +63,25 @@ class Experiment:
         return replace(self.controller, law=law).make_law()
 
     def sampled_arguments(self, law=None):
-        """Keyword arguments of :func:`~vessel_control.core.simulation.simulate_sampled`
-        for this set-up at the plant's rate, integrator and substeps."""
+        """
+        Return the keyword arguments of a sampled simulation of this set-up.
+
+        They are those of :func:`~vessel_control.core.simulation.simulate_sampled` for this
+        set-up at the plant's rate, integrator and substeps.
+        """
         plant = self.plant
-        return dict(controller=self.make_law(law), trajectory=self.generator.trajectory,
-                    model=plant.model, disturbance=plant.disturbance, eta0=plant.eta0,
-                    nu0=plant.nu0, rate_hz=plant.rate_hz, integrator=plant.integrator,
-                    substeps=plant.substeps, duration=self.duration)
+        return {"controller": self.make_law(law), "trajectory": self.generator.trajectory,
+                "model": plant.model, "disturbance": plant.disturbance, "eta0": plant.eta0,
+                "nu0": plant.nu0, "rate_hz": plant.rate_hz, "integrator": plant.integrator,
+                "substeps": plant.substeps, "duration": self.duration}
 
     def run(self, law=None, rate_hz=None, integrator="accurate", substeps=10, progress=None,
             label=None):
         """Simulate with ``law`` offline; ``rate_hz=None`` runs the continuous-time loop."""
         plant = self.plant
-        common = dict(controller=self.make_law(law), trajectory=self.generator.trajectory,
-                      model=plant.model, disturbance=plant.disturbance, eta0=plant.eta0,
-                      nu0=plant.nu0, duration=self.duration, progress=progress)
+        common = {"controller": self.make_law(law), "trajectory": self.generator.trajectory,
+                  "model": plant.model, "disturbance": plant.disturbance, "eta0": plant.eta0,
+                  "nu0": plant.nu0, "duration": self.duration, "progress": progress}
         mode = "continuous" if rate_hz is None else f"{rate_hz:g} Hz"
         label = label or f"{self.name} {law or self.controller.law} {mode}"
         if rate_hz is None:
@@ -86,7 +91,8 @@ class Experiment:
 
 
 def load_experiment(config, duration=None):
-    """The :class:`Experiment` of a parameters file (or a packaged config's name).
+    """
+    Load the :class:`Experiment` of a parameters file (or a packaged config's name).
 
     Raises
     ------
@@ -94,6 +100,7 @@ def load_experiment(config, duration=None):
         If there is no such file.
     ParameterError
         Naming the section and parameter a node (or the experiment section) refuses.
+
     """
     path = resolve_config(config)
     document = load_parameters_file(path)

@@ -1,4 +1,5 @@
-"""Parameters files: reading them as ROS does, and finding the package's own.
+"""
+Parameters files: reading them as ROS does, and finding the package's own.
 
 No rclpy: a ROS 2 parameters YAML file is read with PyYAML and flattened to the dotted
 names the nodes declare, so the offline tools read the same files as ``--params-file``.
@@ -25,7 +26,8 @@ def _flatten(mapping, prefix=""):
 
 
 def load_parameters_file(path):
-    """Read a ROS 2 parameters YAML file: ``{node key: {dotted name: value}}``.
+    """
+    Read a ROS 2 parameters YAML file: ``{node key: {dotted name: value}}``.
 
     Node keys are as written (``/**``, ``plant_simulator``, ``/ns/plant_simulator``);
     nested mappings below ``ros__parameters`` flatten to dotted names, as ROS does.
@@ -34,6 +36,7 @@ def load_parameters_file(path):
     ------
     ParameterError
         If the file is not a mapping of node keys to ``ros__parameters`` mappings.
+
     """
     import yaml
 
@@ -52,7 +55,8 @@ def load_parameters_file(path):
 
 
 def node_parameters(document, node_name, namespace="/"):
-    """The values a node named ``node_name`` gets from a loaded parameters file.
+    """
+    Return the values a node named ``node_name`` gets from a loaded parameters file.
 
     ``/**`` applies first, then ``node_name`` and ``/namespace/node_name``; parameters that
     rclpy declares itself (``use_sim_time``, ...) are left out.
@@ -67,7 +71,7 @@ def node_parameters(document, node_name, namespace="/"):
 
 
 def package_root():
-    """The directory that holds the package's source checkout (setup.py, config/)."""
+    """Return the directory that holds the package's source checkout (setup.py, config/)."""
     return os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
@@ -84,7 +88,8 @@ def config_search_path():
 
 
 def resolve_config(path):
-    """Find a configuration file: ``path`` as given, else in the package's config dirs.
+    """
+    Find a configuration file: ``path`` as given, else in the package's config dirs.
 
     ``config/ellipse.yaml``, ``ellipse.yaml`` and ``ellipse`` all name the packaged
     ``ellipse.yaml``, whether from a source checkout, a pip install or a colcon install.
@@ -93,6 +98,7 @@ def resolve_config(path):
     ------
     FileNotFoundError
         Listing the places searched.
+
     """
     if os.path.isfile(path):
         return os.path.abspath(path)

@@ -1,17 +1,17 @@
 """The trajectory generator's parameters, its validated settings and the trajectory."""
 
-import math
 from dataclasses import dataclass
+import math
 
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.trajectories import (EllipseTrajectory, RestToRestTrajectory,
-                                             StationKeepingTrajectory)
+                                              StationKeepingTrajectory)
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE
 from vessel_control.params.schema import checked_values, frame_names, named, spec
 
 __all__ = ["GENERATOR_NODE", "GENERATOR_PARAMETERS", "GeneratorSettings", "START_MODES",
-          "TRAJECTORY_TYPES", "default_path_duration", "generator_settings",
-          "trajectory_from_parameters"]
+           "TRAJECTORY_TYPES", "default_path_duration", "generator_settings",
+           "trajectory_from_parameters"]
 
 GENERATOR_NODE = "trajectory_generator"
 TRAJECTORY_TYPES = ("ellipse", "rest_to_rest", "station_keeping")
@@ -77,26 +77,26 @@ class GeneratorSettings:
 
 
 def trajectory_from_parameters(values):
-    """The trajectory named by ``trajectory.type``, from checked generator values."""
+    """Build the trajectory named by ``trajectory.type``, from checked generator values."""
     kind = values["trajectory.type"]
     prefix = f"trajectory.{kind}."
     with named(prefix):
         if kind == "ellipse":
-           return EllipseTrajectory(
-               values[prefix + "semi_axis_x"], values[prefix + "semi_axis_y"],
-               values[prefix + "angular_rate"], values[prefix + "yaw_rate"],
-               values[prefix + "initial_yaw"], values[prefix + "center"])
+            return EllipseTrajectory(
+                values[prefix + "semi_axis_x"], values[prefix + "semi_axis_y"],
+                values[prefix + "angular_rate"], values[prefix + "yaw_rate"],
+                values[prefix + "initial_yaw"], values[prefix + "center"])
         if kind == "rest_to_rest":
-           return RestToRestTrajectory(
-               eta_final=values[prefix + "eta_final"], t_final=values[prefix + "t_final"],
-               eta_start=values[prefix + "eta_start"], t_start=values[prefix + "t_start"])
+            return RestToRestTrajectory(
+                eta_final=values[prefix + "eta_final"], t_final=values[prefix + "t_final"],
+                eta_start=values[prefix + "eta_start"], t_start=values[prefix + "t_start"])
         if kind == "station_keeping":
-           return StationKeepingTrajectory(values[prefix + "eta_hold"])
+            return StationKeepingTrajectory(values[prefix + "eta_hold"])
     raise ParameterError(f"trajectory.type must be one of {TRAJECTORY_TYPES}, got {kind!r}")
 
 
 def default_path_duration(trajectory):
-    """The span of the 'whole reference' drawn as a path (s)."""
+    """Return the span of the 'whole reference' drawn as a path (s)."""
     if isinstance(trajectory, EllipseTrajectory):
         rate = abs(trajectory.angular_rate)
         return 2.0 * math.pi / rate if rate > 0.0 else 0.0

@@ -4,15 +4,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vessel_control.core.disturbances import (FRAMES, CompositeDisturbance, ConstantDisturbance,
+from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDisturbance, FRAMES,
                                               GaussMarkovDisturbance, NoDisturbance,
                                               PaperDisturbance, SinusoidalDisturbance)
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import VesselModel
 from vessel_control.core.simulation import INTEGRATORS
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF, Range
-from vessel_control.params.schema import (MODE_SPEC, MODEL_SPECS, checked_values, frame_names,
-                                          model_from_values, named, spec)
+from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,
+                                          model_from_values, MODEL_SPECS, named, spec)
 
 __all__ = ["DISTURBANCE_MODELS", "PLANT_NODE", "PLANT_PARAMETERS", "PlantSettings",
            "disturbance_from_parameters", "plant_settings"]
@@ -97,7 +97,7 @@ def _one_disturbance(kind, values):
 
 
 def disturbance_from_parameters(values):
-    """The disturbance named by ``disturbance.models``, from checked plant values."""
+    """Build the disturbance named by ``disturbance.models``, from checked plant values."""
     models = values["disturbance.models"]
     if len(set(models)) != len(models):
         raise ParameterError(f"disturbance.models must not repeat a model, got {models}")

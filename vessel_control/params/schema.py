@@ -1,4 +1,5 @@
-"""What a parameter is: :class:`ParameterSpec` and the checks of a set of values.
+"""
+What a parameter is: :class:`ParameterSpec` and the checks of a set of values.
 
 ROS parameters are flat: ``gains.k_p``, ``disturbance.paper.scale`` and so on (the nested
 mappings of a parameters YAML file flatten to dotted names). Each node's module in this
@@ -10,9 +11,9 @@ Every :class:`~vessel_control.core.errors.ParameterError` raised here starts wit
 full parameter name. No rclpy.
 """
 
-import difflib
 from contextlib import contextmanager
 from dataclasses import dataclass
+import difflib
 from typing import Any
 
 import numpy as np
@@ -30,7 +31,8 @@ MODES = ("realtime", "lockstep")
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """One ROS parameter: its name, default (which fixes its type) and constraints.
+    """
+    One ROS parameter: its name, default (which fixes its type) and constraints.
 
     ``low``/``high`` bound a scalar (inclusive unless ``low_open``/``high_open``);
     ``choices`` restricts a string (or each element of a string array); ``length``
@@ -73,17 +75,17 @@ class ParameterSpec:
 
     @property
     def bounds(self):
-        """The admissible interval of the value (of each element, for arrays)."""
+        """Return the admissible interval of the value (of each element, for arrays)."""
         return Range(self.low, self.high, self.low_open, self.high_open, self.allow_inf)
 
     def range_text(self):
-        """The bounds as an interval, e.g. ``(0, inf)``, or '' when unbounded."""
+        """Return the bounds as an interval, e.g. ``(0, inf)``, or '' when unbounded."""
         if self.low is None and self.high is None:
             return ""
         return self.bounds.text()
 
     def constraints(self):
-        """A human-readable summary of the constraints, for the descriptor."""
+        """Return a human-readable summary of the constraints, for the descriptor."""
         parts = []
         if self.range_text():
             each = "each element " if self.kind == "double_array" else ""
@@ -155,7 +157,7 @@ def _number(name, value):
 
 
 def spec(name, default, description, bounds=None, **kwargs):
-    """A :class:`ParameterSpec`, its range taken from a core :class:`Range` if given."""
+    """Make a :class:`ParameterSpec`, its range taken from a core :class:`Range` if given."""
     if bounds is not None:
         kwargs = dict(bounds.as_kwargs(), **kwargs)
     return ParameterSpec(name, default, description, **kwargs)
@@ -179,13 +181,15 @@ MODEL_SPECS = (
 
 
 def checked_values(specs, values):
-    """Defaults overlaid with ``values``, each checked against its spec.
+    """
+    Defaults overlaid with ``values``, each checked against its spec.
 
     Raises
     ------
     ParameterError
         Naming the first unknown parameter (with the closest known name) or the first
         invalid one.
+
     """
     by_name = {item.name: item for item in specs}
     unknown = sorted(set(values) - set(by_name))
@@ -211,7 +215,7 @@ def named(prefix):
 
 
 def model_from_values(values):
-    """The :class:`VesselModel` of checked ``model.M`` and ``model.D`` values."""
+    """Build the :class:`VesselModel` of checked ``model.M`` and ``model.D`` values."""
     with named("model."):
         return VesselModel(np.reshape(values["model.M"], (3, 3)),
                            np.reshape(values["model.D"], (3, 3)))
@@ -224,4 +228,3 @@ def frame_names(values, earth, body):
             raise ParameterError(f"{name} must not be empty")
     if values[earth] == values[body]:
         raise ParameterError(f"{earth} and {body} must differ, both are {values[earth]!r}")
-
