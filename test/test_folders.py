@@ -28,12 +28,12 @@ def test_a_file_in_the_way_is_refused(tmp_path):
 
 
 def test_a_failure_removes_what_it_created(tmp_path):
-    target = tmp_path / "out"
+    target = tmp_path / "runs" / "out"
     with pytest.raises(RuntimeError):
         with CreatedFolder(str(target)):
             (target / "params").mkdir()
             raise RuntimeError("node refused its parameters")
-    assert not target.exists()
+    assert list(tmp_path.iterdir()) == []                 # runs/ too
 
 
 def test_a_failed_overwrite_restores_the_old_results(tmp_path):

@@ -94,21 +94,37 @@ def test_packaged_configs_are_found_by_name(tmp_path, monkeypatch):
         resolve_config("nowhere")
 
 
-def test_wildcard_and_namespaced_keys_and_a_warning_for_unknown_names(make_ros, tmp_path):
+def test_wildcard_and_namespaced_keys_and_a_misspelt_name_refused(make_ros, tmp_path):
     path = tmp_path / "params.yaml"
     path.write_text(
         "/**:\n  ros__parameters:\n    rate_hz: 20.0\n"
         "/sim/plant_simulator:\n  ros__parameters:\n    initial:\n      eta: [1.0, 2.0, 3.0]\n"
-        "    disturbance:\n      modles: [paper]\n")
+        "/sim/adaptive_controller:\n  ros__parameters:\n    gains:\n      kp: 12.0\n")
+    ros = make_ros(args=["--ros-args", "--params-file", str(path)])
+    plant = ros.start(PlantSimulator, namespace="sim")
+    assert plant.settings.rate_hz == 20.0
+    assert list(plant.settings.eta0) == [1.0, 2.0, 3.0]
+    with pytest.raises(STARTUP_ERRORS,
+                       match=r"unknown parameter gains.kp \(did you mean gains.k_p\?\)"):
+        ros.start(AdaptiveControllerNode, namespace="sim")
+
+
+def test_unknown_names_are_ignored_with_a_warning_when_allowed(make_ros, tmp_path):
+    path = tmp_path / "params.yaml"
+    path.write_text("plant_simulator:\n  ros__parameters:\n    allow_unknown_parameters: true\n"
+                    "    disturbance:\n      modles: [paper]\n")
     ros = make_ros(args=["--ros-args", "--params-file", str(path)])
     logs = ros.collect(Log, "/rosout")
-    plant = ros.start(PlantSimulator, namespace="sim")
-    controller = ros.start(AdaptiveControllerNode, namespace="sim")
-    assert plant.settings.rate_hz == 20.0 and controller.settings.rate_hz == 20.0
-    assert list(plant.settings.eta0) == [1.0, 2.0, 3.0]
+    plant = ros.start(PlantSimulator)
+    assert plant.settings.disturbance.__class__.__name__ == "NoDisturbance"
     assert ros.spin_until(lambda: any("disturbance.modles" in m.msg for m in logs))
-    warning = next(m for m in logs if "disturbance.modles" in m.msg)
-    assert warning.name == "sim.plant_simulator" and "does not declare" in warning.msg
+    warning = next(m.msg for m in logs if "disturbance.modles" in m.msg)
+    assert "did you mean disturbance.models" in warning and "ignoring" in warning
+
+
+def test_an_integer_for_a_double_says_how_to_write_it(ros):
+    with pytest.raises(STARTUP_ERRORS, match=r"gains.k_p is a double: write 10.0, not 10"):
+        ros.start(AdaptiveControllerNode, {"gains.k_p": 10})
 
 
 STARTUP = [

@@ -106,10 +106,27 @@ def test_analyze_command_on_one_run_and_on_two(ellipse_run, tmp_path, capsys):
                      "--out", str(tmp_path / "both")]) == 0
     table = capsys.readouterr().out
     assert "| metric | O | L |" in table
-    for name in ("comparison_response.png", "comparison_errors.png", "run1/pose.png",
-                 "run2/pose.png", "metrics.md"):
+    for name in ("comparison_response.png", "comparison_errors.png", "O/pose.png",
+                 "L/pose.png", "metrics.md"):
         assert (tmp_path / "both" / name).stat().st_size > 0, name
-    assert not (tmp_path / "both" / "run2" / "gains_and_surface.png").exists()   # L has none
+    assert not (tmp_path / "both" / "L" / "gains_and_surface.png").exists()   # L has none
+
+    # Without labels: file, mode and law name the runs; the default folder is the run's
+    # analysis/, never its figures/, and a second analysis goes to analysis.2.
+    capsys.readouterr()
+    assert cli.main(["analyze", str(linearizing)]) == 0
+    assert "ellipse.yaml lockstep linearizing" in capsys.readouterr().out
+    assert (linearizing / "analysis" / "pose.png").exists()
+    assert cli.main(["analyze", str(linearizing)]) == 0
+    assert "writing" in capsys.readouterr().err and (linearizing / "analysis.2").is_dir()
+
+
+def test_recover_says_an_intact_bag_needs_nothing(ellipse_run, tmp_path, capsys):
+    _, bag, _ = ellipse_run
+    for target in (bag, bag.parent):                       # the bag, or its run folder
+        assert cli.main(["recover", str(target), "--out", str(tmp_path / "copy")]) == 0
+        assert "is intact" in capsys.readouterr().out
+    assert not (tmp_path / "copy").exists()
 
 
 def test_analyze_refuses_what_is_not_a_run(tmp_path, capsys):
@@ -121,6 +138,7 @@ def test_analyze_refuses_what_is_not_a_run(tmp_path, capsys):
     assert cli.main(["analyze", str(killed)]) == 2
     assert "vessel_control recover" in capsys.readouterr().err
     assert cli.main(["analyze", str(tmp_path), str(tmp_path), "--labels", "only-one"]) == 2
+    assert "--labels gives 1 name for 2 runs" in capsys.readouterr().err
 
 
 def test_run_command_writes_the_run_folder(tmp_path, capsys):
@@ -135,5 +153,9 @@ def test_run_command_writes_the_run_folder(tmp_path, capsys):
     metrics = json.loads((folder / "metrics.json").read_text())
     assert metrics["steps"] == 300 and metrics["bag"].endswith("bag")
     assert (folder / "figures" / "pose.png").stat().st_size > 0
-    # The same folder again is refused rather than overwritten.
-    assert cli.main(["run", "rest_to_rest", "--duration", "3", "--out", str(folder)]) == 1
+    # rest-to-rest reads I at 15 s by its experiment section, and at the end.
+    assert "I(3 s) =" in out and "I(15 s)" not in out          # 15 s is past a 3 s run
+    # The same folder again is not overwritten: the run goes to run.2.
+    assert cli.main(["run", "rest_to_rest", "--duration", "3", "--out", str(folder)]) == 0
+    assert f"run folder: {folder}.2" in capsys.readouterr().out
+    assert json.loads((folder / "metrics.json").read_text()) == metrics

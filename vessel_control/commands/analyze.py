@@ -25,6 +25,7 @@ import yaml
 
 from vessel_control.bags.rosbag import bag_summary, read_bag
 from vessel_control.bags.run_record import RunRecord
+from vessel_control.commands.folders import CreatedFolder, output_folder
 from vessel_control.core.metrics import format_number, result_metrics
 from vessel_control.messages.read import (odometry_to_state, stamp_to_ns, vector3_to_array,
                                           wrench_to_vector)
@@ -180,16 +181,35 @@ def add_arguments(parser):
     parser.add_argument("runs", nargs="+", metavar="RUN_OR_BAG",
                         help="run folders of 'vessel_control run' or bag folders")
     parser.add_argument("--out", default=None,
-                        help="folder for figures and tables (default: RUN/figures for one "
-                             "run, results/comparison for several)")
+                        help="folder for figures and tables (default: RUN/analysis for one "
+                             "run, results/comparison for several); if it already holds "
+                             "results, the next free OUT.2, OUT.3 ... is used")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the results already in --out")
     parser.add_argument("--labels", nargs="+", default=None,
-                        help="names of the runs in figures and tables (default: from the bags)")
+                        help="names of the runs in figures, tables and subfolders (default: "
+                             "from the bags: file, mode and law)")
     parser.set_defaults(func=run_command)
+
+
+def _default_label(result, info):
+    """Label a run by its file, mode and law (older bags' labels lack the law)."""
+    label = result.label or ""
+    law = ((info or {}).get("info") or {}).get("law")
+    if law and law not in label.split():
+        label = f"{label} {law}".strip()
+    return label
+
+
+def _folder_name(label):
+    """Turn a label into a folder name: letters, digits, '-', '_' and '.' only."""
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in label).strip("_") or "run"
 
 
 def run_command(args):
     if args.labels is not None and len(args.labels) != len(args.runs):
-        print(f"vessel_control analyze: --labels gives {len(args.labels)} names for "
+        names = "name" if len(args.labels) == 1 else "names"
+        print(f"vessel_control analyze: --labels gives {len(args.labels)} {names} for "
               f"{len(args.runs)} runs", file=sys.stderr)
         return 2
     loaded = []
@@ -199,33 +219,39 @@ def run_command(args):
         except (FileNotFoundError, ValueError) as exc:
             print(f"vessel_control analyze: {exc}", file=sys.stderr)
             return 2
-        if args.labels:
-            result.label = args.labels[k]
+        result.label = args.labels[k] if args.labels else _default_label(result, info)
         loaded.append((result, info, bag))
         print(f"read {bag}: {len(result.t)} control steps, {result.t[-1]:.3g} s", file=sys.stderr)
     single = len(loaded) == 1
     if args.out:
-        out = Path(args.out)
+        requested = args.out
     elif single:
         bag = loaded[0][2]
-        out = ((bag.parent / "figures") if bag.name == "bag"
-               else bag.with_name(bag.name + "_figures"))
+        requested = str((bag.parent / "analysis") if bag.name == "bag"
+                        else bag.with_name(bag.name + "_analysis"))
     else:
-        out = Path("results/comparison")
-    labels, metrics, figures = [], [], []
-    for k, (result, info, _) in enumerate(loaded):
-        metrics.append(metrics_of(result, info))
-        labels.append(result.label or f"run {k + 1}")
-        folder = out if single else out / f"run{k + 1}"
-        figures += draw_run(result, folder)
-    if not single:
-        figures += draw_comparison([r for r, _, _ in loaded], out)
-    table = metrics_table(labels, metrics)
-    os.makedirs(out, exist_ok=True)
-    with open(out / "metrics.md", "w", encoding="utf-8") as handle:
-        handle.write(table + "\n")
-    with open(out / "metrics.json", "w", encoding="utf-8") as handle:
-        json.dump({label: _finite_json(m) for label, m in zip(labels, metrics)}, handle, indent=2)
+        requested = "results/comparison"
+    folder, note = output_folder(requested, overwrite=args.overwrite)
+    if note:
+        print(f"vessel_control analyze: {note}", file=sys.stderr)
+    out = Path(folder)
+    labels = [result.label or f"run {k + 1}" for k, (result, _, _) in enumerate(loaded)]
+    names = [_folder_name(label) for label in labels]
+    names = [name if names.count(name) == 1 else f"{name}-{k + 1}"
+             for k, name in enumerate(names)]
+    with CreatedFolder(folder, replace=args.overwrite):
+        metrics, figures = [], []
+        for k, (result, info, _) in enumerate(loaded):
+            metrics.append(metrics_of(result, info))
+            figures += draw_run(result, out if single else out / names[k])
+        if not single:
+            figures += draw_comparison([r for r, _, _ in loaded], out)
+        table = metrics_table(labels, metrics)
+        with open(out / "metrics.md", "w", encoding="utf-8") as handle:
+            handle.write(table + "\n")
+        with open(out / "metrics.json", "w", encoding="utf-8") as handle:
+            json.dump({label: _finite_json(m) for label, m in zip(labels, metrics)}, handle,
+                      indent=2)
     print(table)
     print(f"wrote {len(figures)} figures, metrics.md and metrics.json to {out}")
     return 0

@@ -65,14 +65,18 @@ class CreatedFolder:
     def __init__(self, path, replace=False):
         self.path = path
         self.replace = replace
-        self._created = False
+        self._created = None
         self._aside = None
 
     def __enter__(self):
         if self.replace and os.path.isdir(self.path):
             self._aside = f"{self.path}.replaced-{os.getpid()}"
             os.rename(self.path, self._aside)
-        self._created = not os.path.exists(self.path)
+        # The outermost folder this makes (runs/ of runs/ellipse-...), to remove on failure.
+        self._created = None
+        probe = os.path.abspath(self.path)
+        while not os.path.exists(probe):
+            self._created, probe = probe, os.path.dirname(probe)
         os.makedirs(self.path, exist_ok=True)
         return self.path
 
@@ -81,8 +85,8 @@ class CreatedFolder:
             if self._aside is not None:
                 shutil.rmtree(self._aside, ignore_errors=True)
             return False
-        if self._created:
-            shutil.rmtree(self.path, ignore_errors=True)
+        if self._created is not None:
+            shutil.rmtree(self._created, ignore_errors=True)
         if self._aside is not None:
             os.rename(self._aside, self.path)
         return False

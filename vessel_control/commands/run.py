@@ -29,11 +29,15 @@ import shutil
 import sys
 import time
 
+from vessel_control.commands.folders import CreatedFolder, output_folder
+from vessel_control.core.control import LAW_SYMBOLS, LAWS, law_name
 from vessel_control.core.errors import ParameterError, VesselControlError
-from vessel_control.core.metrics import result_metrics
+from vessel_control.core.metrics import format_number, result_metrics
 from vessel_control.core.reference import grid_ns
+from vessel_control.params.check import ALLOW_UNKNOWN, check_parameters_file
+from vessel_control.params.experiments import EXPERIMENT_PARAMETERS, EXPERIMENT_SECTION
 from vessel_control.params.files import load_parameters_file, resolve_config
-from vessel_control.params.schema import MODES
+from vessel_control.params.schema import MODES, checked_values, named
 
 __all__ = ["DEFAULT_DURATION", "REALTIME_GRACE", "RUN_TOPICS", "STALL_TIMEOUT", "ScenarioRun",
            "add_arguments", "format_metrics", "main", "run_scenario"]
@@ -78,8 +82,8 @@ class _IsolatedDiscovery:
                 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self._saved
 
 
-def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=True,
-                 progress=None, bag=None, storage="mcap", law=None):
+def run_scenario(config, duration=None, mode="lockstep", isolated=True,
+                 progress=None, bag=None, storage="mcap", law=None, allow_unknown=False):
     """
     Run the three nodes on the parameters file ``config`` for ``duration`` seconds.
 
@@ -88,8 +92,9 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
     config : str
         A parameters file, or the name of one of the package's (``ellipse``,
         ``config/rest_to_rest.yaml``; see :func:`vessel_control.params.files.resolve_config`).
-    duration : float
-        Simulated time (s), > 0. In lockstep the run has ``duration * rate_hz`` steps
+    duration : float, optional
+        Simulated time (s), > 0; by default the file's ``experiment.duration`` (40 s when
+        the file has none). In lockstep the run has ``duration * rate_hz`` steps
         plus the initial sample, like :func:`vessel_control.core.simulation.simulate_sampled`.
     mode : {"lockstep", "realtime"}
         Overrides the file's ``mode`` of the plant and the controller. The generator
@@ -107,6 +112,9 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
         The bag's storage.
     law : {"adaptive", "linearizing"}, optional
         Overrides the controller's ``law`` of the file.
+    allow_unknown : bool
+        Accept sections and parameters the nodes do not know (ignored, with a warning);
+        by default the file is refused, naming them.
 
     Returns
     -------
@@ -134,10 +142,17 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
 
     if mode not in MODES:
         raise ParameterError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    path = resolve_config(config)
+    # Refuse a malformed file, misspelt keys and numbers of the wrong type before any node.
+    document = load_parameters_file(path)
+    check_parameters_file(document, path, allow_unknown=allow_unknown)
+    with named(f"{path}: {EXPERIMENT_SECTION}: "):
+        experiment = checked_values(EXPERIMENT_PARAMETERS, document.get(EXPERIMENT_SECTION, {}))
+    if duration is None:
+        duration = experiment["duration"]
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise ParameterError(f"duration must be a finite number > 0, got {duration!r}")
-    path = resolve_config(config)
-    load_parameters_file(path)   # refuse a malformed file with a clear message first
+    horizons = tuple(sorted({*(h for h in experiment["horizons"] if h < duration), duration}))
     lockstep = mode == "lockstep"
 
     context = Context()
@@ -149,6 +164,8 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
         try:
             # Services nobody outside an isolated run can reach only slow its executor.
             common = [Parameter("start_type_description_service", value=not isolated)]
+            if allow_unknown:
+                common.append(Parameter(ALLOW_UNKNOWN, value=True))
             kwargs = {"context": context, "start_parameter_services": not isolated}
             bag_recorder = None
             if bag is not None:
@@ -208,7 +225,7 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
             stamps, origin = _spin_realtime(executor, recorder, duration, progress)
             steps = len(stamps) - 1
         wall = time.perf_counter() - started
-        label = f"{os.path.basename(path)} {mode}"
+        label = f"{os.path.basename(path)} {mode} {controller.settings.law}"
         result = recorder.result(stamps, origin, rate_hz=controller.settings.rate_hz,
                                  label=label, same_stamp=lockstep)
         result.wall_time = wall
@@ -227,11 +244,14 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
                                  for node in (plant, controller)},
             "missing_reference": controller.supervisor.missing_reference,
         }
-        metrics = result_metrics(result, horizons=(duration,))
+        metrics = result_metrics(result, horizons=horizons)
         if bag_recorder is not None:
             # Stop the loop (no more steps, no more /clock), then let the recorder take
             # what is still in flight, so the bag ends where the run did.
-            executor.remove_node(plant)
+            # The controller and the generator stop too, or a realtime controller would
+            # find its odometry stale and send zero wrenches into the bag.
+            for node in (plant, controller, generator):
+                executor.remove_node(node)
             _drain(executor, bag_recorder)
             info["bag"] = str(bag_recorder.bag_path)
             info["bag_messages"] = dict(bag_recorder.received)
@@ -239,7 +259,7 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
             bag_recorder.set_run_info("vessel_control.run", json.dumps({
                 "label": label, "origin_ns": origin, "first_ns": stamps[0],
                 "last_ns": stamps[-1], "rows": len(stamps), "same_stamp": lockstep,
-                "rate_hz": controller.settings.rate_hz, "horizons": [duration],
+                "rate_hz": controller.settings.rate_hz, "horizons": list(horizons),
                 "internal_topics": {name: bag_recorder.resolve_topic_name(topic)
                                     for name, topic in controller.internal_topics.items()},
                 "info": _strict_json(info)}))
@@ -331,19 +351,29 @@ def format_metrics(run):
         f"{info['duration']:g} s at {info['rate_hz']:g} Hz ({info['steps']} steps)",
         f"  wall time {info['wall_time']:.2f} s ({info['real_time_factor']:.1f}x real time), "
         f"{info['lockstep_timeouts']} lockstep timeouts",
-        f"  settling (|e| < {m['settling_tolerance']:g}): x {settle['x']:.2f} s, "
-        f"y {settle['y']:.2f} s, psi {settle['psi']:.2f} s",
+        f"  settling (|e| < {m['settling_tolerance']:g}): "
+        + ", ".join(f"{dof} {_seconds(settle[dof])}" for dof in ("x", "y", "psi")),
     ]
     index = ", ".join(f"I({key} s) = {value:.4f}" if key != "end" else f"I(end) = {value:.4f}"
                       for key, value in m["I"].items())
     lines.append(f"  {index}")
     lines.append("  RMS error: " + ", ".join(f"{k} {v:.4f}" for k, v in m["rms"].items()))
-    lines.append(f"  chatter after {m['chatter_after']:g} s: "
-                 + ", ".join(f"{k} {v:.5f}" for k, v in m["chatter"].items()))
+    if info["duration"] > m["chatter_after"]:
+        lines.append(f"  chatter after {m['chatter_after']:g} s: "
+                     + ", ".join(f"{k} {v:.5f}" for k, v in m["chatter"].items()))
+    else:
+        lines.append(f"  chatter: not measured (it is read after {m['chatter_after']:g} s; "
+                     f"the run is {info['duration']:g} s)")
     lines.append(f"  effort {m['effort']:.2f} N s, max |tau|: "
                  + ", ".join(f"{k} {v:.3f}" for k, v in m["max_abs_tau"].items()))
     lines.append(f"  all signals finite: {'yes' if m['finite'] else 'NO'}")
     return "\n".join(lines)
+
+
+def _seconds(value):
+    """Format a settling time: ``5.33 s``, or ``never`` for a run that did not settle."""
+    text = format_number(value, "{:.2f}")
+    return text if text in ("never", "-") else f"{text} s"
 
 
 def _strict_json(value):
@@ -361,16 +391,24 @@ def add_arguments(parser):
     """Arguments of ``vessel_control run``."""
     parser.add_argument("config", help="parameters file (e.g. config/ellipse.yaml, or just "
                                        "'ellipse' for the packaged one)")
-    parser.add_argument("--duration", type=float, default=DEFAULT_DURATION,
-                        help=f"simulated time in seconds (default {DEFAULT_DURATION:g})")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="simulated time in seconds (default: the file's "
+                             f"experiment.duration, else {DEFAULT_DURATION:g})")
     parser.add_argument("--mode", choices=MODES[::-1], default="lockstep",
                         help="lockstep: deterministic, faster than real time (default); "
                              "realtime: wall-clock timers")
-    parser.add_argument("--law", choices=("adaptive", "linearizing"), default=None,
-                        help="override the controller's law (O: adaptive, L: linearizing)")
+    parser.add_argument("--law", choices=(*LAWS, *LAW_SYMBOLS.values()), default=None,
+                        help="override the controller's law: adaptive (O) or linearizing (L)")
     parser.add_argument("--out", metavar="DIR",
                         help="the run folder to create: bag/, metrics.json, params/, figures/ "
-                             "(default runs/<config>-<UTC time>)")
+                             "(default runs/<config>-<UTC time>); if it already holds "
+                             "results, the next free DIR.2, DIR.3 ... is used")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the results already in --out (kept if the run fails)")
+    parser.add_argument("--allow-unknown", action="store_true",
+                        help="run even if the file has sections or parameters the nodes do "
+                             "not know (they are ignored, with a warning); by default such "
+                             "a file is refused, naming them")
     parser.add_argument("--no-bag", action="store_true",
                         help="do not record a bag (metrics and figures only)")
     parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap",
@@ -389,6 +427,20 @@ def _run_folder(args):
     return os.path.join("runs", f"{stem}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}")
 
 
+def _write_results(run, folder, figures=True):
+    """Print the metrics, write ``metrics.json`` and the figures; return the figures."""
+    if sys.stderr.isatty():
+        print("\r", end="", file=sys.stderr)
+    print(format_metrics(run))
+    with open(os.path.join(folder, "metrics.json"), "w", encoding="utf-8") as stream:
+        json.dump(_strict_json(run.as_dict()), stream, indent=2, allow_nan=False)
+        stream.write("\n")
+    if not figures:
+        return []
+    from vessel_control.commands.analyze import draw_run
+    return draw_run(run.result, os.path.join(folder, "figures"))
+
+
 def main(args):
     """``vessel_control run``: returns the exit status."""
     def progress(fraction):
@@ -399,38 +451,37 @@ def main(args):
               "(pip install 'vessel_control[ros]') or source a ROS 2 Jazzy installation",
               file=sys.stderr)
         return 1
-    if not (math.isfinite(args.duration) and args.duration > 0):
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         print(f"vessel_control run: error: --duration must be a finite number > 0, got "
               f"{args.duration}", file=sys.stderr)
         return 1
-    folder = _run_folder(args)
-    if os.path.exists(os.path.join(folder, "bag")) and not args.no_bag:
-        print(f"vessel_control run: error: {folder} already holds a run (bag/); choose "
-              f"another --out", file=sys.stderr)
-        return 1
     try:
         config_path = resolve_config(args.config)
-        os.makedirs(os.path.join(folder, "params"), exist_ok=True)
-        shutil.copy2(config_path, os.path.join(folder, "params", os.path.basename(config_path)))
-        run = run_scenario(args.config, duration=args.duration, mode=args.mode,
-                           isolated=not args.visible,
-                           progress=progress if sys.stderr.isatty() else None,
-                           bag=None if args.no_bag else os.path.join(folder, "bag"),
-                           storage=args.storage, law=args.law)
-    except (FileNotFoundError, VesselControlError, RuntimeError) as exc:
+        folder, note = output_folder(_run_folder(args), overwrite=args.overwrite)
+    except (FileNotFoundError, NotADirectoryError) as exc:
         print(f"vessel_control run: error: {exc}", file=sys.stderr)
         return 1
-    if sys.stderr.isatty():
-        print("\r", end="", file=sys.stderr)
-    print(format_metrics(run))
-    target = os.path.join(folder, "metrics.json")
-    with open(target, "w", encoding="utf-8") as stream:
-        json.dump(_strict_json(run.as_dict()), stream, indent=2, allow_nan=False)
-        stream.write("\n")
-    figures = []
-    if not args.no_figures:
-        from vessel_control.commands.analyze import draw_run
-        figures = draw_run(run.result, os.path.join(folder, "figures"))
+    if note:
+        print(f"vessel_control run: {note}", file=sys.stderr)
+    try:
+        # A run that fails leaves nothing behind (and an overwritten one is restored).
+        with CreatedFolder(folder, replace=args.overwrite):
+            os.makedirs(os.path.join(folder, "params"))
+            shutil.copy2(config_path,
+                         os.path.join(folder, "params", os.path.basename(config_path)))
+            run = run_scenario(config_path, duration=args.duration, mode=args.mode,
+                               isolated=not args.visible,
+                               progress=progress if sys.stderr.isatty() else None,
+                               bag=None if args.no_bag else os.path.join(folder, "bag"),
+                               storage=args.storage,
+                               law=None if args.law is None else law_name(args.law),
+                               allow_unknown=args.allow_unknown)
+            figures = _write_results(run, folder, figures=not args.no_figures)
+    except (FileNotFoundError, VesselControlError, RuntimeError) as exc:
+        if sys.stderr.isatty():
+            print("\r", end="", file=sys.stderr)
+        print(f"vessel_control run: error: {exc}", file=sys.stderr)
+        return 1
     print(f"run folder: {folder} (metrics.json, params/"
           f"{', bag/' if not args.no_bag else ''}"
           f"{f', figures/ ({len(figures)} PNG)' if figures else ''})")

@@ -22,7 +22,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from vessel_control.core.errors import VesselControlError
+from vessel_control.core.errors import ParameterError, VesselControlError
+from vessel_control.params.check import ALLOW_UNKNOWN, parameter_problems
 
 __all__ = ["DIAGNOSTICS_PERIOD", "DIAGNOSTIC_LEVELS", "DiagnosticsReporter", "LATCHED", "RCLError",
            "SHUTDOWN_POLL_PERIOD", "STARTUP_ERRORS", "ValidatedParameters", "VesselNode",
@@ -92,24 +93,35 @@ class ValidatedParameters:
         self._specs = specs
         self._build = build
         self._apply = apply
+        self._check_overrides()
         node.declare_parameters("", [(spec.name, spec.default, descriptor(spec))
                                      for spec in specs])
         self.values = {spec.name: _plain(node.get_parameter(spec.name).value)
                        for spec in specs}
         self.settings = build(self.values)
-        self._warn_undeclared()
         node.add_on_set_parameters_callback(self._on_set)
 
-    def _warn_undeclared(self):
-        # rclpy keeps the overrides it was given (params files, -p) in this attribute;
-        # ones that no spec declares are most likely typos.
-        overrides = getattr(self._node, "_parameter_overrides", {}) or {}
-        known = {spec.name for spec in self._specs} | {"use_sim_time",
-                                                       "start_type_description_service"}
-        unknown = sorted(name for name in overrides if name not in known)
+    def _check_overrides(self):
+        """Refuse misspelt names and numbers of the wrong ROS type before declaring.
+
+        rclpy keeps the values it was given (parameters files, ``-p``) in
+        ``_parameter_overrides``; a name no spec declares is most likely a typo, and is
+        refused with the closest known name unless ``allow_unknown_parameters`` is true.
+        """
+        node = self._node
+        allow = node.declare_parameter(ALLOW_UNKNOWN, False, ParameterDescriptor(
+            description="accept parameters this node does not declare (they are ignored, "
+                        "with a warning) instead of refusing to start",
+            type=ParameterType.PARAMETER_BOOL, read_only=True)).value
+        overrides = getattr(node, "_parameter_overrides", {}) or {}
+        values = {name: _plain(parameter.value) for name, parameter in overrides.items()}
+        problems = parameter_problems(self._specs, values, allow_unknown=allow)
+        if problems:
+            raise ParameterError("; ".join(problems))
+        unknown = sorted(set(parameter_problems(self._specs, values)) - set(problems))
         if unknown:
-            self._node.get_logger().warning(
-                f"ignoring parameters this node does not declare: {', '.join(unknown)}")
+            node.get_logger().warning(f"ignoring ({ALLOW_UNKNOWN} is true): "
+                                      f"{'; '.join(unknown)}")
 
     def _on_set(self, parameters):
         ours = {spec.name for spec in self._specs}
