@@ -6,8 +6,8 @@ command, realtime mode and separate processes.
 """
 
 import json
-import re
 import os
+import re
 import subprocess
 import sys
 

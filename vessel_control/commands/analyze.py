@@ -112,6 +112,9 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
                              f"{len(stamps)} complete ones")
         result = record.result(stamps, info["origin_ns"], rate_hz=info["rate_hz"],
                                label=info["label"], same_stamp=info["same_stamp"])
+        requested = (info.get("info") or {}).get("requested_duration")
+        if requested is not None:
+            result.info["requested_duration"] = requested
     else:
         stamps = [s for s in record.command_stamps() if record.has_step(s)]
         if not stamps:

@@ -1,7 +1,7 @@
 """Turn a bag whose recording was killed into a readable bag (``vessel_control recover``)."""
 
-import sys
 from pathlib import Path
+import sys
 
 from vessel_control.bags.rosbag import recover_bag
 from vessel_control.core.errors import ParameterError

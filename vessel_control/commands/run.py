@@ -30,14 +30,14 @@ import sys
 import time
 
 from vessel_control.commands.folders import CreatedFolder, output_folder
-from vessel_control.core.control import LAW_SYMBOLS, LAWS, law_name
+from vessel_control.core.control import law_name, LAW_SYMBOLS, LAWS
 from vessel_control.core.errors import ParameterError, VesselControlError
 from vessel_control.core.metrics import format_number, result_metrics
 from vessel_control.core.reference import grid_ns
 from vessel_control.params.check import ALLOW_UNKNOWN, check_parameters_file
 from vessel_control.params.experiments import EXPERIMENT_PARAMETERS, EXPERIMENT_SECTION
 from vessel_control.params.files import load_parameters_file, resolve_config
-from vessel_control.params.schema import MODES, checked_values, named
+from vessel_control.params.schema import checked_values, MODES, named
 
 __all__ = ["DEFAULT_DURATION", "REALTIME_GRACE", "RUN_TOPICS", "STALL_TIMEOUT", "ScenarioRun",
            "add_arguments", "format_metrics", "main", "run_scenario"]
@@ -229,12 +229,14 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
         result = recorder.result(stamps, origin, rate_hz=controller.settings.rate_hz,
                                  label=label, same_stamp=lockstep)
         result.wall_time = wall
+        result.info["requested_duration"] = duration
         simulated = (stamps[-1] - origin) / 1e9
         info = {
             "config": path,
             "mode": mode,
             "law": controller.settings.law,
             "duration": simulated,
+            "requested_duration": duration,
             "rate_hz": controller.settings.rate_hz,
             "steps": steps,
             "wall_time": wall,

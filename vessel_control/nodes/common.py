@@ -102,7 +102,8 @@ class ValidatedParameters:
         node.add_on_set_parameters_callback(self._on_set)
 
     def _check_overrides(self):
-        """Refuse misspelt names and numbers of the wrong ROS type before declaring.
+        """
+        Refuse misspelt names and numbers of the wrong ROS type before declaring.
 
         rclpy keeps the values it was given (parameters files, ``-p``) in
         ``_parameter_overrides``; a name no spec declares is most likely a typo, and is
