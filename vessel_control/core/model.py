@@ -16,7 +16,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vessel_control.core.errors import ParameterError
 from vessel_control.core.validate import as_matrix, positive_definite
+
+__all__ = ["CYBERSHIP2_LENGTH", "CYBERSHIP2_MASS", "CYBERSHIP2_QUADRATIC", "FossenModel",
+           "PAPER_D", "PAPER_M", "VesselModel", "bis_quadratic_damping", "rotation",
+           "rotation_derivative", "wrap_angle"]
 
 #: Inertia matrix M of the paper's Section 4 (the supply vessel of its ref. [14]).
 PAPER_M = np.array([[1.1274, 0.0, 0.0],
@@ -148,3 +153,158 @@ class VesselModel:
         """F(eta) = R D R^T of (3), shape (3, 3)."""
         rot = rotation(psi)
         return rot @ self.D @ rot.T
+
+
+# --- the plant with the dynamics the paper's model leaves out -----------------------------
+
+#: CyberShip II, a 1:70 model of a supply vessel (L = 1.255 m, m = 23.8 kg): the quadratic
+#: damping coefficients of Skjetne, Smogeli & Fossen (2004), in SI units, Fossen's names.
+CYBERSHIP2_LENGTH = 1.255
+CYBERSHIP2_MASS = 23.8
+CYBERSHIP2_QUADRATIC = {
+    "X_|u|u": -1.3274,
+    "Y_|v|v": -36.2823, "Y_|r|v": -0.805, "Y_|v|r": -0.845, "Y_|r|r": -3.45,
+    "N_|v|v": 5.0437, "N_|r|v": 0.130, "N_|v|r": 0.080, "N_|r|r": -0.75,
+}
+
+
+def bis_quadratic_damping(coefficients=None, length=CYBERSHIP2_LENGTH, mass=CYBERSHIP2_MASS):
+    """Quadratic damping coefficients made non-dimensional in Fossen's bis system.
+
+    The paper's M and D are the bis-scaled (mass 1, length 1) model of a supply vessel,
+    so coefficients measured on another vessel of the class enter in the same scale:
+    forces divide by ``m g``, moments by ``m g L``, speeds by ``sqrt(g L)`` and the yaw
+    rate by ``sqrt(g / L)``. That gives ``X_|u|u L / m``, ``Y_|v|v L / m``,
+    ``Y_|r|v / m``, ``Y_|v|r / m``, ``Y_|r|r / (m L)``, ``N_|v|v / m``,
+    ``N_|r|v / (m L)``, ``N_|v|r / (m L)`` and ``N_|r|r / (m L^2)``.
+
+    Parameters
+    ----------
+    coefficients : dict, optional
+        SI coefficients by Fossen's names; CyberShip II's by default.
+    length, mass : float
+        Length L (m) and mass m (kg) of the vessel they were measured on.
+
+    Returns
+    -------
+    dict
+        The same names, non-dimensional.
+    """
+    c = CYBERSHIP2_QUADRATIC if coefficients is None else coefficients
+    L, m = float(length), float(mass)
+    scale = {"X_|u|u": L / m, "Y_|v|v": L / m, "Y_|r|v": 1.0 / m, "Y_|v|r": 1.0 / m,
+             "Y_|r|r": 1.0 / (m * L), "N_|v|v": 1.0 / m, "N_|r|v": 1.0 / (m * L),
+             "N_|v|r": 1.0 / (m * L), "N_|r|r": 1.0 / (m * L * L)}
+    return {name: float(c[name]) * scale[name] for name in scale}
+
+
+@dataclass(frozen=True)
+class FossenModel:
+    """The vessel with Coriolis-centripetal terms and quadratic damping (Fossen's 3-DOF form).
+
+    ``M nu_dot + C(nu) nu + D nu + D_n(nu) nu = tau + d``, ``eta_dot = R(psi) nu``, with
+
+    * ``C(nu) = C_RB(nu) + C_A(nu) = [[0, 0, -p_v], [0, 0, p_u], [p_v, -p_u, 0]]``,
+      ``[p_u, p_v, p_r] = M nu`` (Fossen 2011, *Handbook of Marine Craft Hydrodynamics and
+      Motion Control*, eqs. (6.43)-(6.51) with (3.46): the skew-symmetric
+      parametrisation is linear in the inertia, so the rigid-body and added-mass parts
+      sum to the same form in the total M, whatever their split); scaled by
+      ``coriolis`` (1 is the physical value, 0 removes it);
+    * ``D_n(nu) = -[[X_|u|u |u|, 0, 0], [0, Y_|v|v |v| + Y_|r|v |r|, Y_|v|r |v| + Y_|r|r |r|],
+      [0, N_|v|v |v| + N_|r|v |r|, N_|v|r |v| + N_|r|r |r|]]`` (Fossen 2011, eq. (6.110)),
+      with the coefficients of CyberShip II (Skjetne, Smogeli & Fossen 2004, *A nonlinear
+      ship manoeuvering model: identification and adaptive control with experiments for
+      a model ship*, MIC 25(1)), a 1:70 supply vessel, made non-dimensional like the
+      paper's M and D (:func:`bis_quadratic_damping`) and scaled by ``quadratic``.
+
+    With ``coriolis = quadratic = 0`` this is :class:`VesselModel`, to the last bit on
+    the :meth:`derivative_values` path.
+
+    Parameters
+    ----------
+    M, D : array_like, shape (3, 3)
+        As for :class:`VesselModel`; M must have ``M[0, 1] = M[0, 2] = 0`` (port-starboard
+        symmetry), as Fossen's 3-DOF form assumes.
+    coriolis : float
+        Scale of C(nu), >= 0.
+    quadratic : float
+        Scale of the quadratic damping, >= 0.
+    coefficients : dict, optional
+        Non-dimensional quadratic coefficients by name; :func:`bis_quadratic_damping`
+        of CyberShip II by default.
+    """
+
+    M: np.ndarray = field(default_factory=lambda: PAPER_M.copy())
+    D: np.ndarray = field(default_factory=lambda: PAPER_D.copy())
+    coriolis: float = 1.0
+    quadratic: float = 1.0
+    coefficients: dict = None
+
+    def __post_init__(self):
+        base = VesselModel(self.M, self.D)
+        if base.M[0, 1] != 0.0 or base.M[0, 2] != 0.0:
+            raise ParameterError("M: Fossen's 3-DOF form needs M[0, 1] = M[0, 2] = 0, got "
+                                 f"{base.M[0, 1]:g}, {base.M[0, 2]:g}")
+        for name in ("coriolis", "quadratic"):
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ParameterError(f"{name} must be a finite number >= 0, got {value}")
+            object.__setattr__(self, name, value)
+        coefficients = bis_quadratic_damping() if self.coefficients is None else dict(
+            self.coefficients)
+        missing = set(CYBERSHIP2_QUADRATIC) - set(coefficients)
+        if missing:
+            raise ParameterError(f"coefficients: missing {sorted(missing)}")
+        object.__setattr__(self, "coefficients", coefficients)
+        object.__setattr__(self, "M", base.M)
+        object.__setattr__(self, "D", base.D)
+        object.__setattr__(self, "_base", base)
+        q = self.quadratic
+        object.__setattr__(self, "_q", tuple(q * coefficients[name] for name in (
+            "X_|u|u", "Y_|v|v", "Y_|r|v", "Y_|v|r", "Y_|r|r",
+            "N_|v|v", "N_|r|v", "N_|v|r", "N_|r|r")))
+        object.__setattr__(self, "_M_rows", tuple(map(tuple, base.M.tolist())))
+
+    def coriolis_matrix(self, nu):
+        """C(nu) = C_RB(nu) + C_A(nu), scaled by ``coriolis``, shape (3, 3), skew-symmetric."""
+        p = self.M @ np.asarray(nu, dtype=float)
+        c = self.coriolis
+        return c * np.array([[0.0, 0.0, -p[1]], [0.0, 0.0, p[0]], [p[1], -p[0], 0.0]])
+
+    def quadratic_damping(self, nu):
+        """D_n(nu), scaled by ``quadratic``, shape (3, 3)."""
+        u, v, r = (abs(float(x)) for x in nu)
+        xuu, yvv, yrv, yvr, yrr, nvv, nrv, nvr, nrr = self._q
+        return -np.array([[xuu * u, 0.0, 0.0],
+                          [0.0, yvv * v + yrv * r, yvr * v + yrr * r],
+                          [0.0, nvv * v + nrv * r, nvr * v + nrr * r]])
+
+    def derivative(self, t, state, tau, d=None):
+        """``x_dot = f(t, x, tau, d)`` as :meth:`VesselModel.derivative`, shape (6,).
+
+        ``nu_dot = M^-1 (tau + d - C(nu) nu - D nu - D_n(nu) nu)``.
+        """
+        nu = np.asarray(state[3:6], dtype=float)
+        force = (np.asarray(tau, dtype=float) - self.D @ nu - self.coriolis_matrix(nu) @ nu
+                 - self.quadratic_damping(nu) @ nu)
+        if d is not None:
+            force = force + d
+        out = np.empty(6)
+        out[0:3] = rotation(state[2]) @ nu
+        out[3:6] = self._base._M_inv @ force
+        return out
+
+    def derivative_values(self, state, tau, d):
+        """:meth:`derivative` on plain floats (the simulator's RK4 path), a 6-tuple."""
+        x, y, psi, u, v, r = state
+        (m00, _, _), (m10, m11, m12), _ = self._M_rows
+        c = self.coriolis
+        p_u, p_v = c * m00 * u, c * (m10 * u + m11 * v + m12 * r)
+        au, av, ar = abs(u), abs(v), abs(r)
+        xuu, yvv, yrv, yvr, yrr, nvv, nrv, nvr, nrr = self._q
+        # Extra forces (C(nu) + D_n(nu)) nu moved to the right-hand side.
+        extra = (tau[0] + d[0] + r * p_v + xuu * au * u,
+                 tau[1] + d[1] - r * p_u + (yvv * av + yrv * ar) * v + (yvr * av + yrr * ar) * r,
+                 tau[2] + d[2] - (u * p_v - v * p_u) + (nvv * av + nrv * ar) * v
+                 + (nvr * av + nrr * ar) * r)
+        return self._base.derivative_values(state, extra, (0.0, 0.0, 0.0))

@@ -11,6 +11,7 @@ Two modes:
   against which the sampled forms are judged.
 """
 
+import collections
 import math
 import time
 from dataclasses import dataclass, field
@@ -23,9 +24,14 @@ from vessel_control.core.control import LinearizingController
 from vessel_control.core.filters import LowPassFilter
 from vessel_control.core.disturbances import NoDisturbance
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.model import rotation
+from vessel_control.core.model import rotation, wrap_angle
+
+__all__ = ["DIVERGENCE", "INTEGRATORS", "SimulationResult", "impairment_draws",
+           "integrate_plant", "rk4_plant", "simulate_continuous", "simulate_sampled"]
 
 INTEGRATORS = ("rk4", "accurate")
+#: What :func:`simulate_sampled` does when the run diverges.
+DIVERGENCE = ("raise", "stop")
 
 
 @dataclass
@@ -116,9 +122,48 @@ def _initial_state(eta0, nu0):
     return np.concatenate([as_vector("eta0", eta0), as_vector("nu0", nu0)])
 
 
+def _impairments(delay, loss, noise, seed, on_divergence, max_error):
+    """Checked loop impairments: ``(delay, loss, noise or None, seed, on_divergence, max_error)``."""
+    if isinstance(delay, bool) or not float(delay).is_integer() or int(delay) < 0:
+        raise ParameterError(f"delay must be a whole number of control periods >= 0, got {delay}")
+    loss = float(loss)
+    if not (0.0 <= loss < 1.0):
+        raise ParameterError(f"loss must be a probability in [0, 1), got {loss}")
+    if noise is not None:
+        noise = as_vector("noise", noise, size=6)
+        if np.any(noise < 0.0):
+            raise ParameterError(f"noise must be >= 0 on every component, got {noise.tolist()}")
+        if not np.any(noise > 0.0):
+            noise = None
+    if on_divergence not in DIVERGENCE:
+        raise ParameterError(f"on_divergence must be one of {DIVERGENCE}, got {on_divergence!r}")
+    max_error = float(max_error)
+    if not max_error > 0.0:
+        raise ParameterError(f"max_error must be > 0, got {max_error}")
+    if isinstance(seed, bool) or int(seed) != seed or int(seed) < 0:
+        raise ParameterError(f"seed must be an integer >= 0, got {seed}")
+    return int(delay), loss, noise, int(seed), on_divergence, max_error
+
+
+def impairment_draws(seed, samples, loss, noise):
+    """The seeded random draws of a run: ``(lost, noise)``.
+
+    ``lost`` is a bool array (samples,) or None, ``noise`` an array (samples, 6) of
+    odometry errors or None. Two independent streams of ``numpy.random.SeedSequence(seed)``
+    (one for losses, one for noise), so turning one impairment on does not change the
+    draws of the other.
+    """
+    loss_seq, noise_seq = np.random.SeedSequence(seed).spawn(2)
+    lost = None if loss == 0.0 else np.random.default_rng(loss_seq).random(samples) < loss
+    errors = None if noise is None else (
+        np.random.default_rng(noise_seq).standard_normal((samples, 6)) * noise)
+    return lost, errors
+
+
 def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
                      nu0=(0, 0, 0), duration=40.0, rate_hz=100.0, integrator="rk4",
-                     substeps=10, command_filter=None, label="", progress=None):
+                     substeps=10, command_filter=None, label="", progress=None, delay=0,
+                     loss=0.0, noise=None, seed=0, on_divergence="raise", max_error=math.inf):
     """Run the loop with the controller sampled at ``rate_hz`` and its command held.
 
     Parameters
@@ -126,7 +171,7 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     controller : AdaptiveController or LinearizingController
         Its ``dt`` is set to ``1 / rate_hz`` and its state reset.
     trajectory : Trajectory
-    model : VesselModel
+    model : VesselModel or FossenModel
         The true plant.
     disturbance : Disturbance, optional
     eta0, nu0 : array_like, shape (3,)
@@ -143,10 +188,34 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         Time constant T of G(s) = 1/(T s + 1) put on the command in the loop.
     progress : callable, optional
         Called as ``progress(fraction)`` now and then.
+    delay : int
+        Loop delay d in whole control periods, >= 0: the command computed from the
+        odometry of sample k acts on the plant from sample k + d to k + d + 1. Before the
+        first command arrives (k < d) the plant gets zero.
+    loss : float
+        Probability in [0, 1) that the command due at a sample is lost; the plant then
+        holds the one it applied before. The controller does not know.
+    noise : array_like, shape (6,), optional
+        Standard deviations of white Gaussian odometry noise on
+        ``[x, y, psi, u, v, r]`` (m, m, rad, m/s, m/s, rad/s): the controller sees the
+        true state plus the noise.
+    seed : int
+        Seed of the loss and noise draws (:func:`impairment_draws`).
+    on_divergence : {"raise", "stop"}
+        When the plant state becomes non-finite, or the position error exceeds
+        ``max_error``: raise ``FloatingPointError`` (as before), or stop and return the
+        run up to the last good sample, with ``info["diverged_at"]`` (s) and
+        ``info["message"]``.
+    max_error : float
+        Position error ``||(e_x, e_y)||`` (m) taken for divergence; inf for none.
 
     Returns
     -------
     SimulationResult
+        ``tau`` is the command the plant applied from each sample to the next. With a
+        delay or losses, ``info["tau_computed"]`` (N, 3) holds what the controller
+        computed at each sample; with noise, ``e`` and ``e_dot`` are the true errors
+        and ``info["e_measured"]``, ``info["e_dot_measured"]`` those the controller saw.
     """
     rate_hz = positive("rate_hz", rate_hz)
     duration = positive("duration", duration)
@@ -154,6 +223,8 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         raise ParameterError(f"substeps must be >= 1, got {substeps}")
     if integrator not in INTEGRATORS:
         raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+    delay, loss, noise, seed, on_divergence, max_error = _impairments(
+        delay, loss, noise, seed, on_divergence, max_error)
     disturbance = disturbance if disturbance is not None else NoDisturbance()
     disturbance.reset()
     h = 1.0 / rate_hz
@@ -162,22 +233,52 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     lowpass = None if command_filter is None else LowPassFilter(command_filter, h)
     steps = int(round(duration * rate_hz))
     state = tuple(_initial_state(eta0, nu0).tolist())
+    lost, errors = impairment_draws(seed, steps + 1, loss, noise)
+    impaired = delay > 0 or lost is not None
+    pending = collections.deque()
+    applied = (0.0, 0.0, 0.0)
+    computed, measured = [], []
     keys = ("eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat", "tau",
             "disturbance")
     records = []
     report_every = max(1, steps // 20)
+    diverged = None
+    check_error = math.isfinite(max_error)
     started = time.perf_counter()
     # Plain tuples in the loop; numpy's per-call cost would dominate on 3-vectors.
     for k in range(steps + 1):
         t = k * h
         if not all(map(math.isfinite, state)):
-            raise FloatingPointError(f"plant state became non-finite at t = {t:.3f} s")
+            diverged = f"plant state became non-finite at t = {t:.3f} s"
         eta, nu = state[0:3], state[3:6]
         eta_d, eta_d_dot, eta_d_ddot = trajectory.sample(t)
-        tau, _, e, e_dot, s, z, k_hat, _ = controller.step_values(eta, nu, eta_d, eta_d_dot,
-                                                                  eta_d_ddot)
+        if diverged is None and check_error and math.hypot(
+                eta[0] - eta_d[0], eta[1] - eta_d[1]) > max_error:
+            diverged = f"position error exceeded {max_error:g} m at t = {t:.3f} s"
+        if diverged is not None:
+            if on_divergence == "raise" or k == 0:
+                raise FloatingPointError(diverged)
+            break
+        if errors is None:
+            seen_eta, seen_nu = eta, nu
+        else:
+            n = errors[k].tolist()
+            seen_eta = (eta[0] + n[0], eta[1] + n[1], eta[2] + n[2])
+            seen_nu = (nu[0] + n[3], nu[1] + n[4], nu[2] + n[5])
+        tau, _, e, e_dot, s, z, k_hat, _ = controller.step_values(seen_eta, seen_nu, eta_d,
+                                                                  eta_d_dot, eta_d_ddot)
         if lowpass is not None:
             tau = tuple(lowpass(tau).tolist())
+        if errors is not None:
+            measured.append((e, e_dot))
+            e, e_dot = _true_errors(eta, nu, eta_d, eta_d_dot)
+        if impaired:
+            computed.append(tau)
+            pending.append(tau)
+            due = pending.popleft() if len(pending) > delay else None
+            if due is not None and (lost is None or not lost[k]):
+                applied = due
+            tau = applied
         records.append((eta, nu, eta_d.tolist(), eta_d_dot.tolist(), e, e_dot, s, z, k_hat, tau,
                         disturbance.body_force_values(t, eta, nu)))
         if k < steps:
@@ -191,8 +292,27 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     wall = time.perf_counter() - started
     table = np.array(records)                       # (N, 11, 3)
     rows = {key: table[:, i, :] for i, key in enumerate(keys)}
-    return SimulationResult(t=np.arange(steps + 1) * h, label=label, rate_hz=rate_hz,
-                            wall_time=wall, **rows)
+    info = {}
+    if impaired:
+        info["tau_computed"] = np.array(computed)
+    if errors is not None:
+        info["e_measured"] = np.array([m[0] for m in measured])
+        info["e_dot_measured"] = np.array([m[1] for m in measured])
+    if diverged is not None:
+        info.update(diverged_at=len(records) * h, message=diverged)
+    return SimulationResult(t=np.arange(len(records)) * h, label=label, rate_hz=rate_hz,
+                            wall_time=wall, info=info, **rows)
+
+
+def _true_errors(eta, nu, eta_d, eta_d_dot):
+    """``(e, e_dot)`` of (19) from the true state, as tuples (the law's own arithmetic)."""
+    x, y, psi = eta
+    u, v, r = nu
+    c, s = math.cos(psi), math.sin(psi)
+    xd, yd, psid = (float(a) for a in eta_d)
+    dxd, dyd, dpsid = (float(a) for a in eta_d_dot)
+    return ((x - xd, y - yd, wrap_angle(psi - psid)),
+            (c * u - s * v - dxd, s * u + c * v - dyd, r - dpsid))
 
 
 def simulate_continuous(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
