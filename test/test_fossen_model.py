@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.model import (CYBERSHIP2_QUADRATIC, FossenModel, PAPER_M,
-                                       VesselModel, bis_quadratic_damping)
+from vessel_control.core.model import (bis_quadratic_damping, CYBERSHIP2_QUADRATIC,
+                                       FossenModel, PAPER_M, VesselModel)
 
 RNG = np.random.default_rng(20240714)
 STATES = RNG.normal(size=(50, 6)) * [10.0, 10.0, 3.0, 2.0, 1.0, 0.5]

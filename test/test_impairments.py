@@ -1,5 +1,7 @@
-"""Loop impairments of the sampled simulation: delay, command loss, odometry noise and
-divergence reported as a result, each against a reference built by hand."""
+"""Loop impairments of the sampled simulation, each against a reference built by hand.
+
+Delay, command loss, odometry noise, and divergence reported as a result.
+"""
 
 import collections
 import math
@@ -28,7 +30,7 @@ def _run(controller=None, **kwargs):
 
 
 def _hand_loop(delay=0, lost=None, noise=None, steps=100, rate=50.0, substeps=4):
-    """The loop written out: commands queued ``delay`` samples, lost ones held."""
+    """Run the loop written out: commands queued ``delay`` samples, lost ones held."""
     controller = AdaptiveController()
     controller.dt = 1.0 / rate
     controller.reset()

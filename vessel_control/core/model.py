@@ -11,8 +11,8 @@ The state of the plant is ``x = [eta, nu]`` (6,), and :func:`VesselModel.derivat
 is the pure function ``f(t, x, tau, d) -> x_dot`` that every integrator calls.
 """
 
-import math
 from dataclasses import dataclass, field
+import math
 
 import numpy as np
 

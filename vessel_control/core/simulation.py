@@ -12,19 +12,19 @@ Two modes:
 """
 
 import collections
+from dataclasses import dataclass, field
 import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from vessel_control.core.validate import as_vector, positive
 from vessel_control.core.adaptive import AdaptiveController
 from vessel_control.core.control import LinearizingController
-from vessel_control.core.filters import LowPassFilter
 from vessel_control.core.disturbances import NoDisturbance
 from vessel_control.core.errors import ParameterError
+from vessel_control.core.filters import LowPassFilter
 from vessel_control.core.model import rotation, wrap_angle
+from vessel_control.core.validate import as_vector, positive
 
 __all__ = ["DIVERGENCE", "INTEGRATORS", "SimulationResult", "impairment_draws",
            "integrate_plant", "rk4_plant", "simulate_continuous", "simulate_sampled"]
@@ -123,7 +123,7 @@ def _initial_state(eta0, nu0):
 
 
 def _impairments(delay, loss, noise, seed, on_divergence, max_error):
-    """Checked loop impairments: ``(delay, loss, noise or None, seed, on_divergence, max_error)``."""
+    """Check the loop impairments; return them as ``(delay, loss, noise, seed, ...)``."""
     if isinstance(delay, bool) or not float(delay).is_integer() or int(delay) < 0:
         raise ParameterError(f"delay must be a whole number of control periods >= 0, got {delay}")
     loss = float(loss)
@@ -146,7 +146,7 @@ def _impairments(delay, loss, noise, seed, on_divergence, max_error):
 
 
 def impairment_draws(seed, samples, loss, noise):
-    """The seeded random draws of a run: ``(lost, noise)``.
+    """Draw the seeded impairments of a run: ``(lost, noise)``.
 
     ``lost`` is a bool array (samples,) or None, ``noise`` an array (samples, 6) of
     odometry errors or None. Two independent streams of ``numpy.random.SeedSequence(seed)``
