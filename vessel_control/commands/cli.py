@@ -10,6 +10,7 @@ COMMANDS = (
     ("reproduce", "vessel_control.commands.reproduce", "reproduce the paper's two experiments (figures, metrics)"),
     ("analyze", "vessel_control.commands.analyze", "metrics and figures from recorded runs; compare several"),
     ("recover", "vessel_control.commands.recover", "make a readable bag of one whose recording was killed"),
+    ("sweep", "vessel_control.commands.sweep", "robustness sweep: O against L over mismatch, disturbances, timing"),
     ("bench", "vessel_control.bench.cli", "benchmarks: control step, offline loop, loop over DDS"),
 )
 

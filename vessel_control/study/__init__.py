@@ -1,0 +1,1 @@
+"""Robustness studies: sweeps of trials over model mismatch, disturbances and loop timing."""

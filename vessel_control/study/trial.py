@@ -1,0 +1,197 @@
+"""One trial of a sweep: build the scenario from its factors, run it offline, measure it.
+
+:func:`run_trial` is what a worker runs. It takes the plain dict of
+:meth:`SweepSpec.trials <vessel_control.study.spec.SweepSpec.trials>` and returns a flat
+row (factors, seed, status, time of divergence, metrics); a diverged or failing trial is
+a row with its status and message, never an exception. Everything a trial draws comes
+from its own seed, so a row does not depend on which worker ran it, or when.
+"""
+
+from dataclasses import replace
+import math
+import time
+
+import numpy as np
+
+from vessel_control.core.disturbances import (ConstantDisturbance, Disturbance,
+                                              GaussMarkovDisturbance, NoDisturbance,
+                                              PaperDisturbance)
+from vessel_control.core.metrics import compute_metrics
+from vessel_control.core.model import FossenModel, VesselModel
+from vessel_control.core.simulation import simulate_sampled
+from vessel_control.params.experiments import load_experiment
+from vessel_control.study.spec import FACTORS, scaled_matrix
+
+__all__ = ["METRIC_COLUMNS", "STATUSES", "bound_ratio", "build_trial", "failed_row",
+           "run_trial"]
+
+#: ok: ran to the end (tracking or not, see ``success``); diverged: the position error
+#: passed ``divergence_error`` or the state became non-finite; failed: an error.
+STATUSES = ("ok", "diverged", "failed")
+AXES = ("x", "y", "psi")
+#: Metric columns of a row besides the I(t) readings.
+METRIC_COLUMNS = (
+    *(f"settle_{a}" for a in AXES), *(f"rms_{a}" for a in AXES),
+    "tail_rms_position", "tail_rms_psi", "effort",
+    *(f"chatter_{a}" for a in ("X", "Y", "N")), *(f"max_tau_{a}" for a in ("X", "Y", "N")),
+)
+
+_EXPERIMENTS = {}
+
+
+def _experiment(path, duration):
+    """The base experiment, read once per process."""
+    key = (path, duration)
+    if key not in _EXPERIMENTS:
+        _EXPERIMENTS[key] = load_experiment(path, duration)
+    return _EXPERIMENTS[key]
+
+
+class _Scaled(Disturbance):
+    """``scale`` times another disturbance, in its frame."""
+
+    def __init__(self, part, scale):
+        self.part, self.scale = part, float(scale)
+
+    def body_force(self, t, eta, nu):
+        return self.scale * self.part.body_force(t, eta, nu)
+
+    def body_force_values(self, t, eta, nu):
+        k = self.scale
+        fx, fy, fn = self.part.body_force_values(t, eta, nu)
+        return k * fx, k * fy, k * fn
+
+    def reset(self):
+        self.part.reset()
+
+
+def _disturbance(kind, scale, base, seed):
+    if kind == "base":
+        return base if scale == 1.0 else _Scaled(base, scale)
+    if kind == "none" or scale == 0.0:
+        return NoDisturbance()
+    if kind == "paper":
+        return PaperDisturbance(scale)
+    if kind == "constant":         # a steady current and wind on the Earth frame
+        return ConstantDisturbance((scale * 1.0, scale * 0.5, scale * 0.2), "earth")
+    # Slowly varying: Gauss-Markov with T = 20 s about a mean, seeded by the trial.
+    return GaussMarkovDisturbance((0.5 * scale, 0.5 * scale, 0.2 * scale), 20.0, dt=0.1,
+                                  seed=seed % (2 ** 32), frame="earth",
+                                  mean=(0.5 * scale, 0.25 * scale, 0.0))
+
+
+def bound_ratio(M, nominal_inertia):
+    """The largest eigenvalue of ``J^-1 diag(m)`` over the yaw angle (dimensionless).
+
+    Near the sliding surface the implicit law's switching term is ``-A^-1 s_k`` with
+    ``A = diag(h / m_i)``, so ``s_{k+1} ~ (I - J^-1 diag(m)) s_k``: the loop is stable
+    when this ratio is below 2, the README's ``m_i < 2 J_i`` in matrix form.
+    ``J = R M R^T``; with ``m_x = m_y`` the ratio does not depend on the yaw.
+    """
+    m = np.diag(np.asarray(nominal_inertia, dtype=float))
+    worst = 0.0
+    for psi in np.linspace(0.0, math.pi, 13):
+        c, s = math.cos(psi), math.sin(psi)
+        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        j = rot @ np.asarray(M) @ rot.T
+        worst = max(worst, float(np.max(np.linalg.eigvals(np.linalg.solve(j, m)).real)))
+    return worst
+
+
+def build_trial(trial):
+    """The keyword arguments of :func:`simulate_sampled` for a trial, and its horizons."""
+    f = {name: factor.default for name, factor in FACTORS.items()}
+    f.update(trial["factors"])
+    experiment = _experiment(trial["base"], trial["duration"])
+    plant, controller = experiment.plant, experiment.controller
+    base = plant.model
+    M = scaled_matrix(base.M, [f["M_scale"] * f[f"M_scale_{a}"] for a in AXES], f["M_offdiag"])
+    D = scaled_matrix(base.D, [f["D_scale"] * f[f"D_scale_{a}"] for a in AXES], f["D_offdiag"])
+    if f["coriolis"] == 0.0 and f["quadratic_damping"] == 0.0:
+        model = VesselModel(M, D)
+    else:
+        model = FossenModel(M, D, coriolis=f["coriolis"], quadratic=f["quadratic_damping"])
+    gains = controller.gains
+    changes = {name: f[name] for name in ("k_p", "k_i", "kappa") if f[name] is not None}
+    if f["lam_scale"] != 1.0:
+        changes["lam"] = tuple(f["lam_scale"] * v for v in gains.lam)
+    if f["nominal_inertia_scale"] != 1.0:
+        changes["nominal_inertia"] = tuple(f["nominal_inertia_scale"] * v
+                                           for v in gains.nominal_inertia)
+    settings = replace(controller, law=trial["law"], gains=gains.with_(**changes)
+                       if changes else gains)
+    rate = plant.rate_hz if f["rate_hz"] is None else f["rate_hz"]
+    noise = (f["noise_position"], f["noise_position"], f["noise_yaw"], f["noise_velocity"],
+             f["noise_velocity"], f["noise_yaw_rate"])
+    eta0 = np.asarray(plant.eta0, dtype=float) + (f["offset_x"], f["offset_y"],
+                                                  f["offset_psi"])
+    kwargs = dict(controller=settings.make_law(), trajectory=experiment.generator.trajectory,
+                  model=model, disturbance=_disturbance(f["disturbance"],
+                                                        f["disturbance_scale"],
+                                                        plant.disturbance, trial["seed"]),
+                  eta0=eta0, nu0=plant.nu0, duration=trial["duration"], rate_hz=rate,
+                  integrator=plant.integrator, substeps=plant.substeps, delay=f["delay"],
+                  loss=f["loss"], noise=noise if any(noise) else None, seed=trial["seed"],
+                  on_divergence="stop", max_error=trial["divergence_error"])
+    horizons = tuple(trial["horizons"]) or experiment.horizons
+    return kwargs, horizons, bound_ratio(M, settings.gains.nominal_inertia)
+
+
+def _nan_metrics():
+    return {name: math.nan for name in METRIC_COLUMNS}
+
+
+def failed_row(trial, message):
+    """The row of a trial that could not be run at all."""
+    row = _first_columns(trial)
+    row.update(status="failed", message=message, wall_time=math.nan)
+    return row
+
+
+def _first_columns(trial):
+    row = {"trial": trial["trial"], "key": trial["key"], "scenario": trial["scenario"],
+           "base": trial["base"].rsplit("/", 1)[-1].rsplit(".", 1)[0], "law": trial["law"],
+           "seed": trial["seed"]}
+    row.update({f"f_{name}": value for name, value in trial["factors"].items()})
+    row.update(status="failed", message="", t_diverged=math.nan, bound_ratio=math.nan,
+               success=False, I_end=math.nan, **_nan_metrics())
+    return row
+
+
+def run_trial(trial):
+    """Run one trial; return its row (a flat dict of plain Python values)."""
+    started = time.perf_counter()
+    row = _first_columns(trial)
+    try:
+        kwargs, horizons, ratio = build_trial(trial)
+        row["bound_ratio"] = ratio
+        for h in horizons:
+            row[f"I_{h:g}"] = math.nan
+        result = simulate_sampled(**kwargs)
+        if "diverged_at" in result.info:
+            row.update(status="diverged", message=result.info["message"],
+                       t_diverged=float(result.info["diverged_at"]))
+        else:
+            row.update(status="ok", **_metrics(result, horizons, trial["success"]))
+    except Exception as exc:  # noqa: BLE001 - a failing trial is a result, not a crash
+        row.update(status="failed", message=f"{type(exc).__name__}: {exc}")
+    row["wall_time"] = time.perf_counter() - started
+    return row
+
+
+def _metrics(result, horizons, success):
+    m = compute_metrics(result.t, result.e, result.e_dot, result.tau, horizons)
+    out = {f"I_{h}": v for h, v in m["I"].items() if h != "end"}
+    out["I_end"] = m["I"]["end"]
+    out.update({f"settle_{a}": m["settling_time"][a] for a in AXES})
+    out.update({f"rms_{a}": m["rms"][a] for a in AXES})
+    out["effort"] = m["effort"]
+    out.update({f"chatter_{a}": m["chatter"][a] for a in ("X", "Y", "N")})
+    out.update({f"max_tau_{a}": m["max_abs_tau"][a] for a in ("X", "Y", "N")})
+    tail = result.t >= result.t[-1] * (1.0 - success["tail"])
+    e = result.e[tail]
+    out["tail_rms_position"] = float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2)))
+    out["tail_rms_psi"] = float(np.sqrt(np.mean(e[:, 2] ** 2)))
+    out["success"] = bool(m["finite"] and out["tail_rms_position"] <= success["position_rms"]
+                          and out["tail_rms_psi"] <= success["yaw_rms"])
+    return out
