@@ -1,5 +1,5 @@
 # How slow may the loop be? Control rate 10-200 Hz, loop delay 0-5 periods, command loss
-# 0-20 %, on the ellipse with the paper's disturbance, O and L: a full grid of 240 trials.
+# 0-20 %, on the ellipse with the paper's disturbance, O and L: a full grid of 200 trials.
 #
 #   vessel_control sweep timing --out results/timing
 name: timing

@@ -24,7 +24,8 @@ from vessel_control.params.files import config_search_path, resolve_config
 from vessel_control.params.schema import suggest
 
 __all__ = ["DISTRIBUTIONS", "DISTURBANCES", "FACTORS", "Factor", "SPEC_KEYS", "SweepSpec",
-           "load_spec", "parse_spec", "resolve_sweep", "scaled_matrix", "trial_key"]
+           "load_spec", "parse_spec", "resolve_sweep", "scaled_matrix", "scenario_seed",
+           "trial_key"]
 
 #: Disturbance models a trial can put on the plant ("base": the base config's own).
 DISTURBANCES = ("base", "none", "paper", "constant", "gauss_markov")
@@ -237,7 +238,7 @@ class SweepSpec:
         """Every trial: a JSON-ready dict with its index, key, scenario, base, law, seed."""
         out = []
         for i, values in enumerate(self.scenarios()):
-            seed = int(np.random.SeedSequence([self.seed, i]).generate_state(1)[0])
+            seed = scenario_seed(self.seed, values)
             for base in self.bases:
                 for law in self.laws:
                     trial = {"scenario": i, "base": base, "law": law, "seed": seed,
@@ -263,6 +264,16 @@ def _draw(factor, kind, spec, u):
     else:                                      # integers, inclusive
         value = int(low) + min(int(high) - int(low), int(u * (int(high) - int(low) + 1)))
     return int(round(value)) if factor.integer else float(value)
+
+
+def scenario_seed(seed, values):
+    """The seed of a scenario: a hash of the spec's seed and the scenario's factor values.
+
+    Not of its index, so growing a grid or reordering factors keeps every scenario's
+    draws (and its stored rows) as they were. A 32-bit integer.
+    """
+    text = json.dumps({"seed": seed, "factors": values}, sort_keys=True, default=float)
+    return int(hashlib.sha256(text.encode("utf-8")).hexdigest()[:8], 16)
 
 
 def trial_key(trial):
