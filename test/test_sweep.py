@@ -1,5 +1,8 @@
-"""The sweep: its spec refused with the key named, trials independent of the workers, a
-real scheduler with a worker killed mid-sweep, reruns that skip what is done."""
+"""The sweep, from its spec to its table.
+
+A bad spec refused with the key named, trials independent of the workers, a real
+scheduler with a worker killed mid-sweep, reruns that skip what is done.
+"""
 
 import math
 import os
@@ -12,16 +15,15 @@ import time
 import numpy as np
 import pytest
 
+from vessel_control.commands.sweep import same_rows
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import PAPER_M
+from vessel_control.study.runner import read_rows, run_sweep
 from vessel_control.study.spec import load_spec, parse_spec, scaled_matrix
 from vessel_control.study.trial import bound_ratio, build_trial, run_trial
 
 pytest.importorskip("dask.distributed", reason="needs the sweep extra")
 pytest.importorskip("pyarrow", reason="needs the sweep extra")
-
-from vessel_control.commands.sweep import same_rows  # noqa: E402
-from vessel_control.study.runner import read_rows, run_sweep  # noqa: E402
 
 SMALL = {"base": ["ellipse"], "laws": ["O", "L"], "duration": 3.0, "seed": 4,
          "design": "grid", "factors": {"M_scale": [0.3, 1.0, 2.0], "delay": [0, 2],
@@ -173,7 +175,7 @@ def _wait_for_workers(address, count, timeout=60.0):
 
 @pytest.fixture
 def scheduler_and_workers(tmp_path):
-    """A `dask scheduler` and two `dask worker` processes on free localhost ports."""
+    """Start a `dask scheduler` and two `dask worker` processes on free localhost ports."""
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     env = dict(os.environ, PYTHONUNBUFFERED="1")

@@ -67,7 +67,7 @@ def comparable(rows):
 
 
 def same_rows(a, b):
-    """True when two lists of rows are equal bit for bit (nan equal to nan)."""
+    """Tell whether two lists of rows are equal bit for bit (nan equal to nan)."""
     import math
 
     if len(a) != len(b):
@@ -133,4 +133,3 @@ def run_command(args):
           f"summary.md, summary.json and {len(figures)} figures to {args.out} in "
           f"{time.perf_counter() - started:.1f} s")
     return 0
-

@@ -46,7 +46,7 @@ def read_rows(out):
 
 
 def _columns(rows):
-    """The union of the rows' columns, in first-seen order."""
+    """Return the union of the rows' columns, in first-seen order."""
     names = {}
     for row in rows:
         for name in row:
@@ -93,7 +93,7 @@ class _Progress:
 
 
 def _client(workers, scheduler):
-    """A dask client on ``scheduler``, or on a new LocalCluster of ``workers`` processes."""
+    """Connect a dask client to ``scheduler``, or to a LocalCluster of ``workers`` processes."""
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError as exc:                       # pragma: no cover - needs the extra

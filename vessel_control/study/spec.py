@@ -204,7 +204,7 @@ class SweepSpec:
     figures: dict
 
     def scenarios(self):
-        """The factor values of each scenario: a list of dicts (varied factors only)."""
+        """Return the factor values of each scenario: a list of dicts (varied factors only)."""
         names = list(self.factors)
         if self.design["method"] == "grid":
             levels = [self.factors[n][1] for n in names]
@@ -253,7 +253,7 @@ class SweepSpec:
 
 
 def _draw(factor, kind, spec, u):
-    """The value of ``factor`` at ``u`` in [0, 1) of the design."""
+    """Return the value of ``factor`` at ``u`` in [0, 1) of the design."""
     if kind == "levels":
         return spec[min(len(spec) - 1, int(u * len(spec)))]
     low, high = spec
@@ -267,7 +267,7 @@ def _draw(factor, kind, spec, u):
 
 
 def scenario_seed(seed, values):
-    """The seed of a scenario: a hash of the spec's seed and the scenario's factor values.
+    """Return the seed of a scenario: a hash of the spec's seed and the scenario's factor values.
 
     Not of its index, so growing a grid or reordering factors keeps every scenario's
     draws (and its stored rows) as they were. A 32-bit integer.
@@ -277,7 +277,7 @@ def scenario_seed(seed, values):
 
 
 def trial_key(trial):
-    """A content hash of what a trial computes (not its index): 16 hex digits."""
+    """Return a content hash of what a trial computes (not its index): 16 hex digits."""
     content = {k: trial[k] for k in ("base", "law", "seed", "duration", "factors", "horizons",
                                      "divergence_error", "success")}
     content["base"] = os.path.basename(content["base"])
@@ -390,7 +390,7 @@ def parse_spec(document, path="<spec>"):
         horizons if isinstance(horizons, list) else [horizons]))
     divergence_error = _number("divergence_error", document.get("divergence_error", 50.0),
                                low=1e-9)
-    success = dict(position_rms=0.1, yaw_rms=0.05, tail=0.25)
+    success = {"position_rms": 0.1, "yaw_rms": 0.05, "tail": 0.25}
     for key, value in (document.get("success") or {}).items():
         if key not in SUCCESS_KEYS:
             raise ParameterError(f"{path}: success: unknown key "
@@ -405,8 +405,8 @@ def parse_spec(document, path="<spec>"):
                                  f"{suggest(str(key), FIGURE_KEYS)}")
         pairs = value if key == "heatmaps" else [value]
         for pair in pairs:
-            if not (isinstance(pair, list) and len(pair) == 2 and all(p in factors
-                                                                       for p in pair)):
+            if not (isinstance(pair, list) and len(pair) == 2
+                    and all(p in factors for p in pair)):
                 raise ParameterError(f"figures.{key}: pairs of varied factors, got {pair!r}")
         figures[key] = [list(p) for p in pairs] if key == "heatmaps" else list(value)
     spec = SweepSpec(name=str(document.get("name", os.path.splitext(os.path.basename(path))[0])),

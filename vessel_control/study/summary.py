@@ -82,7 +82,7 @@ def _json_ready(value):
 
 
 def summary_json(summary):
-    """The summary as JSON text (nan as null, inf as "inf")."""
+    """Return the summary as JSON text (nan as null, inf as "inf")."""
     return json.dumps(_json_ready(summary), indent=2)
 
 
@@ -116,8 +116,9 @@ def summary_markdown(spec, summary, run):
             cells = []
             for key in keys:
                 s = summary[key]["factors"][factor].get(level)
+                median = format_number(s["I_end"]["median"]) if s else "-"
                 cells.append("-" if not s or not s["trials"] else
-                             f"{100 * s['success_rate']:.0f} % (I {format_number(s['I_end']['median'])})")
+                             f"{100 * s['success_rate']:.0f} % (I {median})")
             lines.append(f"| {level} | " + " | ".join(cells) + " |")
     lines += ["", "Cells: success rate (median I at the end over the trials that ran to the "
               "end). Sampled factors are binned by quantiles."]

@@ -40,7 +40,7 @@ _EXPERIMENTS = {}
 
 
 def _experiment(path, duration):
-    """The base experiment, read once per process."""
+    """Return the base experiment, read once per process."""
     key = (path, duration)
     if key not in _EXPERIMENTS:
         _EXPERIMENTS[key] = load_experiment(path, duration)
@@ -81,7 +81,7 @@ def _disturbance(kind, scale, base, seed):
 
 
 def bound_ratio(M, nominal_inertia):
-    """The largest eigenvalue of ``J^-1 diag(m)`` over the yaw angle (dimensionless).
+    """Return the largest eigenvalue of ``J^-1 diag(m)`` over the yaw angle (dimensionless).
 
     Near the sliding surface the implicit law's switching term is ``-A^-1 s_k`` with
     ``A = diag(h / m_i)``, so ``s_{k+1} ~ (I - J^-1 diag(m)) s_k``: the loop is stable
@@ -99,7 +99,7 @@ def bound_ratio(M, nominal_inertia):
 
 
 def build_trial(trial):
-    """The keyword arguments of :func:`simulate_sampled` for a trial, and its horizons."""
+    """Return the keyword arguments of :func:`simulate_sampled` for a trial, and its horizons."""
     f = {name: factor.default for name, factor in FACTORS.items()}
     f.update(trial["factors"])
     experiment = _experiment(trial["base"], trial["duration"])
@@ -125,14 +125,14 @@ def build_trial(trial):
              f["noise_velocity"], f["noise_yaw_rate"])
     eta0 = np.asarray(plant.eta0, dtype=float) + (f["offset_x"], f["offset_y"],
                                                   f["offset_psi"])
-    kwargs = dict(controller=settings.make_law(), trajectory=experiment.generator.trajectory,
-                  model=model, disturbance=_disturbance(f["disturbance"],
-                                                        f["disturbance_scale"],
-                                                        plant.disturbance, trial["seed"]),
-                  eta0=eta0, nu0=plant.nu0, duration=trial["duration"], rate_hz=rate,
-                  integrator=plant.integrator, substeps=plant.substeps, delay=f["delay"],
-                  loss=f["loss"], noise=noise if any(noise) else None, seed=trial["seed"],
-                  on_divergence="stop", max_error=trial["divergence_error"])
+    disturbance = _disturbance(f["disturbance"], f["disturbance_scale"], plant.disturbance,
+                               trial["seed"])
+    kwargs = {"controller": settings.make_law(), "trajectory": experiment.generator.trajectory,
+              "model": model, "disturbance": disturbance, "eta0": eta0, "nu0": plant.nu0,
+              "duration": trial["duration"], "rate_hz": rate, "integrator": plant.integrator,
+              "substeps": plant.substeps, "delay": f["delay"], "loss": f["loss"],
+              "noise": noise if any(noise) else None, "seed": trial["seed"],
+              "on_divergence": "stop", "max_error": trial["divergence_error"]}
     horizons = tuple(trial["horizons"]) or experiment.horizons
     return kwargs, horizons, bound_ratio(M, settings.gains.nominal_inertia)
 
@@ -142,7 +142,7 @@ def _nan_metrics():
 
 
 def failed_row(trial, message):
-    """The row of a trial that could not be run at all."""
+    """Return the row of a trial that could not be run at all."""
     row = _first_columns(trial)
     row.update(status="failed", message=message, wall_time=math.nan)
     return row
