@@ -45,8 +45,8 @@ class ClippedOutside:
     def reset(self):
         self.law.reset()
 
-    def step_values(self, *args):
-        values = list(self.law.step_values(*args))
+    def step_values(self, *args, **kwargs):
+        values = list(self.law.step_values(*args, **kwargs))
         values[0] = tuple(np.clip(values[0], -np.array(TAU_MAX), TAU_MAX).tolist())
         return tuple(values)
 

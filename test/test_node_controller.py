@@ -94,7 +94,7 @@ def test_commands_equal_the_core_step_on_and_between_reference_points(ros):
         else:
             for got, want in zip(sample, bench.trajectory.sample(stamp * 1e-9)):
                 np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
-        out = core.step(eta, nu, *sample)
+        out = core.step(eta, nu, *sample, stamp=stamp * 1e-9)
         assert stamp_to_ns(msg.header.stamp) == stamp and msg.header.frame_id == "base_link"
         np.testing.assert_allclose(wrench_to_vector(msg)[0], out.tau, rtol=1e-12, atol=1e-9)
         for name, want in (("e", out.e), ("e_dot", out.e_dot), ("s", out.s), ("z", out.z),

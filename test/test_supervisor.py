@@ -86,8 +86,8 @@ class _Failing(AdaptiveController):
 
     calls = 0
 
-    def step(self, *args):
-        out = super().step(*args)
+    def step(self, *args, **kwargs):
+        out = super().step(*args, **kwargs)
         self.calls += 1
         if self.calls >= 3:
             out.tau = np.array([math.nan, 0.0, 0.0])
@@ -107,7 +107,7 @@ def test_a_non_finite_step_gives_zero_and_restores_the_state():
 
 
 class _Refusing(AdaptiveController):
-    def step(self, *args):
+    def step(self, *args, **kwargs):
         raise ParameterError("eta must be finite")
 
 

@@ -365,7 +365,7 @@ def format_metrics(run):
                      + ", ".join(f"{k} {v:.5f}" for k, v in m["chatter"].items()))
     else:
         lines.append(f"  chatter: not measured (it is read after {m['chatter_after']:g} s; "
-                     f"the run is {info['duration']:g} s)")
+                     f"the run is {info['duration']:.4g} s)")
     lines.append(f"  effort {m['effort']:.2f} N s, max |tau|: "
                  + ", ".join(f"{k} {v:.3f}" for k, v in m["max_abs_tau"].items()))
     lines.append(f"  all signals finite: {'yes' if m['finite'] else 'NO'}")

@@ -34,6 +34,7 @@ state and the gains are updated implicitly in their leakage terms:
 smooth sign and forward-Euler updates, for comparison.
 """
 
+from collections import deque
 from dataclasses import dataclass, field, replace
 import math
 
@@ -48,6 +49,7 @@ from vessel_control.core.validate import (as_vector, NON_NEGATIVE, POSITIVE, pos
                                           POSITIVE_OR_INF, Range, scalar, vector_in)
 
 __all__ = ["AdaptiveController", "AdaptiveGains", "AdaptiveState", "DISCRETIZATIONS",
+           "ELAPSED_BOUNDS",
            "GAIN_CHOICES", "GAIN_RANGES", "PROPORTIONAL_KINDS", "SIGMA_KINDS", "THETA_KINDS"]
 
 SIGMA_KINDS = ("saturation", "tanh")
@@ -63,7 +65,12 @@ GAIN_RANGES = {
     "lam": POSITIVE, "beta": NON_NEGATIVE, "k_hat0": POSITIVE,
     "sign_epsilon": POSITIVE, "dead_zone": NON_NEGATIVE, "nominal_inertia": POSITIVE,
     "k_hat_max": POSITIVE_OR_INF, "z_max": POSITIVE_OR_INF, "tau_max": POSITIVE,
+    "loop_delay": NON_NEGATIVE,
 }
+#: The elapsed time between two steps that the law uses, as multiples of ``dt``: a shorter
+#: one (a burst) counts as the lower bound; a gap longer than the upper bound is an outage,
+#: after which the law takes up its nominal period again.
+ELAPSED_BOUNDS = (0.25, 5.0)
 _VECTOR_GAINS = ("lam", "beta", "k_hat0", "nominal_inertia", "tau_max")
 #: The options of controller O and their choices.
 GAIN_CHOICES = {"proportional": PROPORTIONAL_KINDS, "sigma": SIGMA_KINDS,
@@ -120,6 +127,11 @@ class AdaptiveGains:
     tau_max : array_like, shape (3,), optional
         Body-frame actuator limits (N, N, N m); the command is clipped and the
         integrator and gains are frozen while it is (anti-windup).
+    loop_delay : float
+        Known loop delay D (s), >= 0: the time from the instant the state is measured
+        (the odometry's stamp) to the instant a command computed from it acts, beyond
+        the sample-and-hold. With D > 0 the implicit form predicts the surface over the
+        commands already sent (see :meth:`AdaptiveController.step_values`). 0 for none.
 
     """
 
@@ -140,6 +152,7 @@ class AdaptiveGains:
     k_hat_max: float = math.inf
     z_max: float = math.inf
     tau_max: tuple = None
+    loop_delay: float = 0.0
 
     def __post_init__(self):
         for name, bounds in GAIN_RANGES.items():
@@ -206,11 +219,15 @@ class AdaptiveController:
         self._dt = None if value is None else positive("dt", value)
         if self._dt is None:
             return
-        g, h = self.gains, self._dt
-        self._a = tuple(h / m for m in g.nominal_inertia)            # A = diag(h / m_i)
-        self._c = tuple(1.0 + a * g.k_p for a in self._a)           # 1 + a_i k_p
-        self._z_keep = 1.0 / (1.0 + h * g.kappa)                    # implicit leakage of z
-        self._k_keep = tuple(1.0 / (1.0 + h * b) for b in g.beta)   # implicit leakage of K_i
+        self._nominal = self._period_constants(self._dt)
+
+    def _period_constants(self, h):
+        """``(h, A, 1 + A k_p, z leakage, K_i leakage)`` of the implicit form for period h."""
+        g = self.gains
+        a = tuple(h / m for m in g.nominal_inertia)                  # A = diag(h / m_i)
+        return (h, a, tuple(1.0 + ai * g.k_p for ai in a),           # 1 + a_i k_p
+                1.0 / (1.0 + h * g.kappa),                          # implicit leakage of z
+                tuple(1.0 / (1.0 + h * b) for b in g.beta))         # implicit leakage of K_i
 
     @property
     def state(self):
@@ -225,9 +242,65 @@ class AdaptiveController:
         self._k = tuple(k_hat.tolist())
 
     def reset(self):
-        """Return z to 0 and K_i to K_i(0)."""
+        """Return z to 0 and K_i to K_i(0), and forget the previous step and commands sent."""
         self._z = (0.0, 0.0, 0.0)
         self._k = tuple(float(k) for k in self.gains.k_hat0)
+        self._last_stamp = None
+        self._last_elapsed = None
+        #: (stamp, u) of the commands sent, u = tau_n + k_I sigma[z] in the Earth frame.
+        self._sent = deque()
+
+    def _periods(self, stamp):
+        """
+        Return the implicit form's constants for the command and for the state update.
+
+        The states integrate over the time elapsed since the last step. The command is
+        sized for the time it will act, estimated by the shorter of the last two elapsed
+        times: steady missed ticks (every interval 3 dt) give 3 dt, one late step does not
+        weaken the next command. Both are the nominal ``dt`` on the nominal grid (up to the
+        stamps' rounding), at the first step, and after an outage.
+        """
+        nominal = self._nominal
+        if stamp is None or self._last_stamp is None:
+            self._last_elapsed = None
+            return nominal, nominal
+        h0 = nominal[0]
+        low, high = ELAPSED_BOUNDS
+        elapsed = stamp - self._last_stamp
+        if abs(elapsed - h0) <= 1e-9 * h0 or elapsed > high * h0:
+            self._last_elapsed = None if elapsed > high * h0 else h0
+            return nominal, nominal
+        elapsed = max(elapsed, low * h0)
+        previous, self._last_elapsed = self._last_elapsed, elapsed
+        states = self._period_constants(elapsed)
+        hold = elapsed if previous is None else min(elapsed, previous)
+        command = states if hold == elapsed else self._period_constants(hold)
+        return command, states
+
+    def _predicted_surface(self, s, stamp):
+        """
+        Predict s at ``stamp + loop_delay``, when the command computed now starts to act.
+
+        The commands sent during the last ``loop_delay`` seconds still act before it. Each
+        moves s at the rate ``u / m_i`` the law itself assumes (``u = tau_n + k_I sigma[z]``
+        is the command beyond what the integral term holds against the disturbance), for
+        the part of its action that falls in ``[stamp, stamp + loop_delay)``. Command j acts
+        from ``stamp_j + D`` until the next one does.
+        """
+        delay = self.gains.loop_delay
+        sent = self._sent
+        while len(sent) > 1 and sent[1][0] + delay <= stamp:
+            sent.popleft()                      # replaced before the window opens
+        horizon = stamp + delay
+        m0, m1, m2 = self.gains.nominal_inertia
+        p0, p1, p2 = s
+        for j, (sent_at, (u0, u1, u2)) in enumerate(sent):
+            start = max(sent_at + delay, stamp)
+            end = min(sent[j + 1][0] + delay if j + 1 < len(sent) else horizon, horizon)
+            if end > start:
+                span = end - start
+                p0, p1, p2 = p0 + span * u0 / m0, p1 + span * u1 / m1, p2 + span * u2 / m2
+        return p0, p1, p2
 
     # --- pieces of (22)-(23) shared by the continuous and discrete forms -------------
     def surface(self, eta, nu, eta_d, eta_d_dot):
@@ -269,7 +342,7 @@ class AdaptiveController:
         return tau_n, z_dot, k_hat_dot, s
 
     # --- discrete time ---------------------------------------------------------------
-    def step(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None):
+    def step(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None, stamp=None):
         """
         One control step at period ``dt``: compute the command, advance the state.
 
@@ -286,26 +359,38 @@ class AdaptiveController:
             Reference pose and its Earth-frame rate at the same instant.
         eta_d_ddot : ignored
             Controller O does not use the reference acceleration.
+        stamp : float, optional
+            Instant (s) the state was measured; see :meth:`step_values`.
 
         Returns
         -------
         ControlOutput
 
         """
-        values = self.step_values(eta, nu, eta_d, eta_d_dot)
+        values = self.step_values(eta, nu, eta_d, eta_d_dot, stamp=stamp)
         rows = np.array(values[:7])
         return ControlOutput(tau=rows[0], tau_n=rows[1], e=rows[2], e_dot=rows[3], s=rows[4],
                              z=rows[5], k_hat=rows[6], saturated=values[7])
 
-    def step_values(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None):
+    def step_values(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None, stamp=None):
         """
         Take one :meth:`step`, returning plain tuples instead of a :class:`ControlOutput`.
 
         They are ``(tau, tau_n, e, e_dot, s, z, k_hat, saturated)``.
+
+        ``stamp`` (s) is the instant the state was measured. Given, the implicit form uses
+        the time elapsed since the previous step as its period h (bounded to
+        :data:`ELAPSED_BOUNDS` times ``dt``) instead of ``dt``, and, with a
+        ``loop_delay``, solves the implicit step for the surface predicted at
+        ``stamp + loop_delay`` over the commands already sent (a Smith predictor on s).
+        The integrator and the gains integrate the measured s over the elapsed time.
         """
         if self._dt is None:
             raise ParameterError("dt must be set to use the discrete-time step")
-        g, h = self.gains, self._dt
+        g = self.gains
+        command, states = self._periods(stamp)
+        a_diag, c_diag = command[1], command[2]
+        h, z_keep, k_keep = states[0], states[3], states[4]
         x, y, psi = _floats(eta)
         u, v, r = _floats(nu)
         xd, yd, psid = _floats(eta_d)
@@ -334,15 +419,18 @@ class AdaptiveController:
                           g.k_i * min(1.0, max(-1.0, z2)))
 
         if g.discretization == "implicit":
-            a0, a1, a2 = self._a
+            a0, a1, a2 = a_diag
+            # The surface the command will meet: measured, or predicted over the delay.
+            q0, q1, q2 = (s0, s1, s2) if stamp is None or g.loop_delay == 0.0 else \
+                self._predicted_surface((s0, s1, s2), stamp)
             if self._power_law:
-                n0, n1, n2 = implicit_surface_linear(s0, s1, s2, self._a, self._c, gain)
+                n0, n1, n2 = implicit_surface_linear(q0, q1, q2, a_diag, c_diag, gain)
             else:
-                n0, n1, n2 = implicit_surface(np.array([s0, s1, s2]), np.array(self._a),
+                n0, n1, n2 = implicit_surface(np.array([q0, q1, q2]), np.array(a_diag),
                                               g.k_p, gain, g.rho, g.proportional).tolist()
-            t0 = -(s0 - n0) / a0 - i0
-            t1 = -(s1 - n1) / a1 - i1
-            t2 = -(s2 - n2) / a2 - i2
+            t0 = -(q0 - n0) / a0 - i0
+            t1 = -(q1 - n1) / a1 - i1
+            t2 = -(q2 - n2) / a2 - i2
         else:
             p0, p1, p2 = self._proportional(np.array([s0, s1, s2])).tolist()
             w = gain / (s_norm + g.sign_epsilon)
@@ -366,8 +454,12 @@ class AdaptiveController:
         else:
             drive0, drive1, drive2 = s0, s1, s2
             growth = s_norm if s_norm > g.dead_zone else 0.0
+        if stamp is not None:
+            self._last_stamp = stamp
+            if g.loop_delay > 0.0:
+                self._sent.append((stamp, (t0 + i0, t1 + i1, t2 + i2)))
         if g.discretization == "implicit":
-            zk, (q0, q1, q2) = self._z_keep, self._k_keep
+            zk, (q0, q1, q2) = z_keep, k_keep
             nz = ((z0 + h * drive0) * zk, (z1 + h * drive1) * zk, (z2 + h * drive2) * zk)
             nk = ((k0 + h * growth) * q0, (k1 + h * growth * theta) * q1,
                   (k2 + h * growth * theta * theta) * q2)

@@ -123,14 +123,14 @@ class LinearizingController:
                  - self.k_p * s)
         return rotation(psi).T @ tau_n, tau_n, e, e_dot, s
 
-    def step_values(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot):
+    def step_values(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot, stamp=None):
         """:meth:`step` as tuples ``(tau, tau_n, e, e_dot, s, z, k_hat, saturated)``."""
         out = self.step(eta, nu, eta_d, eta_d_dot, eta_d_ddot)
         return (tuple(out.tau.tolist()), tuple(out.tau_n.tolist()), tuple(out.e.tolist()),
                 tuple(out.e_dot.tolist()), tuple(out.s.tolist()), (0.0, 0.0, 0.0),
                 (0.0, 0.0, 0.0), out.saturated)
 
-    def step(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot):
+    def step(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot, stamp=None):
         """Compute one control step as a :class:`ControlOutput` (the law is static)."""
         tau, tau_n, e, e_dot, s = self.command(eta, nu, eta_d, eta_d_dot, eta_d_ddot)
         saturated = False

@@ -168,7 +168,8 @@ def impairment_draws(seed, samples, loss, noise):
 def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
                      nu0=(0, 0, 0), duration=40.0, rate_hz=100.0, integrator="rk4",
                      substeps=10, command_filter=None, label="", progress=None, delay=0,
-                     loss=0.0, noise=None, seed=0, on_divergence="raise", max_error=math.inf):
+                     loss=0.0, noise=None, seed=0, on_divergence="raise", max_error=math.inf,
+                     hold=1):
     """
     Run the loop with the controller sampled at ``rate_hz`` and its command held.
 
@@ -218,6 +219,10 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         ``info["message"]``.
     max_error : float
         Position error ``||(e_x, e_y)||`` (m) taken for divergence; inf for none.
+    hold : int
+        The controller steps at every ``hold``-th sample only (missed ticks), >= 1; its
+        command is held in between. Each step is given the sample's time, so the law
+        sees how long it has been since its last step.
 
     Returns
     -------
@@ -236,6 +241,9 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
     delay, loss, noise, seed, on_divergence, max_error = _impairments(
         delay, loss, noise, seed, on_divergence, max_error)
+    if isinstance(hold, bool) or int(hold) != hold or int(hold) < 1:
+        raise ParameterError(f"hold must be a whole number of samples >= 1, got {hold}")
+    hold = int(hold)
     disturbance = disturbance if disturbance is not None else NoDisturbance()
     disturbance.reset()
     h = 1.0 / rate_hz
@@ -276,8 +284,14 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
             n = errors[k].tolist()
             seen_eta = (eta[0] + n[0], eta[1] + n[1], eta[2] + n[2])
             seen_nu = (nu[0] + n[3], nu[1] + n[4], nu[2] + n[5])
-        tau, _, e, e_dot, s, z, k_hat, _ = controller.step_values(seen_eta, seen_nu, eta_d,
-                                                                  eta_d_dot, eta_d_ddot)
+        if k % hold == 0:
+            tau, _, e, e_dot, s, z, k_hat, _ = controller.step_values(
+                seen_eta, seen_nu, eta_d, eta_d_dot, eta_d_ddot, stamp=t)
+            last_step = tau, s, z, k_hat
+        else:
+            # A missed tick: the command, surface and states of the last step stand.
+            tau, s, z, k_hat = last_step
+            e, e_dot = _true_errors(seen_eta, seen_nu, eta_d, eta_d_dot)
         if lowpass is not None:
             tau = tuple(lowpass(tau).tolist())
         if errors is not None:

@@ -245,7 +245,7 @@ class ControlSupervisor:
         law = self.law
         before = getattr(law, "state", None)
         try:
-            out = law.step(eta, nu, *sample)
+            out = law.step(eta, nu, *sample, stamp=stamp * 1e-9)
         except VesselControlError as exc:
             return self._zero(stamp, "the control step failed", f"control step failed: {exc}")
         after = getattr(law, "state", None)

@@ -58,6 +58,10 @@ CONTROLLER_PARAMETERS = (
           "form only; stable for true inertia J_i > m_i / 2", length=3),
     _gain("k_hat_max", math.inf, "upper bound of each K_i (.inf for none)"),
     _gain("z_max", math.inf, "bound of each element of z (.inf for none)"),
+    _gain("loop_delay", 0.0,
+          "known loop delay (s) from the odometry's stamp to the instant the command acts, "
+          "beyond the sample hold; the law predicts its surface over the commands in "
+          "flight (0: none). Measure it: a wrong estimate by a period or more destabilises"),
     spec("tau_max", [math.inf] * 3,
          "body-frame actuator limits [X (N), Y (N), N (N m)]; .inf on every axis for none",
          POSITIVE_OR_INF, length=3),
@@ -104,7 +108,7 @@ class InputLimits:
 
 _GAIN_FIELDS = ("k_p", "k_i", "kappa", "rho", "lam", "beta", "k_hat0", "proportional",
                 "sigma", "theta", "sign_epsilon", "dead_zone", "discretization",
-                "nominal_inertia", "k_hat_max", "z_max")
+                "nominal_inertia", "k_hat_max", "z_max", "loop_delay")
 
 
 @dataclass(frozen=True)
