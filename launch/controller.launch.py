@@ -1,0 +1,57 @@
+"""
+The adaptive controller alone, against a real vessel (or another simulator).
+
+    ros2 launch vessel_control controller.launch.py params:=my_vessel.yaml \\
+        odom:=/my_vessel/odometry cmd_wrench:=/my_vessel/wrench_cmd
+
+The controller runs in realtime on the wall clock with the parameters of ``params``
+(start from the packaged ``real_vessel.yaml``); its topics are remapped onto the vessel's:
+``odom`` (nav_msgs/Odometry in), ``cmd_wrench`` (geometry_msgs/WrenchStamped out, body
+frame) and ``reference`` (trajectory_msgs/MultiDOFJointTrajectory in; ``generator:=true``
+also starts the package's trajectory generator on the same file).
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from vessel_control.params.files import resolve_config
+
+__all__ = ["generate_launch_description"]
+
+
+def _launch(context):
+    value = {name: LaunchConfiguration(name).perform(context)
+             for name in ("params", "odom", "cmd_wrench", "reference", "namespace",
+                          "generator")}
+    path = resolve_config(value["params"])
+    remaps = [("odom", value["odom"]), ("cmd_wrench", value["cmd_wrench"]),
+              ("reference", value["reference"])]
+    common = {"output": "screen", "namespace": value["namespace"], "emulate_tty": True}
+    nodes = [Node(package="vessel_control", executable="adaptive_controller",
+                  name="adaptive_controller", remappings=remaps,
+                  parameters=[path, {"mode": "realtime", "use_sim_time": False}], **common)]
+    if value["generator"].lower() in ("true", "1", "yes"):
+        nodes.append(Node(package="vessel_control", executable="trajectory_generator",
+                          name="trajectory_generator", remappings=remaps[2:],
+                          parameters=[path, {"use_sim_time": False}], **common))
+    return nodes
+
+
+def generate_launch_description():
+    """Declare the arguments and the controller (and, if asked, the generator)."""
+    return LaunchDescription([
+        DeclareLaunchArgument("params", default_value="real_vessel",
+                              description="parameters file (packaged name or path)"),
+        DeclareLaunchArgument("odom", default_value="odom",
+                              description="the vessel's odometry topic"),
+        DeclareLaunchArgument("cmd_wrench", default_value="cmd_wrench",
+                              description="the vessel's body-frame wrench command topic"),
+        DeclareLaunchArgument("reference", default_value="reference",
+                              description="the reference trajectory topic"),
+        DeclareLaunchArgument("namespace", default_value="", description="namespace"),
+        DeclareLaunchArgument("generator", default_value="false",
+                              description="true: start the trajectory generator too"),
+        OpaqueFunction(function=_launch),
+    ])
