@@ -1,7 +1,7 @@
-"""
+r"""
 The adaptive controller alone, against a real vessel (or another simulator).
 
-    ros2 launch vessel_control controller.launch.py params:=my_vessel.yaml \\
+    ros2 launch vessel_control controller.launch.py params:=my_vessel.yaml \
         odom:=/my_vessel/odometry cmd_wrench:=/my_vessel/wrench_cmd
 
 The controller runs in realtime on the wall clock with the parameters of ``params``

@@ -1,11 +1,11 @@
-"""
+r"""
 One vessel: plant simulator, trajectory generator and adaptive controller, optionally recorded.
 
     ros2 launch vessel_control vessel.launch.py
-    ros2 launch vessel_control vessel.launch.py config:=rest_to_rest mode:=realtime \\
+    ros2 launch vessel_control vessel.launch.py config:=rest_to_rest mode:=realtime \
         law:=linearizing namespace:=vessel1 record:=true output:=runs/trial1
 
-Arguments:
+Its arguments:
 
 - ``config``: a packaged parameters file by name (``ellipse``, ``rest_to_rest``) or a path;
 - ``mode``: ``lockstep`` (the plant publishes /clock and steps once per command; the

@@ -29,6 +29,8 @@ import shutil
 import sys
 import time
 
+import numpy as np
+
 from vessel_control.commands.folders import CreatedFolder, output_folder
 from vessel_control.core.control import law_name, LAW_SYMBOLS, LAWS
 from vessel_control.core.errors import ParameterError, VesselControlError
@@ -39,12 +41,16 @@ from vessel_control.params.experiments import EXPERIMENT_PARAMETERS, EXPERIMENT_
 from vessel_control.params.files import load_parameters_file, resolve_config
 from vessel_control.params.schema import checked_values, MODES, named
 
-__all__ = ["DEFAULT_DURATION", "REALTIME_GRACE", "RUN_TOPICS", "STALL_TIMEOUT", "ScenarioRun",
-           "add_arguments", "format_metrics", "main", "run_scenario"]
+__all__ = ["DEFAULT_DURATION", "MAX_LOCKSTEP_TIMEOUTS", "MIN_STEP_SHARE", "REALTIME_GRACE",
+           "RUN_TOPICS", "STALL_TIMEOUT",
+           "ScenarioRun", "UNHEALTHY_STATUS", "add_arguments", "format_metrics", "main",
+           "run_health", "run_scenario"]
 
 DEFAULT_DURATION = 40.0
 #: A lockstep run that makes no progress for this long (wall s) has stalled.
 STALL_TIMEOUT = 10.0
+#: Lockstep: a run whose plant had to step this many times without an answer is abandoned.
+MAX_LOCKSTEP_TIMEOUTS = 3
 #: Realtime: extra wall time allowed, beyond the duration, for start-up and the last step.
 REALTIME_GRACE = 10.0
 
@@ -247,6 +253,12 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
             "missing_reference": controller.supervisor.missing_reference,
         }
         metrics = result_metrics(result, horizons=horizons)
+        info["health"] = run_health(
+            result, plant_running=plant.running, plant_finite=bool(
+                np.all(np.isfinite(plant.state))),
+            dropped=sum(info["dropped_messages"].values()),
+            zero_wrenches=controller.supervisor.zero_wrench_cycles,
+            expected_steps=int(round(duration * rate_hz)), limits=controller.settings.input_limits)
         if bag_recorder is not None:
             # Stop the loop (no more steps, no more /clock), then let the recorder take
             # what is still in flight, so the bag ends where the run did.
@@ -310,6 +322,15 @@ def _spin_lockstep(executor, plant, recorder, last_stamp, steps, progress):
             last_step, last_change = plant.step_index, time.perf_counter()
             if progress is not None and last_step % report_every == 0:
                 progress(min(last_step / steps, 1.0))
+        elif not plant.running:
+            raise RuntimeError(
+                f"unhealthy run: the plant stopped on a non-finite state after "
+                f"t = {plant.time:.3f} s (step {plant.step_index}); no metrics")
+        elif plant.lockstep_timeouts >= MAX_LOCKSTEP_TIMEOUTS:
+            raise RuntimeError(
+                f"unhealthy run: the controller stopped answering the odometry (the plant "
+                f"stepped {plant.lockstep_timeouts} times on its lockstep timeout, at "
+                f"t = {plant.time:.3f} s); see its warnings above; no metrics")
         elif time.perf_counter() - last_change > STALL_TIMEOUT:
             raise RuntimeError(
                 f"the lockstep run stalled at t = {plant.time:.3f} s (step {plant.step_index}): "
@@ -368,8 +389,74 @@ def format_metrics(run):
                      f"the run is {info['duration']:.4g} s)")
     lines.append(f"  effort {m['effort']:.2f} N s, max |tau|: "
                  + ", ".join(f"{k} {v:.3f}" for k, v in m["max_abs_tau"].items()))
-    lines.append(f"  all signals finite: {'yes' if m['finite'] else 'NO'}")
+    health = info.get("health")
+    if health is not None:
+        sound = health["plant_finite"] and health["state_within_limits"]
+        lines.append(f"  plant state finite and within the input limits throughout: "
+                     f"{'yes' if sound else 'NO'}; {health['steps']} of "
+                     f"{health['expected_steps']} steps")
+        lines += [f"  UNHEALTHY: {problem}" for problem in health["problems"]]
     return "\n".join(lines)
+
+
+#: The exit status of a run that completed but whose numbers cannot be trusted.
+UNHEALTHY_STATUS = 3
+#: A run with fewer control steps than this share of those its duration asks is unhealthy.
+MIN_STEP_SHARE = 0.95
+
+
+def run_health(result, plant_running, plant_finite, dropped, zero_wrenches, expected_steps,
+               limits):
+    """
+    Judge whether a run's numbers can be trusted: counts, and the problems among them.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run's rows.
+    plant_running, plant_finite : bool
+        Whether the plant was still stepping at the end, and its state finite.
+    dropped : int
+        Messages the nodes dropped for non-finite or out-of-bound values.
+    zero_wrenches : int
+        Cycles the controller answered with a zero wrench (stale or missing input).
+    expected_steps : int
+        The control steps the duration asks for.
+    limits : InputLimits
+        The controller's bounds on positions and velocities.
+
+    Returns
+    -------
+    dict
+        ``steps``, ``expected_steps``, ``step_share``, ``dropped_messages``,
+        ``zero_wrench_cycles``, ``plant_running``, ``plant_finite``, ``state_within_limits``
+        and ``problems``, a list of sentences (empty for a healthy run).
+
+    """
+    steps = max(len(result.t) - 1, 0)
+    eta_dot = np.abs(np.asarray(result.e_dot) + np.asarray(result.eta_d_dot))
+    within = bool(np.all(np.isfinite(result.eta)) and np.all(np.isfinite(result.nu))
+                  and np.all(np.abs(result.eta[:, 0:2]) <= limits.position)
+                  and np.all(np.abs(result.nu) <= limits.velocity)
+                  and np.all(eta_dot[np.isfinite(eta_dot)] <= limits.velocity))
+    share = steps / expected_steps if expected_steps else 1.0
+    problems = []
+    if not plant_running or not plant_finite:
+        problems.append("the plant stopped on a non-finite state")
+    if dropped:
+        problems.append(f"{dropped} message(s) were dropped for non-finite or out-of-bound "
+                        f"values")
+    if zero_wrenches:
+        problems.append(f"{zero_wrenches} zero wrench(es) were sent for stale or missing input")
+    if share < MIN_STEP_SHARE:
+        problems.append(f"only {steps} of the {expected_steps} control steps happened "
+                        f"({100 * share:.0f} %, fewer than {100 * MIN_STEP_SHARE:.0f} %)")
+    if not within:
+        problems.append("the state left the input limits (input_limits.position, .velocity)")
+    return {"steps": steps, "expected_steps": expected_steps, "step_share": share,
+            "dropped_messages": dropped, "zero_wrench_cycles": zero_wrenches,
+            "plant_running": plant_running, "plant_finite": plant_finite,
+            "state_within_limits": within, "problems": problems}
 
 
 def _seconds(value):
@@ -405,6 +492,10 @@ def add_arguments(parser):
                         help="the run folder to create: bag/, metrics.json, params/, figures/ "
                              "(default runs/<config>-<UTC time>); if it already holds "
                              "results, the next free DIR.2, DIR.3 ... is used")
+    parser.epilog = ("Exit status: 0 for a healthy run, 1 when it could not run (the reason is "
+                     "printed), 3 when it ran but is unhealthy: the plant stopped, messages "
+                     "were dropped, zero wrenches were sent, fewer than 95 % of the steps "
+                     "happened, or the state left the input limits (metrics.json: health).")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace the results already in --out (kept if the run fails)")
     parser.add_argument("--allow-unknown", action="store_true",
@@ -487,4 +578,9 @@ def main(args):
     print(f"run folder: {folder} (metrics.json, params/"
           f"{', bag/' if not args.no_bag else ''}"
           f"{f', figures/ ({len(figures)} PNG)' if figures else ''})")
+    problems = run.info["health"]["problems"]
+    if problems:
+        print(f"vessel_control run: the run is unhealthy: {'; '.join(problems)} (metrics.json, "
+              f"health)", file=sys.stderr)
+        return UNHEALTHY_STATUS
     return 0
