@@ -11,47 +11,24 @@ time and sampled at each requested control rate, then writes into ``--out``:
 * ``metrics.json``: the same numbers as data, plus the set-up they came from.
 """
 
-import argparse
 import json
-import math
 import os
 import sys
 import time
 
+from vessel_control.commands.arguments import positive_float, positive_int
 from vessel_control.core.control import LAW_SYMBOLS, LAWS
-from vessel_control.core.metrics import format_number, result_metrics
+from vessel_control.core.metrics import format_number, json_ready, result_metrics
 from vessel_control.params.experiments import ellipse_experiment, rest_to_rest_experiment
 
-__all__ = ["PAPER_REPORTED", "add_arguments", "metrics_table", "positive_float", "positive_int",
-           "run_all", "run_command", "write_figures"]
+__all__ = ["PAPER_REPORTED", "add_arguments", "metrics_table", "run_all", "run_command",
+           "write_figures"]
 
 #: What the paper reports (Section 4); settling times are read off its Figure 2.
 PAPER_REPORTED = {
     "ellipse": {"settling_time": {"x": 5.0, "y": 2.0, "psi": 1.0}},
     "rest_to_rest": {"I": {"O": 0.45, "L": 0.59}},
 }
-
-
-def positive_float(text):
-    """Parse a finite number > 0 (an argparse type)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return value
-
-
-def positive_int(text):
-    """Parse an integer >= 1 (an argparse type)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def add_arguments(parser):
@@ -207,16 +184,6 @@ def write_figures(out, runs):
     return paths
 
 
-def _json_ready(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
-    if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
-    return value
-
-
 def run_command(args):
     os.makedirs(args.out, exist_ok=True)
     started = time.perf_counter()
@@ -240,7 +207,7 @@ def run_command(args):
     with open(os.path.join(args.out, "metrics.md"), "w", encoding="utf-8") as handle:
         handle.write("# Reproduction of Aguilar-Ibanez et al. (2024), Section 4\n\n" + table)
     with open(os.path.join(args.out, "metrics.json"), "w", encoding="utf-8") as handle:
-        json.dump(_json_ready(data), handle, indent=2)
+        json.dump(json_ready(data), handle, indent=2)
     print(table)
     print(f"wrote {len(figures)} figures, metrics.md and metrics.json to {args.out} "
           f"in {time.perf_counter() - started:.1f} s")

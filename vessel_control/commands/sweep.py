@@ -10,25 +10,15 @@ Writes ``trials.parquet`` (one row a trial), ``summary.md``, ``summary.json`` an
 figures into ``--out``; rerunning into the same folder skips the trials already done.
 """
 
-import argparse
 import os
 import shutil
 import sys
 import time
 
+from vessel_control.commands.arguments import positive_int
 from vessel_control.core.errors import ParameterError
 
 __all__ = ["add_arguments", "comparable", "run_command", "same_rows", "timing"]
-
-
-def _positive_int(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def add_arguments(parser):
@@ -36,11 +26,11 @@ def add_arguments(parser):
                                      "(mismatch, timing, bound)")
     parser.add_argument("--out", required=True, help="output folder (created; reused)")
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+    where.add_argument("--workers", type=positive_int, default=None, metavar="N",
                        help="worker processes of a local cluster (default: one per core)")
     where.add_argument("--scheduler", default=None, metavar="ADDRESS",
                        help="address of a running dask scheduler, e.g. tcp://127.0.0.1:8786")
-    parser.add_argument("--samples", type=_positive_int, default=None, metavar="N",
+    parser.add_argument("--samples", type=positive_int, default=None, metavar="N",
                         help="override the spec's number of samples (sampled designs)")
     parser.add_argument("--timing", action="store_true",
                         help="measure: run the trials with 1 worker, then with 2, each into a "

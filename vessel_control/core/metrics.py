@@ -12,8 +12,9 @@ import numpy as np
 
 from vessel_control.core.errors import ShapeError
 
-__all__ = ["DOF_NAMES", "chatter", "compute_metrics", "control_effort", "format_number", "iae",
-           "index_at", "performance_index", "result_metrics", "rms", "roughness", "settling_times"]
+__all__ = ["chatter", "compute_metrics", "control_effort", "DOF_NAMES", "format_number", "iae",
+           "index_at", "json_ready", "performance_index", "result_metrics", "rms", "roughness",
+           "settling_times"]
 
 DOF_NAMES = ("x", "y", "psi")
 
@@ -175,3 +176,21 @@ def result_metrics(result, horizons=(), tolerance=0.05, chatter_after=20.0):
     """:func:`compute_metrics` of a :class:`~vessel_control.core.simulation.SimulationResult`."""
     return compute_metrics(result.t, result.e, result.e_dot, result.tau, horizons, tolerance,
                            chatter_after)
+
+
+def json_ready(value, infinity="text"):
+    """
+    Return ``value`` (nested dicts, lists, floats) with nothing JSON cannot hold.
+
+    nan becomes null; inf (a settling time that never came) becomes ``"inf"`` /
+    ``"-inf"`` with ``infinity="text"``, or null with ``infinity="null"``.
+    """
+    if isinstance(value, float) and not math.isfinite(value):
+        if math.isnan(value) or infinity == "null":
+            return None
+        return "inf" if value > 0 else "-inf"
+    if isinstance(value, dict):
+        return {key: json_ready(item, infinity) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_ready(item, infinity) for item in value]
+    return value

@@ -87,12 +87,14 @@ def config_search_path():
     return dirs
 
 
-def resolve_config(path):
+def resolve_config(path, subfolder=""):
     """
     Find a configuration file: ``path`` as given, else in the package's config dirs.
 
     ``config/ellipse.yaml``, ``ellipse.yaml`` and ``ellipse`` all name the packaged
-    ``ellipse.yaml``, whether from a source checkout, a pip install or a colcon install.
+    ``ellipse.yaml``, whether from a source checkout, a pip install or a colcon install;
+    with ``subfolder`` (``"sweeps"``) the packaged files are looked for in that folder of
+    the config dirs.
 
     Raises
     ------
@@ -107,7 +109,7 @@ def resolve_config(path):
     searched = [os.path.abspath(path)]
     for directory in config_search_path():
         for candidate in names:
-            full = os.path.join(directory, candidate)
+            full = os.path.join(directory, subfolder, candidate)
             searched.append(full)
             if os.path.isfile(full):
                 return full

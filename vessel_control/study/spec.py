@@ -21,7 +21,7 @@ import numpy as np
 from vessel_control.core.control import law_name
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import VesselModel
-from vessel_control.params.files import config_search_path, resolve_config
+from vessel_control.params.files import resolve_config
 from vessel_control.params.schema import suggest
 
 __all__ = ["DISTRIBUTIONS", "DISTURBANCES", "FACTORS", "Factor", "SPEC_KEYS", "SweepSpec",
@@ -299,18 +299,7 @@ def resolve_sweep(path):
         Listing the places searched.
 
     """
-    if os.path.isfile(path):
-        return os.path.abspath(path)
-    name = os.path.basename(path)
-    names = [name] if name.endswith((".yaml", ".yml")) else [name + ".yaml", name]
-    searched = [os.path.abspath(path)]
-    for directory in config_search_path():
-        for candidate in names:
-            full = os.path.join(directory, "sweeps", candidate)
-            searched.append(full)
-            if os.path.isfile(full):
-                return full
-    raise FileNotFoundError(f"no sweep spec {path!r}; looked in: {', '.join(searched)}")
+    return resolve_config(path, subfolder="sweeps")
 
 
 def load_spec(path):

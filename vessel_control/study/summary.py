@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from vessel_control.core.metrics import format_number
+from vessel_control.core.metrics import format_number, json_ready
 
 __all__ = ["SUMMARY_METRICS", "factor_bins", "summarize", "summary_json", "summary_markdown"]
 
@@ -72,19 +72,9 @@ def summarize(rows, factor_names):
     return out
 
 
-def _json_ready(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
-    if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
-    return value
-
-
 def summary_json(summary):
     """Return the summary as JSON text (nan as null, inf as "inf")."""
-    return json.dumps(_json_ready(summary), indent=2)
+    return json.dumps(json_ready(summary), indent=2)
 
 
 def summary_markdown(spec, summary, run):
