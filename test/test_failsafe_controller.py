@@ -12,17 +12,19 @@ import subprocess
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Log
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
 
 from conftest import localhost_harness, subprocess_env
 from vessel_control.messages.build import ns_to_stamp, state_to_odometry
-from vessel_control.messages.read import stamp_to_ns, vector3_to_array, wrench_to_vector
+from vessel_control.messages.read import (joint_state_to_internals, stamp_to_ns,
+                                          wrench_to_vector)
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
 from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 
@@ -40,9 +42,8 @@ class SimBench:
     def __init__(self, ros, controller=None, generator=None):
         self.ros = ros
         self.commands = ros.collect(WrenchStamped, "cmd_wrench", 1000)
-        self.e = ros.collect(Vector3Stamped, "/adaptive_controller/e", 1000)
-        self.z = ros.collect(Vector3Stamped, "/adaptive_controller/z", 1000)
-        self.k_hat = ros.collect(Vector3Stamped, "/adaptive_controller/k_hat", 1000)
+        self.internals = ros.collect(JointState, "/adaptive_controller/internals", 1000)
+        self.e, self.z, self.k_hat = "e", "z", "k_hat"
         self.logs = ros.collect(Log, "/rosout", 1000)
         self.diagnostics = ros.collect(DiagnosticArray, "/diagnostics", 1000)
         sim = {"use_sim_time": True}
@@ -56,7 +57,7 @@ class SimBench:
 
     def forget(self):
         """From now on, look only at messages that come after this call."""
-        self.seen = {id(table): len(table) for table in (self.commands, self.z, self.k_hat)}
+        self.seen = {id(table): len(table) for table in (self.commands, self.internals)}
 
     def _since(self, table):
         return table[self.seen.get(id(table), 0):]
@@ -85,11 +86,12 @@ class SimBench:
             self.tick(stamp)
         return stamp
 
-    def internal(self, table, stamp):
+    def internal(self, name, stamp):
         def matches():
-            return [m for m in self._since(table) if stamp_to_ns(m.header.stamp) == stamp]
+            return [m for m in self._since(self.internals)
+                    if stamp_to_ns(m.header.stamp) == stamp]
         assert self.ros.spin_until(matches), f"no internal value at {stamp * 1e-9:.3f} s"
-        return vector3_to_array(matches()[-1].vector)
+        return joint_state_to_internals(matches()[-1])[1][name]
 
 
 def tau(msg):

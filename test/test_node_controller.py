@@ -2,12 +2,13 @@
 
 import math
 
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains
@@ -16,7 +17,8 @@ from vessel_control.core.model import VesselModel
 from vessel_control.core.reference import ReferenceGrid
 from vessel_control.core.trajectories import EllipseTrajectory
 from vessel_control.messages.build import reference_to_trajectory_msg, state_to_odometry
-from vessel_control.messages.read import stamp_to_ns, vector3_to_array, wrench_to_vector
+from vessel_control.messages.read import (internal_field_names, joint_state_to_internals,
+                                          stamp_to_ns, wrench_to_vector)
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
 from vessel_control.nodes.common import LATCHED
 from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
@@ -32,8 +34,8 @@ class Bench:
     def __init__(self, ros, overrides, trajectory=None, internals=INTERNALS):
         self.ros = ros
         self.commands = ros.collect(WrenchStamped, "cmd_wrench")
-        self.internals = {name: ros.collect(Vector3Stamped, f"/adaptive_controller/{name}")
-                          for name in internals}
+        self.names = internals
+        self.internals = ros.collect(JointState, "/adaptive_controller/internals")
         self.node = ros.start(AdaptiveControllerNode, overrides)
         self.trajectory = trajectory or EllipseTrajectory()
         self.grid = ReferenceGrid(self.trajectory, 0, 1.0 / H)
@@ -54,14 +56,14 @@ class Bench:
         count = len(self.commands) + 1 if count is None else count
         self.odometry(stamp, eta, nu)
         assert self.ros.spin_until(lambda: len(self.commands) >= count), f"no answer to {stamp}"
-        assert self.ros.spin_until(lambda: all(
-            any(stamp_to_ns(m.header.stamp) == stamp for m in table)
-            for table in self.internals.values()))
+        assert self.ros.spin_until(lambda: any(
+            stamp_to_ns(m.header.stamp) == stamp for m in self.internals))
         return self.commands[-1]
 
     def internal(self, name, stamp):
-        matches = [m for m in self.internals[name] if stamp_to_ns(m.header.stamp) == stamp]
-        return vector3_to_array(matches[-1].vector), matches[-1].header.frame_id
+        matches = [m for m in self.internals if stamp_to_ns(m.header.stamp) == stamp]
+        assert list(matches[-1].name) == internal_field_names(self.names)
+        return joint_state_to_internals(matches[-1])[1][name], matches[-1].header.frame_id
 
 
 def states(count, yaw0=0.3, seed=4):
@@ -101,7 +103,7 @@ def test_commands_equal_the_core_step_on_and_between_reference_points(ros):
                            ("k_hat", out.k_hat), ("eta_d", sample[0])):
             got, frame = bench.internal(name, stamp)
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12, err_msg=name)
-            assert frame == ("" if name == "k_hat" else "odom")
+            assert frame == "odom"
     assert bench.node.supervisor.steps == len(stamps)
 
 
@@ -111,7 +113,8 @@ def test_linearizing_law_uses_the_given_model(ros):
     overrides = dict(LOCKSTEP, law="linearizing", **{"model.M": m, "model.D": d,
                                                      "gains.k_p": 7.0})
     bench = Bench(ros, overrides, internals=("e", "e_dot", "s", "eta_d"))
-    assert bench.node.internal_topics.keys() == {"e", "e_dot", "s", "eta_d"}
+    assert bench.node.internal_names == ("e", "e_dot", "s", "eta_d")
+    assert bench.node.internals_topic == "/adaptive_controller/internals"
     reference = bench.publish_reference()
     core = LinearizingController(VesselModel(np.reshape(m, (3, 3)), np.reshape(d, (3, 3))),
                                  7.0, (1.0, 2.0, 2.0), H)

@@ -16,6 +16,7 @@ import pytest
 
 from conftest import localhost_harness, subprocess_env
 from vessel_control.commands.run import run_scenario
+from vessel_control.core.errors import ParameterError
 from vessel_control.core.metrics import result_metrics
 from vessel_control.core.model import wrap_angle
 from vessel_control.core.simulation import simulate_sampled
@@ -54,6 +55,23 @@ def test_lockstep_reproduces_the_offline_sampled_run(ellipse_runs):
     assert run.info["lockstep_timeouts"] == 0
     assert run.info["steps"] == 4000
     assert all(count == 0 for count in run.info["dropped_messages"].values())
+
+
+def test_both_executors_give_the_same_run_to_the_last_bit(ellipse_runs):
+    """The events executor (the default) and the SingleThreadedExecutor: identical rows."""
+    run, _ = ellipse_runs
+    single = run_scenario("ellipse", duration=5.0, mode="lockstep", executor="single")
+    assert run.info["executor"] == "events" and single.info["executor"] == "single"
+    rows = len(single.result.t)
+    assert rows == 501
+    for name in ("t",) + FIELDS:
+        np.testing.assert_array_equal(getattr(single.result, name),
+                                      getattr(run.result, name)[:rows], name)
+
+
+def test_an_unknown_executor_is_refused_by_name():
+    with pytest.raises(ParameterError, match="executor must be one of events, single"):
+        run_scenario("ellipse", duration=1.0, executor="multi")
 
 
 def test_the_ellipse_over_topics_meets_the_targets(ellipse_runs):

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from vessel_control.bags.rosbag import bag_summary, read_bag
+from vessel_control.bags.rosbag import bag_summary, read_bag, typestore
 from vessel_control.commands import cli
-from vessel_control.commands.analyze import load_run, metrics_of
+from vessel_control.commands.analyze import load_run, metrics_of, run_info, RUN_INFO_KEY
 from vessel_control.commands.run import run_scenario
 
 
@@ -46,9 +46,7 @@ def test_bag_holds_every_message_published(ellipse_run):
     steps = run.info["steps"] + 1          # samples 0 .. 2500
     assert steps == 2501
     for topic in ("/odom", "/cmd_wrench", "/clock", "/disturbance/applied", "/reference",
-                  "/reference/path", "/adaptive_controller/e", "/adaptive_controller/e_dot",
-                  "/adaptive_controller/s", "/adaptive_controller/eta_d",
-                  "/adaptive_controller/z", "/adaptive_controller/k_hat", "/diagnostics"):
+                  "/reference/path", "/adaptive_controller/internals", "/diagnostics"):
         assert counts.get(topic, 0) == published[topic], topic
     assert counts["/cmd_wrench"] >= steps
     assert counts["/reference/path"] == 1
@@ -80,6 +78,81 @@ def test_metrics_from_the_bag_equal_the_live_metrics(ellipse_run):
         np.testing.assert_array_equal(getattr(result, name), getattr(run.result, name), name)
     assert _same(metrics_of(result, info), run.metrics)
     assert math.isfinite(run.metrics["chatter"]["X"])     # 25 s includes the window after 20 s
+
+
+def _rewrite_in_the_old_layout(bag, target):
+    """
+    Copy ``bag`` with the internals as six Vector3Stamped topics, as bags were before.
+
+    The controller published ``~/e``, ``~/e_dot``, ``~/s``, ``~/eta_d``, ``~/z`` and
+    ``~/k_hat`` (x, y, z = the three components, k_hat with an empty frame) and the run
+    description named them in ``internal_topics``.
+    """
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+
+    store = typestore()
+    vector_type = "geometry_msgs/msg/Vector3Stamped"
+    Vector3Stamped = store.types[vector_type]
+    Header, Time = store.types["std_msgs/msg/Header"], store.types["builtin_interfaces/msg/Time"]
+    Vector3 = store.types["geometry_msgs/msg/Vector3"]
+    info = run_info(bag)
+    joint_topic, names = info.pop("internals_topic"), info.pop("internal_names")
+    info["internal_topics"] = {name: f"/adaptive_controller/{name}" for name in names}
+    writer = Writer(target, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    try:
+        with Reader(bag) as reader:
+            out = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=store)
+                   for c in reader.connections if c.topic != joint_topic}
+            old = {name: writer.add_connection(topic, vector_type, typestore=store)
+                   for name, topic in info["internal_topics"].items()}
+            for connection, timestamp, raw in reader.messages():
+                if connection.topic != joint_topic:
+                    writer.write(out[connection.id], timestamp, raw)
+                    continue
+                msg = store.deserialize_cdr(raw, connection.msgtype)
+                for k, name in enumerate(names):
+                    x, y, z = msg.position[3 * k:3 * k + 3]
+                    vector = Vector3Stamped(
+                        header=Header(stamp=Time(sec=msg.header.stamp.sec,
+                                                 nanosec=msg.header.stamp.nanosec),
+                                      frame_id="" if name == "k_hat" else msg.header.frame_id),
+                        vector=Vector3(x=float(x), y=float(y), z=float(z)))
+                    writer.write(old[name], timestamp, store.serialize_cdr(vector, vector_type))
+        writer.set_custom_data(RUN_INFO_KEY, json.dumps(info))
+    finally:
+        writer.close()
+    return target
+
+
+def test_analyze_reads_bags_recorded_before_the_internals_were_one_message(
+        ellipse_run, tmp_path):
+    """A bag of the old layout (a topic per internal) gives the same rows as the new one."""
+    run, bag, _ = ellipse_run
+    old = _rewrite_in_the_old_layout(bag, tmp_path / "old")
+    topics = bag_summary(old)
+    assert "/adaptive_controller/internals" not in topics
+    count = bag_summary(bag)["/adaptive_controller/internals"][1]
+    assert topics["/adaptive_controller/k_hat"] == ("geometry_msgs/msg/Vector3Stamped", count)
+    result, info, _ = load_run(old)
+    assert "internal_topics" in info
+    for name in ("t", "eta", "nu", "eta_d", "e", "e_dot", "s", "z", "k_hat", "tau"):
+        np.testing.assert_array_equal(getattr(result, name), getattr(run.result, name), name)
+
+
+def test_the_internals_are_one_named_joint_state_per_step(ellipse_run):
+    """One sensor_msgs/JointState a step; its fields named e.x ... k_hat.2 for bag viewers."""
+    run, bag, _ = ellipse_run
+    topics = bag_summary(bag)
+    msgtype, count = topics["/adaptive_controller/internals"]
+    assert msgtype == "sensor_msgs/msg/JointState"
+    assert count == topics["/cmd_wrench"][1] >= run.info["steps"] + 1
+    _, msg = read_bag(bag, topics=["/adaptive_controller/internals"])[
+        "/adaptive_controller/internals"][10]
+    assert list(msg.name)[:3] == ["e.x", "e.y", "e.psi"]
+    assert list(msg.name)[-3:] == ["k_hat.0", "k_hat.1", "k_hat.2"]
+    assert len(msg.name) == len(msg.position) == 18
+    assert len(msg.velocity) == len(msg.effort) == 0
 
 
 def test_analyze_command_on_one_run_and_on_two(ellipse_run, tmp_path, capsys):

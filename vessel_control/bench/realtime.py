@@ -54,11 +54,12 @@ def _stop(processes):
 
 def _probe_subscriptions(node, recording, odoms, commands, errors, samples):
     """Subscribe ``node`` to the loop's topics; note each message's receipt while recording."""
-    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
 
-    from vessel_control.messages.read import stamp_to_ns
+    from vessel_control.messages.read import joint_state_to_internals, stamp_to_ns
     now_ns = time.time_ns
     qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -74,15 +75,14 @@ def _probe_subscriptions(node, recording, odoms, commands, errors, samples):
         elif not commands:
             commands.append(None)       # the loop runs
 
-    def store(target):
-        def on_vector(msg):
-            if recording[0]:
-                target[stamp_to_ns(msg.header.stamp)] = (msg.vector.x, msg.vector.y)
-        return on_vector
+    def on_internals(msg):
+        if recording[0]:
+            stamp, values = joint_state_to_internals(msg)
+            errors[stamp] = tuple(values["e"][0:2])
+            samples[stamp] = tuple(values["eta_d"][0:2])
     node.create_subscription(Odometry, "odom", on_odom, qos)
     node.create_subscription(WrenchStamped, "cmd_wrench", on_command, qos)
-    node.create_subscription(Vector3Stamped, "adaptive_controller/e", store(errors), qos)
-    node.create_subscription(Vector3Stamped, "adaptive_controller/eta_d", store(samples), qos)
+    node.create_subscription(JointState, "adaptive_controller/internals", on_internals, qos)
 
 
 def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
@@ -92,7 +92,7 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
     The plant, generator and controller run as separate processes in realtime mode
     (wall-clock timers at the file's ``rate_hz``) in a domain of their own, discovery
     on this host only. A measuring node in this process subscribes to ``odom``,
-    ``cmd_wrench`` and the controller's ``~/e`` and ``~/eta_d``, and notes the system
+    ``cmd_wrench`` and the controller's ``~/internals`` (``e`` and ``eta_d``), and notes the system
     clock at each message's receipt.
 
     Latency of odometry k: receipt of the first command computed from it minus the

@@ -10,9 +10,15 @@ side metrics table.
 
 A bag written by ``vessel_control run`` carries, in ``custom_data`` of its
 ``metadata.yaml``, which rows make the run (first and last stamp, origin, horizons) and
-the controller's internal topics; a bag recorded elsewhere (``bag_recorder`` against a
+the controller's internals topic; a bag recorded elsewhere (``bag_recorder`` against a
 real vessel) is read with the default topic names, its rows being every command that
 has its internals.
+
+The internals come in one ``sensor_msgs/JointState`` per step on ``~/internals`` of the
+controller (fields ``e.x`` .. ``k_hat.2``). Bags recorded before that layout hold one
+``geometry_msgs/Vector3Stamped`` topic per internal (``~/e``, ``~/e_dot``, ``~/s``,
+``~/eta_d``, ``~/z``, ``~/k_hat``), named in their run description as
+``internal_topics``; both are read.
 """
 
 import json
@@ -26,14 +32,15 @@ import yaml
 from vessel_control.bags.rosbag import bag_summary, read_bag
 from vessel_control.bags.run_record import RunRecord
 from vessel_control.core.metrics import format_number, result_metrics
-from vessel_control.messages.read import (odometry_to_state, stamp_to_ns, vector3_to_array,
+from vessel_control.messages.read import (INTERNAL_NAMES, joint_state_to_internals,
+                                          odometry_to_state, stamp_to_ns, vector3_to_array,
                                           wrench_to_vector)
 
 __all__ = ["INTERNAL_NAMES", "RUN_INFO_KEY", "add_arguments", "draw_comparison", "draw_run",
            "find_bag", "load_run", "metrics_of", "metrics_table", "run_command", "run_info"]
 
 RUN_INFO_KEY = "vessel_control.run"
-INTERNAL_NAMES = ("e", "e_dot", "s", "eta_d", "z", "k_hat")
+_JOINT_STATE = "sensor_msgs/msg/JointState"
 
 
 def find_bag(path):
@@ -59,16 +66,29 @@ def run_info(bag):
     return json.loads(text) if text else None
 
 
-def _internal_topics(topics, info):
+def _internals_layout(topics, info):
+    """
+    Return where a bag's internals are: ``(JointState topic or None, {name: topic})``.
+
+    The first for the current layout (one message a step), the second for bags recorded
+    before it (a Vector3Stamped topic per internal).
+    """
+    if info and "internals_topic" in info:
+        return info["internals_topic"], {}
     if info and "internal_topics" in info:
-        return info["internal_topics"]
-    # A bag from elsewhere: the controller's ~/name topics, wherever its node runs.
+        return None, info["internal_topics"]
+    # A bag from elsewhere: the controller's ~/internals, or its older ~/name topics,
+    # wherever its node runs.
+    joint = [t for t, (msgtype, _) in topics.items()
+             if t.endswith("/internals") and t.count("/") >= 2 and msgtype == _JOINT_STATE]
+    if len(joint) == 1:
+        return joint[0], {}
     found = {}
     for name in INTERNAL_NAMES:
         matches = [t for t in topics if t.endswith("/" + name) and t.count("/") >= 2]
         if len(matches) == 1:
             found[name] = matches[0]
-    return found
+    return None, found
 
 
 def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
@@ -85,14 +105,24 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
     bag = find_bag(path)
     info = run_info(bag)
     topics = bag_summary(bag)
-    internals = _internal_topics(topics, info)
+    joint_topic, internals = _internals_layout(topics, info)
     missing = [t for t in (odom_topic, command_topic) if t not in topics]
     if missing:
         raise FileNotFoundError(f"{bag} has no {', '.join(missing)} topic; it holds "
                                 f"{', '.join(sorted(topics))}")
     wanted = [odom_topic, command_topic, applied_topic, *internals.values()]
+    if joint_topic is not None:
+        wanted.append(joint_topic)
     messages = read_bag(bag, topics=wanted)
-    record = RunRecord(internals)
+    joint_messages = [msg for _, msg in messages.get(joint_topic, [])]
+    if joint_topic is not None:
+        names = (info or {}).get("internal_names")
+        if names is None:
+            names = list(joint_state_to_internals(joint_messages[0])[1]) if joint_messages \
+                else list(INTERNAL_NAMES[:4])
+    else:
+        names = list(internals)
+    record = RunRecord(names)
     for _, msg in messages.get(odom_topic, []):
         record.add_odometry(*odometry_to_state(msg))
     for _, msg in messages.get(command_topic, []):
@@ -102,6 +132,11 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
     for name, topic in internals.items():
         for _, msg in messages.get(topic, []):
             record.add_internal(name, stamp_to_ns(msg.header.stamp), vector3_to_array(msg.vector))
+    for msg in joint_messages:
+        stamp, values = joint_state_to_internals(msg)
+        for name, value in values.items():
+            if name in record.internals:
+                record.add_internal(name, stamp, value)
 
     if info is not None:
         stamps = [s for s in record.command_stamps() if info["first_ns"] <= s <= info["last_ns"]

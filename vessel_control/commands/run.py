@@ -35,6 +35,8 @@ from vessel_control.core.reference import grid_ns
 from vessel_control.params.files import load_parameters_file, resolve_config
 from vessel_control.params.schema import MODES
 
+DEFAULT_EXECUTOR = "events"
+
 __all__ = ["DEFAULT_DURATION", "REALTIME_GRACE", "RUN_TOPICS", "STALL_TIMEOUT", "ScenarioRun",
            "add_arguments", "format_metrics", "main", "run_scenario"]
 
@@ -79,7 +81,7 @@ class _IsolatedDiscovery:
 
 
 def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=True,
-                 progress=None, bag=None, storage="mcap", law=None):
+                 progress=None, bag=None, storage="mcap", law=None, executor=DEFAULT_EXECUTOR):
     """
     Run the three nodes on the parameters file ``config`` for ``duration`` seconds.
 
@@ -107,6 +109,10 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
         The bag's storage.
     law : {"adaptive", "linearizing"}, optional
         Overrides the controller's ``law`` of the file.
+    executor : {"events", "single"}
+        The executor every node of the run spins on: rclpy's EventsExecutor (the
+        default; the SingleThreadedExecutor where rclpy lacks it) or its
+        SingleThreadedExecutor (see :mod:`vessel_control.nodes.executors`).
 
     Returns
     -------
@@ -122,12 +128,12 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
     """
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
     from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
     from vessel_control.nodes.bag_recorder import BagRecorder
     from vessel_control.nodes.common import STARTUP_ERRORS
+    from vessel_control.nodes.executors import make_executor, resolve_executor
     from vessel_control.nodes.plant_simulator import PlantSimulator
     from vessel_control.nodes.recorder import ScenarioRecorder
     from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
@@ -136,6 +142,7 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
         raise ParameterError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise ParameterError(f"duration must be a finite number > 0, got {duration!r}")
+    resolve_executor(executor)
     path = resolve_config(config)
     load_parameters_file(path)   # refuse a malformed file with a clear message first
     lockstep = mode == "lockstep"
@@ -144,7 +151,7 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
     with _IsolatedDiscovery(isolated):
         rclpy.init(context=context, args=["--ros-args", "--params-file", path])
     nodes = []
-    executor = None
+    spinner = None
     try:
         try:
             # Services nobody outside an isolated run can reach only slow its executor.
@@ -172,10 +179,10 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
                 **kwargs)
             nodes.append(controller)
             if bag_recorder is not None:
-                for topic in controller.internal_topics.values():
-                    bag_recorder.add_topic(topic, "geometry_msgs/msg/Vector3Stamped")
+                bag_recorder.add_topic(controller.internals_topic, "sensor_msgs/msg/JointState")
             recorder = ScenarioRecorder(
-                controller.internal_topics, context=context, start_parameter_services=False,
+                controller.internal_names, controller.internals_topic, context=context,
+                start_parameter_services=False,
                 enable_rosout=False,
                 parameter_overrides=[Parameter("start_type_description_service", value=False)])
             nodes.append(recorder)
@@ -194,18 +201,18 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
             raise ParameterError(
                 f"{path}: in lockstep the controller's rate_hz ({controller.settings.rate_hz:g}) "
                 f"must equal the plant's ({rate_hz:g})")
-        executor = SingleThreadedExecutor(context=context)
+        spinner, executor_name = make_executor(executor, context)
         for node in nodes:
-            executor.add_node(node)
+            spinner.add_node(node)
 
         started = time.perf_counter()
         if lockstep:
             steps = int(round(duration * rate_hz))
             stamps = [grid_ns(k, plant.settings.period_ns) for k in range(steps + 1)]
             origin = 0
-            _spin_lockstep(executor, plant, recorder, stamps[-1], steps, progress)
+            _spin_lockstep(spinner, plant, recorder, stamps[-1], steps, progress)
         else:
-            stamps, origin = _spin_realtime(executor, recorder, duration, progress)
+            stamps, origin = _spin_realtime(spinner, recorder, duration, progress)
             steps = len(stamps) - 1
         wall = time.perf_counter() - started
         label = f"{os.path.basename(path)} {mode}"
@@ -222,6 +229,7 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
             "steps": steps,
             "wall_time": wall,
             "real_time_factor": simulated / wall if wall > 0 else math.inf,
+            "executor": executor_name,
             "lockstep_timeouts": plant.lockstep_timeouts,
             "dropped_messages": {node.get_name(): node.dropped_messages
                                  for node in (plant, controller)},
@@ -231,8 +239,8 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
         if bag_recorder is not None:
             # Stop the loop (no more steps, no more /clock), then let the recorder take
             # what is still in flight, so the bag ends where the run did.
-            executor.remove_node(plant)
-            _drain(executor, bag_recorder)
+            spinner.remove_node(plant)
+            _drain(spinner, bag_recorder)
             info["bag"] = str(bag_recorder.bag_path)
             info["bag_messages"] = dict(bag_recorder.received)
             # What analysis needs to rebuild the same rows from the bag alone.
@@ -240,14 +248,14 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
                 "label": label, "origin_ns": origin, "first_ns": stamps[0],
                 "last_ns": stamps[-1], "rows": len(stamps), "same_stamp": lockstep,
                 "rate_hz": controller.settings.rate_hz, "horizons": [duration],
-                "internal_topics": {name: bag_recorder.resolve_topic_name(topic)
-                                    for name, topic in controller.internal_topics.items()},
+                "internal_names": list(controller.internal_names),
+                "internals_topic": bag_recorder.resolve_topic_name(controller.internals_topic),
                 "info": _strict_json(info)}))
             bag_recorder.close()
         return ScenarioRun(result=result, metrics=metrics, info=info)
     finally:
-        if executor is not None:
-            executor.shutdown()
+        if spinner is not None:
+            spinner.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
@@ -279,14 +287,20 @@ def _drain(executor, bag_recorder, quiet=0.3, limit=10.0):
             return
 
 
+#: Wall seconds the lockstep loop spins between looks at its progress.
+_PROGRESS_PERIOD = 0.1
+
+
 def _spin_lockstep(executor, plant, recorder, last_stamp, steps, progress):
     last_step, last_change = -1, time.perf_counter()
-    report_every = max(1, steps // 20)
-    while not recorder.has_step(last_stamp, with_state=True):
-        executor.spin_once(timeout_sec=0.05)
+    done = recorder.step_recorded(last_stamp)
+    while not done.done():
+        # The executor runs every callback until the last step is recorded or the period
+        # is over; between periods, progress and the stall check.
+        executor.spin_until_future_complete(done, timeout_sec=_PROGRESS_PERIOD)
         if plant.step_index != last_step:
             last_step, last_change = plant.step_index, time.perf_counter()
-            if progress is not None and last_step % report_every == 0:
+            if progress is not None:
                 progress(min(last_step / steps, 1.0))
         elif time.perf_counter() - last_change > STALL_TIMEOUT:
             raise RuntimeError(

@@ -6,18 +6,21 @@ nanosecond stamps; values are float64 in the messages and stay bit-exact, except
 which goes through a quaternion (about 1e-16 rad).
 """
 
+from array import array
 import math
 
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import (PoseStamped, Quaternion, Transform, Twist, Vector3,
                                Vector3Stamped, WrenchStamped)
 from nav_msgs.msg import Odometry, Path
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from vessel_control.messages.read import NS_PER_S
+from vessel_control.messages.read import internal_field_names, NS_PER_S
 
-__all__ = ["ns_to_duration", "ns_to_stamp", "poses_to_path", "reference_to_trajectory_msg",
-           "state_to_odometry", "vector_stamped", "vector_to_wrench", "yaw_to_quaternion"]
+__all__ = ["InternalsMessage", "ns_to_duration", "ns_to_stamp", "poses_to_path",
+           "reference_to_trajectory_msg", "state_to_odometry", "vector_stamped",
+           "vector_to_wrench", "yaw_to_quaternion"]
 
 
 def ns_to_stamp(ns):
@@ -41,34 +44,53 @@ def _vector3(values):
     return Vector3(x=float(values[0]), y=float(values[1]), z=float(values[2]))
 
 
-def state_to_odometry(eta, nu, stamp_ns, frame_id, child_frame_id):
+def state_to_odometry(eta, nu, stamp_ns, frame_id, child_frame_id, msg=None):
     """
     ``nav_msgs/Odometry`` of the pose ``eta`` (Earth) and body velocity ``nu``.
 
     Pose ``[x, y, psi]`` in ``frame_id``; twist ``[u, v, r]`` in ``child_frame_id``
     (linear.x surge, linear.y sway, angular.z yaw rate). Covariances stay zero.
+    ``msg``, when given, is filled instead of a new message (a publisher that sends
+    one message a step saves building it anew).
     """
-    msg = Odometry()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = frame_id
+    if msg is None:
+        msg = Odometry()
+    header = msg.header
+    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+    header.stamp.sec, header.stamp.nanosec = sec, nanosec
+    header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
-    msg.pose.pose.position.x = float(eta[0])
-    msg.pose.pose.position.y = float(eta[1])
-    msg.pose.pose.orientation = yaw_to_quaternion(float(eta[2]))
-    msg.twist.twist.linear.x = float(nu[0])
-    msg.twist.twist.linear.y = float(nu[1])
-    msg.twist.twist.angular.z = float(nu[2])
+    pose = msg.pose.pose
+    pose.position.x = float(eta[0])
+    pose.position.y = float(eta[1])
+    half = 0.5 * float(eta[2])
+    orientation = pose.orientation
+    orientation.x, orientation.y = 0.0, 0.0
+    orientation.z, orientation.w = math.sin(half), math.cos(half)
+    twist = msg.twist.twist
+    twist.linear.x = float(nu[0])
+    twist.linear.y = float(nu[1])
+    twist.angular.z = float(nu[2])
     return msg
 
 
-def vector_to_wrench(tau, stamp_ns, frame_id):
-    """``geometry_msgs/WrenchStamped`` of a planar ``[X, Y, N]`` in ``frame_id``."""
-    msg = WrenchStamped()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = frame_id
-    msg.wrench.force.x = float(tau[0])
-    msg.wrench.force.y = float(tau[1])
-    msg.wrench.torque.z = float(tau[2])
+def vector_to_wrench(tau, stamp_ns, frame_id, msg=None):
+    """
+    ``geometry_msgs/WrenchStamped`` of a planar ``[X, Y, N]`` in ``frame_id``.
+
+    ``msg``, when given, is filled instead of a new message (its other components are
+    left as they are: zero).
+    """
+    if msg is None:
+        msg = WrenchStamped()
+    header = msg.header
+    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+    header.stamp.sec, header.stamp.nanosec = sec, nanosec
+    header.frame_id = frame_id
+    wrench = msg.wrench
+    wrench.force.x = float(tau[0])
+    wrench.force.y = float(tau[1])
+    wrench.torque.z = float(tau[2])
     return msg
 
 
@@ -79,6 +101,43 @@ def vector_stamped(values, stamp_ns, frame_id):
     msg.header.frame_id = frame_id
     msg.vector = _vector3(values)
     return msg
+
+
+class InternalsMessage:
+    """
+    Builds the controller's internals of one step as one ``sensor_msgs/JointState``.
+
+    ``name`` lists the fields (``e.x``, ``e.y``, ``e.psi``, ..., ``k_hat.2``; see
+    :func:`~vessel_control.messages.read.internal_field_names`) and ``position`` their
+    values, so that bag viewers (PlotJuggler, Foxglove) plot each by name. ``velocity``
+    and ``effort`` stay empty.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The internals, in order (``e``, ``e_dot``, ``s``, ``eta_d`` and for law O ``z``,
+        ``k_hat``).
+    frame_id : str
+        ``header.frame_id`` (the Earth frame of ``e`` and ``eta_d``).
+
+    """
+
+    def __init__(self, names, frame_id):
+        self.names = tuple(names)
+        self.fields = internal_field_names(self.names)
+        self.frame_id = frame_id
+
+    def build(self, values, stamp_ns):
+        """Return the message of ``{name: 3-vector}`` stamped ``stamp_ns``."""
+        msg = JointState()
+        msg.header.stamp = ns_to_stamp(stamp_ns)
+        msg.header.frame_id = self.frame_id
+        msg.name = self.fields
+        position = array("d")
+        for name in self.names:
+            position.extend(float(v) for v in values[name])
+        msg.position = position
+        return msg
 
 
 def reference_to_trajectory_msg(reference, frame_id, child_frame_id):

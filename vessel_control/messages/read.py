@@ -19,9 +19,11 @@ import numpy as np
 from vessel_control.core.errors import VesselControlError
 from vessel_control.core.reference import SampledReference
 
-__all__ = ["MessageError", "NS_PER_S", "odometry_to_state", "quaternion_to_yaw",
-           "stamp_to_ns", "trajectory_msg_to_reference", "vector3_to_array",
-           "wrench_to_vector"]
+__all__ = ["INTERNAL_COMPONENTS", "INTERNAL_NAMES", "MessageError", "NS_PER_S",
+           "internal_field_names", "joint_state_to_internals", "odometry_fields_to_state",
+           "odometry_to_state",
+           "quaternion_to_yaw", "stamp_to_ns", "trajectory_msg_to_reference",
+           "vector3_to_array", "wrench_fields_to_vector", "wrench_to_vector"]
 
 
 NS_PER_S = 1_000_000_000
@@ -29,6 +31,57 @@ NS_PER_S = 1_000_000_000
 
 class MessageError(VesselControlError):
     """A message cannot be used: a non-finite value, a wrong frame, missing points."""
+
+
+#: The controller's internals, in the order it publishes them (z and k_hat: law O only).
+INTERNAL_NAMES = ("e", "e_dot", "s", "eta_d", "z", "k_hat")
+#: The components of each internal: x, y, psi, or the three diagonal gains of K_hat.
+INTERNAL_COMPONENTS = {"e": ("x", "y", "psi"), "e_dot": ("x", "y", "psi"),
+                       "s": ("x", "y", "psi"), "eta_d": ("x", "y", "psi"),
+                       "z": ("x", "y", "psi"), "k_hat": ("0", "1", "2")}
+
+
+def internal_field_names(names):
+    """
+    Return the field names of the internals ``names`` in one message.
+
+    ``["e.x", "e.y", "e.psi", ..., "k_hat.0", "k_hat.1", "k_hat.2"]``: the ``name`` of the
+    controller's ``sensor_msgs/JointState`` of internals, three per internal, in order.
+    """
+    return [f"{name}.{component}" for name in names for component in INTERNAL_COMPONENTS[name]]
+
+
+def joint_state_to_internals(msg):
+    """
+    Read the controller's internals from its ``sensor_msgs/JointState``.
+
+    Returns
+    -------
+    (int, dict)
+        The stamp (ns) and ``{name: (3,) array}`` of each internal the message holds.
+
+    Raises
+    ------
+    MessageError
+        If ``name`` and ``position`` differ in length, or a name is not one of the
+        fields of :func:`internal_field_names` with all three components, in order.
+
+    """
+    fields, values = list(msg.name), msg.position
+    if len(fields) != len(values):
+        raise MessageError(f"name has {len(fields)} entries but position {len(values)}")
+    names = []
+    for index in range(0, len(fields), 3):
+        name = fields[index].partition(".")[0]
+        if name not in INTERNAL_COMPONENTS or \
+                fields[index:index + 3] != internal_field_names([name]):
+            raise MessageError(f"name[{index}:{index + 3}] must be the three components of "
+                               f"an internal ({', '.join(INTERNAL_NAMES)}), got "
+                               f"{fields[index:index + 3]}")
+        names.append(name)
+    array = np.asarray(values, dtype=float)
+    return stamp_to_ns(msg.header.stamp), {
+        name: array[3 * k:3 * k + 3] for k, name in enumerate(names)}
 
 
 def stamp_to_ns(stamp):
@@ -44,7 +97,11 @@ def quaternion_to_yaw(q, field="orientation", tolerance=None):
     or zero quaternion, and, when ``tolerance`` is given, for one whose norm differs
     from 1 by more than ``tolerance``.
     """
-    values = (q.x, q.y, q.z, q.w)
+    return _yaw((q.x, q.y, q.z, q.w), field, tolerance)
+
+
+def _yaw(values, field, tolerance):
+    """Yaw of the quaternion ``values`` = (x, y, z, w); see :func:`quaternion_to_yaw`."""
     if not all(math.isfinite(v) for v in values):
         raise MessageError(f"{field} must be finite, got {values}")
     norm = math.sqrt(sum(v * v for v in values))
@@ -53,7 +110,8 @@ def quaternion_to_yaw(q, field="orientation", tolerance=None):
     if tolerance is not None and not abs(norm - 1.0) <= tolerance:
         raise MessageError(f"{field} must be a unit quaternion (norm within {tolerance:g} "
                            f"of 1), got norm {norm:.6g}")
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    x, y, z, w = values
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def _finite(fields, values):
@@ -83,17 +141,29 @@ def odometry_to_state(msg, limits=None):
     position and velocity magnitudes and the quaternion's distance from unit norm.
     Raises :class:`MessageError` naming the first non-finite or out-of-bound field.
     """
-    position = msg.pose.pose.position
-    eta = np.empty(3)
-    eta[0:2] = _finite(_ODOM_POSITION, (position.x, position.y))
-    tolerance = None if limits is None else limits.quaternion_tolerance
-    eta[2] = quaternion_to_yaw(msg.pose.pose.orientation, "pose.pose.orientation", tolerance)
+    position, q = msg.pose.pose.position, msg.pose.pose.orientation
     twist = msg.twist.twist
-    nu = _finite(_ODOM_TWIST, (twist.linear.x, twist.linear.y, twist.angular.z))
+    return odometry_fields_to_state(
+        stamp_to_ns(msg.header.stamp), (position.x, position.y), (q.x, q.y, q.z, q.w),
+        (twist.linear.x, twist.linear.y, twist.angular.z), limits)
+
+
+def odometry_fields_to_state(stamp_ns, position, orientation, twist, limits=None):
+    """
+    ``(stamp_ns, eta, nu)`` from an odometry's fields, checked as :func:`odometry_to_state`.
+
+    ``position`` is ``(x, y)``, ``orientation`` the quaternion ``(x, y, z, w)`` and
+    ``twist`` ``(linear.x, linear.y, angular.z)``.
+    """
+    eta = np.empty(3)
+    eta[0:2] = _finite(_ODOM_POSITION, position)
+    tolerance = None if limits is None else limits.quaternion_tolerance
+    eta[2] = _yaw(orientation, "pose.pose.orientation", tolerance)
+    nu = _finite(_ODOM_TWIST, twist)
     if limits is not None:
         _bounded(_ODOM_POSITION, eta[0:2], limits.position, "m")
         _bounded(_ODOM_TWIST, nu, limits.velocity, "(m/s, rad/s)")
-    return stamp_to_ns(msg.header.stamp), eta, nu
+    return stamp_ns, eta, nu
 
 
 def wrench_to_vector(msg, field="wrench"):
@@ -104,9 +174,15 @@ def wrench_to_vector(msg, field="wrench"):
     no use for them). Raises :class:`MessageError` if a used component is not finite.
     """
     w = msg.wrench
+    return wrench_fields_to_vector((w.force.x, w.force.y, w.force.z),
+                                   (w.torque.x, w.torque.y, w.torque.z), field)
+
+
+def wrench_fields_to_vector(force, torque, field="wrench"):
+    """``(tau, ignored)`` from a wrench's ``force`` and ``torque`` (x, y, z); see above."""
     tau = _finite((f"{field}.force.x", f"{field}.force.y", f"{field}.torque.z"),
-                  (w.force.x, w.force.y, w.torque.z))
-    ignored = any(v != 0.0 for v in (w.force.z, w.torque.x, w.torque.y))
+                  (force[0], force[1], torque[2]))
+    ignored = any(v != 0.0 for v in (force[2], torque[0], torque[1]))
     return tau, ignored
 
 

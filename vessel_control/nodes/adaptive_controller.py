@@ -5,9 +5,12 @@ Subscribes ``odom`` (nav_msgs/Odometry) and ``reference`` (the generator's
 MultiDOFJointTrajectory horizon). For each control step it takes the reference sample of
 exactly the odometry's stamp (the point itself when a point has that stamp, the quintic
 interpolation of its neighbours otherwise), runs the core law, and publishes
-``cmd_wrench`` (WrenchStamped, body frame) and the law's internals on ``~/e``,
-``~/e_dot``, ``~/s``, ``~/eta_d`` and, for controller O, ``~/z`` and ``~/k_hat``
-(Vector3Stamped, x/y/psi components, stamped like the command).
+``cmd_wrench`` (WrenchStamped, body frame) and the law's internals on ``~/internals``:
+one ``sensor_msgs/JointState`` per step, stamped like the command, whose ``name`` lists
+the fields ``e.x``, ``e.y``, ``e.psi``, then ``e_dot.*``, ``s.*``, ``eta_d.*`` and, for
+controller O, ``z.*`` and ``k_hat.0`` .. ``k_hat.2``, and whose ``position`` holds their
+values (bags recorded before this layout have one Vector3Stamped topic per internal:
+``vessel_control analyze`` reads both).
 
 Realtime mode steps on a ``rate_hz`` timer with the latest odometry and stamps its
 output with the clock. Lockstep mode steps once per odometry message and stamps its
@@ -21,19 +24,22 @@ the law on a backward jump of the clock, sends one zero wrench at shutdown and r
 its status on ``/diagnostics``.
 """
 
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from vessel_control.core.adaptive import AdaptiveController
 from vessel_control.core.supervisor import COMMAND, ControlSupervisor, IGNORE, REPEAT, WAIT, ZERO
-from vessel_control.messages.build import vector_stamped, vector_to_wrench
-from vessel_control.messages.read import (MessageError, odometry_to_state,
+from vessel_control.messages.build import InternalsMessage, vector_to_wrench
+from vessel_control.messages.cdr import odometry_from_cdr
+from vessel_control.messages.read import (MessageError, odometry_fields_to_state,
                                           trajectory_msg_to_reference)
-from vessel_control.nodes.common import LATCHED, run, VesselNode
+from vessel_control.nodes.common import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, \
+    VesselNode
 from vessel_control.params.controller import (CONTROLLER_NODE, CONTROLLER_PARAMETERS,
                                               controller_settings)
 
@@ -64,15 +70,20 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         self.received = {"odom": 0, "reference": 0}
 
         # In realtime best effort accepts both sensor-data and reliable publishers.
+        # Odometry is read from its serialized bytes: the few fields the law needs, checked
+        # as odometry_to_state does, without rclpy building the whole message.
         self.create_subscription(Odometry, "odom", self._on_odometry,
-                                 LOCKSTEP_ODOM_QOS if lockstep else qos_profile_sensor_data)
+                                 LOCKSTEP_ODOM_QOS if lockstep else qos_profile_sensor_data,
+                                 raw=True, event_callbacks=QUIET_SUBSCRIPTION)
         self.create_subscription(MultiDOFJointTrajectory, "reference", self._on_reference,
-                                 LATCHED)
-        self._cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", 10)
+                                 LATCHED, event_callbacks=QUIET_SUBSCRIPTION)
+        self._cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", 10,
+                                              event_callbacks=QUIET_PUBLISHER)
         names = ["e", "e_dot", "s", "eta_d"] + (["z", "k_hat"] if settings.law == "adaptive"
                                                 else [])
-        self._internal_pubs = {name: self.create_publisher(Vector3Stamped, f"~/{name}", 10)
-                               for name in names}
+        self._internals = InternalsMessage(names, settings.frame_id)
+        self._internals_pub = self.create_publisher(JointState, "~/internals", 10,
+                                                    event_callbacks=QUIET_PUBLISHER)
         self._diagnostics.update("ok", "waiting for odometry and a reference")
         self.on_backward_jump(self._on_time_jump)
         if not lockstep:
@@ -94,9 +105,14 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         return self._supervisor.law
 
     @property
-    def internal_topics(self):
-        """``{name: fully qualified topic}`` of the internals this node publishes."""
-        return {name: pub.topic_name for name, pub in self._internal_pubs.items()}
+    def internal_names(self):
+        """Return the internals this node publishes, in order (``z``, ``k_hat``: law O only)."""
+        return self._internals.names
+
+    @property
+    def internals_topic(self):
+        """Return the fully qualified topic of the internals (``~/internals``)."""
+        return self._internals_pub.topic_name
 
     def _on_new_settings(self, settings, changed):
         law, old = settings.make_law(), self._supervisor.law
@@ -131,17 +147,20 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
             return
         self._act(self._supervisor.add_reference(reference), "reference")
 
-    def _on_odometry(self, msg):
+    def _on_odometry(self, data):
         self.received["odom"] += 1
         settings = self.settings
         try:
-            stamp, eta, nu = odometry_to_state(msg, settings.input_limits)
+            stamp, frame_id, child_frame_id, position, orientation, linear, angular = \
+                odometry_from_cdr(data)
+            stamp, eta, nu = odometry_fields_to_state(
+                stamp, position[0:2], orientation, (linear[0], linear[1], angular[2]),
+                settings.input_limits)
         except MessageError as exc:
             self.drop("odom", str(exc))
             return
-        for field, frame, expected in (("header.frame_id", msg.header.frame_id,
-                                        settings.frame_id),
-                                       ("child_frame_id", msg.child_frame_id,
+        for field, frame, expected in (("header.frame_id", frame_id, settings.frame_id),
+                                       ("child_frame_id", child_frame_id,
                                         settings.body_frame_id)):
             if frame != expected:
                 self.drop("odom", f"{field} must be {expected!r}, got {frame!r}")
@@ -200,11 +219,8 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         out, stamp, settings = decision.output, decision.stamp, self.settings
         values = {"e": out.e, "e_dot": out.e_dot, "s": out.s, "eta_d": decision.eta_d,
                   "z": out.z, "k_hat": out.k_hat}
-        answer = [(publisher, vector_stamped(values[name], stamp,
-                                             "" if name == "k_hat" else settings.frame_id))
-                  for name, publisher in self._internal_pubs.items()]
-        answer.append((self._cmd_pub, vector_to_wrench(out.tau, stamp, settings.body_frame_id)))
-        return answer
+        return [(self._internals_pub, self._internals.build(values, stamp)),
+                (self._cmd_pub, vector_to_wrench(out.tau, stamp, settings.body_frame_id))]
 
     # --- clock jumps and shutdown -----------------------------------------------------
     def _on_time_jump(self, jump):

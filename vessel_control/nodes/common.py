@@ -15,6 +15,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 import rclpy
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -24,9 +25,10 @@ from rclpy.signals import SignalHandlerOptions
 
 from vessel_control.core.errors import VesselControlError
 
-__all__ = ["DIAGNOSTICS_PERIOD", "DIAGNOSTIC_LEVELS", "DiagnosticsReporter", "LATCHED", "RCLError",
-           "SHUTDOWN_POLL_PERIOD", "STARTUP_ERRORS", "ValidatedParameters", "VesselNode",
-           "WARN_THROTTLE", "descriptor", "run"]
+__all__ = ["DIAGNOSTICS_PERIOD", "DIAGNOSTIC_LEVELS", "DiagnosticsReporter", "LATCHED",
+           "QUIET_PUBLISHER", "QUIET_SUBSCRIPTION", "RCLError", "SHUTDOWN_POLL_PERIOD",
+           "STARTUP_ERRORS", "ValidatedParameters", "VesselNode", "WARN_THROTTLE", "descriptor",
+           "run"]
 
 _TYPES = {
     "double": ParameterType.PARAMETER_DOUBLE,
@@ -147,7 +149,8 @@ class DiagnosticsReporter:
     def __init__(self, node, values):
         self._node = node
         self._values = values
-        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10,
+                                          event_callbacks=QUIET_PUBLISHER)
         self.level = "ok"
         self.message = "starting"
         node.create_timer(DIAGNOSTICS_PERIOD, self.publish,
@@ -178,6 +181,12 @@ class DiagnosticsReporter:
 #: QoS of the reference topics: late subscribers get the latest message.
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Event callbacks of the nodes' own publishers and subscriptions: none. rclpy's default
+#: ones (a warning on an incompatible QoS offer) add a waitable per entity that a
+#: SingleThreadedExecutor scans on every wait (about 10 µs per entity and message here;
+#: ``vessel_control bench``), and the topics' QoS is the package's own.
+QUIET_PUBLISHER = PublisherEventCallbacks(use_default_callbacks=False)
+QUIET_SUBSCRIPTION = SubscriptionEventCallbacks(use_default_callbacks=False)
 #: Throttle (s) of the warnings that a stream of bad messages would repeat.
 WARN_THROTTLE = 5.0
 

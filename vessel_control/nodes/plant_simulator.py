@@ -29,9 +29,12 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from vessel_control.core.disturbances import CompositeDisturbance, ConstantDisturbance
 from vessel_control.core.reference import grid_ns
 from vessel_control.core.simulation import integrate_plant
-from vessel_control.messages.build import ns_to_stamp, state_to_odometry, vector_to_wrench
-from vessel_control.messages.read import MessageError, stamp_to_ns, wrench_to_vector
-from vessel_control.nodes.common import run, VesselNode, WARN_THROTTLE
+from vessel_control.messages.build import state_to_odometry, vector_to_wrench
+from vessel_control.messages.cdr import wrench_from_cdr
+from vessel_control.messages.read import (MessageError, NS_PER_S, wrench_fields_to_vector,
+                                          wrench_to_vector)
+from vessel_control.nodes.common import QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, VesselNode, \
+    WARN_THROTTLE
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
 
 __all__ = ["PlantSimulator", "STARTUP_RETRY_PERIOD", "main"]
@@ -63,10 +66,17 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         #: Lockstep commands whose stamp did not match the latest odometry.
         self.stale_commands = 0
 
-        self._odom_pub = self.create_publisher(Odometry, "odom", 10)
-        self._applied_pub = self.create_publisher(WrenchStamped, "disturbance/applied", 10)
-        self.create_subscription(WrenchStamped, "cmd_wrench", self._on_command, 10)
-        self.create_subscription(WrenchStamped, "disturbance", self._on_external, 10)
+        # One message of each kind, filled anew at each step (publish copies it out).
+        self._odom_msg, self._applied_msg = Odometry(), WrenchStamped()
+        self._clock_msg = ClockMsg()
+        quiet = {"event_callbacks": QUIET_PUBLISHER}
+        self._odom_pub = self.create_publisher(Odometry, "odom", 10, **quiet)
+        self._applied_pub = self.create_publisher(WrenchStamped, "disturbance/applied", 10,
+                                                  **quiet)
+        self.create_subscription(WrenchStamped, "cmd_wrench", self._on_command, 10, raw=True,
+                                 event_callbacks=QUIET_SUBSCRIPTION)
+        self.create_subscription(WrenchStamped, "disturbance", self._on_external, 10,
+                                 event_callbacks=QUIET_SUBSCRIPTION)
         self._diagnostics.update("ok", "stepping")
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timeout_timer = None
@@ -74,7 +84,7 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
             self._clock_pub = None
             self.create_timer(settings.dt, self._on_tick, clock=steady)
         elif settings.mode == "lockstep":
-            self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+            self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10, **quiet)
             if math.isfinite(settings.lockstep_timeout):
                 self._timeout_timer = self.create_timer(settings.lockstep_timeout,
                                                         self._on_timeout, clock=steady)
@@ -127,15 +137,18 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         settings = self.settings
         if settings.mode == "lockstep":
             stamp = grid_ns(self.step_index, settings.period_ns)
-            self._clock_pub.publish(ClockMsg(clock=ns_to_stamp(stamp)))
+            clock = self._clock_msg.clock
+            clock.sec, clock.nanosec = divmod(stamp, NS_PER_S)
+            self._clock_pub.publish(self._clock_msg)
         else:
             stamp = self.get_clock().now().nanoseconds
         self._stamp_ns = stamp
         eta, nu = self._state[0:3], self._state[3:6]
         self._odom_pub.publish(state_to_odometry(eta, nu, stamp, settings.frame_id,
-                                                 settings.child_frame_id))
+                                                 settings.child_frame_id, self._odom_msg))
         applied = self._applied_disturbance().body_force(self.time, eta, nu)
-        self._applied_pub.publish(vector_to_wrench(applied, stamp, settings.child_frame_id))
+        self._applied_pub.publish(vector_to_wrench(applied, stamp, settings.child_frame_id,
+                                                   self._applied_msg))
         if self._timeout_timer is not None:
             self._timeout_timer.reset()
 
@@ -198,15 +211,18 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
             self.drop(topic, f"{exc}{consequence}")
             return None
 
-    def _on_command(self, msg):
+    def _on_command(self, data):
         settings = self.settings
-        read = self._read_wrench(msg, "cmd_wrench", "; the last good command is held")
-        if read is None:
+        try:
+            # Read from the serialized bytes (a raw subscription): the fields the model uses.
+            stamp, frame_id, force, torque = wrench_from_cdr(data)
+            tau, ignored = wrench_fields_to_vector(force, torque, "wrench")
+        except MessageError as exc:
+            self.drop("cmd_wrench", f"{exc}; the last good command is held")
             return
-        tau, ignored = read
-        if msg.header.frame_id != settings.child_frame_id:
+        if frame_id != settings.child_frame_id:
             self.drop("cmd_wrench", f"header.frame_id must be the body frame "
-                                    f"{settings.child_frame_id!r}, got {msg.header.frame_id!r}")
+                                    f"{settings.child_frame_id!r}, got {frame_id!r}")
             return
         if ignored and not self._warned_ignored:
             self._warned_ignored = True
@@ -216,7 +232,7 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         if settings.mode == "realtime":
             self._command = tau
             return
-        if stamp_to_ns(msg.header.stamp) != self._stamp_ns:
+        if stamp != self._stamp_ns:
             self.stale_commands += 1
             return
         self._command = tau

@@ -2,20 +2,22 @@
 A node that records a closed-loop run from its topics, for ``vessel_control run``.
 
 It subscribes to the plant's odometry and applied disturbance, the command and the
-controller's internals, and keeps every value by stamp in a
+controller's internals (one ``sensor_msgs/JointState`` a step), and keeps every value by stamp in a
 :class:`~vessel_control.bags.run_record.RunRecord`, which assembles the rows of a core
 :class:`~vessel_control.core.simulation.SimulationResult`, one per control step.
 """
 
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+from sensor_msgs.msg import JointState
 
 from vessel_control.bags.run_record import RunRecord
-from vessel_control.messages.read import (odometry_to_state, stamp_to_ns, vector3_to_array,
-                                          wrench_to_vector)
+from vessel_control.messages.cdr import odometry_from_cdr, wrench_from_cdr
+from vessel_control.messages.read import joint_state_to_internals, odometry_fields_to_state
+from vessel_control.nodes.common import QUIET_SUBSCRIPTION
 
 __all__ = ["RECORD_QOS", "ScenarioRecorder"]
 
@@ -29,32 +31,74 @@ class ScenarioRecorder(Node):
 
     Parameters
     ----------
-    internal_topics : dict
-        ``{name: topic}`` of the controller's internals (``e``, ``e_dot``, ``s``,
-        ``eta_d`` and, for controller O, ``z`` and ``k_hat``).
+    internal_names : sequence of str
+        The controller's internals (``e``, ``e_dot``, ``s``, ``eta_d`` and, for
+        controller O, ``z`` and ``k_hat``).
+    internals_topic : str
+        Where the controller publishes them (``/adaptive_controller/internals``).
 
     """
 
-    def __init__(self, internal_topics, **kwargs):
+    def __init__(self, internal_names, internals_topic, **kwargs):
         super().__init__("scenario_recorder", **kwargs)
-        self.record = RunRecord(internal_topics)
+        self.record = RunRecord(internal_names)
         record = self.record
-        subscriptions = [
-            (Odometry, "odom", lambda m: record.add_odometry(*odometry_to_state(m))),
-            (WrenchStamped, "cmd_wrench", lambda m: record.add_command(
-                stamp_to_ns(m.header.stamp), wrench_to_vector(m)[0])),
-            (WrenchStamped, "disturbance/applied", lambda m: record.add_applied(
-                stamp_to_ns(m.header.stamp), wrench_to_vector(m)[0]))]
-        subscriptions += [
-            (Vector3Stamped, topic, lambda m, name=name: record.add_internal(
-                name, stamp_to_ns(m.header.stamp), vector3_to_array(m.vector)))
-            for name, topic in internal_topics.items()]
+        self._target = None
+        self._done = None
+        check = self._check
+
+        # Odometry and wrenches are read from their serialized bytes (raw subscriptions):
+        # the same values, in a fraction of the time rclpy's conversion takes.
+        def add_odometry(data):
+            stamp, _, _, position, orientation, linear, angular = odometry_from_cdr(data)
+            record.add_odometry(*odometry_fields_to_state(
+                stamp, position[0:2], orientation, (linear[0], linear[1], angular[2])))
+            check(stamp)
+
+        def add_command(data):
+            stamp, _, force, torque = wrench_from_cdr(data)
+            record.add_command(stamp, (force[0], force[1], torque[2]))
+            check(stamp)
+
+        def add_applied(data):
+            stamp, _, force, torque = wrench_from_cdr(data)
+            record.add_applied(stamp, (force[0], force[1], torque[2]))
+            check(stamp)
+
+        def add_internals(msg):
+            stamp, values = joint_state_to_internals(msg)
+            for name, value in values.items():
+                record.add_internal(name, stamp, value)
+            check(stamp)
+
+        subscriptions = [(Odometry, "odom", add_odometry, True),
+                         (WrenchStamped, "cmd_wrench", add_command, True),
+                         (WrenchStamped, "disturbance/applied", add_applied, True),
+                         (JointState, internals_topic, add_internals, False)]
         # The topics are the run's own, with matching QoS: no QoS event handlers, which
         # would only add to the executor's work on every wait.
-        quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
-        for msg_type, topic, callback in subscriptions:
-            self.create_subscription(msg_type, topic, callback, RECORD_QOS,
-                                     event_callbacks=quiet)
+        for msg_type, topic, callback, raw in subscriptions:
+            self.create_subscription(msg_type, topic, callback, RECORD_QOS, raw=raw,
+                                     event_callbacks=QUIET_SUBSCRIPTION)
+
+    def _check(self, stamp):
+        if stamp == self._target and self.record.has_step(stamp, with_state=True):
+            self._target = None
+            self._done.set_result(stamp)
+
+    def step_recorded(self, stamp):
+        """
+        Return a Future done once the step ``stamp`` is recorded, state included.
+
+        An executor's ``spin_until_future_complete`` then runs the loop without coming
+        back to Python after every message.
+        """
+        self._done = Future()
+        if self.record.has_step(stamp, with_state=True):
+            self._done.set_result(stamp)
+        else:
+            self._target = int(stamp)
+        return self._done
 
     def has_step(self, stamp, with_state=False):
         """See :meth:`RunRecord.has_step`."""

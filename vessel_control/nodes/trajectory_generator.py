@@ -25,7 +25,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from vessel_control.core.reference import grid_ns, ReferenceGrid
 from vessel_control.messages.build import poses_to_path, reference_to_trajectory_msg
 from vessel_control.messages.read import stamp_to_ns
-from vessel_control.nodes.common import LATCHED, run, VesselNode
+from vessel_control.nodes.common import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, \
+    VesselNode
 from vessel_control.params.generator import (GENERATOR_NODE, GENERATOR_PARAMETERS,
                                              generator_settings)
 
@@ -40,8 +41,9 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
         super().__init__(**kwargs)
         settings = self.settings
         self._reference_pub = self.create_publisher(MultiDOFJointTrajectory, "reference",
-                                                    LATCHED)
-        self._path_pub = self.create_publisher(Path, "reference/path", LATCHED)
+                                                    LATCHED, event_callbacks=QUIET_PUBLISHER)
+        self._path_pub = self.create_publisher(Path, "reference/path", LATCHED,
+                                               event_callbacks=QUIET_PUBLISHER)
         #: The sampling grid; None until the first tick fixes the start.
         self.grid = None
         #: Restarts of the time base after a backward jump of the clock.
@@ -53,7 +55,8 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
             # The first tick is the first /clock message, which may be time 0.
             self._clock_sub = self.create_subscription(
                 ClockMsg, "/clock", self._on_clock,
-                QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+                QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
+                event_callbacks=QUIET_SUBSCRIPTION)
         else:
             self._begin(self.get_clock().now().nanoseconds)
 

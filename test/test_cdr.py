@@ -1,0 +1,79 @@
+"""Reading odometry, wrenches and joint states from their CDR bytes equals rclpy's reading."""
+
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
+from rclpy.serialization import serialize_message
+
+from vessel_control.messages.build import InternalsMessage, state_to_odometry, vector_to_wrench
+from vessel_control.messages.cdr import joint_state_from_cdr, odometry_from_cdr, wrench_from_cdr
+from vessel_control.messages.read import (internal_field_names, joint_state_to_internals,
+                                          MessageError, odometry_fields_to_state,
+                                          odometry_to_state, wrench_fields_to_vector,
+                                          wrench_to_vector)
+
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+frames = st.text(alphabet=st.characters(min_codepoint=32, max_codepoint=0x2FF), max_size=9)
+stamps = st.integers(min_value=0, max_value=2**31 * 10**9 - 1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(finite, min_size=6, max_size=6), stamps, frames, frames)
+def test_odometry_from_bytes_equals_the_message(values, stamp, frame, child):
+    msg = state_to_odometry(values[0:3], values[3:6], stamp, frame, child)
+    got_stamp, got_frame, got_child, position, orientation, linear, angular = \
+        odometry_from_cdr(serialize_message(msg))
+    assert (got_stamp, got_frame, got_child) == (stamp, frame, child)
+    q = msg.pose.pose.orientation
+    assert orientation == (q.x, q.y, q.z, q.w)
+    read = odometry_fields_to_state(got_stamp, position[0:2], orientation,
+                                    (linear[0], linear[1], angular[2]))
+    want = odometry_to_state(msg)
+    assert read[0] == want[0]
+    np.testing.assert_array_equal(read[1], want[1])
+    np.testing.assert_array_equal(read[2], want[2])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(finite, min_size=3, max_size=3), stamps, frames)
+def test_wrench_from_bytes_equals_the_message(values, stamp, frame):
+    msg = vector_to_wrench(values, stamp, frame)
+    msg.wrench.torque.x = 0.5
+    got_stamp, got_frame, force, torque = wrench_from_cdr(serialize_message(msg))
+    assert (got_stamp, got_frame) == (stamp, frame)
+    tau, ignored = wrench_fields_to_vector(force, torque)
+    want, want_ignored = wrench_to_vector(msg)
+    np.testing.assert_array_equal(tau, want)
+    assert ignored is want_ignored is True
+
+
+def test_joint_state_from_bytes_and_its_internals():
+    names = ("e", "e_dot", "s", "eta_d", "z", "k_hat")
+    values = {name: np.arange(3.0) + 10 * k for k, name in enumerate(names)}
+    msg = InternalsMessage(names, "odom").build(values, 1_500_000_001)
+    stamp, frame, fields, position = joint_state_from_cdr(serialize_message(msg))
+    assert (stamp, frame) == (1_500_000_001, "odom")
+    assert fields == internal_field_names(names) == list(msg.name)
+    np.testing.assert_array_equal(position, np.concatenate([values[n] for n in names]))
+    stamp, read = joint_state_to_internals(msg)
+    assert list(read) == list(names)
+    for name in names:
+        np.testing.assert_array_equal(read[name], values[name])
+
+
+def test_a_wrong_joint_state_is_refused_naming_the_field():
+    msg = InternalsMessage(("e", "s"), "odom").build({"e": [1, 2, 3], "s": [4, 5, 6]}, 0)
+    msg.name = ["e.x", "e.y", "e.psi", "s.x", "s.psi", "s.y"]
+    with pytest.raises(MessageError, match=r"name\[3:6\]"):
+        joint_state_to_internals(msg)
+    msg.name = ["e.x"]
+    with pytest.raises(MessageError, match="name has 1 entries but position 6"):
+        joint_state_to_internals(msg)
+
+
+def test_bytes_that_are_not_cdr_are_refused():
+    with pytest.raises(MessageError, match="encapsulation"):
+        odometry_from_cdr(b"\x07\x07\x00\x00abcd")
+    data = serialize_message(vector_to_wrench([1.0, 2.0, 3.0], 0, "base_link"))
+    with pytest.raises(MessageError, match="truncated"):
+        wrench_from_cdr(data[:30])

@@ -1,0 +1,113 @@
+"""
+Reading a few message types straight from their serialized (CDR) bytes, without ROS.
+
+A subscription created with ``raw=True`` hands its callback the message as the
+middleware carries it; reading the few fields a recorder needs from those bytes costs
+a few microseconds, where rclpy's conversion into a Python message builds every nested
+object (an ``Odometry`` took about 55 µs here). Only the layouts of the types below,
+plain CDR (XCDR1) as ROS 2 serializes them, little- or big-endian; anything else raises
+:class:`~vessel_control.messages.read.MessageError`.
+"""
+
+import struct
+
+import numpy as np
+
+from vessel_control.messages.read import MessageError, NS_PER_S
+
+__all__ = ["joint_state_from_cdr", "odometry_from_cdr", "wrench_from_cdr"]
+
+_ENDIAN = {b"\x00\x00": ">", b"\x00\x01": "<"}
+
+
+class _Cursor:
+    """A position in a CDR payload; alignment counts from after the 4-byte header."""
+
+    __slots__ = ("data", "end", "offset")
+
+    def __init__(self, data):
+        data = bytes(data)
+        if len(data) < 4 or data[0:2] not in _ENDIAN:
+            raise MessageError("not a plain CDR message (unknown encapsulation header)")
+        self.end = _ENDIAN[data[0:2]]
+        self.data = data
+        self.offset = 4
+
+    def _align(self, size):
+        self.offset += (-(self.offset - 4)) % size
+
+    def unpack(self, code, size, count=1):
+        self._align(size)
+        try:
+            values = struct.unpack_from(f"{self.end}{count}{code}", self.data, self.offset)
+        except struct.error as exc:
+            raise MessageError(f"truncated message: {exc}") from None
+        self.offset += size * count
+        return values
+
+    def stamp(self):
+        sec, nanosec = self.unpack("i", 4)[0], self.unpack("I", 4)[0]
+        return sec * NS_PER_S + nanosec
+
+    def string(self):
+        length = self.unpack("I", 4)[0]
+        raw = self.data[self.offset:self.offset + length]
+        if len(raw) != length or length == 0:
+            raise MessageError("truncated message: a string runs past the end")
+        self.offset += length
+        return raw[:-1].decode("utf-8")
+
+
+def odometry_from_cdr(data):
+    """
+    Read a serialized ``nav_msgs/Odometry``.
+
+    Returns
+    -------
+    tuple
+        ``(stamp_ns, frame_id, child_frame_id, position (x, y, z), orientation
+        (x, y, z, w), linear (x, y, z), angular (x, y, z))``, floats as in the message.
+
+    """
+    cursor = _Cursor(data)
+    stamp = cursor.stamp()
+    frame_id, child_frame_id = cursor.string(), cursor.string()
+    pose = cursor.unpack("d", 8, 7 + 36)
+    twist = cursor.unpack("d", 8, 6)
+    return stamp, frame_id, child_frame_id, pose[0:3], pose[3:7], twist[0:3], twist[3:6]
+
+
+def wrench_from_cdr(data):
+    """
+    Read a serialized ``geometry_msgs/WrenchStamped``.
+
+    Returns
+    -------
+    tuple
+        ``(stamp_ns, frame_id, force (x, y, z), torque (x, y, z))``.
+
+    """
+    cursor = _Cursor(data)
+    stamp = cursor.stamp()
+    frame_id = cursor.string()
+    values = cursor.unpack("d", 8, 6)
+    return stamp, frame_id, values[0:3], values[3:6]
+
+
+def joint_state_from_cdr(data):
+    """
+    Read a serialized ``sensor_msgs/JointState``: ``(stamp_ns, frame_id, name, position)``.
+
+    ``name`` is a list of str, ``position`` a float array; velocity and effort are not
+    read.
+    """
+    cursor = _Cursor(data)
+    stamp = cursor.stamp()
+    frame_id = cursor.string()
+    count = cursor.unpack("I", 4)[0]
+    if count > len(cursor.data):
+        raise MessageError(f"name: a sequence of {count} strings cannot fit the message")
+    names = [cursor.string() for _ in range(count)]
+    length = cursor.unpack("I", 4)[0]
+    position = np.array(cursor.unpack("d", 8, length) if length else (), dtype=float)
+    return stamp, frame_id, names, position
