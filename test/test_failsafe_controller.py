@@ -208,11 +208,12 @@ def test_out_of_order_and_repeated_odometry_is_ignored_and_counted(ros):
 
 
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_makes_the_controller_send_one_zero_wrench_before_it_exits(stop):
+@pytest.mark.parametrize("executor", ["events", "single"])
+def test_a_signal_makes_the_controller_send_one_zero_wrench_before_it_exits(stop, executor):
     env = subprocess_env("LOCALHOST")
     process = subprocess.Popen(
         [os.path.join(os.path.dirname(sys.executable), "adaptive_controller"), "--ros-args",
-         "-p", "mode:=realtime", "-p", "rate_hz:=50.0"],
+         "-p", "mode:=realtime", "-p", "rate_hz:=50.0", "-p", f"executor:={executor}"],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     ros = localhost_harness(env)
     try:

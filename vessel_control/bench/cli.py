@@ -112,7 +112,8 @@ def measure(quick=False, say=_say):
             say("      the same, recording a bag")
             section("lockstep_bag", dds.lockstep_bag, duration=30.0)
         say("      a timed run: where a step's time goes")
-        section("breakdown", dds.lockstep_breakdown, duration=1.0 if quick else 10.0)
+        section("breakdown", dds.lockstep_breakdown, duration=1.0 if quick else 10.0,
+                executor=dds.EXECUTORS[0])
         say("      the cost of one message")
         section("messages", dds.message_costs, count=100 if quick else 2000)
         step(4, "realtime, three processes")

@@ -3,14 +3,16 @@ Benchmarks of the nodes over DDS in one process, for ``vessel_control bench`` (s
 
 * :func:`lockstep_loop`: the whole system of :func:`vessel_control.commands.run.run_scenario`
   (with its defaults: the three nodes and whatever records the run) in lockstep, steps
-  per second and real-time factor; :func:`lockstep_bag`, the same recording a bag.
+  per second and real-time factor, on each executor (rclpy's EventsExecutor, the
+  default, and the SingleThreadedExecutor), runs interleaved; :func:`lockstep_bag`, the
+  same recording a bag.
 * :func:`lockstep_breakdown`: one more lockstep run with every callback and every
   ``publish`` timed (:class:`~vessel_control.bench.profiling.CallTimer`), which splits
   the wall time of a step into the nodes' own work, publishing, and the executor
   (waiting, taking and deserialising, dispatching).
 * :func:`message_costs`: what one message costs in rclpy on this machine, per message
   type, and the step rate of a bare odometry -> wrench ping-pong: the bound of any
-  message-driven lockstep loop.
+  message-driven lockstep loop, on each executor.
 
 The realtime section is :mod:`vessel_control.bench.realtime`, the memory section
 :mod:`vessel_control.bench.memory_probe`.
@@ -26,11 +28,13 @@ import time
 
 from vessel_control.bench.profiling import CallTimer
 
-__all__ = ["CONFIG", "environment", "lockstep_bag", "lockstep_breakdown", "lockstep_loop",
-           "message_costs", "scratch_directory"]
+__all__ = ["CONFIG", "EXECUTORS", "environment", "lockstep_bag", "lockstep_breakdown",
+           "lockstep_loop", "message_costs", "scratch_directory"]
 
 #: The scenario every DDS benchmark runs.
 CONFIG = "ellipse"
+#: The executors measured, the default first (its figures are the section's headline).
+EXECUTORS = ("events", "single")
 
 
 @contextlib.contextmanager
@@ -67,7 +71,12 @@ def _run_scenario(duration, **options):
         return run_scenario(CONFIG, duration=duration, **options)
 
 
-def lockstep_loop(duration=30.0, repeats=3, say=None):
+def _supported(function, option):
+    from vessel_control.commands.run import run_scenario
+    return option in inspect.signature(run_scenario).parameters
+
+
+def lockstep_loop(duration=30.0, repeats=3, say=None, executors=EXECUTORS):
     """
     Measure steps per second and real-time factor of ``run_scenario`` in lockstep.
 
@@ -76,60 +85,85 @@ def lockstep_loop(duration=30.0, repeats=3, say=None):
     duration : float
         Simulated seconds of each run.
     repeats : int
-        How many runs; the figures are their medians.
+        How many runs per executor, interleaved (one of each, then again); the figures
+        are their medians.
     say : callable, optional
         Takes a progress line (for stderr).
+    executors : sequence of str
+        The executors to measure (``run_scenario(executor=...)``); the first one's
+        figures are also the top-level ones.
 
     Returns
     -------
     dict
-        ``runs`` (each run's figures) and the medians ``steps_per_s``,
-        ``real_time_factor`` and ``wall_s``, with ``duration_s``, ``rate_hz``, ``steps``.
+        ``executors``: per executor its ``runs`` and the medians ``steps_per_s``,
+        ``real_time_factor`` and ``wall_s``; the same medians of the first executor at
+        the top level, with ``executor``, ``duration_s``, ``rate_hz``, ``steps``.
 
     """
-    runs = []
+    if not _supported(lockstep_loop, "executor"):
+        executors = (None,)
+    runs = {kind: [] for kind in executors}
     for index in range(repeats):
-        info = _run_scenario(duration).info
-        runs.append({"steps": info["steps"], "wall_s": info["wall_time"],
-                     "steps_per_s": info["steps"] / info["wall_time"],
-                     "real_time_factor": info["real_time_factor"],
-                     "lockstep_timeouts": info["lockstep_timeouts"]})
-        if say:
-            say(f"      run {index + 1}/{repeats}: {runs[-1]['steps_per_s']:.0f} steps/s, "
-                f"{runs[-1]['real_time_factor']:.1f}x real time")
-    return {"duration_s": duration, "rate_hz": 1.0 / (duration / runs[0]["steps"]),
-            "runs": runs,
-            "steps_per_s": statistics.median(r["steps_per_s"] for r in runs),
-            "real_time_factor": statistics.median(r["real_time_factor"] for r in runs),
-            "wall_s": statistics.median(r["wall_s"] for r in runs),
-            "steps": runs[0]["steps"]}
+        for kind in executors:
+            options = {} if kind is None else {"executor": kind}
+            info = _run_scenario(duration, **options).info
+            runs[kind].append({"steps": info["steps"], "wall_s": info["wall_time"],
+                               "steps_per_s": info["steps"] / info["wall_time"],
+                               "real_time_factor": info["real_time_factor"],
+                               "lockstep_timeouts": info["lockstep_timeouts"]})
+            if say:
+                say(f"      run {index + 1}/{repeats}, {kind or 'default'} executor: "
+                    f"{runs[kind][-1]['steps_per_s']:.0f} steps/s, "
+                    f"{runs[kind][-1]['real_time_factor']:.1f}x real time")
+    per_executor = {}
+    for kind, rows in runs.items():
+        per_executor[kind or "default"] = {
+            "runs": rows, "steps": rows[0]["steps"],
+            "steps_per_s": statistics.median(r["steps_per_s"] for r in rows),
+            "real_time_factor": statistics.median(r["real_time_factor"] for r in rows),
+            "wall_s": statistics.median(r["wall_s"] for r in rows)}
+    first = next(iter(per_executor))
+    steps = per_executor[first]["steps"]
+    return dict(per_executor[first], executor=first, executors=per_executor,
+                duration_s=duration, rate_hz=steps / duration)
 
 
-def lockstep_bag(duration=30.0):
+def lockstep_bag(duration=30.0, executors=EXECUTORS):
     """
-    Measure one lockstep run recording a bag, as ``vessel_control run`` does by default.
+    Measure a lockstep run recording a bag, as ``vessel_control run`` does, per executor.
 
     Returns
     -------
     dict or None
-        Steps, wall time of the loop and of the whole call, real-time factor and the
-        messages in the bag; None where :func:`run_scenario` records no bags.
+        Per executor (``executors``) steps, wall time of the loop and of the whole call,
+        real-time factor and the messages in the bag; the first executor's also at the
+        top level. None where :func:`run_scenario` records no bags.
 
     """
     from vessel_control.commands.run import run_scenario
     if "bag" not in inspect.signature(run_scenario).parameters:
         return None
-    with scratch_directory() as scratch:
-        started = time.perf_counter()
-        run = run_scenario(CONFIG, duration=duration, bag=os.path.join(scratch, "bag"))
-        total = time.perf_counter() - started
-    info = run.info
-    messages = info.get("bag_messages", {})
-    return {"duration_s": duration, "steps": info["steps"], "wall_s": info["wall_time"],
+    if not _supported(lockstep_bag, "executor"):
+        executors = (None,)
+    per_executor = {}
+    for kind in executors:
+        options = {} if kind is None else {"executor": kind}
+        with scratch_directory() as scratch:
+            started = time.perf_counter()
+            run = run_scenario(CONFIG, duration=duration, bag=os.path.join(scratch, "bag"),
+                               **options)
+            total = time.perf_counter() - started
+        info = run.info
+        messages = info.get("bag_messages", {})
+        per_executor[kind or "default"] = {
+            "duration_s": duration, "steps": info["steps"], "wall_s": info["wall_time"],
             "steps_per_s": info["steps"] / info["wall_time"],
             "real_time_factor": info["real_time_factor"], "total_wall_s": total,
             "bag_messages": sum(messages.values()),
             "bag_odometries": messages.get("/odom", messages.get("odom"))}
+    first = next(iter(per_executor))
+    return dict(per_executor[first], executor=first, executors=per_executor)
 
 
 def _per_step_rows(counts, steps, names):
@@ -143,13 +177,15 @@ def _per_step_rows(counts, steps, names):
     return sorted(rows, key=lambda row: -row["us_per_step"])
 
 
-def lockstep_breakdown(duration=10.0):
+def lockstep_breakdown(duration=10.0, executor="single"):
     """
     Split the wall time of a lockstep step into its parts, from one timed run.
 
     Every callback and ``publish`` is timed (a ``perf_counter_ns`` pair, ~0.1 µs, per
     call). The rest of the loop's wall time is the executor's: building the wait set,
-    waiting, taking and deserialising each message, dispatching its callback.
+    waiting, taking and deserialising each message, dispatching its callback. With the
+    SingleThreadedExecutor its rcl waits are timed too; the EventsExecutor waits in C++,
+    untimed (``waits_timed`` False).
 
     Returns
     -------
@@ -159,8 +195,9 @@ def lockstep_breakdown(duration=10.0):
         ``entities``, what each node brought to the executor.
 
     """
+    options = {"executor": executor} if _supported(lockstep_breakdown, "executor") else {}
     with CallTimer() as timer:
-        run = _run_scenario(duration)
+        run = _run_scenario(duration, **options)
     steps, wall_ns = run.info["steps"], run.info["wall_time"] * 1e9
     deliveries = sum(calls for calls, _ in timer.callbacks.values())
     callbacks_ns = sum(ns for _, ns in timer.callbacks.values())
@@ -168,6 +205,8 @@ def lockstep_breakdown(duration=10.0):
     executor_ns = wall_ns - callbacks_ns - publish_ns
     return {
         "duration_s": duration, "steps": steps, "wall_s": wall_ns / 1e9,
+        "executor": run.info.get("executor", "single"),
+        "waits_timed": run.info.get("executor", "single") == "single",
         "step_us": wall_ns / steps / 1e3,
         "callbacks_per_step": deliveries / steps,
         "publishes_per_step": sum(c for c, _ in timer.publishes.values()) / steps,
@@ -298,24 +337,56 @@ def _idle_entity_costs(executor, context, vector_pub, vector, counter, on_messag
     return idle
 
 
+def _ping_pong(context, executor, count):
+    """Return the steps/s of a bare odometry -> wrench ping-pong on ``executor``."""
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+
+    nodes = []
+    try:
+        for name in ("bench_plant", "bench_controller"):
+            nodes.append(rclpy.create_node(name, context=context,
+                                           start_parameter_services=False, enable_rosout=False))
+            executor.add_node(nodes[-1])
+        plant, controller = nodes
+        odometry = _sample_messages()["nav_msgs/Odometry"]
+        wrench = _sample_messages()["geometry_msgs/WrenchStamped"]
+        odom_pub = plant.create_publisher(Odometry, "bench_odom", 10)
+        cmd_pub = controller.create_publisher(WrenchStamped, "bench_cmd", 10)
+        answered = [0]
+        controller.create_subscription(Odometry, "bench_odom", lambda m: cmd_pub.publish(wrench),
+                                       10)
+
+        def on_command(_msg):
+            answered[0] += 1
+        plant.create_subscription(WrenchStamped, "bench_cmd", on_command, 10)
+        batches = _timed_exchanges(executor, lambda: odom_pub.publish(odometry), answered, count)
+        return 1e9 / statistics.median(batches)
+    finally:
+        for made in nodes:
+            executor.remove_node(made)
+            made.destroy_node()
+
+
 def message_costs(count=2000):
     """
     Measure what one message costs in rclpy, and the rate of a bare ping-pong.
 
     Per message type: publish, then ``spin_once`` until its callback ran (µs, median of
     batches); what idle entities add to that; and a bare odometry -> wrench ping-pong
-    between two nodes (steps/s). One context, one SingleThreadedExecutor, topics inside
-    the process, reliable QoS depth 10: the lockstep loop's setting.
+    between two nodes (steps/s), on the SingleThreadedExecutor and on the EventsExecutor.
+    One context, topics inside the process, reliable QoS depth 10: the lockstep loop's
+    setting.
 
     Returns
     -------
     dict
-        ``us_per_message`` per type, ``ping_pong_steps_per_s`` and ``idle_entities_us``.
+        ``us_per_message`` per type (SingleThreadedExecutor), ``ping_pong_steps_per_s``
+        (SingleThreadedExecutor), ``ping_pong_by_executor`` and ``idle_entities_us``.
 
     """
     import rclpy
-    from geometry_msgs.msg import WrenchStamped
-    from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
 
     context = _isolated_context()
@@ -359,22 +430,16 @@ def message_costs(count=2000):
         receiver.destroy_subscription(vector_sub)
         for made in (sender, receiver):
             executor.remove_node(made)
-        plant, controller = node("bench_plant"), node("bench_controller")
-        odometry = _sample_messages()["nav_msgs/Odometry"]
-        wrench = _sample_messages()["geometry_msgs/WrenchStamped"]
-        odom_pub = plant.create_publisher(Odometry, "bench_odom", 10)
-        cmd_pub = controller.create_publisher(WrenchStamped, "bench_cmd", 10)
-        answered = [0]
-        controller.create_subscription(Odometry, "bench_odom", lambda m: cmd_pub.publish(wrench),
-                                       10)
-
-        def on_command(_msg):
-            answered[0] += 1
-        plant.create_subscription(WrenchStamped, "bench_cmd", on_command, 10)
-        batches = _timed_exchanges(executor, lambda: odom_pub.publish(odometry), answered, count)
-        return {"us_per_message": per_type,
-                "ping_pong_steps_per_s": 1e9 / statistics.median(batches),
-                "idle_entities_us": idle}
+        ping = {"single": _ping_pong(context, executor, count)}
+        from vessel_control.nodes.executors import make_executor
+        events, kind = make_executor("events", context)
+        if kind == "events":
+            try:
+                ping["events"] = _ping_pong(context, events, count)
+            finally:
+                events.shutdown()
+        return {"us_per_message": per_type, "ping_pong_steps_per_s": ping["single"],
+                "ping_pong_by_executor": ping, "idle_entities_us": idle}
     finally:
         executor.shutdown()
         for made in nodes:

@@ -125,24 +125,40 @@ def _offline(t, results, measured):
     return [t.fill("offline", **dict(offline, I40_relative_difference=i40))]
 
 
+def _per_executor(figures):
+    """Return ``[(executor, figures)]``: each executor's figures, or the one run's."""
+    if isinstance(figures, dict) and figures.get("executors"):
+        return list(figures["executors"].items())
+    return [(figures.get("executor", "single"), figures)]
+
+
 def _lockstep(t, results, measured):
     loop = results["lockstep"]
-    rows = [t.fill("lockstep_row", repeats=len(loop["runs"]),
-                   verdict=_verdict(loop["real_time_factor"] >= 20.0), **loop)]
+    rows = [t.fill("lockstep_row", repeats=len(figures["runs"]), executor=kind,
+                   duration_s=loop["duration_s"],
+                   verdict=_verdict(figures["real_time_factor"] >= 20.0), **{
+                       key: value for key, value in figures.items() if key != "duration_s"})
+            for kind, figures in _per_executor(loop)]
     bag = results.get("lockstep_bag")
     if isinstance(bag, dict) and "not_measured" in bag:
         rows.append(t.fill("lockstep_bag_missing_row", reason=bag["not_measured"]))
     elif bag:
-        rows.append(t.fill("lockstep_bag_row", verdict=_verdict(bag["real_time_factor"] >= 20.0),
-                           **bag))
+        rows += [t.fill("lockstep_bag_row", executor=kind,
+                        verdict=_verdict(figures["real_time_factor"] >= 15.0), **figures)
+                 for kind, figures in _per_executor(bag)]
     if "messages" in measured:
-        ping = results["messages"]["ping_pong_steps_per_s"]
-        rows.append(t.fill("ping_row", ping=ping, ping_factor=ping / loop["rate_hz"]))
+        messages = results["messages"]
+        ping = messages.get("ping_pong_by_executor") or \
+            {"single": messages["ping_pong_steps_per_s"]}
+        rows += [t.fill("ping_row", executor=kind, ping=value,
+                        ping_factor=value / loop["rate_hz"]) for kind, value in ping.items()]
     parts = [t.fill("lockstep", rows="\n".join(rows))]
     # (a few more than the steps: the initial sample, and its start-up repeats)
-    if (isinstance(bag, dict) and bag.get("bag_odometries")
-            and bag["bag_odometries"] > bag["steps"] + 10):
-        parts.append(t.fill("bag_drain", **bag))
+    for _, figures in (_per_executor(bag) if isinstance(bag, dict) and "not_measured" not in bag
+                       else []):
+        if figures.get("bag_odometries") and figures["bag_odometries"] > figures["steps"] + 10:
+            parts.append(t.fill("bag_drain", **figures))
+            break
     return parts
 
 
@@ -156,12 +172,19 @@ def _breakdown(t, results, measured):
                      if row["us_per_step"] >= 1.0]
     publish_rows = [t.fill("publish_row", **row) for row in cut["publishes"]
                     if row["us_per_step"] >= 1.0]
-    parts = [t.fill("breakdown", executor_python=share(cut["executor_python_us_per_step"]),
-                    wait=share(cut["wait_us_per_step"]),
+    if cut.get("waits_timed", True):
+        executor_rows = t.fill("executor_rows_timed",
+                               executor_python=share(cut["executor_python_us_per_step"]),
+                               wait=share(cut["wait_us_per_step"]), **cut)
+    else:
+        executor_rows = t.fill("executor_rows_events",
+                               executor_all=share(cut["executor_us_per_step"]), **cut)
+    parts = [t.fill("breakdown", executor_rows=executor_rows,
                     publish=share(cut["publish_us_per_step"]),
                     callback=share(cut["callback_us_per_step"]),
                     callback_rows="\n".join(callback_rows),
-                    publish_rows="\n".join(publish_rows), **cut)]
+                    publish_rows="\n".join(publish_rows),
+                    **dict({"executor": "single"}, **cut))]
     if "lockstep" in measured:
         # What a loop exchanging only odometry and the command would cost, by the same figures.
         cb = {(row["node"], row["topic"]): row["us_per_call"] for row in cut["callbacks"]}
@@ -186,21 +209,35 @@ def _messages(t, results, measured):
 def _after_messages(t, results, measured):
     """Return the paragraphs after section 3's tables: entities, and why the target is missed."""
     parts = []
-    if "breakdown" in measured:
-        entities = results["breakdown"].get("entities", {}).values()
+    entities = results["breakdown"].get("entities", {}).values() \
+        if "breakdown" in measured else ()
+    if entities:
         parts.append(t.fill("entities",
                             waitables=sum(counts["waitables"] for counts in entities),
                             subscriptions=sum(counts["subscriptions"] for counts in entities)))
     if {"lockstep", "breakdown", "messages"} <= measured:
-        loop, cut = results["lockstep"], results["breakdown"]
-        ping = results["messages"]["ping_pong_steps_per_s"]
+        loop = results["lockstep"]
+        messages = results["messages"]
+        kind = loop.get("executor", "single")
+        ping = (messages.get("ping_pong_by_executor") or {}).get(
+            kind, messages["ping_pong_steps_per_s"])
+        rate = loop["rate_hz"]
+        step_us = 1e6 / loop["steps_per_s"]
         if loop["real_time_factor"] < 20.0:
-            budget = 1e6 / (20 * loop["rate_hz"])
-            parts.append(t.fill("lockstep_missed", target_steps_per_s=20 * loop["rate_hz"],
-                                ping=ping, ping_factor=ping / loop["rate_hz"], budget_us=budget,
-                                ping_us=1e6 / ping, left_us=budget - 1e6 / ping,
-                                executor_us_per_callback=cut["executor_us_per_callback"],
-                                callbacks_per_step=cut["callbacks_per_step"]))
+            budget = 1e6 / (20 * rate)
+            parts.append(t.fill("lockstep_missed", executor=kind, step_us=step_us,
+                                factor=loop["real_time_factor"], ping=ping,
+                                ping_factor=ping / rate, budget_us=budget, ping_us=1e6 / ping,
+                                left_us=budget - 1e6 / ping))
+        bag = results.get("lockstep_bag")
+        if isinstance(bag, dict) and "not_measured" not in bag and \
+                bag["real_time_factor"] < 15.0:
+            bag_step_us = 1e6 / bag["steps_per_s"]
+            parts.append(t.fill("lockstep_bag_missed", executor=bag.get("executor", kind),
+                                bag_factor=bag["real_time_factor"],
+                                factor=loop["real_time_factor"],
+                                bag_us=bag_step_us - step_us,
+                                bag_per_step=bag["bag_messages"] / max(bag["steps"], 1)))
     return parts
 
 

@@ -80,19 +80,32 @@ def rk4_plant(model, disturbance, state, tau, t0, t1, substeps=10):
     sixth = h / 6.0
     f = model.derivative_values
     force = disturbance.body_force_values
-    x = state
+    x0, x1, x2, x3, x4, x5 = state
+    # Unrolled over the six components (the same operations, in the same order, as
+    # the vector form: bit-identical results, without building tuples per stage).
     for k in range(substeps):
         t = t0 + k * h
-        k1 = f(x, tau, force(t, x[0:3], x[3:6]))
-        x2 = tuple(xi + half * ki for xi, ki in zip(x, k1))
-        k2 = f(x2, tau, force(t + half, x2[0:3], x2[3:6]))
-        x3 = tuple(xi + half * ki for xi, ki in zip(x, k2))
-        k3 = f(x3, tau, force(t + half, x3[0:3], x3[3:6]))
-        x4 = tuple(xi + h * ki for xi, ki in zip(x, k3))
-        k4 = f(x4, tau, force(t + h, x4[0:3], x4[3:6]))
-        x = tuple(xi + sixth * (a + 2.0 * b + 2.0 * c + d)
-                  for xi, a, b, c, d in zip(x, k1, k2, k3, k4))
-    return x
+        a0, a1, a2, a3, a4, a5 = f((x0, x1, x2, x3, x4, x5), tau,
+                                   force(t, (x0, x1, x2), (x3, x4, x5)))
+        y0, y1, y2 = x0 + half * a0, x1 + half * a1, x2 + half * a2
+        y3, y4, y5 = x3 + half * a3, x4 + half * a4, x5 + half * a5
+        b0, b1, b2, b3, b4, b5 = f((y0, y1, y2, y3, y4, y5), tau,
+                                   force(t + half, (y0, y1, y2), (y3, y4, y5)))
+        y0, y1, y2 = x0 + half * b0, x1 + half * b1, x2 + half * b2
+        y3, y4, y5 = x3 + half * b3, x4 + half * b4, x5 + half * b5
+        c0, c1, c2, c3, c4, c5 = f((y0, y1, y2, y3, y4, y5), tau,
+                                   force(t + half, (y0, y1, y2), (y3, y4, y5)))
+        y0, y1, y2 = x0 + h * c0, x1 + h * c1, x2 + h * c2
+        y3, y4, y5 = x3 + h * c3, x4 + h * c4, x5 + h * c5
+        d0, d1, d2, d3, d4, d5 = f((y0, y1, y2, y3, y4, y5), tau,
+                                   force(t + h, (y0, y1, y2), (y3, y4, y5)))
+        x0 += sixth * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+        x1 += sixth * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+        x2 += sixth * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+        x3 += sixth * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        x4 += sixth * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+        x5 += sixth * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+    return x0, x1, x2, x3, x4, x5
 
 
 def integrate_plant(model, disturbance, state, tau, t0, t1, integrator="rk4", substeps=10,

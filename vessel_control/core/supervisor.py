@@ -252,7 +252,8 @@ class ControlSupervisor:
         values = (out.tau, out.e, out.e_dot, out.s, out.z, out.k_hat, sample[0])
         if after is not None:
             values += (after.z, after.k_hat)
-        if not all(np.all(np.isfinite(v)) for v in values):
+        # One isfinite over all of them (a call per array costs more than the check).
+        if not np.isfinite(np.concatenate([np.ravel(v) for v in values])).all():
             if before is not None:
                 law.state = before
             return self._zero(stamp, "the control step gave non-finite values",

@@ -140,7 +140,20 @@ class InternalsMessage:
         return msg
 
 
-def reference_to_trajectory_msg(reference, frame_id, child_frame_id):
+def _trajectory_point(eta, eta_dot, eta_ddot):
+    """Return a ``MultiDOFJointTrajectoryPoint`` of one sample (``time_from_start`` 0)."""
+    transform = Transform()
+    transform.translation = Vector3(x=float(eta[0]), y=float(eta[1]), z=0.0)
+    transform.rotation = yaw_to_quaternion(float(eta[2]))
+    velocity = Twist(linear=Vector3(x=float(eta_dot[0]), y=float(eta_dot[1]), z=0.0),
+                     angular=Vector3(x=0.0, y=0.0, z=float(eta_dot[2])))
+    acceleration = Twist(linear=Vector3(x=float(eta_ddot[0]), y=float(eta_ddot[1]), z=0.0),
+                         angular=Vector3(x=0.0, y=0.0, z=float(eta_ddot[2])))
+    return MultiDOFJointTrajectoryPoint(transforms=[transform], velocities=[velocity],
+                                        accelerations=[acceleration])
+
+
+def reference_to_trajectory_msg(reference, frame_id, child_frame_id, points=None):
     """
     ``trajectory_msgs/MultiDOFJointTrajectory`` of a :class:`SampledReference`.
 
@@ -148,26 +161,33 @@ def reference_to_trajectory_msg(reference, frame_id, child_frame_id):
     (x, y and yaw in ``frame_id``), velocity (Earth-frame rates: linear.x = x_dot,
     linear.y = y_dot, angular.z = psi_dot) and acceleration (the same layout).
     ``header.stamp`` is the stamp of the first point, ``time_from_start`` counts from it.
+
+    ``points``, when given, is a dict ``{stamp_ns: point}`` of points built before, reused
+    for the samples of the same stamps (their ``time_from_start`` set anew) and filled
+    with the new ones: a publisher of overlapping horizons builds each sample once. Its
+    keys before this reference's first stamp are dropped.
     """
     msg = MultiDOFJointTrajectory()
     first = reference.first_ns
     msg.header.stamp = ns_to_stamp(first)
     msg.header.frame_id = frame_id
     msg.joint_names = [child_frame_id]
-    points = []
+    out = []
     for k, t_ns in enumerate(reference.times_ns):
-        eta, eta_dot, eta_ddot = reference.eta[k], reference.eta_dot[k], reference.eta_ddot[k]
-        transform = Transform()
-        transform.translation = Vector3(x=float(eta[0]), y=float(eta[1]), z=0.0)
-        transform.rotation = yaw_to_quaternion(float(eta[2]))
-        velocity = Twist(linear=Vector3(x=float(eta_dot[0]), y=float(eta_dot[1]), z=0.0),
-                         angular=Vector3(x=0.0, y=0.0, z=float(eta_dot[2])))
-        acceleration = Twist(linear=Vector3(x=float(eta_ddot[0]), y=float(eta_ddot[1]), z=0.0),
-                             angular=Vector3(x=0.0, y=0.0, z=float(eta_ddot[2])))
-        points.append(MultiDOFJointTrajectoryPoint(
-            transforms=[transform], velocities=[velocity], accelerations=[acceleration],
-            time_from_start=ns_to_duration(int(t_ns) - first)))
-    msg.points = points
+        t_ns = int(t_ns)
+        point = None if points is None else points.get(t_ns)
+        if point is None:
+            point = _trajectory_point(reference.eta[k], reference.eta_dot[k],
+                                      reference.eta_ddot[k])
+            if points is not None:
+                points[t_ns] = point
+        sec, nanosec = divmod(t_ns - first, NS_PER_S)
+        point.time_from_start.sec, point.time_from_start.nanosec = sec, nanosec
+        out.append(point)
+    if points is not None:
+        for stale in [key for key in points if key < first]:
+            del points[stale]
+    msg.points = out
     return msg
 
 

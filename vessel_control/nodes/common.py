@@ -17,15 +17,17 @@ from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from vessel_control.core.errors import VesselControlError
+from vessel_control.nodes.executors import DEFAULT_EXECUTOR, EXECUTORS, make_executor
 
-__all__ = ["DIAGNOSTICS_PERIOD", "DIAGNOSTIC_LEVELS", "DiagnosticsReporter", "LATCHED",
+__all__ = ["DIAGNOSTICS_PERIOD", "DIAGNOSTIC_LEVELS", "DiagnosticsReporter", "EXECUTOR_PARAMETER",
+           "LATCHED",
            "QUIET_PUBLISHER", "QUIET_SUBSCRIPTION", "RCLError", "SHUTDOWN_POLL_PERIOD",
            "STARTUP_ERRORS", "ValidatedParameters", "VesselNode", "WARN_THROTTLE", "descriptor",
            "run"]
@@ -107,7 +109,8 @@ class ValidatedParameters:
         # ones that no spec declares are most likely typos.
         overrides = getattr(self._node, "_parameter_overrides", {}) or {}
         known = {spec.name for spec in self._specs} | {"use_sim_time",
-                                                       "start_type_description_service"}
+                                                       "start_type_description_service",
+                                                       EXECUTOR_PARAMETER}
         unknown = sorted(name for name in overrides if name not in known)
         if unknown:
             self._node.get_logger().warning(
@@ -255,13 +258,34 @@ class VesselNode(Node):
             post_callback=lambda jump: callback(jump) if jump.delta.nanoseconds < 0 else None)
 
 
+#: The parameter of every executable that chooses its executor (see :func:`run`).
+EXECUTOR_PARAMETER = "executor"
+
+
+def _declare_executor(node):
+    """Declare the executor parameter on ``node`` (read-only) and return its value."""
+    if not node.has_parameter(EXECUTOR_PARAMETER):
+        node.declare_parameter(EXECUTOR_PARAMETER, DEFAULT_EXECUTOR, ParameterDescriptor(
+            description=f"executor this process spins on: {' or '.join(EXECUTORS)} "
+                        f"(events: rclpy's experimental EventsExecutor, single: the "
+                        f"SingleThreadedExecutor; see docs/executors.md)",
+            type=ParameterType.PARAMETER_STRING, read_only=True,
+            additional_constraints=f"one of {', '.join(EXECUTORS)}"))
+    return node.get_parameter(EXECUTOR_PARAMETER).value
+
+
 def _keep_awake():
     """Nothing to do: the timer only wakes the executor."""
 
 
 def run(node_class, args=None):
     """
-    Entry point of a node executable: build, spin on a SingleThreadedExecutor, shut down.
+    Entry point of a node executable: build, spin, shut down.
+
+    The executor is the node's read-only parameter ``executor``: ``events`` (the
+    default: rclpy's ``EventsExecutor``, or the SingleThreadedExecutor where rclpy lacks
+    it) or ``single`` (the ``SingleThreadedExecutor``), e.g.
+    ``ros2 run vessel_control plant_simulator --ros-args -p executor:=single``.
 
     SIGINT and SIGTERM end the spin; the node's ``on_shutdown()``, if it has one, then
     runs while the context is still up (the controller sends its zero wrench there).
@@ -272,18 +296,25 @@ def run(node_class, args=None):
     # rclpy's own handlers would shut the context down at once, before the node could
     # send anything; these only stop the spin.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
     try:
         node = node_class()
+        executor, kind = make_executor(_declare_executor(node))
     except STARTUP_ERRORS as exc:
         print(f"{node_class.NODE_NAME}: invalid parameters: {exc}", file=sys.stderr)
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
         return 1
     stop = []
-    wake = node.create_guard_condition(_keep_awake)
+    # The events executor supports no guard conditions ("Guard conditions not
+    # supported"); it has a wake() of its own.
+    wake = executor.wake if kind == "events" else \
+        node.create_guard_condition(_keep_awake).trigger
 
     def on_signal(signum, frame):
         stop.append(signum)
-        wake.trigger()
+        wake()
 
     previous = {signum: signal.signal(signum, on_signal)
                 for signum in (signal.SIGINT, signal.SIGTERM)}
@@ -292,7 +323,6 @@ def run(node_class, args=None):
     # sim-time timer whose /clock has stopped with the simulator).
     node.create_timer(SHUTDOWN_POLL_PERIOD, _keep_awake,
                       clock=Clock(clock_type=ClockType.STEADY_TIME))
-    executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
         while not stop and rclpy.ok():

@@ -46,6 +46,9 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
                                                event_callbacks=QUIET_PUBLISHER)
         #: The sampling grid; None until the first tick fixes the start.
         self.grid = None
+        # The horizon's points by stamp: consecutive horizons overlap, each sample is
+        # built once (cleared whenever the grid changes).
+        self._points = {}
         #: Restarts of the time base after a backward jump of the clock.
         self.clock_resets = 0
         self._clock_sub = None
@@ -65,6 +68,7 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
             return
         self.grid = ReferenceGrid(settings.trajectory, self.grid.start_ns,
                                   settings.sample_rate_hz)
+        self._points = {}
         self.get_logger().info(f"trajectory changed ({', '.join(sorted(changed))}); "
                                f"same time base")
         self._publish_path()
@@ -88,6 +92,7 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
             raise ValueError(f"start_mode must be first_tick or absolute, "
                              f"got {settings.start_mode!r}")
         self.grid = ReferenceGrid(settings.trajectory, start_ns, settings.sample_rate_hz)
+        self._points = {}
         self.get_logger().info(f"trajectory time 0 is t = {start_ns * 1e-9:.3f} s")
         self._publish_path()
         self._publish_horizon(now_ns)
@@ -114,8 +119,8 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
         last = now_ns + int(round(settings.horizon * 1e9))
         first = max(0, now_ns)
         window = self.grid.window(first, last)
-        self._reference_pub.publish(reference_to_trajectory_msg(window, settings.frame_id,
-                                                                settings.child_frame_id))
+        self._reference_pub.publish(reference_to_trajectory_msg(
+            window, settings.frame_id, settings.child_frame_id, self._points))
 
     def _publish_path(self):
         settings = self.settings
