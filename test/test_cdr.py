@@ -77,3 +77,39 @@ def test_bytes_that_are_not_cdr_are_refused():
     data = serialize_message(vector_to_wrench([1.0, 2.0, 3.0], 0, "base_link"))
     with pytest.raises(MessageError, match="truncated"):
         wrench_from_cdr(data[:30])
+
+
+def test_a_trajectory_from_bytes_gives_the_same_reference():
+    from vessel_control.core.reference import ReferenceGrid
+    from vessel_control.core.trajectories import EllipseTrajectory
+    from vessel_control.messages.build import reference_to_trajectory_msg
+    from vessel_control.messages.cdr import trajectory_from_cdr
+    from vessel_control.messages.read import (trajectory_msg_to_reference,
+                                              trajectory_rows_to_reference)
+    window = ReferenceGrid(EllipseTrajectory(initial_yaw=3.1), 7 * 10**9 + 3, 100.0).window(
+        8 * 10**9, 8 * 10**9 + 3 * 10**8)
+    msg = reference_to_trajectory_msg(window, "odom", "base_link")
+    stamp, frame, joints, rows = trajectory_from_cdr(serialize_message(msg))
+    assert (frame, joints) == ("odom", ["base_link"])
+    got = trajectory_rows_to_reference(stamp, joints, rows)
+    want = trajectory_msg_to_reference(msg)
+    for name in ("times_ns", "eta", "eta_dot", "eta_ddot"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name), name)
+    msg.points[4].velocities = []
+    with pytest.raises(MessageError, match=r"points\[4\]\.velocities must hold one entry, got 0"):
+        trajectory_from_cdr(serialize_message(msg))
+
+
+def test_a_joint_state_read_with_a_names_cache_equals_one_read_without():
+    names = ("e", "e_dot", "s", "eta_d")
+    build = InternalsMessage(names, "odom")
+    cache = {}
+    for k in range(3):
+        msg = build.build({name: np.full(3, k + j) for j, name in enumerate(names)}, k)
+        data = serialize_message(msg)
+        got = joint_state_from_cdr(data, cache)
+        want = joint_state_from_cdr(data)
+        assert got[0:3] == want[0:3]
+        np.testing.assert_array_equal(got[3], want[3])
+    other = InternalsMessage(("e", "s"), "odom").build({"e": [1, 2, 3], "s": [4, 5, 6]}, 9)
+    assert joint_state_from_cdr(serialize_message(other), cache)[2] == list(other.name)

@@ -4,7 +4,8 @@ Run a scenario from a parameters file: the three nodes over topics, print the me
 ``vessel_control run CONFIG [--duration S] [--mode lockstep|realtime] [--out DIR]``
 
 The plant simulator, trajectory generator and controller run in one process, in one
-ROS context, on one SingleThreadedExecutor, with the parameters of CONFIG (a ROS 2
+ROS context, on one executor (``--executor``: rclpy's EventsExecutor by default, or the
+SingleThreadedExecutor), with the parameters of CONFIG (a ROS 2
 parameters file, the same that ``ros2 run ... --ros-args --params-file`` takes). A
 recorder node collects odometry, commands and the controller's internals from their
 topics; the metrics of the core (:func:`vessel_control.core.metrics.result_metrics`) are
@@ -343,8 +344,8 @@ def format_metrics(run):
     lines = [
         f"{os.path.basename(info['config'])}: {info['mode']}, law {info['law']}, "
         f"{info['duration']:g} s at {info['rate_hz']:g} Hz ({info['steps']} steps)",
-        f"  wall time {info['wall_time']:.2f} s ({info['real_time_factor']:.1f}x real time), "
-        f"{info['lockstep_timeouts']} lockstep timeouts",
+        f"  wall time {info['wall_time']:.2f} s ({info['real_time_factor']:.1f}x real time, "
+        f"{info['executor']} executor), {info['lockstep_timeouts']} lockstep timeouts",
         f"  settling (|e| < {m['settling_tolerance']:g}): x {settle['x']:.2f} s, "
         f"y {settle['y']:.2f} s, psi {settle['psi']:.2f} s",
     ]
@@ -390,6 +391,10 @@ def add_arguments(parser):
     parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap",
                         help="bag storage (default mcap, as Jazzy's ros2 bag)")
     parser.add_argument("--no-figures", action="store_true", help="do not draw figures")
+    parser.add_argument("--executor", choices=("events", "single"), default=DEFAULT_EXECUTOR,
+                        help="the executor the nodes spin on: events (rclpy's experimental "
+                             "EventsExecutor, the default) or single (the "
+                             "SingleThreadedExecutor); see docs/executors.md")
     parser.add_argument("--visible", action="store_true",
                         help="let other processes see the run's topics (by default they "
                              "stay inside this process)")
@@ -430,7 +435,7 @@ def main(args):
                            isolated=not args.visible,
                            progress=progress if sys.stderr.isatty() else None,
                            bag=None if args.no_bag else os.path.join(folder, "bag"),
-                           storage=args.storage, law=args.law)
+                           storage=args.storage, law=args.law, executor=args.executor)
     except (FileNotFoundError, VesselControlError, RuntimeError) as exc:
         print(f"vessel_control run: error: {exc}", file=sys.stderr)
         return 1

@@ -13,9 +13,10 @@ import struct
 
 import numpy as np
 
-from vessel_control.messages.read import MessageError, NS_PER_S
+from vessel_control.messages.read import check_point_entries, MessageError, NS_PER_S
 
-__all__ = ["joint_state_from_cdr", "odometry_from_cdr", "wrench_from_cdr"]
+__all__ = ["joint_state_from_cdr", "odometry_from_cdr", "trajectory_from_cdr",
+           "wrench_from_cdr"]
 
 _ENDIAN = {b"\x00\x00": ">", b"\x00\x01": "<"}
 
@@ -44,6 +45,12 @@ class _Cursor:
             raise MessageError(f"truncated message: {exc}") from None
         self.offset += size * count
         return values
+
+    def count(self, field):
+        value = self.unpack("I", 4)[0]
+        if value > len(self.data):
+            raise MessageError(f"{field}: a sequence of {value} cannot fit the message")
+        return value
 
     def stamp(self):
         sec, nanosec = self.unpack("i", 4)[0], self.unpack("I", 4)[0]
@@ -94,20 +101,65 @@ def wrench_from_cdr(data):
     return stamp, frame_id, values[0:3], values[3:6]
 
 
-def joint_state_from_cdr(data):
+def joint_state_from_cdr(data, names_cache=None):
     """
     Read a serialized ``sensor_msgs/JointState``: ``(stamp_ns, frame_id, name, position)``.
 
     ``name`` is a list of str, ``position`` a float array; velocity and effort are not
-    read.
+    read. ``names_cache``, a dict kept by the caller between messages, holds the bytes of
+    the last ``name`` sequence and its strings: a stream whose names never change (the
+    controller's internals) then compares those bytes instead of decoding 18 strings.
     """
     cursor = _Cursor(data)
     stamp = cursor.stamp()
     frame_id = cursor.string()
-    count = cursor.unpack("I", 4)[0]
-    if count > len(cursor.data):
-        raise MessageError(f"name: a sequence of {count} strings cannot fit the message")
-    names = [cursor.string() for _ in range(count)]
-    length = cursor.unpack("I", 4)[0]
+    start = cursor.offset
+    cached = None if names_cache is None else names_cache.get("bytes")
+    if cached is not None and cursor.data.startswith(cached, start):
+        names = list(names_cache["names"])
+        cursor.offset = start + len(cached)
+    else:
+        count = cursor.count("name")
+        names = [cursor.string() for _ in range(count)]
+        if names_cache is not None:
+            names_cache["bytes"] = cursor.data[start:cursor.offset]
+            names_cache["names"] = tuple(names)
+    length = cursor.count("position")
     position = np.array(cursor.unpack("d", 8, length) if length else (), dtype=float)
     return stamp, frame_id, names, position
+
+
+def trajectory_from_cdr(data):
+    """
+    Read a serialized ``trajectory_msgs/MultiDOFJointTrajectory``.
+
+    Returns
+    -------
+    tuple
+        ``(stamp_ns, frame_id, joint_names, rows)``, the rows as
+        :func:`~vessel_control.messages.read.trajectory_rows_to_reference` takes them.
+
+    Raises
+    ------
+    MessageError
+        If a point holds other than one transform, velocity and acceleration (naming
+        it), or the bytes are not such a message.
+
+    """
+    cursor = _Cursor(data)
+    stamp = cursor.stamp()
+    frame_id = cursor.string()
+    joint_names = [cursor.string() for _ in range(cursor.count("joint_names"))]
+    rows = []
+    for k in range(cursor.count("points")):
+        transforms = cursor.count(f"points[{k}].transforms")
+        values = cursor.unpack("d", 8, 7 * transforms) if transforms else ()
+        velocities = cursor.count(f"points[{k}].velocities")
+        twist = cursor.unpack("d", 8, 6 * velocities) if velocities else ()
+        accelerations = cursor.count(f"points[{k}].accelerations")
+        twist_dot = cursor.unpack("d", 8, 6 * accelerations) if accelerations else ()
+        offset = cursor.stamp()
+        check_point_entries(k, transforms, velocities, accelerations)
+        rows.append((offset, values[0], values[1], values[3:7],
+                     (twist[0], twist[1], twist[5]), (twist_dot[0], twist_dot[1], twist_dot[5])))
+    return stamp, frame_id, joint_names, rows

@@ -20,10 +20,11 @@ from vessel_control.core.errors import VesselControlError
 from vessel_control.core.reference import SampledReference
 
 __all__ = ["INTERNAL_COMPONENTS", "INTERNAL_NAMES", "MessageError", "NS_PER_S",
-           "internal_field_names", "joint_state_to_internals", "odometry_fields_to_state",
-           "odometry_to_state",
+           "check_point_entries", "internal_field_names", "internals_from_fields",
+           "joint_state_to_internals", "odometry_fields_to_state", "odometry_to_state",
            "quaternion_to_yaw", "stamp_to_ns", "trajectory_msg_to_reference",
-           "vector3_to_array", "wrench_fields_to_vector", "wrench_to_vector"]
+           "trajectory_rows_to_reference", "vector3_to_array", "wrench_fields_to_vector",
+           "wrench_to_vector"]
 
 
 NS_PER_S = 1_000_000_000
@@ -67,7 +68,11 @@ def joint_state_to_internals(msg):
         fields of :func:`internal_field_names` with all three components, in order.
 
     """
-    fields, values = list(msg.name), msg.position
+    return internals_from_fields(stamp_to_ns(msg.header.stamp), list(msg.name), msg.position)
+
+
+def internals_from_fields(stamp_ns, fields, values):
+    """:func:`joint_state_to_internals` of a JointState's stamp, ``name`` and ``position``."""
     if len(fields) != len(values):
         raise MessageError(f"name has {len(fields)} entries but position {len(values)}")
     names = []
@@ -80,8 +85,7 @@ def joint_state_to_internals(msg):
                                f"{fields[index:index + 3]}")
         names.append(name)
     array = np.asarray(values, dtype=float)
-    return stamp_to_ns(msg.header.stamp), {
-        name: array[3 * k:3 * k + 3] for k, name in enumerate(names)}
+    return stamp_ns, {name: array[3 * k:3 * k + 3] for k, name in enumerate(names)}
 
 
 def stamp_to_ns(stamp):
@@ -202,27 +206,51 @@ def trajectory_msg_to_reference(msg, limits=None):
     quaternions' distance from unit norm. Raises :class:`MessageError` naming the point
     and field otherwise.
     """
-    if len(msg.joint_names) != 1:
-        raise MessageError(f"joint_names must name one joint (the vessel), got {msg.joint_names}")
-    if not msg.points:
-        raise MessageError("points must not be empty")
-    start = stamp_to_ns(msg.header.stamp)
-    n = len(msg.points)
-    times = np.empty(n, dtype=np.int64)
-    eta, eta_dot, eta_ddot = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    rows = []
     for k, point in enumerate(msg.points):
-        for name in ("transforms", "velocities", "accelerations"):
-            if len(getattr(point, name)) != 1:
-                raise MessageError(
-                    f"points[{k}].{name} must hold one entry, got {len(getattr(point, name))}")
+        check_point_entries(k, len(point.transforms), len(point.velocities),
+                            len(point.accelerations))
         transform, velocity, acceleration = (point.transforms[0], point.velocities[0],
                                              point.accelerations[0])
-        times[k] = start + stamp_to_ns(point.time_from_start)
-        eta[k, 0:2] = (transform.translation.x, transform.translation.y)
-        eta[k, 2] = quaternion_to_yaw(transform.rotation, f"points[{k}].transforms[0].rotation",
-                                      None if limits is None else limits.quaternion_tolerance)
-        eta_dot[k] = (velocity.linear.x, velocity.linear.y, velocity.angular.z)
-        eta_ddot[k] = (acceleration.linear.x, acceleration.linear.y, acceleration.angular.z)
+        q = transform.rotation
+        rows.append((stamp_to_ns(point.time_from_start),
+                     transform.translation.x, transform.translation.y, (q.x, q.y, q.z, q.w),
+                     (velocity.linear.x, velocity.linear.y, velocity.angular.z),
+                     (acceleration.linear.x, acceleration.linear.y, acceleration.angular.z)))
+    return trajectory_rows_to_reference(stamp_to_ns(msg.header.stamp), list(msg.joint_names),
+                                        rows, limits)
+
+
+def check_point_entries(k, transforms, velocities, accelerations):
+    """Raise MessageError unless point ``k`` holds one transform, velocity and acceleration."""
+    for name, count in (("transforms", transforms), ("velocities", velocities),
+                        ("accelerations", accelerations)):
+        if count != 1:
+            raise MessageError(f"points[{k}].{name} must hold one entry, got {count}")
+
+
+def trajectory_rows_to_reference(start_ns, joint_names, rows, limits=None):
+    """
+    Build the :class:`SampledReference` of a trajectory's fields, checked as above.
+
+    ``rows`` holds one ``(time_from_start_ns, x, y, (qx, qy, qz, qw), (x_dot, y_dot,
+    psi_dot), (x_ddot, y_ddot, psi_ddot))`` per point (see
+    :func:`trajectory_msg_to_reference`).
+    """
+    if len(joint_names) != 1:
+        raise MessageError(f"joint_names must name one joint (the vessel), got {joint_names}")
+    if not rows:
+        raise MessageError("points must not be empty")
+    n = len(rows)
+    times = np.empty(n, dtype=np.int64)
+    eta, eta_dot, eta_ddot = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    tolerance = None if limits is None else limits.quaternion_tolerance
+    for k, (offset, x, y, rotation, velocity, acceleration) in enumerate(rows):
+        times[k] = start_ns + offset
+        eta[k, 0], eta[k, 1] = x, y
+        eta[k, 2] = _yaw(rotation, f"points[{k}].transforms[0].rotation", tolerance)
+        eta_dot[k] = velocity
+        eta_ddot[k] = acceleration
     for name, array in (("translation", eta), ("velocities", eta_dot),
                         ("accelerations", eta_ddot)):
         bad = np.nonzero(~np.all(np.isfinite(array), axis=1))[0]

@@ -35,9 +35,9 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from vessel_control.core.adaptive import AdaptiveController
 from vessel_control.core.supervisor import COMMAND, ControlSupervisor, IGNORE, REPEAT, WAIT, ZERO
 from vessel_control.messages.build import InternalsMessage, vector_to_wrench
-from vessel_control.messages.cdr import odometry_from_cdr
+from vessel_control.messages.cdr import odometry_from_cdr, trajectory_from_cdr
 from vessel_control.messages.read import (MessageError, odometry_fields_to_state,
-                                          trajectory_msg_to_reference)
+                                          trajectory_rows_to_reference)
 from vessel_control.nodes.common import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, \
     VesselNode
 from vessel_control.params.controller import (CONTROLLER_NODE, CONTROLLER_PARAMETERS,
@@ -70,13 +70,14 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         self.received = {"odom": 0, "reference": 0}
 
         # In realtime best effort accepts both sensor-data and reliable publishers.
-        # Odometry is read from its serialized bytes: the few fields the law needs, checked
-        # as odometry_to_state does, without rclpy building the whole message.
+        # Odometry and references are read from their serialized bytes: the fields the law
+        # needs, checked as odometry_to_state and trajectory_msg_to_reference do, without
+        # rclpy building the whole message (a 31-point horizon took 630 µs to convert).
         self.create_subscription(Odometry, "odom", self._on_odometry,
                                  LOCKSTEP_ODOM_QOS if lockstep else qos_profile_sensor_data,
                                  raw=True, event_callbacks=QUIET_SUBSCRIPTION)
         self.create_subscription(MultiDOFJointTrajectory, "reference", self._on_reference,
-                                 LATCHED, event_callbacks=QUIET_SUBSCRIPTION)
+                                 LATCHED, raw=True, event_callbacks=QUIET_SUBSCRIPTION)
         self._cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", 10,
                                               event_callbacks=QUIET_PUBLISHER)
         names = ["e", "e_dot", "s", "eta_d"] + (["z", "k_hat"] if settings.law == "adaptive"
@@ -134,14 +135,20 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
                 "reference_received": self.received["reference"]}
 
     # --- inputs -----------------------------------------------------------------------
-    def _on_reference(self, msg):
+    def _on_reference(self, data):
         self.received["reference"] += 1
-        if msg.header.frame_id != self.settings.frame_id:
+        try:
+            stamp, frame_id, joint_names, rows = trajectory_from_cdr(data)
+        except MessageError as exc:
+            self.drop("reference", str(exc))
+            return
+        if frame_id != self.settings.frame_id:
             self.drop("reference", f"header.frame_id must be {self.settings.frame_id!r}, "
-                                   f"got {msg.header.frame_id!r}")
+                                   f"got {frame_id!r}")
             return
         try:
-            reference = trajectory_msg_to_reference(msg, self.settings.input_limits)
+            reference = trajectory_rows_to_reference(stamp, joint_names, rows,
+                                                     self.settings.input_limits)
         except MessageError as exc:
             self.drop("reference", str(exc))
             return

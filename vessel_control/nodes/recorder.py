@@ -15,8 +15,9 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
 from vessel_control.bags.run_record import RunRecord
-from vessel_control.messages.cdr import odometry_from_cdr, wrench_from_cdr
-from vessel_control.messages.read import joint_state_to_internals, odometry_fields_to_state
+from vessel_control.messages.cdr import joint_state_from_cdr, odometry_from_cdr, wrench_from_cdr
+from vessel_control.messages.read import (internal_field_names, internals_from_fields,
+                                          odometry_fields_to_state)
 from vessel_control.nodes.common import QUIET_SUBSCRIPTION
 
 __all__ = ["RECORD_QOS", "ScenarioRecorder"]
@@ -47,7 +48,7 @@ class ScenarioRecorder(Node):
         self._done = None
         check = self._check
 
-        # Odometry and wrenches are read from their serialized bytes (raw subscriptions):
+        # Every message is read from its serialized bytes (raw subscriptions):
         # the same values, in a fraction of the time rclpy's conversion takes.
         def add_odometry(data):
             stamp, _, _, position, orientation, linear, angular = odometry_from_cdr(data)
@@ -65,8 +66,16 @@ class ScenarioRecorder(Node):
             record.add_applied(stamp, (force[0], force[1], torque[2]))
             check(stamp)
 
-        def add_internals(msg):
-            stamp, values = joint_state_to_internals(msg)
+        names_cache = {}
+        expected = internal_field_names(internal_names)
+
+        def add_internals(data):
+            stamp, _, fields, position = joint_state_from_cdr(data, names_cache)
+            if fields == expected:     # the usual case: the split is known
+                values = {name: position[3 * k:3 * k + 3]
+                          for k, name in enumerate(internal_names)}
+            else:
+                stamp, values = internals_from_fields(stamp, fields, position)
             for name, value in values.items():
                 record.add_internal(name, stamp, value)
             check(stamp)
@@ -74,7 +83,7 @@ class ScenarioRecorder(Node):
         subscriptions = [(Odometry, "odom", add_odometry, True),
                          (WrenchStamped, "cmd_wrench", add_command, True),
                          (WrenchStamped, "disturbance/applied", add_applied, True),
-                         (JointState, internals_topic, add_internals, False)]
+                         (JointState, internals_topic, add_internals, True)]
         # The topics are the run's own, with matching QoS: no QoS event handlers, which
         # would only add to the executor's work on every wait.
         for msg_type, topic, callback, raw in subscriptions:
