@@ -181,12 +181,16 @@ def run_scenario(config, duration=DEFAULT_DURATION, mode="lockstep", isolated=Tr
             nodes.append(controller)
             if bag_recorder is not None:
                 bag_recorder.add_topic(controller.internals_topic, "sensor_msgs/msg/JointState")
+            # With a bag, the recorder reads the bag recorder's bytes: one delivery less.
             recorder = ScenarioRecorder(
-                controller.internal_names, controller.internals_topic, context=context,
-                start_parameter_services=False,
+                controller.internal_names, controller.internals_topic,
+                subscribe=bag_recorder is None, context=context, start_parameter_services=False,
                 enable_rosout=False,
                 parameter_overrides=[Parameter("start_type_description_service", value=False)])
             nodes.append(recorder)
+            if bag_recorder is not None:
+                for topic, callback in recorder.handlers().items():
+                    bag_recorder.add_listener(topic, callback)
             generator = TrajectoryGenerator(
                 parameter_overrides=common + [Parameter("use_sim_time", value=lockstep)],
                 **kwargs)

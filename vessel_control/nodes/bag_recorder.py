@@ -83,6 +83,7 @@ class BagRecorder(Node):
         self.writer.open()
         self.received = {}
         self.lost = {}
+        self._listeners = {}
         self._subscriptions_by_topic = {}
         for topic, msgtype in self._wanted.items():
             if msgtype is not None:
@@ -106,6 +107,14 @@ class BagRecorder(Node):
         if name not in self._subscriptions_by_topic:
             self._wanted.setdefault(name, msgtype)
             self._subscribe(name, msgtype, reliable=reliable, latched=latched)
+
+    def add_listener(self, topic, callback):
+        """
+        Also hand every message of ``topic`` (recorded) to ``callback(serialized bytes)``.
+
+        After it is written to the bag, in the same callback.
+        """
+        self._listeners.setdefault(self.resolve_topic_name(topic), []).append(callback)
 
     def set_run_info(self, key, value):
         """Store a string in the bag's ``metadata.yaml`` under ``custom_data``."""
@@ -150,6 +159,8 @@ class BagRecorder(Node):
     def _on_message(self, topic, data):
         self.received[topic] += 1
         self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+        for listener in self._listeners.get(topic, ()):
+            listener(data)
 
     def _on_lost(self, topic, status):
         self.lost[topic] += status.total_count_change

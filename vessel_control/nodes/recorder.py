@@ -37,10 +37,15 @@ class ScenarioRecorder(Node):
         controller O, ``z`` and ``k_hat``).
     internals_topic : str
         Where the controller publishes them (``/adaptive_controller/internals``).
+    subscribe : bool
+        Subscribe to the topics. ``False`` where another node already takes every
+        message's bytes (a :class:`~vessel_control.nodes.bag_recorder.BagRecorder` of the
+        same run): that node hands them to :meth:`handlers` instead, one delivery per
+        message fewer, and the rows come from the very bytes of the bag.
 
     """
 
-    def __init__(self, internal_names, internals_topic, **kwargs):
+    def __init__(self, internal_names, internals_topic, subscribe=True, **kwargs):
         super().__init__("scenario_recorder", **kwargs)
         self.record = RunRecord(internal_names)
         record = self.record
@@ -80,15 +85,22 @@ class ScenarioRecorder(Node):
                 record.add_internal(name, stamp, value)
             check(stamp)
 
-        subscriptions = [(Odometry, "odom", add_odometry, True),
-                         (WrenchStamped, "cmd_wrench", add_command, True),
-                         (WrenchStamped, "disturbance/applied", add_applied, True),
-                         (JointState, internals_topic, add_internals, True)]
-        # The topics are the run's own, with matching QoS: no QoS event handlers, which
-        # would only add to the executor's work on every wait.
-        for msg_type, topic, callback, raw in subscriptions:
-            self.create_subscription(msg_type, topic, callback, RECORD_QOS, raw=raw,
-                                     event_callbacks=QUIET_SUBSCRIPTION)
+        subscriptions = [(Odometry, "odom", add_odometry),
+                         (WrenchStamped, "cmd_wrench", add_command),
+                         (WrenchStamped, "disturbance/applied", add_applied),
+                         (JointState, internals_topic, add_internals)]
+        self._handlers = {self.resolve_topic_name(topic): (msg_type, callback)
+                          for msg_type, topic, callback in subscriptions}
+        if subscribe:
+            # The topics are the run's own, with matching QoS: no QoS event handlers,
+            # which would only add to the executor's work on every wait.
+            for topic, (msg_type, callback) in self._handlers.items():
+                self.create_subscription(msg_type, topic, callback, RECORD_QOS, raw=True,
+                                         event_callbacks=QUIET_SUBSCRIPTION)
+
+    def handlers(self):
+        """Return ``{fully qualified topic: callback(serialized bytes)}`` of the recorded topics."""
+        return {topic: callback for topic, (_, callback) in self._handlers.items()}
 
     def _check(self, stamp):
         if stamp == self._target and self.record.has_step(stamp, with_state=True):
