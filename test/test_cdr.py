@@ -113,3 +113,38 @@ def test_a_joint_state_read_with_a_names_cache_equals_one_read_without():
         np.testing.assert_array_equal(got[3], want[3])
     other = InternalsMessage(("e", "s"), "odom").build({"e": [1, 2, 3], "s": [4, 5, 6]}, 9)
     assert joint_state_from_cdr(serialize_message(other), cache)[2] == list(other.name)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(finite, min_size=6, max_size=6), stamps, frames, frames)
+def test_serialized_odometry_and_wrench_are_the_builders_messages(values, stamp, frame, child):
+    """What the plant and controller publish as bytes reads back as the built messages."""
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from vessel_control.messages.build import ns_to_stamp
+    from vessel_control.messages.cdr import (clock_to_cdr, planar_wrench_to_cdr,
+                                             state_to_odometry_cdr)
+    eta, nu = np.array(values[0:3]), np.array(values[3:6])
+    assert deserialize_message(state_to_odometry_cdr(eta, nu, stamp, frame, child),
+                               Odometry) == state_to_odometry(eta, nu, stamp, frame, child)
+    assert deserialize_message(planar_wrench_to_cdr(eta, stamp, frame),
+                               WrenchStamped) == vector_to_wrench(eta, stamp, frame)
+    assert deserialize_message(clock_to_cdr(stamp), Clock) == Clock(clock=ns_to_stamp(stamp))
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(finite, min_size=18, max_size=18), stamps, frames, st.booleans())
+def test_serialized_internals_are_the_builders_message(values, stamp, frame, law_o):
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from vessel_control.messages.cdr import JointStateSerializer
+    names = ("e", "e_dot", "s", "eta_d") + (("z", "k_hat") if law_o else ())
+    values = values[:3 * len(names)]
+    build = InternalsMessage(names, frame)
+    want = build.build({name: values[3 * k:3 * k + 3] for k, name in enumerate(names)}, stamp)
+    data = JointStateSerializer(frame, build.fields).serialize(stamp, values)
+    assert deserialize_message(data, JointState) == want

@@ -2,21 +2,28 @@
 Reading a few message types straight from their serialized (CDR) bytes, without ROS.
 
 A subscription created with ``raw=True`` hands its callback the message as the
-middleware carries it; reading the few fields a recorder needs from those bytes costs
-a few microseconds, where rclpy's conversion into a Python message builds every nested
-object (an ``Odometry`` took about 55 µs here). Only the layouts of the types below,
-plain CDR (XCDR1) as ROS 2 serializes them, little- or big-endian; anything else raises
-:class:`~vessel_control.messages.read.MessageError`.
+middleware carries it; reading the few fields a node needs from those bytes costs a
+few microseconds, where rclpy's conversion into a Python message builds every nested
+object (an ``Odometry`` took about 55 µs here, a 31-point horizon 630 µs). Only the
+layouts of the types below, plain CDR (XCDR1) as ROS 2 serializes them, little- or
+big-endian; anything else raises :class:`~vessel_control.messages.read.MessageError`.
+
+The writers do the reverse for the messages the nodes send every step: a publisher's
+``publish`` takes the bytes as they are. They write little-endian with zero padding;
+rclpy's deserialization of them gives the same message as the builders of
+:mod:`vessel_control.messages.build` (tested).
 """
 
+import math
 import struct
 
 import numpy as np
 
 from vessel_control.messages.read import check_point_entries, MessageError, NS_PER_S
 
-__all__ = ["joint_state_from_cdr", "odometry_from_cdr", "trajectory_from_cdr",
-           "wrench_from_cdr"]
+__all__ = ["clock_to_cdr", "joint_state_from_cdr", "JointStateSerializer", "odometry_from_cdr",
+           "odometry_to_cdr", "planar_wrench_to_cdr", "state_to_odometry_cdr",
+           "trajectory_from_cdr", "wrench_from_cdr", "wrench_to_cdr"]
 
 _ENDIAN = {b"\x00\x00": ">", b"\x00\x01": "<"}
 
@@ -163,3 +170,140 @@ def trajectory_from_cdr(data):
         rows.append((offset, values[0], values[1], values[3:7],
                      (twist[0], twist[1], twist[5]), (twist_dot[0], twist_dot[1], twist_dot[5])))
     return stamp, frame_id, joint_names, rows
+
+
+# --- writing ----------------------------------------------------------------------------
+_HEADER = b"\x00\x01\x00\x00"       # plain CDR, little-endian, as rclpy serializes
+_ZERO_COVARIANCE = bytes(8 * 36)
+
+
+class _Writer:
+    """Builds a little-endian CDR payload; alignment counts from after the header."""
+
+    __slots__ = ("parts", "size")
+
+    def __init__(self):
+        self.parts = [_HEADER]
+        self.size = 0
+
+    def _align(self, size):
+        pad = (-self.size) % size
+        if pad:
+            self.parts.append(bytes(pad))
+            self.size += pad
+
+    def pack(self, code, size, *values):
+        self._align(size)
+        self.parts.append(struct.pack(f"<{len(values)}{code}", *values))
+        self.size += size * len(values)
+
+    def raw(self, data, align):
+        self._align(align)
+        self.parts.append(data)
+        self.size += len(data)
+
+    def stamp(self, stamp_ns):
+        sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+        self.pack("i", 4, sec)
+        self.pack("I", 4, nanosec)
+
+    def string(self, text):
+        data = text.encode("utf-8") + b"\x00"
+        self.pack("I", 4, len(data))
+        self.parts.append(data)
+        self.size += len(data)
+
+    def value(self):
+        return b"".join(self.parts)
+
+
+def odometry_to_cdr(stamp_ns, frame_id, child_frame_id, position, orientation, linear,
+                    angular):
+    """
+    Serialize a ``nav_msgs/Odometry`` with zero covariances, as rclpy would.
+
+    ``position``, ``linear`` and ``angular`` are (x, y, z), ``orientation`` (x, y, z, w),
+    floats. A publisher's ``publish`` takes the bytes as they are.
+    """
+    out = _Writer()
+    out.stamp(stamp_ns)
+    out.string(frame_id)
+    out.string(child_frame_id)
+    out.pack("d", 8, *position, *orientation)
+    out.raw(_ZERO_COVARIANCE, 8)
+    out.pack("d", 8, *linear, *angular)
+    out.raw(_ZERO_COVARIANCE, 8)
+    return out.value()
+
+
+def state_to_odometry_cdr(eta, nu, stamp_ns, frame_id, child_frame_id):
+    """
+    Serialize the ``nav_msgs/Odometry`` that ``state_to_odometry`` builds.
+
+    The same fields and values (yaw to quaternion by the same arithmetic) as
+    :func:`vessel_control.messages.build.state_to_odometry`, as bytes.
+    """
+    half = 0.5 * float(eta[2])
+    return odometry_to_cdr(stamp_ns, frame_id, child_frame_id,
+                           (float(eta[0]), float(eta[1]), 0.0),
+                           (0.0, 0.0, math.sin(half), math.cos(half)),
+                           (float(nu[0]), float(nu[1]), 0.0), (0.0, 0.0, float(nu[2])))
+
+
+def planar_wrench_to_cdr(tau, stamp_ns, frame_id):
+    """
+    Serialize the ``WrenchStamped`` of :func:`~vessel_control.messages.build.vector_to_wrench`.
+
+    ``[X, Y, N]`` as force.x, force.y and torque.z, the rest zero.
+    """
+    return wrench_to_cdr(stamp_ns, frame_id, (float(tau[0]), float(tau[1]), 0.0),
+                         (0.0, 0.0, float(tau[2])))
+
+
+def wrench_to_cdr(stamp_ns, frame_id, force, torque):
+    """Serialize a ``geometry_msgs/WrenchStamped``; ``force``, ``torque`` (x, y, z) floats."""
+    out = _Writer()
+    out.stamp(stamp_ns)
+    out.string(frame_id)
+    out.pack("d", 8, *force, *torque)
+    return out.value()
+
+
+def clock_to_cdr(stamp_ns):
+    """Serialize a ``rosgraph_msgs/Clock``."""
+    out = _Writer()
+    out.stamp(stamp_ns)
+    return out.value()
+
+
+class JointStateSerializer:
+    """
+    Serializes ``sensor_msgs/JointState`` messages of fixed ``frame_id`` and ``name``.
+
+    Everything but the stamp and the positions is the same in each message, so it is
+    serialized once; :meth:`serialize` adds the stamp and ``position`` (velocity and
+    effort empty).
+    """
+
+    def __init__(self, frame_id, names):
+        if not names:
+            raise ValueError("names must not be empty")
+        out = _Writer()
+        out.stamp(0)
+        out.string(frame_id)
+        out.pack("I", 4, len(names))
+        for name in names:
+            out.string(name)
+        self.count = len(names)
+        self._prefix = out.value()[4 + 8:]           # after the header and the stamp
+        out.pack("I", 4, self.count)
+        out._align(8)
+        self._middle = out.value()[4 + 8 + len(self._prefix):]
+        self._format = struct.Struct(f"<{self.count}d")
+        self._suffix = struct.pack("<2I", 0, 0)
+
+    def serialize(self, stamp_ns, position):
+        """Return the message's bytes; ``position`` holds one float per name."""
+        sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+        return b"".join((_HEADER, struct.pack("<iI", sec, nanosec), self._prefix,
+                         self._middle, self._format.pack(*position), self._suffix))

@@ -35,7 +35,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from vessel_control.core.adaptive import AdaptiveController
 from vessel_control.core.supervisor import COMMAND, ControlSupervisor, IGNORE, REPEAT, WAIT, ZERO
 from vessel_control.messages.build import InternalsMessage, vector_to_wrench
-from vessel_control.messages.cdr import odometry_from_cdr, trajectory_from_cdr
+from vessel_control.messages.cdr import (JointStateSerializer, odometry_from_cdr,
+                                         planar_wrench_to_cdr, trajectory_from_cdr)
 from vessel_control.messages.read import (MessageError, odometry_fields_to_state,
                                           trajectory_rows_to_reference)
 from vessel_control.nodes.common import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, \
@@ -83,6 +84,7 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         names = ["e", "e_dot", "s", "eta_d"] + (["z", "k_hat"] if settings.law == "adaptive"
                                                 else [])
         self._internals = InternalsMessage(names, settings.frame_id)
+        self._internals_bytes = JointStateSerializer(settings.frame_id, self._internals.fields)
         self._internals_pub = self.create_publisher(JointState, "~/internals", 10,
                                                     event_callbacks=QUIET_PUBLISHER)
         self._diagnostics.update("ok", "waiting for odometry and a reference")
@@ -226,8 +228,11 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         out, stamp, settings = decision.output, decision.stamp, self.settings
         values = {"e": out.e, "e_dot": out.e_dot, "s": out.s, "eta_d": decision.eta_d,
                   "z": out.z, "k_hat": out.k_hat}
-        return [(self._internals_pub, self._internals.build(values, stamp)),
-                (self._cmd_pub, vector_to_wrench(out.tau, stamp, settings.body_frame_id))]
+        # Published as serialized bytes (messages.cdr): the same messages as
+        # InternalsMessage.build and vector_to_wrench give, without rclpy's conversion.
+        position = [float(v) for name in self._internals.names for v in values[name]]
+        return [(self._internals_pub, self._internals_bytes.serialize(stamp, position)),
+                (self._cmd_pub, planar_wrench_to_cdr(out.tau, stamp, settings.body_frame_id))]
 
     # --- clock jumps and shutdown -----------------------------------------------------
     def _on_time_jump(self, jump):

@@ -29,10 +29,9 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from vessel_control.core.disturbances import CompositeDisturbance, ConstantDisturbance
 from vessel_control.core.reference import grid_ns
 from vessel_control.core.simulation import integrate_plant
-from vessel_control.messages.build import state_to_odometry, vector_to_wrench
-from vessel_control.messages.cdr import wrench_from_cdr
-from vessel_control.messages.read import (MessageError, NS_PER_S, wrench_fields_to_vector,
-                                          wrench_to_vector)
+from vessel_control.messages.cdr import (clock_to_cdr, planar_wrench_to_cdr,
+                                         state_to_odometry_cdr, wrench_from_cdr)
+from vessel_control.messages.read import MessageError, wrench_fields_to_vector, wrench_to_vector
 from vessel_control.nodes.common import QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, VesselNode, \
     WARN_THROTTLE
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
@@ -66,9 +65,6 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         #: Lockstep commands whose stamp did not match the latest odometry.
         self.stale_commands = 0
 
-        # One message of each kind, filled anew at each step (publish copies it out).
-        self._odom_msg, self._applied_msg = Odometry(), WrenchStamped()
-        self._clock_msg = ClockMsg()
         quiet = {"event_callbacks": QUIET_PUBLISHER}
         self._odom_pub = self.create_publisher(Odometry, "odom", 10, **quiet)
         self._applied_pub = self.create_publisher(WrenchStamped, "disturbance/applied", 10,
@@ -137,18 +133,17 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         settings = self.settings
         if settings.mode == "lockstep":
             stamp = grid_ns(self.step_index, settings.period_ns)
-            clock = self._clock_msg.clock
-            clock.sec, clock.nanosec = divmod(stamp, NS_PER_S)
-            self._clock_pub.publish(self._clock_msg)
+            self._clock_pub.publish(clock_to_cdr(stamp))
         else:
             stamp = self.get_clock().now().nanoseconds
         self._stamp_ns = stamp
         eta, nu = self._state[0:3], self._state[3:6]
-        self._odom_pub.publish(state_to_odometry(eta, nu, stamp, settings.frame_id,
-                                                 settings.child_frame_id, self._odom_msg))
+        # Published as serialized bytes (messages.cdr): the same messages, without rclpy
+        # converting a Python message on each publish.
+        self._odom_pub.publish(state_to_odometry_cdr(eta, nu, stamp, settings.frame_id,
+                                                     settings.child_frame_id))
         applied = self._applied_disturbance().body_force(self.time, eta, nu)
-        self._applied_pub.publish(vector_to_wrench(applied, stamp, settings.child_frame_id,
-                                                   self._applied_msg))
+        self._applied_pub.publish(planar_wrench_to_cdr(applied, stamp, settings.child_frame_id))
         if self._timeout_timer is not None:
             self._timeout_timer.reset()
 

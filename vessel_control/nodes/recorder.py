@@ -99,7 +99,7 @@ class ScenarioRecorder(Node):
                                          event_callbacks=QUIET_SUBSCRIPTION)
 
     def handlers(self):
-        """Return ``{fully qualified topic: callback(serialized bytes)}`` of the recorded topics."""
+        """Return ``{fully qualified topic: callback(bytes)}`` of the recorded topics."""
         return {topic: callback for topic, (_, callback) in self._handlers.items()}
 
     def _check(self, stamp):
