@@ -148,3 +148,20 @@ def test_serialized_internals_are_the_builders_message(values, stamp, frame, law
     want = build.build({name: values[3 * k:3 * k + 3] for k, name in enumerate(names)}, stamp)
     data = JointStateSerializer(frame, build.fields).serialize(stamp, values)
     assert deserialize_message(data, JointState) == want
+
+
+def test_a_serialized_horizon_is_the_built_message():
+    from rclpy.serialization import deserialize_message
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from vessel_control.core.reference import ReferenceGrid
+    from vessel_control.core.trajectories import EllipseTrajectory
+    from vessel_control.messages.build import reference_to_trajectory_msg
+    from vessel_control.messages.cdr import reference_to_trajectory_cdr
+    grid = ReferenceGrid(EllipseTrajectory(initial_yaw=3.1), 123, 100.0)
+    for first in (0, 5 * 10**9 + 7):
+        window = grid.window(first, first + 3 * 10**8)
+        for frame in ("odom", "od", "o"):
+            data = reference_to_trajectory_cdr(window, frame, "base_link")
+            assert deserialize_message(data, MultiDOFJointTrajectory) == \
+                reference_to_trajectory_msg(window, frame, "base_link")

@@ -22,7 +22,7 @@ import numpy as np
 from vessel_control.messages.read import check_point_entries, MessageError, NS_PER_S
 
 __all__ = ["clock_to_cdr", "joint_state_from_cdr", "JointStateSerializer", "odometry_from_cdr",
-           "odometry_to_cdr", "planar_wrench_to_cdr", "state_to_odometry_cdr",
+           "odometry_to_cdr", "planar_wrench_to_cdr", "reference_to_trajectory_cdr", "state_to_odometry_cdr",
            "trajectory_from_cdr", "wrench_from_cdr", "wrench_to_cdr"]
 
 _ENDIAN = {b"\x00\x00": ">", b"\x00\x01": "<"}
@@ -307,3 +307,38 @@ class JointStateSerializer:
         sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
         return b"".join((_HEADER, struct.pack("<iI", sec, nanosec), self._prefix,
                          self._middle, self._format.pack(*position), self._suffix))
+
+
+def reference_to_trajectory_cdr(reference, frame_id, child_frame_id):
+    """
+    Serialize the ``MultiDOFJointTrajectory`` that ``reference_to_trajectory_msg`` builds.
+
+    The same header, joint, points and values as
+    :func:`vessel_control.messages.build.reference_to_trajectory_msg` (yaw to quaternion
+    by the same arithmetic), as bytes.
+    """
+    first = int(reference.first_ns)
+    out = _Writer()
+    out.stamp(first)
+    out.string(frame_id)
+    out.pack("I", 4, 1)
+    out.string(child_frame_id)
+    times = reference.times_ns.tolist()
+    eta, eta_dot, eta_ddot = (reference.eta.tolist(), reference.eta_dot.tolist(),
+                              reference.eta_ddot.tolist())
+    out.pack("I", 4, len(times))
+    for k, t_ns in enumerate(times):
+        x, y, psi = eta[k]
+        half = 0.5 * psi
+        out.pack("I", 4, 1)
+        out.pack("d", 8, x, y, 0.0, 0.0, 0.0, math.sin(half), math.cos(half))
+        vx, vy, vpsi = eta_dot[k]
+        out.pack("I", 4, 1)
+        out.pack("d", 8, vx, vy, 0.0, 0.0, 0.0, vpsi)
+        ax, ay, apsi = eta_ddot[k]
+        out.pack("I", 4, 1)
+        out.pack("d", 8, ax, ay, 0.0, 0.0, 0.0, apsi)
+        sec, nanosec = divmod(int(t_ns) - first, NS_PER_S)
+        out.pack("i", 4, sec)
+        out.pack("I", 4, nanosec)
+    return out.value()

@@ -23,7 +23,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from vessel_control.core.reference import grid_ns, ReferenceGrid
-from vessel_control.messages.build import poses_to_path, reference_to_trajectory_msg
+from vessel_control.messages.build import poses_to_path
+from vessel_control.messages.cdr import reference_to_trajectory_cdr
 from vessel_control.messages.read import stamp_to_ns
 from vessel_control.nodes.common import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, \
     VesselNode
@@ -46,9 +47,6 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
                                                event_callbacks=QUIET_PUBLISHER)
         #: The sampling grid; None until the first tick fixes the start.
         self.grid = None
-        # The horizon's points by stamp: consecutive horizons overlap, each sample is
-        # built once (cleared whenever the grid changes).
-        self._points = {}
         #: Restarts of the time base after a backward jump of the clock.
         self.clock_resets = 0
         self._clock_sub = None
@@ -68,7 +66,6 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
             return
         self.grid = ReferenceGrid(settings.trajectory, self.grid.start_ns,
                                   settings.sample_rate_hz)
-        self._points = {}
         self.get_logger().info(f"trajectory changed ({', '.join(sorted(changed))}); "
                                f"same time base")
         self._publish_path()
@@ -92,7 +89,6 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
             raise ValueError(f"start_mode must be first_tick or absolute, "
                              f"got {settings.start_mode!r}")
         self.grid = ReferenceGrid(settings.trajectory, start_ns, settings.sample_rate_hz)
-        self._points = {}
         self.get_logger().info(f"trajectory time 0 is t = {start_ns * 1e-9:.3f} s")
         self._publish_path()
         self._publish_horizon(now_ns)
@@ -119,8 +115,10 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
         last = now_ns + int(round(settings.horizon * 1e9))
         first = max(0, now_ns)
         window = self.grid.window(first, last)
-        self._reference_pub.publish(reference_to_trajectory_msg(
-            window, settings.frame_id, settings.child_frame_id, self._points))
+        # As serialized bytes (messages.cdr): the message reference_to_trajectory_msg
+        # builds, without building and converting 31 nested Python points.
+        self._reference_pub.publish(reference_to_trajectory_cdr(
+            window, settings.frame_id, settings.child_frame_id))
 
     def _publish_path(self):
         settings = self.settings
