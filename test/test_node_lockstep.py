@@ -35,7 +35,9 @@ def offline(config, duration):
 @pytest.fixture(scope="module")
 def ellipse_runs():
     """Run the ellipse for 40 s at 100 Hz: over topics in lockstep, and offline."""
-    run = run_scenario("ellipse", duration=40.0, mode="lockstep")
+    reports = []
+    run = run_scenario("ellipse", duration=40.0, mode="lockstep", progress=reports.append)
+    run.info["progress_reports"] = reports
     return run, offline("ellipse", 40.0)
 
 
@@ -67,6 +69,17 @@ def test_both_executors_give_the_same_run_to_the_last_bit(ellipse_runs):
     for name in ("t",) + FIELDS:
         np.testing.assert_array_equal(getattr(single.result, name),
                                       getattr(run.result, name)[:rows], name)
+
+
+def test_progress_is_reported_during_the_run(ellipse_runs):
+    """
+    Report progress every 0.1 s of wall time, rising to 1.
+
+    The events executor spins on until a steady timer ends each period.
+    """
+    reports = ellipse_runs[0].info["progress_reports"]
+    assert len(reports) >= 2 and reports[-1] == 1.0
+    assert all(a <= b for a, b in zip(reports, reports[1:]))
 
 
 def test_an_unknown_executor_is_refused_by_name():

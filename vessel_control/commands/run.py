@@ -297,12 +297,35 @@ _PROGRESS_PERIOD = 0.1
 
 
 def _spin_lockstep(executor, plant, recorder, last_stamp, steps, progress):
+    from rclpy.clock import Clock, ClockType
+    from rclpy.task import Future
+
+    period = [Future()]
+
+    def end_period():
+        if not period[0].done():
+            period[0].set_result(None)
+    # The executor runs every callback until the period's future is done: by a steady
+    # timer, or at once when the last step is recorded. (The events executor's
+    # spin_until_future_complete does not return at its timeout while callbacks keep
+    # coming; the timer ends each period on both executors.) Between periods, progress
+    # and the stall check.
+    done = recorder.step_recorded(last_stamp, on_done=end_period)
+    timer = recorder.create_timer(_PROGRESS_PERIOD, end_period,
+                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
+    try:
+        _spin_periods(executor, plant, done, period, steps, progress)
+    finally:
+        recorder.destroy_timer(timer)
+
+
+def _spin_periods(executor, plant, done, period, steps, progress):
+    from rclpy.task import Future
+
     last_step, last_change = -1, time.perf_counter()
-    done = recorder.step_recorded(last_stamp)
     while not done.done():
-        # The executor runs every callback until the last step is recorded or the period
-        # is over; between periods, progress and the stall check.
-        executor.spin_until_future_complete(done, timeout_sec=_PROGRESS_PERIOD)
+        executor.spin_until_future_complete(period[0], timeout_sec=2 * _PROGRESS_PERIOD)
+        period[0] = Future()
         if plant.step_index != last_step:
             last_step, last_change = plant.step_index, time.perf_counter()
             if progress is not None:

@@ -51,6 +51,7 @@ class ScenarioRecorder(Node):
         record = self.record
         self._target = None
         self._done = None
+        self._on_done = None
         check = self._check
 
         # Every message is read from its serialized bytes (raw subscriptions):
@@ -106,17 +107,23 @@ class ScenarioRecorder(Node):
         if stamp == self._target and self.record.has_step(stamp, with_state=True):
             self._target = None
             self._done.set_result(stamp)
+            if self._on_done is not None:
+                self._on_done()
 
-    def step_recorded(self, stamp):
+    def step_recorded(self, stamp, on_done=None):
         """
         Return a Future done once the step ``stamp`` is recorded, state included.
 
         An executor's ``spin_until_future_complete`` then runs the loop without coming
-        back to Python after every message.
+        back to Python after every message. ``on_done()``, if given, is called right
+        after the Future is done (in the same callback).
         """
         self._done = Future()
+        self._on_done = on_done
         if self.record.has_step(stamp, with_state=True):
             self._done.set_result(stamp)
+            if on_done is not None:
+                on_done()
         else:
             self._target = int(stamp)
         return self._done
