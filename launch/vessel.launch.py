@@ -26,9 +26,7 @@ __all__ = ["generate_launch_description", "vessel_nodes"]
 
 #: The vessel's topics a recording takes (relative: under its namespace).
 RECORDED = ("odom", "cmd_wrench", "reference", "reference/path", "disturbance/applied",
-            "adaptive_controller/e", "adaptive_controller/e_dot", "adaptive_controller/s",
-            "adaptive_controller/eta_d", "adaptive_controller/z",
-            "adaptive_controller/k_hat", "/diagnostics")
+            "adaptive_controller/internals", "/diagnostics")
 
 
 def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=False,

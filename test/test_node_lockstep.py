@@ -17,6 +17,7 @@ import pytest
 
 from conftest import localhost_harness, subprocess_env
 from vessel_control.commands.run import run_scenario
+from vessel_control.core.errors import ParameterError
 from vessel_control.core.metrics import result_metrics
 from vessel_control.core.model import wrap_angle
 from vessel_control.core.simulation import simulate_sampled
@@ -35,7 +36,9 @@ def offline(config, duration):
 @pytest.fixture(scope="module")
 def ellipse_runs():
     """Run the ellipse for 40 s at 100 Hz: over topics in lockstep, and offline."""
-    run = run_scenario("ellipse", duration=40.0, mode="lockstep")
+    reports = []
+    run = run_scenario("ellipse", duration=40.0, mode="lockstep", progress=reports.append)
+    run.info["progress_reports"] = reports
     return run, offline("ellipse", 40.0)
 
 
@@ -55,6 +58,34 @@ def test_lockstep_reproduces_the_offline_sampled_run(ellipse_runs):
     assert run.info["lockstep_timeouts"] == 0
     assert run.info["steps"] == 4000
     assert all(count == 0 for count in run.info["dropped_messages"].values())
+
+
+def test_both_executors_give_the_same_run_to_the_last_bit(ellipse_runs):
+    """The events executor (the default) and the SingleThreadedExecutor: identical rows."""
+    run, _ = ellipse_runs
+    single = run_scenario("ellipse", duration=5.0, mode="lockstep", executor="single")
+    assert run.info["executor"] == "events" and single.info["executor"] == "single"
+    rows = len(single.result.t)
+    assert rows == 501
+    for name in ("t",) + FIELDS:
+        np.testing.assert_array_equal(getattr(single.result, name),
+                                      getattr(run.result, name)[:rows], name)
+
+
+def test_progress_is_reported_during_the_run(ellipse_runs):
+    """
+    Report progress every 0.1 s of wall time, rising to 1.
+
+    The events executor spins on until a steady timer ends each period.
+    """
+    reports = ellipse_runs[0].info["progress_reports"]
+    assert len(reports) >= 2 and reports[-1] == 1.0
+    assert all(a <= b for a, b in zip(reports, reports[1:]))
+
+
+def test_an_unknown_executor_is_refused_by_name():
+    with pytest.raises(ParameterError, match="executor must be one of events, single"):
+        run_scenario("ellipse", duration=1.0, executor="multi")
 
 
 def test_the_ellipse_over_topics_meets_the_targets(ellipse_runs):

@@ -4,7 +4,8 @@ Run a scenario from a parameters file: the three nodes over topics, print the me
 ``vessel_control run CONFIG [--duration S] [--mode lockstep|realtime] [--out DIR]``
 
 The plant simulator, trajectory generator and controller run in one process, in one
-ROS context, on one SingleThreadedExecutor, with the parameters of CONFIG (a ROS 2
+ROS context, on one executor (``--executor``: rclpy's EventsExecutor by default, or the
+SingleThreadedExecutor), with the parameters of CONFIG (a ROS 2
 parameters file, the same that ``ros2 run ... --ros-args --params-file`` takes). A
 recorder node collects odometry, commands and the controller's internals from their
 topics; the metrics of the core (:func:`vessel_control.core.metrics.result_metrics`) are
@@ -41,10 +42,11 @@ from vessel_control.params.experiments import EXPERIMENT_PARAMETERS, EXPERIMENT_
 from vessel_control.params.files import load_parameters_file, resolve_config
 from vessel_control.params.schema import checked_values, MODES, named
 
-__all__ = ["DEFAULT_DURATION", "MAX_LOCKSTEP_TIMEOUTS", "MIN_STEP_SHARE", "REALTIME_GRACE",
-           "RUN_TOPICS", "STALL_TIMEOUT",
-           "ScenarioRun", "UNHEALTHY_STATUS", "add_arguments", "format_metrics", "main",
-           "run_health", "run_scenario"]
+DEFAULT_EXECUTOR = "events"
+
+__all__ = ["DEFAULT_DURATION", "DEFAULT_EXECUTOR", "MAX_LOCKSTEP_TIMEOUTS", "MIN_STEP_SHARE",
+           "REALTIME_GRACE", "RUN_TOPICS", "STALL_TIMEOUT", "ScenarioRun", "UNHEALTHY_STATUS",
+           "add_arguments", "format_metrics", "main", "run_health", "run_scenario"]
 
 DEFAULT_DURATION = 40.0
 #: A lockstep run that makes no progress for this long (wall s) has stalled.
@@ -89,7 +91,8 @@ class _IsolatedDiscovery:
 
 
 def run_scenario(config, duration=None, mode="lockstep", isolated=True,
-                 progress=None, bag=None, storage="mcap", law=None, allow_unknown=False):
+                 progress=None, bag=None, storage="mcap", law=None, allow_unknown=False,
+                 executor=DEFAULT_EXECUTOR):
     """
     Run the three nodes on the parameters file ``config`` for ``duration`` seconds.
 
@@ -121,6 +124,10 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
     allow_unknown : bool
         Accept sections and parameters the nodes do not know (ignored, with a warning);
         by default the file is refused, naming them.
+    executor : {"events", "single"}
+        The executor every node of the run spins on: rclpy's EventsExecutor (the
+        default; the SingleThreadedExecutor where rclpy lacks it) or its
+        SingleThreadedExecutor (see :mod:`vessel_control.nodes.executors`).
 
     Returns
     -------
@@ -136,12 +143,12 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
     """
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
     from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
     from vessel_control.nodes.bag_recorder import BagRecorder
     from vessel_control.nodes.common import STARTUP_ERRORS
+    from vessel_control.nodes.executors import make_executor, resolve_executor
     from vessel_control.nodes.plant_simulator import PlantSimulator
     from vessel_control.nodes.recorder import ScenarioRecorder
     from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
@@ -159,13 +166,14 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise ParameterError(f"duration must be a finite number > 0, got {duration!r}")
     horizons = tuple(sorted({*(h for h in experiment["horizons"] if h < duration), duration}))
+    resolve_executor(executor)
     lockstep = mode == "lockstep"
 
     context = Context()
     with _IsolatedDiscovery(isolated):
         rclpy.init(context=context, args=["--ros-args", "--params-file", path])
     nodes = []
-    executor = None
+    spinner = None
     try:
         try:
             # Services nobody outside an isolated run can reach only slow its executor.
@@ -195,13 +203,17 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
                 **kwargs)
             nodes.append(controller)
             if bag_recorder is not None:
-                for topic in controller.internal_topics.values():
-                    bag_recorder.add_topic(topic, "geometry_msgs/msg/Vector3Stamped")
+                bag_recorder.add_topic(controller.internals_topic, "sensor_msgs/msg/JointState")
+            # With a bag, the recorder reads the bag recorder's bytes: one delivery less.
             recorder = ScenarioRecorder(
-                controller.internal_topics, context=context, start_parameter_services=False,
+                controller.internal_names, controller.internals_topic,
+                subscribe=bag_recorder is None, context=context, start_parameter_services=False,
                 enable_rosout=False,
                 parameter_overrides=[Parameter("start_type_description_service", value=False)])
             nodes.append(recorder)
+            if bag_recorder is not None:
+                for topic, callback in recorder.handlers().items():
+                    bag_recorder.add_listener(topic, callback)
             generator = TrajectoryGenerator(
                 parameter_overrides=common + [Parameter("use_sim_time", value=lockstep)],
                 **kwargs)
@@ -217,18 +229,18 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
             raise ParameterError(
                 f"{path}: in lockstep the controller's rate_hz ({controller.settings.rate_hz:g}) "
                 f"must equal the plant's ({rate_hz:g})")
-        executor = SingleThreadedExecutor(context=context)
+        spinner, executor_name = make_executor(executor, context)
         for node in nodes:
-            executor.add_node(node)
+            spinner.add_node(node)
 
         started = time.perf_counter()
         if lockstep:
             steps = int(round(duration * rate_hz))
             stamps = [grid_ns(k, plant.settings.period_ns) for k in range(steps + 1)]
             origin = 0
-            _spin_lockstep(executor, plant, recorder, stamps[-1], steps, progress)
+            _spin_lockstep(spinner, plant, recorder, stamps[-1], steps, progress)
         else:
-            stamps, origin = _spin_realtime(executor, recorder, duration, progress)
+            stamps, origin = _spin_realtime(spinner, recorder, duration, progress)
             steps = len(stamps) - 1
         wall = time.perf_counter() - started
         label = f"{os.path.basename(path)} {mode} {controller.settings.law}"
@@ -247,6 +259,7 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
             "steps": steps,
             "wall_time": wall,
             "real_time_factor": simulated / wall if wall > 0 else math.inf,
+            "executor": executor_name,
             "lockstep_timeouts": plant.lockstep_timeouts,
             "dropped_messages": {node.get_name(): node.dropped_messages
                                  for node in (plant, controller)},
@@ -265,8 +278,8 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
             # The controller and the generator stop too, or a realtime controller would
             # find its odometry stale and send zero wrenches into the bag.
             for node in (plant, controller, generator):
-                executor.remove_node(node)
-            _drain(executor, bag_recorder)
+                spinner.remove_node(node)
+            _drain(spinner, bag_recorder)
             info["bag"] = str(bag_recorder.bag_path)
             info["bag_messages"] = dict(bag_recorder.received)
             # What analysis needs to rebuild the same rows from the bag alone.
@@ -274,14 +287,14 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
                 "label": label, "origin_ns": origin, "first_ns": stamps[0],
                 "last_ns": stamps[-1], "rows": len(stamps), "same_stamp": lockstep,
                 "rate_hz": controller.settings.rate_hz, "horizons": list(horizons),
-                "internal_topics": {name: bag_recorder.resolve_topic_name(topic)
-                                    for name, topic in controller.internal_topics.items()},
+                "internal_names": list(controller.internal_names),
+                "internals_topic": bag_recorder.resolve_topic_name(controller.internals_topic),
                 "info": _strict_json(info)}))
             bag_recorder.close()
         return ScenarioRun(result=result, metrics=metrics, info=info)
     finally:
-        if executor is not None:
-            executor.shutdown()
+        if spinner is not None:
+            spinner.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
@@ -313,14 +326,43 @@ def _drain(executor, bag_recorder, quiet=0.3, limit=10.0):
             return
 
 
+#: Wall seconds the lockstep loop spins between looks at its progress.
+_PROGRESS_PERIOD = 0.1
+
+
 def _spin_lockstep(executor, plant, recorder, last_stamp, steps, progress):
+    from rclpy.clock import Clock, ClockType
+    from rclpy.task import Future
+
+    period = [Future()]
+
+    def end_period():
+        if not period[0].done():
+            period[0].set_result(None)
+    # The executor runs every callback until the period's future is done: by a steady
+    # timer, or at once when the last step is recorded. (The events executor's
+    # spin_until_future_complete does not return at its timeout while callbacks keep
+    # coming; the timer ends each period on both executors.) Between periods, progress
+    # and the stall check.
+    done = recorder.step_recorded(last_stamp, on_done=end_period)
+    timer = recorder.create_timer(_PROGRESS_PERIOD, end_period,
+                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
+    try:
+        _spin_periods(executor, plant, done, period, steps, progress)
+    finally:
+        recorder.destroy_timer(timer)
+
+
+def _spin_periods(executor, plant, done, period, steps, progress):
+    from rclpy.task import Future
+
     last_step, last_change = -1, time.perf_counter()
-    report_every = max(1, steps // 20)
-    while not recorder.has_step(last_stamp, with_state=True):
-        executor.spin_once(timeout_sec=0.05)
+    while not done.done():
+        executor.spin_until_future_complete(period[0], timeout_sec=2 * _PROGRESS_PERIOD)
+        period[0] = Future()
         if plant.step_index != last_step:
             last_step, last_change = plant.step_index, time.perf_counter()
-            if progress is not None and last_step % report_every == 0:
+            if progress is not None:
                 progress(min(last_step / steps, 1.0))
         elif not plant.running:
             raise RuntimeError(
@@ -372,8 +414,8 @@ def format_metrics(run):
     lines = [
         f"{os.path.basename(info['config'])}: {info['mode']}, law {info['law']}, "
         f"{info['duration']:g} s at {info['rate_hz']:g} Hz ({info['steps']} steps)",
-        f"  wall time {info['wall_time']:.2f} s ({info['real_time_factor']:.1f}x real time), "
-        f"{info['lockstep_timeouts']} lockstep timeouts",
+        f"  wall time {info['wall_time']:.2f} s ({info['real_time_factor']:.1f}x real time, "
+        f"{info['executor']} executor), {info['lockstep_timeouts']} lockstep timeouts",
         f"  settling (|e| < {m['settling_tolerance']:g}): "
         + ", ".join(f"{dof} {_seconds(settle[dof])}" for dof in ("x", "y", "psi")),
     ]
@@ -507,6 +549,10 @@ def add_arguments(parser):
     parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap",
                         help="bag storage (default mcap, as Jazzy's ros2 bag)")
     parser.add_argument("--no-figures", action="store_true", help="do not draw figures")
+    parser.add_argument("--executor", choices=("events", "single"), default=DEFAULT_EXECUTOR,
+                        help="the executor the nodes spin on: events (rclpy's experimental "
+                             "EventsExecutor, the default) or single (the "
+                             "SingleThreadedExecutor); see docs/executors.md")
     parser.add_argument("--visible", action="store_true",
                         help="let other processes see the run's topics (by default they "
                              "stay inside this process)")
@@ -568,7 +614,7 @@ def main(args):
                                bag=None if args.no_bag else os.path.join(folder, "bag"),
                                storage=args.storage,
                                law=None if args.law is None else law_name(args.law),
-                               allow_unknown=args.allow_unknown)
+                               allow_unknown=args.allow_unknown, executor=args.executor)
             figures = _write_results(run, folder, figures=not args.no_figures)
     except (FileNotFoundError, VesselControlError, RuntimeError) as exc:
         if sys.stderr.isatty():

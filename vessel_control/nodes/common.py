@@ -15,19 +15,23 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 import rclpy
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from vessel_control.core.errors import ParameterError, VesselControlError
+from vessel_control.nodes.executors import DEFAULT_EXECUTOR, EXECUTORS, make_executor
 from vessel_control.params.check import ALLOW_UNKNOWN, parameter_problems
 
-__all__ = ["DIAGNOSTICS_PERIOD", "DIAGNOSTIC_LEVELS", "DiagnosticsReporter", "LATCHED", "RCLError",
-           "SHUTDOWN_POLL_PERIOD", "STARTUP_ERRORS", "ValidatedParameters", "VesselNode",
-           "WARN_THROTTLE", "descriptor", "run"]
+__all__ = ["DIAGNOSTICS_PERIOD", "DIAGNOSTIC_LEVELS", "DiagnosticsReporter", "EXECUTOR_PARAMETER",
+           "LATCHED",
+           "QUIET_PUBLISHER", "QUIET_SUBSCRIPTION", "RCLError", "SHUTDOWN_POLL_PERIOD",
+           "STARTUP_ERRORS", "ValidatedParameters", "VesselNode", "WARN_THROTTLE", "descriptor",
+           "run"]
 
 _TYPES = {
     "double": ParameterType.PARAMETER_DOUBLE,
@@ -160,7 +164,8 @@ class DiagnosticsReporter:
     def __init__(self, node, values):
         self._node = node
         self._values = values
-        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10,
+                                          event_callbacks=QUIET_PUBLISHER)
         self.level = "ok"
         self.message = "starting"
         node.create_timer(DIAGNOSTICS_PERIOD, self.publish,
@@ -191,6 +196,12 @@ class DiagnosticsReporter:
 #: QoS of the reference topics: late subscribers get the latest message.
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Event callbacks of the nodes' own publishers and subscriptions: none. rclpy's default
+#: ones (a warning on an incompatible QoS offer) add a waitable per entity that a
+#: SingleThreadedExecutor scans on every wait (about 10 µs per entity and message here;
+#: ``vessel_control bench``), and the topics' QoS is the package's own.
+QUIET_PUBLISHER = PublisherEventCallbacks(use_default_callbacks=False)
+QUIET_SUBSCRIPTION = SubscriptionEventCallbacks(use_default_callbacks=False)
 #: Throttle (s) of the warnings that a stream of bad messages would repeat.
 WARN_THROTTLE = 5.0
 
@@ -259,13 +270,34 @@ class VesselNode(Node):
             post_callback=lambda jump: callback(jump) if jump.delta.nanoseconds < 0 else None)
 
 
+#: The parameter of every executable that chooses its executor (see :func:`run`).
+EXECUTOR_PARAMETER = "executor"
+
+
+def _declare_executor(node):
+    """Declare the executor parameter on ``node`` (read-only) and return its value."""
+    if not node.has_parameter(EXECUTOR_PARAMETER):
+        node.declare_parameter(EXECUTOR_PARAMETER, DEFAULT_EXECUTOR, ParameterDescriptor(
+            description=f"executor this process spins on: {' or '.join(EXECUTORS)} "
+                        f"(events: rclpy's experimental EventsExecutor, single: the "
+                        f"SingleThreadedExecutor; see docs/executors.md)",
+            type=ParameterType.PARAMETER_STRING, read_only=True,
+            additional_constraints=f"one of {', '.join(EXECUTORS)}"))
+    return node.get_parameter(EXECUTOR_PARAMETER).value
+
+
 def _keep_awake():
     """Nothing to do: the timer only wakes the executor."""
 
 
 def run(node_class, args=None):
     """
-    Entry point of a node executable: build, spin on a SingleThreadedExecutor, shut down.
+    Entry point of a node executable: build, spin, shut down.
+
+    The executor is the node's read-only parameter ``executor``: ``events`` (the
+    default: rclpy's ``EventsExecutor``, or the SingleThreadedExecutor where rclpy lacks
+    it) or ``single`` (the ``SingleThreadedExecutor``), e.g.
+    ``ros2 run vessel_control plant_simulator --ros-args -p executor:=single``.
 
     SIGINT and SIGTERM end the spin; the node's ``on_shutdown()``, if it has one, then
     runs while the context is still up (the controller sends its zero wrench there).
@@ -276,18 +308,25 @@ def run(node_class, args=None):
     # rclpy's own handlers would shut the context down at once, before the node could
     # send anything; these only stop the spin.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
     try:
         node = node_class()
+        executor, kind = make_executor(_declare_executor(node))
     except STARTUP_ERRORS as exc:
         print(f"{node_class.NODE_NAME}: invalid parameters: {exc}", file=sys.stderr)
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
         return 1
     stop = []
-    wake = node.create_guard_condition(_keep_awake)
+    # The events executor supports no guard conditions ("Guard conditions not
+    # supported"); it has a wake() of its own.
+    wake = executor.wake if kind == "events" else \
+        node.create_guard_condition(_keep_awake).trigger
 
     def on_signal(signum, frame):
         stop.append(signum)
-        wake.trigger()
+        wake()
 
     previous = {signum: signal.signal(signum, on_signal)
                 for signum in (signal.SIGINT, signal.SIGTERM)}
@@ -296,7 +335,6 @@ def run(node_class, args=None):
     # sim-time timer whose /clock has stopped with the simulator).
     node.create_timer(SHUTDOWN_POLL_PERIOD, _keep_awake,
                       clock=Clock(clock_type=ClockType.STEADY_TIME))
-    executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
         while not stop and rclpy.ok():

@@ -19,8 +19,8 @@ from vessel_control.params.schema import suggest
 __all__ = ["ALLOW_UNKNOWN", "BUILTIN_PARAMETERS", "NODE_PARAMETERS", "check_parameters_file",
            "parameter_problems"]
 
-#: Parameters every rclpy node declares itself.
-BUILTIN_PARAMETERS = ("use_sim_time", "start_type_description_service")
+#: Parameters every rclpy node declares itself, and the executables' ``executor``.
+BUILTIN_PARAMETERS = ("use_sim_time", "start_type_description_service", "executor")
 #: The parameter that lets a node (or ``run --allow-unknown``) accept keys it does not know.
 ALLOW_UNKNOWN = "allow_unknown_parameters"
 #: Each node's parameter table, by node name.

@@ -1,0 +1,344 @@
+"""
+Reading a few message types straight from their serialized (CDR) bytes, without ROS.
+
+A subscription created with ``raw=True`` hands its callback the message as the
+middleware carries it; reading the few fields a node needs from those bytes costs a
+few microseconds, where rclpy's conversion into a Python message builds every nested
+object (an ``Odometry`` took about 55 µs here, a 31-point horizon 630 µs). Only the
+layouts of the types below, plain CDR (XCDR1) as ROS 2 serializes them, little- or
+big-endian; anything else raises :class:`~vessel_control.messages.read.MessageError`.
+
+The writers do the reverse for the messages the nodes send every step: a publisher's
+``publish`` takes the bytes as they are. They write little-endian with zero padding;
+rclpy's deserialization of them gives the same message as the builders of
+:mod:`vessel_control.messages.build` (tested).
+"""
+
+import math
+import struct
+
+import numpy as np
+
+from vessel_control.messages.read import check_point_entries, MessageError, NS_PER_S
+
+__all__ = ["clock_to_cdr", "joint_state_from_cdr", "JointStateSerializer", "odometry_from_cdr",
+           "odometry_to_cdr", "planar_wrench_to_cdr", "reference_to_trajectory_cdr",
+           "state_to_odometry_cdr", "trajectory_from_cdr", "wrench_from_cdr", "wrench_to_cdr"]
+
+_ENDIAN = {b"\x00\x00": ">", b"\x00\x01": "<"}
+
+
+class _Cursor:
+    """A position in a CDR payload; alignment counts from after the 4-byte header."""
+
+    __slots__ = ("data", "end", "offset")
+
+    def __init__(self, data):
+        data = bytes(data)
+        if len(data) < 4 or data[0:2] not in _ENDIAN:
+            raise MessageError("not a plain CDR message (unknown encapsulation header)")
+        self.end = _ENDIAN[data[0:2]]
+        self.data = data
+        self.offset = 4
+
+    def _align(self, size):
+        self.offset += (-(self.offset - 4)) % size
+
+    def unpack(self, code, size, count=1):
+        self._align(size)
+        try:
+            values = struct.unpack_from(f"{self.end}{count}{code}", self.data, self.offset)
+        except struct.error as exc:
+            raise MessageError(f"truncated message: {exc}") from None
+        self.offset += size * count
+        return values
+
+    def count(self, field):
+        value = self.unpack("I", 4)[0]
+        if value > len(self.data):
+            raise MessageError(f"{field}: a sequence of {value} cannot fit the message")
+        return value
+
+    def stamp(self):
+        sec, nanosec = self.unpack("i", 4)[0], self.unpack("I", 4)[0]
+        return sec * NS_PER_S + nanosec
+
+    def string(self):
+        length = self.unpack("I", 4)[0]
+        raw = self.data[self.offset:self.offset + length]
+        if len(raw) != length or length == 0:
+            raise MessageError("truncated message: a string runs past the end")
+        self.offset += length
+        return raw[:-1].decode("utf-8")
+
+
+def odometry_from_cdr(data):
+    """
+    Read a serialized ``nav_msgs/Odometry``.
+
+    Returns
+    -------
+    tuple
+        ``(stamp_ns, frame_id, child_frame_id, position (x, y, z), orientation
+        (x, y, z, w), linear (x, y, z), angular (x, y, z))``, floats as in the message.
+
+    """
+    cursor = _Cursor(data)
+    stamp = cursor.stamp()
+    frame_id, child_frame_id = cursor.string(), cursor.string()
+    pose = cursor.unpack("d", 8, 7 + 36)
+    twist = cursor.unpack("d", 8, 6)
+    return stamp, frame_id, child_frame_id, pose[0:3], pose[3:7], twist[0:3], twist[3:6]
+
+
+def wrench_from_cdr(data):
+    """
+    Read a serialized ``geometry_msgs/WrenchStamped``.
+
+    Returns
+    -------
+    tuple
+        ``(stamp_ns, frame_id, force (x, y, z), torque (x, y, z))``.
+
+    """
+    cursor = _Cursor(data)
+    stamp = cursor.stamp()
+    frame_id = cursor.string()
+    values = cursor.unpack("d", 8, 6)
+    return stamp, frame_id, values[0:3], values[3:6]
+
+
+def joint_state_from_cdr(data, names_cache=None):
+    """
+    Read a serialized ``sensor_msgs/JointState``: ``(stamp_ns, frame_id, name, position)``.
+
+    ``name`` is a list of str, ``position`` a float array; velocity and effort are not
+    read. ``names_cache``, a dict kept by the caller between messages, holds the bytes of
+    the last ``name`` sequence and its strings: a stream whose names never change (the
+    controller's internals) then compares those bytes instead of decoding 18 strings.
+    """
+    cursor = _Cursor(data)
+    stamp = cursor.stamp()
+    frame_id = cursor.string()
+    start = cursor.offset
+    cached = None if names_cache is None else names_cache.get("bytes")
+    if cached is not None and cursor.data.startswith(cached, start):
+        names = list(names_cache["names"])
+        cursor.offset = start + len(cached)
+    else:
+        count = cursor.count("name")
+        names = [cursor.string() for _ in range(count)]
+        if names_cache is not None:
+            names_cache["bytes"] = cursor.data[start:cursor.offset]
+            names_cache["names"] = tuple(names)
+    length = cursor.count("position")
+    position = np.array(cursor.unpack("d", 8, length) if length else (), dtype=float)
+    return stamp, frame_id, names, position
+
+
+def trajectory_from_cdr(data):
+    """
+    Read a serialized ``trajectory_msgs/MultiDOFJointTrajectory``.
+
+    Returns
+    -------
+    tuple
+        ``(stamp_ns, frame_id, joint_names, rows)``, the rows as
+        :func:`~vessel_control.messages.read.trajectory_rows_to_reference` takes them.
+
+    Raises
+    ------
+    MessageError
+        If a point holds other than one transform, velocity and acceleration (naming
+        it), or the bytes are not such a message.
+
+    """
+    cursor = _Cursor(data)
+    stamp = cursor.stamp()
+    frame_id = cursor.string()
+    joint_names = [cursor.string() for _ in range(cursor.count("joint_names"))]
+    rows = []
+    for k in range(cursor.count("points")):
+        transforms = cursor.count(f"points[{k}].transforms")
+        values = cursor.unpack("d", 8, 7 * transforms) if transforms else ()
+        velocities = cursor.count(f"points[{k}].velocities")
+        twist = cursor.unpack("d", 8, 6 * velocities) if velocities else ()
+        accelerations = cursor.count(f"points[{k}].accelerations")
+        twist_dot = cursor.unpack("d", 8, 6 * accelerations) if accelerations else ()
+        offset = cursor.stamp()
+        check_point_entries(k, transforms, velocities, accelerations)
+        rows.append((offset, values[0], values[1], values[3:7],
+                     (twist[0], twist[1], twist[5]), (twist_dot[0], twist_dot[1], twist_dot[5])))
+    return stamp, frame_id, joint_names, rows
+
+
+# --- writing ----------------------------------------------------------------------------
+_HEADER = b"\x00\x01\x00\x00"       # plain CDR, little-endian, as rclpy serializes
+_ZERO_COVARIANCE = bytes(8 * 36)
+
+
+class _Writer:
+    """Builds a little-endian CDR payload; alignment counts from after the header."""
+
+    __slots__ = ("parts", "size")
+
+    def __init__(self):
+        self.parts = [_HEADER]
+        self.size = 0
+
+    def _align(self, size):
+        pad = (-self.size) % size
+        if pad:
+            self.parts.append(bytes(pad))
+            self.size += pad
+
+    def pack(self, code, size, *values):
+        self._align(size)
+        self.parts.append(struct.pack(f"<{len(values)}{code}", *values))
+        self.size += size * len(values)
+
+    def raw(self, data, align):
+        self._align(align)
+        self.parts.append(data)
+        self.size += len(data)
+
+    def stamp(self, stamp_ns):
+        sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+        self.pack("i", 4, sec)
+        self.pack("I", 4, nanosec)
+
+    def string(self, text):
+        data = text.encode("utf-8") + b"\x00"
+        self.pack("I", 4, len(data))
+        self.parts.append(data)
+        self.size += len(data)
+
+    def value(self):
+        return b"".join(self.parts)
+
+
+def odometry_to_cdr(stamp_ns, frame_id, child_frame_id, position, orientation, linear,
+                    angular):
+    """
+    Serialize a ``nav_msgs/Odometry`` with zero covariances, as rclpy would.
+
+    ``position``, ``linear`` and ``angular`` are (x, y, z), ``orientation`` (x, y, z, w),
+    floats. A publisher's ``publish`` takes the bytes as they are.
+    """
+    out = _Writer()
+    out.stamp(stamp_ns)
+    out.string(frame_id)
+    out.string(child_frame_id)
+    out.pack("d", 8, *position, *orientation)
+    out.raw(_ZERO_COVARIANCE, 8)
+    out.pack("d", 8, *linear, *angular)
+    out.raw(_ZERO_COVARIANCE, 8)
+    return out.value()
+
+
+def state_to_odometry_cdr(eta, nu, stamp_ns, frame_id, child_frame_id):
+    """
+    Serialize the ``nav_msgs/Odometry`` that ``state_to_odometry`` builds.
+
+    The same fields and values (yaw to quaternion by the same arithmetic) as
+    :func:`vessel_control.messages.build.state_to_odometry`, as bytes.
+    """
+    half = 0.5 * float(eta[2])
+    return odometry_to_cdr(stamp_ns, frame_id, child_frame_id,
+                           (float(eta[0]), float(eta[1]), 0.0),
+                           (0.0, 0.0, math.sin(half), math.cos(half)),
+                           (float(nu[0]), float(nu[1]), 0.0), (0.0, 0.0, float(nu[2])))
+
+
+def planar_wrench_to_cdr(tau, stamp_ns, frame_id):
+    """
+    Serialize the ``WrenchStamped`` of :func:`~vessel_control.messages.build.vector_to_wrench`.
+
+    ``[X, Y, N]`` as force.x, force.y and torque.z, the rest zero.
+    """
+    return wrench_to_cdr(stamp_ns, frame_id, (float(tau[0]), float(tau[1]), 0.0),
+                         (0.0, 0.0, float(tau[2])))
+
+
+def wrench_to_cdr(stamp_ns, frame_id, force, torque):
+    """Serialize a ``geometry_msgs/WrenchStamped``; ``force``, ``torque`` (x, y, z) floats."""
+    out = _Writer()
+    out.stamp(stamp_ns)
+    out.string(frame_id)
+    out.pack("d", 8, *force, *torque)
+    return out.value()
+
+
+def clock_to_cdr(stamp_ns):
+    """Serialize a ``rosgraph_msgs/Clock``."""
+    out = _Writer()
+    out.stamp(stamp_ns)
+    return out.value()
+
+
+class JointStateSerializer:
+    """
+    Serializes ``sensor_msgs/JointState`` messages of fixed ``frame_id`` and ``name``.
+
+    Everything but the stamp and the positions is the same in each message, so it is
+    serialized once; :meth:`serialize` adds the stamp and ``position`` (velocity and
+    effort empty).
+    """
+
+    def __init__(self, frame_id, names):
+        if not names:
+            raise ValueError("names must not be empty")
+        out = _Writer()
+        out.stamp(0)
+        out.string(frame_id)
+        out.pack("I", 4, len(names))
+        for name in names:
+            out.string(name)
+        self.count = len(names)
+        self._prefix = out.value()[4 + 8:]           # after the header and the stamp
+        out.pack("I", 4, self.count)
+        out._align(8)
+        self._middle = out.value()[4 + 8 + len(self._prefix):]
+        self._format = struct.Struct(f"<{self.count}d")
+        self._suffix = struct.pack("<2I", 0, 0)
+
+    def serialize(self, stamp_ns, position):
+        """Return the message's bytes; ``position`` holds one float per name."""
+        sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+        return b"".join((_HEADER, struct.pack("<iI", sec, nanosec), self._prefix,
+                         self._middle, self._format.pack(*position), self._suffix))
+
+
+def reference_to_trajectory_cdr(reference, frame_id, child_frame_id):
+    """
+    Serialize the ``MultiDOFJointTrajectory`` that ``reference_to_trajectory_msg`` builds.
+
+    The same header, joint, points and values as
+    :func:`vessel_control.messages.build.reference_to_trajectory_msg` (yaw to quaternion
+    by the same arithmetic), as bytes.
+    """
+    first = int(reference.first_ns)
+    out = _Writer()
+    out.stamp(first)
+    out.string(frame_id)
+    out.pack("I", 4, 1)
+    out.string(child_frame_id)
+    times = reference.times_ns.tolist()
+    eta, eta_dot, eta_ddot = (reference.eta.tolist(), reference.eta_dot.tolist(),
+                              reference.eta_ddot.tolist())
+    out.pack("I", 4, len(times))
+    for k, t_ns in enumerate(times):
+        x, y, psi = eta[k]
+        half = 0.5 * psi
+        out.pack("I", 4, 1)
+        out.pack("d", 8, x, y, 0.0, 0.0, 0.0, math.sin(half), math.cos(half))
+        vx, vy, vpsi = eta_dot[k]
+        out.pack("I", 4, 1)
+        out.pack("d", 8, vx, vy, 0.0, 0.0, 0.0, vpsi)
+        ax, ay, apsi = eta_ddot[k]
+        out.pack("I", 4, 1)
+        out.pack("d", 8, ax, ay, 0.0, 0.0, 0.0, apsi)
+        sec, nanosec = divmod(int(t_ns) - first, NS_PER_S)
+        out.pack("i", 4, sec)
+        out.pack("I", 4, nanosec)
+    return out.value()
