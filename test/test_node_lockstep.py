@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from conftest import localhost_harness, subprocess_env
-from vessel_control.commands.run import run_scenario
+from vessel_control.commands.scenario import run_scenario
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.metrics import result_metrics
 from vessel_control.core.model import wrap_angle

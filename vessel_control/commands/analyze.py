@@ -22,7 +22,6 @@ controller (fields ``e.x`` .. ``k_hat.2``). Bags recorded before that layout hol
 """
 
 import json
-import math
 import os
 from pathlib import Path
 import sys
@@ -32,7 +31,7 @@ import yaml
 from vessel_control.bags.rosbag import bag_summary, read_bag
 from vessel_control.bags.run_record import RunRecord
 from vessel_control.commands.folders import CreatedFolder, output_folder
-from vessel_control.core.metrics import format_number, result_metrics
+from vessel_control.core.metrics import format_number, json_ready, result_metrics
 from vessel_control.messages.read import (INTERNAL_NAMES, joint_state_to_internals,
                                           odometry_to_state, stamp_to_ns, vector3_to_array,
                                           wrench_to_vector)
@@ -288,16 +287,9 @@ def run_command(args):
         with open(out / "metrics.md", "w", encoding="utf-8") as handle:
             handle.write(table + "\n")
         with open(out / "metrics.json", "w", encoding="utf-8") as handle:
-            json.dump({label: _finite_json(m) for label, m in zip(labels, metrics)}, handle,
+            json.dump({label: json_ready(m, infinity="null")
+                       for label, m in zip(labels, metrics)}, handle,
                       indent=2)
     print(table)
     print(f"wrote {len(figures)} figures, metrics.md and metrics.json to {out}")
     return 0
-
-
-def _finite_json(value):
-    if isinstance(value, dict):
-        return {k: _finite_json(v) for k, v in value.items()}
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value

@@ -44,6 +44,14 @@ def _vector3(values):
     return Vector3(x=float(values[0]), y=float(values[1]), z=float(values[2]))
 
 
+def _stamped(msg, stamp_ns, frame_id):
+    """Set a message's header: the stamp from integer nanoseconds and the frame."""
+    header = msg.header
+    header.stamp.sec, header.stamp.nanosec = divmod(int(stamp_ns), NS_PER_S)
+    header.frame_id = frame_id
+    return msg
+
+
 def state_to_odometry(eta, nu, stamp_ns, frame_id, child_frame_id, msg=None):
     """
     ``nav_msgs/Odometry`` of the pose ``eta`` (Earth) and body velocity ``nu``.
@@ -53,12 +61,7 @@ def state_to_odometry(eta, nu, stamp_ns, frame_id, child_frame_id, msg=None):
     ``msg``, when given, is filled instead of a new message (a publisher that sends
     one message a step saves building it anew).
     """
-    if msg is None:
-        msg = Odometry()
-    header = msg.header
-    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
-    header.stamp.sec, header.stamp.nanosec = sec, nanosec
-    header.frame_id = frame_id
+    msg = _stamped(Odometry() if msg is None else msg, stamp_ns, frame_id)
     msg.child_frame_id = child_frame_id
     pose = msg.pose.pose
     pose.position.x = float(eta[0])
@@ -81,12 +84,7 @@ def vector_to_wrench(tau, stamp_ns, frame_id, msg=None):
     ``msg``, when given, is filled instead of a new message (its other components are
     left as they are: zero).
     """
-    if msg is None:
-        msg = WrenchStamped()
-    header = msg.header
-    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
-    header.stamp.sec, header.stamp.nanosec = sec, nanosec
-    header.frame_id = frame_id
+    msg = _stamped(WrenchStamped() if msg is None else msg, stamp_ns, frame_id)
     wrench = msg.wrench
     wrench.force.x = float(tau[0])
     wrench.force.y = float(tau[1])
