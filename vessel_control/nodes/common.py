@@ -348,11 +348,18 @@ def run(node_class, args=None):
         if rclpy.ok():
             raise
     finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-        # The executor first: an interrupted wait can leave it holding the node's
-        # entities, and destroy_node() would then wait for them forever.
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        # Shutting down already: a second SIGINT (a terminal's Ctrl-C reaches the whole
+        # process group, and ros2 launch forwards one more) or a SIGTERM must not
+        # interrupt the teardown with a KeyboardInterrupt inside destroy_node().
+        for signum in previous:
+            signal.signal(signum, signal.SIG_IGN)
+        try:
+            # The executor first: an interrupted wait can leave it holding the node's
+            # entities, and destroy_node() would then wait for them forever.
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown()
+        finally:
+            for signum, handler in previous.items():
+                signal.signal(signum, handler)
     return 0

@@ -1,0 +1,93 @@
+"""
+``ros2 launch`` and ``ros2 run`` of the package, with the clients a ROS user has.
+
+Skipped where the ROS 2 command-line tools are not installed (a ROS 2 Jazzy install has
+them; in a pip environment ``../shared/ros2-tools/install`` adds them, as ``.ci/run`` does).
+"""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import subprocess_env
+from vessel_control.commands.analyze import load_run
+
+ROS2 = shutil.which("ros2", path=os.path.dirname(sys.executable)) or shutil.which("ros2")
+pytestmark = pytest.mark.skipif(
+    ROS2 is None or subprocess.run([sys.executable, "-c", "import ros2launch"],
+                                   capture_output=True).returncode != 0,
+    reason="needs the ROS 2 command-line tools (ros2 launch): source a ROS 2 Jazzy install, "
+           "or run ../shared/ros2-tools/install in this environment")
+
+
+def _interrupt_like_a_terminal(process, timeout=20.0):
+    """Send SIGINT to the whole process group, as Ctrl-C does; return the output."""
+    os.killpg(process.pid, signal.SIGINT)
+    try:
+        out, _ = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        out, _ = process.communicate()
+        pytest.fail(f"ros2 launch did not end within {timeout:g} s of Ctrl-C:\n{out[-3000:]}")
+    return out
+
+
+def _wait_for(path, timeout=60.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if any(path.glob("*.mcap")) and sum(f.stat().st_size for f in path.glob("*.mcap")) > 2e5:
+            return True
+        time.sleep(0.5)
+    return False
+
+
+def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
+    bag = tmp_path / "bag"
+    process = subprocess.Popen(
+        [ROS2, "launch", "vessel_control", "vessel.launch.py", "config:=ellipse",
+         "mode:=lockstep", "record:=true", f"output:={bag}"],
+        env=subprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        start_new_session=True, cwd=tmp_path)
+    try:
+        assert _wait_for(bag), "no recording appeared"
+        time.sleep(4.0)                                 # some tens of simulated seconds
+    finally:
+        started = time.monotonic()
+        out = _interrupt_like_a_terminal(process)
+        stopped = time.monotonic() - started
+    assert "Traceback" not in out and "KeyboardInterrupt" not in out, out[-3000:]
+    assert "process has died" not in out, out[-3000:]
+    for name in ("plant_simulator", "trajectory_generator", "adaptive_controller",
+                 "bag_recorder"):
+        assert f"[{name}-" in out and "process has finished cleanly" in out, name
+    assert out.count("process has finished cleanly") == 4, out[-3000:]
+    assert "sent a zero wrench" in out
+    print(f"all four nodes exited 0, {stopped:.2f} s after Ctrl-C")
+    # The recording tracks: the path error over the last recorded 5 s is small.
+    result, _, _ = load_run(bag)
+    assert result.t[-1] >= 15.0, result.t[-1]
+    late = result.t >= result.t[-1] - 5.0
+    error = np.hypot(result.e[late, 0], result.e[late, 1])
+    assert np.all(np.isfinite(error)) and error.max() <= 0.05, error.max()
+
+
+@pytest.mark.parametrize("executable", ["plant_simulator", "trajectory_generator",
+                                        "adaptive_controller", "bag_recorder"])
+def test_ros2_run_finds_every_executable(executable):
+    done = subprocess.run([ROS2, "pkg", "executables", "vessel_control"], env=subprocess_env(),
+                          capture_output=True, text=True, timeout=60)
+    assert f"vessel_control {executable}" in done.stdout, done.stdout + done.stderr
+
+
+def test_ros2_run_refuses_a_bad_parameter_naming_it():
+    done = subprocess.run([ROS2, "run", "vessel_control", "adaptive_controller", "--ros-args",
+                           "-p", "gains.kp:=10.0"], env=subprocess_env(), capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 1
+    assert "unknown parameter gains.kp (did you mean gains.k_p?)" in done.stderr
