@@ -49,8 +49,10 @@ class SimBench:
         sim = {"use_sim_time": True}
         self.generator = ros.start(TrajectoryGenerator, dict(
             sim, **{"trajectory.type": "station_keeping"}, **(generator or {})))
+        # The timer-driven realtime controller: each tick of /clock is one control cycle.
+        overrides = dict({"trigger": "timer"}, **(controller or {}))
         self.node = ros.start(AdaptiveControllerNode, dict(
-            sim, mode="realtime", rate_hz=100.0, **(controller or {})))
+            sim, mode="realtime", rate_hz=100.0, **overrides))
         self.clock_pub = ros.publisher(ClockMsg, "/clock")
         self.seen = {}
         self.odom_pub = ros.publisher(Odometry, "odom", qos_profile_sensor_data)
@@ -245,3 +247,28 @@ def test_a_signal_makes_the_controller_send_one_zero_wrench_before_it_exits(stop
     last_active = max(k for k, v in enumerate(values) if np.any(v))
     tail = values[last_active + 1:]
     assert len(tail) == 1 and not np.any(tail[0]), tail
+
+
+def test_event_driven_realtime_steps_once_per_odometry_and_watches_its_age(ros):
+    """trigger=odometry: one command per odometry, stamped with it; zero once it is stale."""
+    bench = SimBench(ros, controller={"trigger": "odometry"})
+    start = 1_000 * MS
+    bench.clock_pub.publish(ClockMsg(clock=ns_to_stamp(start)))
+    assert ros.spin_until(lambda: bench.node.supervisor.references_held > 0)
+    for k in range(20):
+        stamp = start + k * PERIOD_NS
+        bench.clock_pub.publish(ClockMsg(clock=ns_to_stamp(stamp)))
+        bench.odom_pub.publish(state_to_odometry(ETA, NU, stamp, "odom", "base_link"))
+        assert ros.spin_until(lambda: bench.command_at(stamp)), k
+    assert bench.node.supervisor.steps == 20
+    stamps = [stamp_to_ns(m.header.stamp) for m in bench.commands]
+    assert stamps == [start + k * PERIOD_NS for k in range(20)]   # the odometry's stamps
+    # No odometry any more: only the clock goes on; zero wrenches after state_timeout.
+    last = start + 19 * PERIOD_NS
+    for k in range(1, 80):
+        bench.clock_pub.publish(ClockMsg(clock=ns_to_stamp(last + k * PERIOD_NS)))
+        ros.spin_for(0.005)
+    assert ros.spin_until(lambda: any(not np.any(tau(m)) for m in bench.commands))
+    zero = [stamp_to_ns(m.header.stamp) for m in bench.commands if not np.any(tau(m))]
+    assert TIMEOUT * 1e9 < zero[0] - last <= TIMEOUT * 1e9 + 2 * PERIOD_NS, zero[0] - last
+    assert bench.node.supervisor.steps == 20

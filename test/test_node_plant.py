@@ -219,36 +219,59 @@ def test_external_disturbance_in_earth_and_body_frames(ros):
         assert_state(answerer.latest(k + 1), state)
 
 
-def test_realtime_steps_on_a_wall_clock_timer_holding_the_command(ros):
+def _integrates_the_elapsed_time(odom, first_ns, tau, k):
+    """Odometry k+1 is odometry k integrated over the wall time between their stamps."""
+    h = 0.01
+    _, eta, nu = odometry_to_state(odom[k])
+    _, eta_next, nu_next = odometry_to_state(odom[k + 1])
+    t0 = (stamp_to_ns(odom[k].header.stamp) - first_ns) * 1e-9
+    t1 = (stamp_to_ns(odom[k + 1].header.stamp) - first_ns) * 1e-9
+    substeps = max(1, math.ceil(10 * (t1 - t0) / h - 1e-9))
+    predicted = integrate_plant(VesselModel(), NoDisturbance(), np.concatenate([eta, nu]),
+                                tau, t0, t1, "rk4", substeps)
+    difference = predicted - np.concatenate([eta_next, nu_next])
+    difference[2] = wrap_angle(difference[2])              # the yaw passes pi here
+    return bool(np.all(np.abs(difference) <= 1e-12))
+
+
+def test_realtime_integrates_the_wall_time_and_applies_a_command_as_it_arrives(ros):
     odom = ros.collect(Odometry, "odom")
-    plant = ros.start(PlantSimulator, dict(BASE, mode="realtime", rate_hz=100.0))
+    plant = ros.start(PlantSimulator, dict(BASE, mode="realtime", rate_hz=100.0,
+                                           command_timeout=math.inf))
     pub = ros.publisher(WrenchStamped, "cmd_wrench")
     assert ros.spin_until(lambda: len(odom) >= 3)
     pub.publish(vector_to_wrench(TAU, 0, "base_link"))      # any stamp in realtime
     assert ros.spin_until(lambda: len(odom) >= 30)
-    assert plant.stale_commands == 0
-    h = 0.01
-    model, zero = VesselModel(), np.zeros(3)
+    first = stamp_to_ns(odom[0].header.stamp)
+    zero = np.zeros(3)
     used = []
     for k in range(len(odom) - 1):
-        _, eta, nu = odometry_to_state(odom[k])
-        state = np.concatenate([eta, nu])
-        _, eta_next, nu_next = odometry_to_state(odom[k + 1])
-        actual = np.concatenate([eta_next, nu_next])
-        for label, tau in (("zero", zero), ("tau", TAU)):
-            predicted = integrate_plant(model, NoDisturbance(), state, tau, k * h, k * h + h,
-                                        "rk4", 10)
-            difference = predicted - actual
-            difference[2] = wrap_angle(difference[2])      # the yaw passes pi here
-            if np.all(np.abs(difference) <= 1e-12):
-                used.append(label)
-                break
-        else:
-            pytest.fail(f"step {k} matches neither the held zero command nor the command")
-    # Once the command arrived it is held.
-    assert used[-10:] == ["tau"] * 10
-    assert "tau" not in used[:used.index("tau")]
-    # Stamps are the node's clock (wall time) and increase.
+        used.append("zero" if _integrates_the_elapsed_time(odom, first, zero, k) else
+                    "tau" if _integrates_the_elapsed_time(odom, first, TAU, k) else "split")
+    # Zero until the command, one interval split at its arrival, the command from then on.
+    switch = used.index("split")
+    assert set(used[:switch]) == {"zero"} and set(used[switch + 1:]) == {"tau"}, used
+    # Stamps are the state's instants on the node's clock (wall time), increasing.
     stamps = [stamp_to_ns(m.header.stamp) for m in odom]
     assert all(b > a for a, b in zip(stamps, stamps[1:]))
     assert abs(stamps[-1] - plant.get_clock().now().nanoseconds) < 2e9
+
+
+def test_realtime_thrust_goes_to_zero_when_commands_stop(ros):
+    odom = ros.collect(Odometry, "odom")
+    plant = ros.start(PlantSimulator, dict(BASE, mode="realtime", rate_hz=100.0,
+                                           command_timeout=0.2))
+    pub = ros.publisher(WrenchStamped, "cmd_wrench")
+    assert ros.spin_until(lambda: len(odom) >= 3)
+    pub.publish(vector_to_wrench(TAU, 0, "base_link"))
+    sent = plant.get_clock().now().nanoseconds
+    assert ros.spin_until(lambda: plant.command_timeouts == 1, timeout=10.0)
+    zeroed = plant.get_clock().now().nanoseconds
+    count = len(odom)
+    assert ros.spin_until(lambda: len(odom) >= count + 15)
+    first = stamp_to_ns(odom[0].header.stamp)
+    after = [k for k, m in enumerate(odom[:-1]) if stamp_to_ns(m.header.stamp) > zeroed]
+    assert after and all(_integrates_the_elapsed_time(odom, first, np.zeros(3), k)
+                         for k in after[1:])
+    # Not before the timeout (wall clock: only the lower bound is asserted).
+    assert (zeroed - sent) * 1e-9 > 0.2

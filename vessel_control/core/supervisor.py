@@ -13,11 +13,13 @@ The rules (README, *Fail-safe behaviour*):
   whose odometry no held reference covers, or whose step fails or gives non-finite values
   answers with a zero wrench; z and K_hat are *held* (neither integrated nor reset) and the
   law resumes from them when fresh data come. Before its first command it sends nothing.
-* Lockstep (``lockstep=True``): the law steps once per odometry and answers it with the
-  odometry's stamp; the same odometry again gets the same answer without a second step.
-  The age of the inputs is the odometry's stamp minus the newest reference's.
-* Realtime: :meth:`tick` steps with the latest odometry at the caller's clock; the age is
-  the clock minus the newest stamps.
+* Per odometry (``lockstep=True``, or an event-driven realtime controller): the law steps
+  once per odometry and answers it with the odometry's stamp; the same odometry again gets
+  the same answer without a second step. The age of the reference is the odometry's stamp
+  minus the newest reference's; in realtime :meth:`watchdog` also sends zero wrenches
+  while the odometry itself is older than ``state_timeout`` by the caller's clock.
+* On a timer (realtime, ``per_odometry=False``): :meth:`tick` steps with the latest
+  odometry at the caller's clock; the age is the clock minus the newest stamps.
 
 Stamps are integer nanoseconds.
 """
@@ -79,14 +81,17 @@ class ControlSupervisor:
     state_timeout : float
         Age (s) beyond which an input is stale (inf disables the check).
     lockstep : bool
-        Step once per odometry (True) or on :meth:`tick` (False).
+        Lockstep (True) or realtime.
+    per_odometry : bool, optional
+        Step once per odometry (the default in lockstep) or on :meth:`tick`.
 
     """
 
-    def __init__(self, law, state_timeout, lockstep):
+    def __init__(self, law, state_timeout, lockstep, per_odometry=None):
         self.law = law
         self.state_timeout = state_timeout
         self.lockstep = lockstep
+        self.per_odometry = lockstep if per_odometry is None else per_odometry
         self._references = deque(maxlen=REFERENCES_HELD)
         self.clear_inputs()
         self.commanded = False
@@ -144,7 +149,7 @@ class ControlSupervisor:
 
     def add_odometry(self, stamp, eta, nu):
         """Take a measured state (``eta`` Earth pose, ``nu`` body velocity); a Decision."""
-        if self.lockstep and self.answered_ns is not None:
+        if self.per_odometry and self.answered_ns is not None:
             if stamp == self.answered_ns:
                 # Answered already (the plant re-sends until it hears): the same answer.
                 self.out_of_order += 1
@@ -163,7 +168,7 @@ class ControlSupervisor:
         # Keep the measured yaw continuous, as the plant's own, across +-pi.
         self._yaw = eta[2] if self._yaw is None else unwrap_yaw(self._yaw, eta[2])
         eta[2] = self._yaw
-        if self.lockstep:
+        if self.per_odometry:
             self._pending = (stamp, eta, nu)
             return self._answer_pending()
         self._latest = (stamp, eta, nu)
@@ -210,6 +215,21 @@ class ControlSupervisor:
                                          f"waiting for one", warn=True)
         self._pending, self.answered_ns = None, stamp
         return self._step(stamp, eta, nu, sample, reference_ns)
+
+    def watchdog(self, now):
+        """
+        Realtime, stepping per odometry: a zero wrench at ``now`` (ns) if the odometry is stale.
+
+        Sends nothing before the first command, and nothing while the odometry is fresh
+        (the steps answer it).
+        """
+        if not self.commanded or self.odometry_ns is None:
+            return Decision(NOTHING)
+        age = (now - self.odometry_ns) * 1e-9
+        if age > self.state_timeout:
+            return self._zero(now, f"odometry older than state_timeout {self.state_timeout:g} s",
+                              f"the latest odometry is {age:.3f} s old")
+        return Decision(NOTHING)
 
     def tick(self, now):
         """Realtime control cycle at ``now`` (ns) with the latest odometry; a Decision."""

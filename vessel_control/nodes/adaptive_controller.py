@@ -61,8 +61,9 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         super().__init__(**kwargs)
         settings = self.settings
         lockstep = settings.mode == "lockstep"
+        per_odometry = lockstep or settings.trigger == "odometry"
         self._supervisor = ControlSupervisor(settings.make_law(), settings.state_timeout,
-                                             lockstep)
+                                             lockstep, per_odometry)
         self._warned_period = False
         self._answer = ()
         #: Resets of the law and its inputs after a backward jump of the clock.
@@ -90,7 +91,8 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         self._diagnostics.update("ok", "waiting for odometry and a reference")
         self.on_backward_jump(self._on_time_jump)
         if not lockstep:
-            self.create_timer(settings.dt, self._on_tick)
+            # Stepping per odometry, the timer only watches the odometry's age.
+            self.create_timer(settings.dt, self._on_watchdog if per_odometry else self._on_tick)
 
     @property
     def supervisor(self):
@@ -189,8 +191,12 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
                 f"(warned once)")
 
     def _on_tick(self):
-        """Realtime control timer."""
+        """Realtime control timer (``trigger: timer``)."""
         self._act(self._supervisor.tick(self.get_clock().now().nanoseconds), "tick")
+
+    def _on_watchdog(self):
+        """Realtime, stepping on each odometry: zero wrenches while the odometry is stale."""
+        self._act(self._supervisor.watchdog(self.get_clock().now().nanoseconds), "watchdog")
 
     # --- outputs ----------------------------------------------------------------------
     def _act(self, decision, topic):

@@ -64,6 +64,10 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         self.lockstep_timeouts = 0
         #: Lockstep commands whose stamp did not match the latest odometry.
         self.stale_commands = 0
+        #: Realtime: times the thrust was zeroed because no command came in command_timeout.
+        self.command_timeouts = 0
+        # Realtime: wall-clock ns of trajectory time 0, of the state, of the last command.
+        self._origin_ns = self._state_ns = self._command_ns = None
 
         quiet = {"event_callbacks": QUIET_PUBLISHER}
         self._odom_pub = self.create_publisher(Odometry, "odom", 10, **quiet)
@@ -107,7 +111,9 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
 
     @property
     def time(self):
-        """Model time of the current step, ``k h`` (s)."""
+        """Return the model time of the state (s): k h in lockstep, wall time in realtime."""
+        if self._state_ns is not None:
+            return (self._state_ns - self._origin_ns) * 1e-9
         return self.step_index * self.settings.dt
 
     def _diagnostic_values(self):
@@ -115,7 +121,8 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
                 "time": f"{self.time:.3f}", "running": self._running,
                 "dropped_messages": self.dropped_messages,
                 "stale_commands": self.stale_commands,
-                "lockstep_timeouts": self.lockstep_timeouts}
+                "lockstep_timeouts": self.lockstep_timeouts,
+                "command_timeouts": self.command_timeouts}
 
     def _on_new_settings(self, settings, changed):
         if any(name.startswith("disturbance.") for name in changed):
@@ -135,7 +142,7 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
             stamp = grid_ns(self.step_index, settings.period_ns)
             self._clock_pub.publish(clock_to_cdr(stamp))
         else:
-            stamp = self.get_clock().now().nanoseconds
+            stamp = self._state_ns             # the state's own instant
         self._stamp_ns = stamp
         eta, nu = self._state[0:3], self._state[3:6]
         # Published as serialized bytes (messages.cdr): the same messages, without rclpy
@@ -147,15 +154,19 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         if self._timeout_timer is not None:
             self._timeout_timer.reset()
 
-    def _advance(self):
-        if not self._running:
-            return
+    def _integrate(self, t0, t1):
+        """
+        Integrate the model from ``t0`` to ``t1`` (s) with the command held.
+
+        Return False (and stop the plant) if the state became non-finite. The RK4 substeps
+        keep their length: ``substeps`` per nominal period, more or fewer for a span that
+        is longer or shorter.
+        """
         settings = self.settings
-        t0 = self.time
+        substeps = max(1, math.ceil(settings.substeps * (t1 - t0) / settings.dt - 1e-9))
         try:
             state = integrate_plant(settings.model, self._applied_disturbance(), self._state,
-                                    self._command, t0, t0 + settings.dt, settings.integrator,
-                                    settings.substeps)
+                                    self._command, t0, t1, settings.integrator, substeps)
         except (ArithmeticError, ValueError):
             # An overflow inside the step (math.cos(inf) raises, numpy warns and goes on).
             state = np.full(6, np.nan)
@@ -166,17 +177,48 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
                 f"publishing odometry")
             self._diagnostics.update("error", f"state became non-finite after t = {t0:.3f} s; "
                                               f"stopped")
-            return
+            return False
         self._state = state
-        self.step_index += 1
-        self._publish_sample()
+        return True
+
+    def _advance(self):
+        """Lockstep: one period with the command held, then the next odometry."""
+        if not self._running:
+            return
+        t0 = self.time
+        if self._integrate(t0, t0 + self.settings.dt):
+            self.step_index += 1
+            self._publish_sample()
+
+    def _catch_up(self, now_ns):
+        """Realtime: integrate the wall time elapsed since the state's instant."""
+        if self._running and now_ns > self._state_ns:
+            t0 = self.time
+            if self._integrate(t0, (now_ns - self._origin_ns) * 1e-9):
+                self._state_ns = now_ns
+        return self._running
 
     def _on_tick(self):
-        """Realtime step timer."""
-        if self._stamp_ns is None:
+        """Realtime: bring the state to now, watch the command's age, publish odometry."""
+        now = self.get_clock().now().nanoseconds
+        if self._origin_ns is None:
+            self._origin_ns = self._state_ns = now
             self._publish_sample()
-        else:
-            self._advance()
+            return
+        if not self._catch_up(now):
+            return
+        timeout = self.settings.command_timeout
+        if (self._command_ns is not None and np.any(self._command)
+                and (now - self._command_ns) * 1e-9 > timeout):
+            # The vessel's own watchdog: no command for command_timeout, no thrust.
+            self._command = np.zeros(3)
+            self.command_timeouts += 1
+            self.get_logger().warning(
+                f"no command for {timeout:g} s (command_timeout): thrust set to zero until "
+                f"the next one")
+            self._diagnostics.update("warn", "command timeout: zero thrust")
+        self.step_index += 1
+        self._publish_sample()
 
     def _on_timeout(self):
         """Lockstep: no command answered the latest odometry within lockstep.timeout."""
@@ -225,7 +267,15 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
                 "cmd_wrench: force.z, torque.x and torque.y are ignored by the planar model "
                 "(warned once)")
         if settings.mode == "realtime":
-            self._command = tau
+            # The command acts from the instant it arrives: the state is brought to now
+            # with the one it replaces.
+            now = self.get_clock().now().nanoseconds
+            if self._origin_ns is not None and not self._catch_up(now):
+                return
+            if self.command_timeouts and self._command_ns is not None and \
+                    (now - self._command_ns) * 1e-9 > settings.command_timeout:
+                self._diagnostics.update("ok", "stepping")
+            self._command, self._command_ns = tau, now
             return
         if stamp != self._stamp_ns:
             self.stale_commands += 1

@@ -13,9 +13,11 @@ from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC
                                           model_from_values, MODEL_SPECS, named, spec)
 
 __all__ = ["CONTROLLER_NODE", "CONTROLLER_PARAMETERS", "ControllerSettings", "InputLimits",
-           "controller_settings"]
+           "TRIGGERS", "controller_settings"]
 
 CONTROLLER_NODE = "adaptive_controller"
+#: What makes the realtime controller step: each odometry, or its own timer.
+TRIGGERS = ("odometry", "timer")
 
 
 def _gain(name, default, description, **kwargs):
@@ -30,6 +32,11 @@ CONTROLLER_PARAMETERS = (
     spec("law", "adaptive",
          "adaptive: controller O (22)-(23); linearizing: the model-based law L (31), which "
          "uses model.M and model.D", choices=LAWS, read_only=True),
+    spec("trigger", "odometry",
+         "realtime: odometry steps the law on each odometry as it arrives and stamps the "
+         "command with the odometry's stamp (the timer at rate_hz then only watches its age); "
+         "timer steps it at rate_hz with the latest odometry (lockstep always steps per "
+         "odometry)", choices=TRIGGERS, read_only=True),
     spec("rate_hz", 100.0,
          "control rate (Hz) in realtime mode; the control period h of the discrete law in "
          "both modes (in lockstep it must equal the plant's rate_hz)", POSITIVE,
@@ -125,6 +132,7 @@ class ControllerSettings:
     body_frame_id: str
     state_timeout: float
     input_limits: "InputLimits"
+    trigger: str = "odometry"
 
     @property
     def dt(self):
@@ -158,7 +166,7 @@ def controller_settings(values):
         mode=v["mode"], law=v["law"], rate_hz=v["rate_hz"], gains=gains,
         model=model_from_values(v),
         tau_max=tau_max, frame_id=v["frame_id"], body_frame_id=v["body_frame_id"],
-        state_timeout=v["state_timeout"],
+        state_timeout=v["state_timeout"], trigger=v["trigger"],
         input_limits=InputLimits(v["input_limits.position"], v["input_limits.velocity"],
                                  v["input_limits.acceleration"],
                                  v["input_limits.quaternion_tolerance"]))

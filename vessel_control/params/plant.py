@@ -63,6 +63,9 @@ PLANT_PARAMETERS = (
          "mean force added to the Gauss-Markov process (N, N, N m)", length=3),
     spec("disturbance.gauss_markov.frame", "earth", "frame of the Gauss-Markov force",
          choices=FRAMES),
+    spec("command_timeout", 0.5,
+         "realtime: thrust is set to zero when no command came for this long (s), the "
+         "vessel's own watchdog (.inf: hold the last command forever)", POSITIVE_OR_INF),
     spec("lockstep.timeout", 1.0,
          "lockstep: wall-clock seconds to wait for the command answering the latest "
          "odometry before stepping with the last command held (.inf: wait forever)",
@@ -128,6 +131,7 @@ class PlantSettings:
     frame_id: str
     child_frame_id: str
     lockstep_timeout: float
+    command_timeout: float
 
     @property
     def dt(self):
@@ -150,4 +154,4 @@ def plant_settings(values):
         disturbance=disturbance_from_parameters(v),
         eta0=np.array(v["initial.eta"]), nu0=np.array(v["initial.nu"]),
         frame_id=v["frame_id"], child_frame_id=v["child_frame_id"],
-        lockstep_timeout=v["lockstep.timeout"])
+        lockstep_timeout=v["lockstep.timeout"], command_timeout=v["command_timeout"])
