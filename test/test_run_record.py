@@ -48,3 +48,15 @@ def test_record_result_refuses_incomplete_steps():
         late.add_command(0, [0, 0, 0])
         late.add_internal("e", 0, [0, 0, 0])
         late.result([0], 0)
+
+
+def test_a_recording_that_started_mid_run_begins_at_its_first_complete_step():
+    record = RunRecord(("e",))
+    for stamp in (10, 20, 30, 40):
+        record.add_command(stamp, [1.0, 2.0, 3.0])
+        record.add_internal("e", stamp, [0.0, 0.0, 0.0])
+    record.add_odometry(25, [0.0] * 3, [0.0] * 3)         # the first odometry came late
+    record.add_applied(35, [0.0] * 3)                     # the disturbance later still
+    assert record.from_first_complete([10, 20, 30, 40]) == [40]
+    assert record.from_first_complete([]) == []
+    assert record.from_first_complete([10, 20]) == []

@@ -132,6 +132,22 @@ class RunRecord:
             return False
         return stamp in self.commands and all(stamp in table for table in self.internals.values())
 
+    def from_first_complete(self, stamps):
+        """
+        Drop the leading ``stamps`` that have no odometry at or before them.
+
+        Likewise for the applied disturbance, when one was recorded at all: a recording
+        that started after the run did (a recorder that came up late, a real vessel's
+        bag) begins at its first complete step.
+        """
+        if not stamps:
+            return stamps
+        _, complete = self.odometry.latest_rows(stamps)
+        if len(self.applied):
+            complete = complete & self.applied.latest_rows(stamps)[1]
+        first = int(np.argmax(complete)) if np.any(complete) else len(stamps)
+        return stamps[first:]
+
     def command_stamps(self):
         """Stamps (ns) of the recorded commands, sorted."""
         return self.commands.stamps().tolist()

@@ -150,7 +150,8 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
         if requested is not None:
             result.info["requested_duration"] = requested
     else:
-        stamps = [s for s in record.command_stamps() if record.has_step(s)]
+        stamps = record.from_first_complete(
+            [s for s in record.command_stamps() if record.has_step(s)])
         if not stamps:
             raise ValueError(f"{bag}: no command with all its internals")
         result = record.result(stamps, stamps[0], label=Path(bag).name)

@@ -58,13 +58,11 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         self._answered = False
         self._running = True
         self._warned_ignored = False
-        #: Steps taken; odometry k has stamp ``k / rate_hz`` in lockstep.
-        self.step_index = 0
-        #: Lockstep steps taken with the command held because none answered in time.
-        self.lockstep_timeouts = 0
-        #: Lockstep commands whose stamp did not match the latest odometry.
-        self.stale_commands = 0
-        #: Realtime: times the thrust was zeroed because no command came in command_timeout.
+        # Counters: steps taken (odometry k has stamp k / rate_hz in lockstep); lockstep
+        # steps taken with the command held because none answered in time; lockstep
+        # commands whose stamp did not match the latest odometry; realtime zeroings of the
+        # thrust because no command came within command_timeout.
+        self.step_index = self.lockstep_timeouts = self.stale_commands = 0
         self.command_timeouts = 0
         # Realtime: wall-clock ns of trajectory time 0, of the state, of the last command.
         self._origin_ns = self._state_ns = self._command_ns = None
