@@ -91,3 +91,28 @@ def test_ros2_run_refuses_a_bad_parameter_naming_it():
                           text=True, timeout=60)
     assert done.returncode == 1
     assert "unknown parameter gains.kp (did you mean gains.k_p?)" in done.stderr
+
+
+def test_ros2_param_set_refuses_a_bad_value_and_the_running_value_stays():
+    env = subprocess_env()
+    node = subprocess.Popen([ROS2, "run", "vessel_control", "adaptive_controller"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:
+            listed = subprocess.run([ROS2, "node", "list"], env=env, capture_output=True,
+                                    text=True, timeout=60)
+            if "/adaptive_controller" in listed.stdout:
+                break
+            time.sleep(0.5)
+        refused = subprocess.run([ROS2, "param", "set", "/adaptive_controller", "gains.k_p",
+                                  "-1.0"], env=env, capture_output=True, text=True, timeout=60)
+        kept = subprocess.run([ROS2, "param", "get", "/adaptive_controller", "gains.k_p"],
+                              env=env, capture_output=True, text=True, timeout=60)
+    finally:
+        out = _interrupt_like_a_terminal(node)
+    assert "Setting parameter failed" in refused.stdout + refused.stderr, refused
+    assert "gains.k_p" in refused.stdout + refused.stderr
+    assert "10.0" in kept.stdout, kept
+    assert node.returncode == 0 and "Traceback" not in out, out[-2000:]
