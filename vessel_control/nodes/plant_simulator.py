@@ -8,9 +8,11 @@ WrenchStamped: force.x, force.y, torque.z) and ``disturbance`` (an external
 WrenchStamped, Earth- or body-frame by its header.frame_id, added to the configured
 model and held until the next one).
 
-Between steps the command is held and the plant is integrated with the core's
-:func:`~vessel_control.core.simulation.integrate_plant`, over ``[k h, k h + h]`` with
-``h = 1 / rate_hz``, exactly as :func:`~vessel_control.core.simulation.simulate_sampled` does.
+The plant is the core's :class:`~vessel_control.core.plant.HeldCommandPlant`: in lockstep
+it is integrated over ``[k h, k h + h]`` with ``h = 1 / rate_hz``, exactly as
+:func:`~vessel_control.core.simulation.simulate_sampled` does; in realtime over the wall
+time actually elapsed, a command acting from the instant it arrives, and the thrust zeroed
+after ``command_timeout`` without a command.
 
 Commands and disturbances that are not finite or in another frame are dropped (the last
 good one is held), counted and warned about. If the state becomes non-finite the plant
@@ -26,9 +28,9 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from vessel_control.core.disturbances import CompositeDisturbance, ConstantDisturbance
+from vessel_control.core.disturbances import ConstantDisturbance
+from vessel_control.core.plant import HeldCommandPlant
 from vessel_control.core.reference import grid_ns
-from vessel_control.core.simulation import integrate_plant
 from vessel_control.messages.cdr import (clock_to_cdr, planar_wrench_to_cdr,
                                          state_to_odometry_cdr, wrench_from_cdr)
 from vessel_control.messages.read import MessageError, wrench_fields_to_vector, wrench_to_vector
@@ -50,22 +52,18 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         settings = self.settings
-        self._state = np.concatenate([settings.eta0, settings.nu0])
-        self._external = None
-        self._disturbance = settings.disturbance
-        self._command = np.zeros(3)
+        self._plant = HeldCommandPlant(settings.model, settings.disturbance,
+                                       np.concatenate([settings.eta0, settings.nu0]),
+                                       settings.integrator, settings.substeps, settings.dt)
         self._stamp_ns = None
         self._answered = False
-        self._running = True
-        self._warned_ignored = False
+        self._warned_ignored = self._stop_reported = False
         # Counters: steps taken (odometry k has stamp k / rate_hz in lockstep); lockstep
         # steps taken with the command held because none answered in time; lockstep
         # commands whose stamp did not match the latest odometry; realtime zeroings of the
         # thrust because no command came within command_timeout.
         self.step_index = self.lockstep_timeouts = self.stale_commands = 0
         self.command_timeouts = 0
-        # Realtime: wall-clock ns of trajectory time 0, of the state, of the last command.
-        self._origin_ns = self._state_ns = self._command_ns = None
 
         quiet = {"event_callbacks": QUIET_PUBLISHER}
         self._odom_pub = self.create_publisher(Odometry, "odom", 10, **quiet)
@@ -96,7 +94,7 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
     @property
     def state(self):
         """Return the current plant state ``[x, y, psi, u, v, r]`` (a copy)."""
-        return self._state.copy()
+        return self._plant.state.copy()
 
     @property
     def running(self):
@@ -105,18 +103,19 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
 
         No odometry is published after that.
         """
-        return self._running
+        return self._plant.running
 
     @property
     def time(self):
         """Return the model time of the state (s): k h in lockstep, wall time in realtime."""
-        if self._state_ns is not None:
-            return (self._state_ns - self._origin_ns) * 1e-9
+        plant = self._plant
+        if plant.started:
+            return plant.time_of(plant.state_ns)
         return self.step_index * self.settings.dt
 
     def _diagnostic_values(self):
         return {"mode": self.settings.mode, "step_index": self.step_index,
-                "time": f"{self.time:.3f}", "running": self._running,
+                "time": f"{self.time:.3f}", "running": self.running,
                 "dropped_messages": self.dropped_messages,
                 "stale_commands": self.stale_commands,
                 "lockstep_timeouts": self.lockstep_timeouts,
@@ -124,14 +123,9 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
 
     def _on_new_settings(self, settings, changed):
         if any(name.startswith("disturbance.") for name in changed):
-            self._disturbance = settings.disturbance
+            self._plant.disturbance = settings.disturbance
             self.get_logger().info(
                 f"disturbance changed: {', '.join(self._params.values['disturbance.models'])}")
-
-    def _applied_disturbance(self):
-        if self._external is None:
-            return self._disturbance
-        return CompositeDisturbance([self._disturbance, self._external])
 
     # --- stepping ---------------------------------------------------------------------
     def _publish_sample(self):
@@ -140,76 +134,54 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
             stamp = grid_ns(self.step_index, settings.period_ns)
             self._clock_pub.publish(clock_to_cdr(stamp))
         else:
-            stamp = self._state_ns             # the state's own instant
+            stamp = self._plant.state_ns       # the state's own instant
         self._stamp_ns = stamp
-        eta, nu = self._state[0:3], self._state[3:6]
+        eta, nu = self._plant.state[0:3], self._plant.state[3:6]
         # Published as serialized bytes (messages.cdr): the same messages, without rclpy
         # converting a Python message on each publish.
         self._odom_pub.publish(state_to_odometry_cdr(eta, nu, stamp, settings.frame_id,
                                                      settings.child_frame_id))
-        applied = self._applied_disturbance().body_force(self.time, eta, nu)
+        applied = self._plant.applied().body_force(self.time, eta, nu)
         self._applied_pub.publish(planar_wrench_to_cdr(applied, stamp, settings.child_frame_id))
         if self._timeout_timer is not None:
             self._timeout_timer.reset()
 
-    def _integrate(self, t0, t1):
-        """
-        Integrate the model from ``t0`` to ``t1`` (s) with the command held.
-
-        Return False (and stop the plant) if the state became non-finite. The RK4 substeps
-        keep their length: ``substeps`` per nominal period, more or fewer for a span that
-        is longer or shorter.
-        """
-        settings = self.settings
-        substeps = max(1, math.ceil(settings.substeps * (t1 - t0) / settings.dt - 1e-9))
-        try:
-            state = integrate_plant(settings.model, self._applied_disturbance(), self._state,
-                                    self._command, t0, t1, settings.integrator, substeps)
-        except (ArithmeticError, ValueError):
-            # An overflow inside the step (math.cos(inf) raises, numpy warns and goes on).
-            state = np.full(6, np.nan)
-        if not np.all(np.isfinite(state)):
-            self._running = False
-            self.get_logger().error(
-                f"plant state became non-finite after t = {t0:.3f} s; stopped stepping and "
-                f"publishing odometry")
-            self._diagnostics.update("error", f"state became non-finite after t = {t0:.3f} s; "
-                                              f"stopped")
-            return False
-        self._state = state
-        return True
+    def _stopped(self, t0):
+        """Report, once, that the state became non-finite after ``t0`` (s): no more odometry."""
+        if self._stop_reported:
+            return
+        self._stop_reported = True
+        self.get_logger().error(
+            f"plant state became non-finite after t = {t0:.3f} s; stopped stepping and "
+            f"publishing odometry")
+        self._diagnostics.update("error", f"state became non-finite after t = {t0:.3f} s; "
+                                          f"stopped")
 
     def _advance(self):
         """Lockstep: one period with the command held, then the next odometry."""
-        if not self._running:
+        if not self.running:
             return
         t0 = self.time
-        if self._integrate(t0, t0 + self.settings.dt):
-            self.step_index += 1
-            self._publish_sample()
-
-    def _catch_up(self, now_ns):
-        """Realtime: integrate the wall time elapsed since the state's instant."""
-        if self._running and now_ns > self._state_ns:
-            t0 = self.time
-            if self._integrate(t0, (now_ns - self._origin_ns) * 1e-9):
-                self._state_ns = now_ns
-        return self._running
+        if not self._plant.integrate(t0, t0 + self.settings.dt):
+            self._stopped(t0)
+            return
+        self.step_index += 1
+        self._publish_sample()
 
     def _on_tick(self):
         """Realtime: bring the state to now, watch the command's age, publish odometry."""
-        now = self.get_clock().now().nanoseconds
-        if self._origin_ns is None:
-            self._origin_ns = self._state_ns = now
+        now, plant = self.get_clock().now().nanoseconds, self._plant
+        if not plant.started:
+            plant.start(now)
             self._publish_sample()
             return
-        if not self._catch_up(now):
+        t0 = self.time
+        if not plant.catch_up(now):
+            self._stopped(t0)
             return
         timeout = self.settings.command_timeout
-        if (self._command_ns is not None and np.any(self._command)
-                and (now - self._command_ns) * 1e-9 > timeout):
+        if plant.command_expired(now, timeout):
             # The vessel's own watchdog: no command for command_timeout, no thrust.
-            self._command = np.zeros(3)
             self.command_timeouts += 1
             self.get_logger().warning(
                 f"no command for {timeout:g} s (command_timeout): thrust set to zero until "
@@ -220,7 +192,7 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
 
     def _on_timeout(self):
         """Lockstep: no command answered the latest odometry within lockstep.timeout."""
-        if not self._answered or not self._running:
+        if not self._answered or not self.running:
             return
         self.lockstep_timeouts += 1
         self.get_logger().warning(
@@ -238,14 +210,6 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         self._publish_sample()
 
     # --- inputs -----------------------------------------------------------------------
-    def _read_wrench(self, msg, topic, consequence=""):
-        """``(tau, ignored)`` of a wrench, or None after dropping a malformed one."""
-        try:
-            return wrench_to_vector(msg, "wrench")
-        except MessageError as exc:
-            self.drop(topic, f"{exc}{consequence}")
-            return None
-
     def _on_command(self, data):
         settings = self.settings
         try:
@@ -267,27 +231,30 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         if settings.mode == "realtime":
             # The command acts from the instant it arrives: the state is brought to now
             # with the one it replaces.
-            now = self.get_clock().now().nanoseconds
-            if self._origin_ns is not None and not self._catch_up(now):
+            plant, now = self._plant, self.get_clock().now().nanoseconds
+            expired = plant.command_ns is not None and \
+                (now - plant.command_ns) * 1e-9 > settings.command_timeout
+            t0 = self.time
+            if not plant.apply(tau, now):
+                self._stopped(t0)
                 return
-            if self.command_timeouts and self._command_ns is not None and \
-                    (now - self._command_ns) * 1e-9 > settings.command_timeout:
+            if self.command_timeouts and expired:
                 self._diagnostics.update("ok", "stepping")
-            self._command, self._command_ns = tau, now
             return
         if stamp != self._stamp_ns:
             self.stale_commands += 1
             return
-        self._command = tau
+        self._plant.command = tau
         self._answered = True
         self._advance()
 
     def _on_external(self, msg):
         settings = self.settings
-        read = self._read_wrench(msg, "disturbance")
-        if read is None:
+        try:
+            value, ignored = wrench_to_vector(msg, "wrench")
+        except MessageError as exc:
+            self.drop("disturbance", str(exc))
             return
-        value, ignored = read
         frames = {settings.frame_id: "earth", settings.child_frame_id: "body"}
         if msg.header.frame_id not in frames:
             self.drop("disturbance", f"header.frame_id must be {settings.frame_id!r} (Earth) "
@@ -297,7 +264,7 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         if ignored:
             self.warn_throttled(
                 "disturbance: force.z, torque.x and torque.y are ignored by the planar model")
-        self._external = ConstantDisturbance(value, frames[msg.header.frame_id])
+        self._plant.external = ConstantDisturbance(value, frames[msg.header.frame_id])
 
 
 def main(args=None):
