@@ -286,6 +286,10 @@ def _declare_executor(node):
     return node.get_parameter(EXECUTOR_PARAMETER).value
 
 
+#: The signals that stop an executable.
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 def _keep_awake():
     """Nothing to do: the timer only wakes the executor."""
 
@@ -328,8 +332,8 @@ def run(node_class, args=None):
         stop.append(signum)
         wake()
 
-    previous = {signum: signal.signal(signum, on_signal)
-                for signum in (signal.SIGINT, signal.SIGTERM)}
+    for signum in _STOP_SIGNALS:
+        signal.signal(signum, on_signal)
     # A Python signal handler runs only when the executor's wait returns; a steady
     # timer bounds that to a period on a node without other wall-clock work (a
     # sim-time timer whose /clock has stopped with the simulator).
@@ -349,17 +353,14 @@ def run(node_class, args=None):
             raise
     finally:
         # Shutting down already: a second SIGINT (a terminal's Ctrl-C reaches the whole
-        # process group, and ros2 launch forwards one more) or a SIGTERM must not
-        # interrupt the teardown with a KeyboardInterrupt inside destroy_node().
-        for signum in previous:
+        # process group, and ros2 launch forwards one more) or a SIGTERM must neither
+        # interrupt the teardown (a KeyboardInterrupt inside destroy_node()) nor kill the
+        # process on its way out, so they stay ignored until it exits.
+        for signum in _STOP_SIGNALS:
             signal.signal(signum, signal.SIG_IGN)
-        try:
-            # The executor first: an interrupted wait can leave it holding the node's
-            # entities, and destroy_node() would then wait for them forever.
-            executor.shutdown()
-            node.destroy_node()
-            rclpy.try_shutdown()
-        finally:
-            for signum, handler in previous.items():
-                signal.signal(signum, handler)
+        # The executor first: an interrupted wait can leave it holding the node's entities,
+        # and destroy_node() would then wait for them forever.
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
     return 0
