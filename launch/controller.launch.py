@@ -18,13 +18,22 @@ from launch_ros.actions import Node
 
 from vessel_control.params.files import resolve_config
 
-__all__ = ["generate_launch_description"]
+__all__ = ["ARGUMENTS", "generate_launch_description"]
+
+
+#: The launch arguments: (name, default, description).
+ARGUMENTS = (
+    ("params", "real_vessel", "parameters file (packaged name or path)"),
+    ("odom", "odom", "the vessel's odometry topic"),
+    ("cmd_wrench", "cmd_wrench", "the vessel's body-frame wrench command topic"),
+    ("reference", "reference", "the reference trajectory topic"),
+    ("namespace", "", "namespace"),
+    ("generator", "false", "true: start the trajectory generator too"),
+)
 
 
 def _launch(context):
-    value = {name: LaunchConfiguration(name).perform(context)
-             for name in ("params", "odom", "cmd_wrench", "reference", "namespace",
-                          "generator")}
+    value = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
     path = resolve_config(value["params"])
     remaps = [("odom", value["odom"]), ("cmd_wrench", value["cmd_wrench"]),
               ("reference", value["reference"])]
@@ -42,16 +51,7 @@ def _launch(context):
 def generate_launch_description():
     """Declare the arguments and the controller (and, if asked, the generator)."""
     return LaunchDescription([
-        DeclareLaunchArgument("params", default_value="real_vessel",
-                              description="parameters file (packaged name or path)"),
-        DeclareLaunchArgument("odom", default_value="odom",
-                              description="the vessel's odometry topic"),
-        DeclareLaunchArgument("cmd_wrench", default_value="cmd_wrench",
-                              description="the vessel's body-frame wrench command topic"),
-        DeclareLaunchArgument("reference", default_value="reference",
-                              description="the reference trajectory topic"),
-        DeclareLaunchArgument("namespace", default_value="", description="namespace"),
-        DeclareLaunchArgument("generator", default_value="false",
-                              description="true: start the trajectory generator too"),
+        *(DeclareLaunchArgument(name, default_value=default, description=description)
+          for name, default, description in ARGUMENTS),
         OpaqueFunction(function=_launch),
     ])

@@ -22,7 +22,7 @@ from launch_ros.actions import Node
 
 from vessel_control.params.files import resolve_config
 
-__all__ = ["generate_launch_description", "vessel_nodes"]
+__all__ = ["ARGUMENTS", "generate_launch_description", "vessel_nodes"]
 
 #: The vessel's topics a recording takes (relative: under its namespace).
 RECORDED = ("odom", "cmd_wrench", "reference", "reference/path", "disturbance/applied",
@@ -84,9 +84,19 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
     return nodes
 
 
+#: The launch arguments: (name, default, description).
+ARGUMENTS = (
+    ("config", "ellipse", "packaged parameters file by name, or a path"),
+    ("mode", "lockstep", "lockstep (sim time from the plant) or realtime"),
+    ("law", "", "adaptive (O), linearizing (L), or '' for the file's"),
+    ("namespace", "", "vessel namespace"),
+    ("record", "false", "true: record the vessel's topics to a bag"),
+    ("output", "", "bag folder of the recording (default bag_<time>)"),
+)
+
+
 def _launch(context):
-    value = {name: LaunchConfiguration(name).perform(context)
-             for name in ("config", "mode", "law", "namespace", "record", "output")}
+    value = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
     return vessel_nodes(value["config"], value["mode"], value["law"], value["namespace"],
                         record=value["record"].lower() in ("true", "1", "yes"),
                         output=value["output"])
@@ -95,17 +105,7 @@ def _launch(context):
 def generate_launch_description():
     """Declare the arguments and the vessel's nodes."""
     return LaunchDescription([
-        DeclareLaunchArgument("config", default_value="ellipse",
-                              description="packaged parameters file by name, or a path"),
-        DeclareLaunchArgument("mode", default_value="lockstep",
-                              choices=["lockstep", "realtime"],
-                              description="lockstep (sim time from the plant) or realtime"),
-        DeclareLaunchArgument("law", default_value="",
-                              description="adaptive (O), linearizing (L), or '' for the file's"),
-        DeclareLaunchArgument("namespace", default_value="", description="vessel namespace"),
-        DeclareLaunchArgument("record", default_value="false",
-                              description="true: record the vessel's topics to a bag"),
-        DeclareLaunchArgument("output", default_value="",
-                              description="bag folder of the recording (default bag_<time>)"),
+        *(DeclareLaunchArgument(name, default_value=default, description=description)
+          for name, default, description in ARGUMENTS),
         OpaqueFunction(function=_launch),
     ])

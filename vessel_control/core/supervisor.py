@@ -90,7 +90,6 @@ class ControlSupervisor:
     def __init__(self, law, state_timeout, lockstep, per_odometry=None):
         self.law = law
         self.state_timeout = state_timeout
-        self.lockstep = lockstep
         self.per_odometry = lockstep if per_odometry is None else per_odometry
         self._references = deque(maxlen=REFERENCES_HELD)
         self.clear_inputs()
