@@ -6,8 +6,9 @@ Run a scenario from a parameters file: the three nodes over topics, print the me
 The nodes run in one process (:func:`~vessel_control.commands.scenario.run_scenario`);
 this command checks the file, makes the run folder (bag, ``metrics.json``, the parameter
 file used, figures) without ever writing over results or leaving a failed run behind,
-prints the metrics and exits non-zero when the run is unhealthy. ``--visible`` makes the
-run's topics reachable by other processes per the usual ``ROS_*`` settings.
+prints the metrics and exits non-zero when the run is unhealthy or its record on disk is
+incomplete (a full disk stops the bag, never the run). ``--visible`` makes the run's topics
+reachable by other processes per the usual ``ROS_*`` settings.
 """
 
 import importlib.util
@@ -18,6 +19,7 @@ import shutil
 import sys
 import time
 
+from vessel_control.bags.rosbag import RECORDING_INCOMPLETE_STATUS, WRITE_ERRORS
 from vessel_control.commands.folders import CreatedFolder, output_folder
 from vessel_control.commands.scenario import DEFAULT_DURATION, DEFAULT_EXECUTOR, run_scenario
 from vessel_control.core.control import law_name, LAW_SYMBOLS, LAWS
@@ -26,7 +28,8 @@ from vessel_control.core.metrics import format_number, json_ready
 from vessel_control.params.files import resolve_config
 from vessel_control.params.schema import MODES
 
-__all__ = ["UNHEALTHY_STATUS", "add_arguments", "format_metrics", "main"]
+__all__ = ["RECORDING_INCOMPLETE_STATUS", "UNHEALTHY_STATUS", "add_arguments", "format_metrics",
+           "main"]
 
 #: The exit status of a run that completed but whose numbers cannot be trusted.
 UNHEALTHY_STATUS = 3
@@ -91,7 +94,11 @@ def add_arguments(parser):
     parser.epilog = ("Exit status: 0 for a healthy run, 1 when it could not run (the reason is "
                      "printed), 3 when it ran but is unhealthy: the plant stopped, messages "
                      "were dropped, zero wrenches were sent, fewer than 95 % of the steps "
-                     "happened, or the state left the input limits (metrics.json: health).")
+                     "happened, or the state left the input limits (metrics.json: health); "
+                     f"{RECORDING_INCOMPLETE_STATUS} when it ran healthy but its record on "
+                     "disk is incomplete: the bag lost messages (a full disk: the metrics are "
+                     "printed anyway, metrics.json: recording) or metrics.json or a figure "
+                     "could not be written. 3 wins over 4.")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace the results already in --out (kept if the run fails)")
     parser.add_argument("--allow-unknown", action="store_true",
@@ -121,17 +128,30 @@ def _run_folder(args):
 
 
 def _write_results(run, folder, figures=True):
-    """Print the metrics, write ``metrics.json`` and the figures; return the figures."""
+    """
+    Print the metrics, write ``metrics.json`` and the figures.
+
+    Returns the figures and the files that could not be written (a full disk):
+    ``(figures, [sentence, ...])``.
+    """
     if sys.stderr.isatty():
         print("\r", end="", file=sys.stderr)
     print(format_metrics(run))
-    with open(os.path.join(folder, "metrics.json"), "w", encoding="utf-8") as stream:
-        json.dump(json_ready(run.as_dict(), infinity="null"), stream, indent=2, allow_nan=False)
-        stream.write("\n")
+    unwritten = []
+    try:
+        with open(os.path.join(folder, "metrics.json"), "w", encoding="utf-8") as stream:
+            json.dump(json_ready(run.as_dict(), infinity="null"), stream, indent=2,
+                      allow_nan=False)
+            stream.write("\n")
+    except WRITE_ERRORS as exc:
+        unwritten.append(f"metrics.json could not be written ({exc})")
     if not figures:
-        return []
+        return [], unwritten
     from vessel_control.commands.analyze import draw_run
-    return draw_run(run.result, os.path.join(folder, "figures"))
+    try:
+        return draw_run(run.result, os.path.join(folder, "figures")), unwritten
+    except WRITE_ERRORS as exc:
+        return [], unwritten + [f"the figures could not be written ({exc})"]
 
 
 def main(args):
@@ -169,7 +189,7 @@ def main(args):
                                storage=args.storage,
                                law=None if args.law is None else law_name(args.law),
                                allow_unknown=args.allow_unknown, executor=args.executor)
-            figures = _write_results(run, folder, figures=not args.no_figures)
+            figures, unwritten = _write_results(run, folder, figures=not args.no_figures)
     except (FileNotFoundError, VesselControlError, RuntimeError) as exc:
         if sys.stderr.isatty():
             print("\r", end="", file=sys.stderr)
@@ -178,9 +198,14 @@ def main(args):
     print(f"run folder: {folder} (metrics.json, params/"
           f"{', bag/' if not args.no_bag else ''}"
           f"{f', figures/ ({len(figures)} PNG)' if figures else ''})")
+    recording = run.info.get("recording")
+    if recording is not None and not recording["complete"]:
+        unwritten.insert(0, f"the bag: {recording['report']}")
+    for problem in unwritten:
+        print(f"vessel_control run: recording incomplete: {problem}", file=sys.stderr)
     problems = run.info["health"]["problems"]
     if problems:
         print(f"vessel_control run: the run is unhealthy: {'; '.join(problems)} (metrics.json, "
               f"health)", file=sys.stderr)
         return UNHEALTHY_STATUS
-    return 0
+    return RECORDING_INCOMPLETE_STATUS if unwritten else 0

@@ -283,6 +283,8 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
                 "internals_topic": bag_recorder.resolve_topic_name(controller.internals_topic),
                 "info": json_ready(info, infinity="null")}))
             bag_recorder.close()
+            # A full disk stops the bag, never the run: what was lost is reported.
+            info["recording"] = bag_recorder.writer.status()
         return ScenarioRun(result=result, metrics=metrics, info=info)
     finally:
         if spinner is not None:

@@ -11,6 +11,13 @@ and transient-local when every publisher offers it), as ``ros2 bag record`` does
 ``/parameter_events`` is recorded by default, so every node's parameters, as
 declared and as changed, are in the bag.
 
+A full disk never stops the node: a write that fails stops the recording (an error in the
+log says how many messages were recorded, how many lost and that ``vessel_control
+recover`` repairs the bag), and every later message is counted as lost. Below
+``min_free_space_mb`` of free space the bag is closed cleanly first, index and metadata
+included. Either way the executable exits with status 4 (``RECORDING_INCOMPLETE_STATUS``)
+when it is stopped.
+
 Run: ``ros2 run vessel_control bag_recorder --ros-args -p output:=run1 -p topics:=[...]``.
 """
 
@@ -21,10 +28,14 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from vessel_control.bags.rosbag import BagWriter, qos_profile, STORAGES
+from vessel_control.bags.rosbag import (BagWriter, qos_profile, RECORDING_INCOMPLETE_STATUS,
+                                        STORAGES)
 from vessel_control.core.errors import ParameterError
 
-__all__ = ["BagRecorder", "main", "message_class", "parse_topic_spec"]
+__all__ = ["BagRecorder", "DEFAULT_MIN_FREE_MB", "main", "message_class", "parse_topic_spec"]
+
+#: Free space (MiB) below which the recorder closes its bag, by default.
+DEFAULT_MIN_FREE_MB = 100.0
 
 
 def message_class(msgtype):
@@ -68,6 +79,10 @@ class BagRecorder(Node):
         self.declare_parameter("queue_depth", 1000, ParameterDescriptor(
             description="subscription queue depth (messages held while the writer is busy)",
             read_only=True))
+        self.declare_parameter("min_free_space_mb", DEFAULT_MIN_FREE_MB, ParameterDescriptor(
+            description="stop recording cleanly (bag closed, index and metadata written) when "
+                        "the bag's filesystem has less free space than this (MiB), looked at "
+                        "every flush_period; 0 never stops", read_only=True))
 
         storage = self.get_parameter("storage").value
         if storage not in STORAGES:
@@ -79,8 +94,13 @@ class BagRecorder(Node):
             raise ParameterError(f"queue_depth must be >= 1, got {self._depth}")
         self._wanted = {self.resolve_topic_name(name): msgtype for name, msgtype in
                         map(parse_topic_spec, self.get_parameter("topics").value)}
-        self.writer = BagWriter(output, storage, float(self.get_parameter("flush_period").value))
+        min_free = float(self.get_parameter("min_free_space_mb").value)
+        if not min_free >= 0.0:
+            raise ParameterError(f"min_free_space_mb must be >= 0, got {min_free}")
+        self.writer = BagWriter(output, storage, float(self.get_parameter("flush_period").value),
+                                min_free_bytes=int(min_free * 1024 * 1024))
         self.writer.open()
+        self._stop_reported = self._closed = False
         self.received = {}
         self.lost = {}
         self._listeners = {}
@@ -156,9 +176,19 @@ class BagRecorder(Node):
             if types:
                 self._subscribe(topic, types[0], self.get_publishers_info_by_topic(topic))
 
+    @property
+    def exit_status(self):
+        """Return 0, or ``RECORDING_INCOMPLETE_STATUS`` once messages were not written."""
+        status = self.writer.status()
+        return 0 if status["complete"] else RECORDING_INCOMPLETE_STATUS
+
     def _on_message(self, topic, data):
         self.received[topic] += 1
-        self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+        if not self.writer.write(topic, self.get_clock().now().nanoseconds, data) and \
+                not self._stop_reported and self.writer.stop_reason is not None:
+            self._stop_reported = True
+            self.get_logger().error(self.writer.report())
+        # The listeners (a run's own record) get every message, written or not.
         for listener in self._listeners.get(topic, ()):
             listener(data)
 
@@ -174,12 +204,16 @@ class BagRecorder(Node):
 
         It is safe to call twice.
         """
-        if self.writer.is_open:
+        writer = self.writer
+        if writer.is_open or not self._closed:
+            self._closed = True
+            writer.close()
             lost = sum(self.lost.values())
-            self.get_logger().info(
-                f"closing {self.writer.path}: {sum(self.received.values())} messages recorded, "
-                f"{lost} lost" + (f" ({self.lost})" if lost else ""))
-        self.writer.close()
+            before = (f"; {lost} lost before recording (middleware: {self.lost})"
+                      if lost else "")
+            log = self.get_logger().info if writer.status()["complete"] else \
+                self.get_logger().error
+            log(f"closed {writer.path}: {writer.report()}{before}")
 
     def destroy_node(self):
         self.close()

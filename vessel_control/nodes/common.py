@@ -307,7 +307,9 @@ def run(node_class, args=None):
     runs while the context is still up (the controller sends its zero wrench there).
 
     Returns the exit status: 0 after a normal shutdown, 1 when the node refuses its
-    parameters at start-up (the reason, naming the parameter, goes to stderr).
+    parameters at start-up (the reason, naming the parameter, goes to stderr), or the
+    node's own ``exit_status`` where it has one (the bag recorder's 4 for an incomplete
+    recording).
     """
     # rclpy's own handlers would shut the context down at once, before the node could
     # send anything; these only stop the spin.
@@ -363,4 +365,4 @@ def run(node_class, args=None):
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return getattr(node, "exit_status", 0)
