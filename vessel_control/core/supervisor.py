@@ -20,6 +20,16 @@ The rules (README, *Fail-safe behaviour*):
   while the odometry itself is older than ``state_timeout`` by the caller's clock.
 * On a timer (realtime, ``per_odometry=False``): :meth:`tick` steps with the latest
   odometry at the caller's clock; the age is the clock minus the newest stamps.
+* A vessel (or simulator) that restarted: an odometry whose stamp is more than
+  ``RestartRule.backward_time`` older than the newest (time going backwards), or whose
+  position is more than ``RestartRule.position_jump`` from where the previous odometry's
+  velocity would have taken it (the state jumping), is ignored and counted; if the next
+  odometry agrees with it (neither going back nor jumping from it), the source did
+  restart: the law is reset to its initial state (z = 0, K_hat(0)), as for a backward jump
+  of the clock, and that odometry is taken as the first. A single stray message (a late
+  duplicate, an outlier) therefore never resets the law. Time going backwards also forgets
+  the references (their time base is gone); a jump of the state keeps them. The Decision
+  of the confirming odometry names the reason in ``restarted``.
 
 Stamps are integer nanoseconds.
 """
@@ -35,7 +45,7 @@ from vessel_control.core.errors import VesselControlError
 from vessel_control.core.reference import unwrap_yaw
 
 __all__ = ["COMMAND", "ControlSupervisor", "Decision", "IGNORE", "NOTHING", "REFERENCES_HELD",
-           "REPEAT", "WAIT", "ZERO"]
+           "REPEAT", "RestartRule", "WAIT", "ZERO"]
 
 #: Decisions: publish a command; publish a zero wrench; publish the previous answer
 #: again; log a wait (nothing published); an input was ignored; nothing to do.
@@ -55,7 +65,9 @@ class Decision:
     reference pose it tracked; ``resumed`` names the outage it ends, if any. For ``ZERO``,
     ``status`` is the short reason and ``detail`` the log text, ``starts_outage`` whether
     it is the first of an outage. ``WAIT`` and ``IGNORE`` carry the text in ``detail``;
-    ``warn`` marks a wait worth a warning rather than an info line.
+    ``warn`` marks a wait worth a warning rather than an info line. ``restarted``, on the
+    Decision for the odometry that revealed a restart of the vessel, says why the law was
+    reset.
     """
 
     action: str
@@ -67,6 +79,51 @@ class Decision:
     starts_outage: bool = False
     resumed: Optional[str] = None
     warn: bool = False
+    restarted: Optional[str] = None
+
+
+@dataclass(frozen=True)
+class RestartRule:
+    """
+    When an odometry means that the vessel (or its simulator) restarted.
+
+    ``backward_time`` (s): a stamp older than the newest by more than this is time going
+    backwards (a lockstep simulator starting again at t = 0); a smaller step back is only
+    out of order. ``position_jump`` (m): a position farther than this from the previous
+    one advanced by its Earth-frame velocity over the time between them is a jump of the
+    state (a realtime simulator started again from its initial pose). ``inf`` disables
+    either.
+    """
+
+    backward_time: float = 0.1
+    position_jump: float = 1.0
+
+    def check(self, previous, stamp, eta):
+        """
+        Return why ``(stamp, eta)`` follows ``previous`` only after a restart, or None.
+
+        ``previous`` is ``(stamp, eta, nu)`` of the last accepted odometry (stamps in ns,
+        ``eta`` the Earth pose, ``nu`` the body velocity), or None.
+        """
+        if previous is None:
+            return None
+        last, eta0, nu0 = previous
+        back = (last - stamp) * 1e-9
+        if back > self.backward_time:
+            return (f"the odometry's time went back by {back:.3f} s (from t = {last * 1e-9:.3f} "
+                    f"to {stamp * 1e-9:.3f} s)")
+        if stamp <= last or not np.isfinite(self.position_jump):
+            return None
+        dt = (stamp - last) * 1e-9
+        c, s = np.cos(eta0[2]), np.sin(eta0[2])
+        # eta_dot = R(psi) nu, (2): where the previous velocity would have taken the vessel.
+        expected = (eta0[0] + dt * (c * nu0[0] - s * nu0[1]),
+                    eta0[1] + dt * (s * nu0[0] + c * nu0[1]))
+        jump = float(np.hypot(eta[0] - expected[0], eta[1] - expected[1]))
+        if jump > self.position_jump:
+            return (f"the odometry's position jumped by {jump:.2f} m in {dt:.3f} s (more than "
+                    f"{self.position_jump:g} m from where its velocity led)")
+        return None
 
 
 class ControlSupervisor:
@@ -84,13 +141,18 @@ class ControlSupervisor:
         Lockstep (True) or realtime.
     per_odometry : bool, optional
         Step once per odometry (the default in lockstep) or on :meth:`tick`.
+    restart : RestartRule, optional
+        When an odometry reveals a restart of the vessel (the default rule by default).
 
     """
 
-    def __init__(self, law, state_timeout, lockstep, per_odometry=None):
+    def __init__(self, law, state_timeout, lockstep, per_odometry=None, restart=None):
         self.law = law
         self.state_timeout = state_timeout
         self.per_odometry = lockstep if per_odometry is None else per_odometry
+        self.restart = RestartRule() if restart is None else restart
+        #: Resets of the law after an odometry revealed a restart of the vessel.
+        self.restarts = 0
         self._references = deque(maxlen=REFERENCES_HELD)
         self.clear_inputs()
         self.commanded = False
@@ -110,16 +172,24 @@ class ControlSupervisor:
         self._references.clear()
         self.reference_ns = None         # newest accepted reference's stamp
         self._used_reference_ns = None   # stamp of the reference of the last step
+        self._forget_odometry()
+
+    def _forget_odometry(self):
         self.odometry_ns = None          # newest accepted odometry's stamp
         self._yaw = None
         self._latest = None
         self._pending = None
         self.answered_ns = None
+        self._previous = None            # (stamp, eta, nu) of the newest accepted odometry
+        self._suspect = None             # an odometry that looked like a restart, and why
 
-    def reset(self):
-        """Reset the law to its initial state and forget every input."""
+    def reset(self, keep_references=False):
+        """Reset the law to its initial state and forget every input (or the odometry only)."""
         self.law.reset()
-        self.clear_inputs()
+        if keep_references:
+            self._forget_odometry()
+        else:
+            self.clear_inputs()
 
     @property
     def references_held(self):
@@ -148,6 +218,24 @@ class ControlSupervisor:
 
     def add_odometry(self, stamp, eta, nu):
         """Take a measured state (``eta`` Earth pose, ``nu`` body velocity); a Decision."""
+        restarted = self.restart.check(self._previous, stamp, eta)
+        if restarted is None:
+            self._suspect = None
+            return self._add_odometry(stamp, eta, nu)
+        suspect, self._suspect = self._suspect, (stamp, np.asarray(eta, dtype=float),
+                                                 np.asarray(nu, dtype=float), restarted)
+        if suspect is None or self.restart.check(suspect[0:3], stamp, eta) is not None:
+            return self._ignore(f"{restarted}; a restart of the vessel if the next odometry "
+                                f"agrees")
+        # Two odometries that agree with each other and not with the past: a restart.
+        self._suspect = None
+        self.restarts += 1
+        self.reset(keep_references=stamp > self._previous[0])
+        decision = self._add_odometry(stamp, eta, nu)
+        decision.restarted = suspect[3]
+        return decision
+
+    def _add_odometry(self, stamp, eta, nu):
         if self.per_odometry and self.answered_ns is not None:
             if stamp == self.answered_ns:
                 # Answered already (the plant re-sends until it hears): the same answer.
@@ -167,6 +255,7 @@ class ControlSupervisor:
         # Keep the measured yaw continuous, as the plant's own, across +-pi.
         self._yaw = eta[2] if self._yaw is None else unwrap_yaw(self._yaw, eta[2])
         eta[2] = self._yaw
+        self._previous = (stamp, eta, nu)
         if self.per_odometry:
             self._pending = (stamp, eta, nu)
             return self._answer_pending()

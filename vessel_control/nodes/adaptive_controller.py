@@ -63,7 +63,7 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         lockstep = settings.mode == "lockstep"
         per_odometry = lockstep or settings.trigger == "odometry"
         self._supervisor = ControlSupervisor(settings.make_law(), settings.state_timeout,
-                                             lockstep, per_odometry)
+                                             lockstep, per_odometry, settings.restart)
         self._warned_period = False
         self._answer = ()
         #: Resets of the law and its inputs after a backward jump of the clock.
@@ -125,6 +125,7 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
             law.state = old.state   # new gains, same integrator and adaptive gains
         self._supervisor.law = law
         self._supervisor.state_timeout = settings.state_timeout
+        self._supervisor.restart = settings.restart
 
     def _diagnostic_values(self):
         settings = self.settings
@@ -135,6 +136,7 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
                 "out_of_order_messages": self._supervisor.out_of_order,
                 "missing_reference": self._supervisor.missing_reference,
                 "clock_resets": self.clock_resets,
+                "vessel_restarts": self._supervisor.restarts,
                 "odom_received": self.received["odom"],
                 "reference_received": self.received["reference"]}
 
@@ -202,6 +204,8 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
     def _act(self, decision, topic):
         """Publish, log or do nothing, as the supervisor decided."""
         action = decision.action
+        if decision.restarted is not None:
+            self._on_vessel_restart(decision.restarted)
         if action == COMMAND:
             self._answer = self._command(decision)
         elif action == ZERO:
@@ -251,6 +255,14 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
             f"state reset (z = 0, K_hat = K_hat(0)) and held odometry and references "
             f"discarded")
         self._diagnostics.update("warn", "clock jumped back: state reset")
+
+    def _on_vessel_restart(self, reason):
+        """Say that an odometry revealed a restart of the vessel and the law was reset."""
+        self._answer = ()
+        self.get_logger().warning(
+            f"{reason}: the vessel or its simulator restarted; controller state reset "
+            f"(z = 0, K_hat = K_hat(0))")
+        self._diagnostics.update("warn", "vessel restarted: state reset")
 
     def on_shutdown(self):
         """Send one zero wrench and wait (bounded) for its subscribers to have it."""

@@ -8,6 +8,7 @@ from vessel_control.core.adaptive import (AdaptiveController, AdaptiveGains, GAI
 from vessel_control.core.control import LAWS, LinearizingController
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import VesselModel
+from vessel_control.core.supervisor import RestartRule
 from vessel_control.core.validate import POSITIVE, POSITIVE_OR_INF, Range
 from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,
                                           model_from_values, MODEL_SPECS, named, spec)
@@ -83,6 +84,14 @@ CONTROLLER_PARAMETERS = (
          "a zero wrench is sent while the odometry or the reference is older than this "
          "(s): in realtime the age is the clock minus the latest stamp, in lockstep the "
          "odometry's stamp minus the latest reference's (.inf to disable)", POSITIVE_OR_INF),
+    spec("restart.backward_time", 0.1,
+         "an odometry stamped more than this (s) before the newest means the vessel or its "
+         "simulator restarted (time going backwards): the law is reset, the references "
+         "forgotten (.inf: never)", POSITIVE_OR_INF),
+    spec("restart.position_jump", 1.0,
+         "an odometry farther than this (m) from where the previous one's velocity led means "
+         "the vessel or its simulator restarted (the state jumping): the law is reset "
+         "(.inf: never)", POSITIVE_OR_INF),
     spec("input_limits.position", 1.0e6,
          "odometry and reference positions beyond this magnitude (m) are dropped", POSITIVE),
     spec("input_limits.velocity", 100.0,
@@ -133,6 +142,7 @@ class ControllerSettings:
     state_timeout: float
     input_limits: "InputLimits"
     trigger: str = "odometry"
+    restart: RestartRule = RestartRule()
 
     @property
     def dt(self):
@@ -167,6 +177,7 @@ def controller_settings(values):
         model=model_from_values(v),
         tau_max=tau_max, frame_id=v["frame_id"], body_frame_id=v["body_frame_id"],
         state_timeout=v["state_timeout"], trigger=v["trigger"],
+        restart=RestartRule(v["restart.backward_time"], v["restart.position_jump"]),
         input_limits=InputLimits(v["input_limits.position"], v["input_limits.velocity"],
                                  v["input_limits.acceleration"],
                                  v["input_limits.quaternion_tolerance"]))
