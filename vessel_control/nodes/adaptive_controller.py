@@ -41,6 +41,7 @@ from vessel_control.messages.read import (MessageError, odometry_fields_to_state
                                           trajectory_rows_to_reference)
 from vessel_control.nodes.common import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, \
     VesselNode
+from vessel_control.nodes.publishers import PublisherWatch
 from vessel_control.params.controller import (CONTROLLER_NODE, CONTROLLER_PARAMETERS,
                                               controller_settings)
 
@@ -89,6 +90,9 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         self._internals_pub = self.create_publisher(JointState, "~/internals", 10,
                                                     event_callbacks=QUIET_PUBLISHER)
         self._diagnostics.update("ok", "waiting for odometry and a reference")
+        # Another controller on this cmd_wrench, another source on this odom: seen on the
+        # graph; refused by multiple_publishers.
+        self._commanders = PublisherWatch(self, ["cmd_wrench", "odom"], "no command")
         self.on_backward_jump(self._on_time_jump)
         if not lockstep:
             # Stepping per odometry, the timer only watches the odometry's age.
@@ -226,6 +230,8 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
             return
         else:
             return
+        if self._commanders.blocked:
+            return                 # several publishers, multiple_publishers: refuse
         for publisher, message in self._answer:
             publisher.publish(message)
 

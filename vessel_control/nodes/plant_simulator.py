@@ -36,6 +36,7 @@ from vessel_control.messages.cdr import (clock_to_cdr, planar_wrench_to_cdr,
 from vessel_control.messages.read import MessageError, wrench_fields_to_vector, wrench_to_vector
 from vessel_control.nodes.common import QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, VesselNode, \
     WARN_THROTTLE
+from vessel_control.nodes.publishers import PublisherWatch
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
 
 __all__ = ["PlantSimulator", "STARTUP_RETRY_PERIOD", "main"]
@@ -74,6 +75,9 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         self.create_subscription(WrenchStamped, "disturbance", self._on_external, 10,
                                  event_callbacks=QUIET_SUBSCRIPTION)
         self._diagnostics.update("ok", "stepping")
+        # Two commanders for one vessel: seen on the graph; refused by multiple_publishers.
+        self._commanders = PublisherWatch(self, ["cmd_wrench"], "zero thrust",
+                                          on_change=self._on_commanders)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timeout_timer = None
         if settings.mode == "realtime":
@@ -223,6 +227,8 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
             self.drop("cmd_wrench", f"header.frame_id must be the body frame "
                                     f"{settings.child_frame_id!r}, got {frame_id!r}")
             return
+        if self._commanders.blocked:
+            tau = np.zeros(3)        # several commanders, multiple_publishers: refuse
         if ignored and not self._warned_ignored:
             self._warned_ignored = True
             self.get_logger().warning(
@@ -247,6 +253,15 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         self._plant.command = tau
         self._answered = True
         self._advance()
+
+    def _on_commanders(self, blocked):
+        """Zero the thrust at once when several commanders are refused."""
+        if blocked and self.settings.mode == "realtime" and self._plant.started:
+            t0 = self.time
+            if not self._plant.apply(np.zeros(3), self.get_clock().now().nanoseconds):
+                self._stopped(t0)
+        elif blocked:
+            self._plant.command = np.zeros(3)
 
     def _on_external(self, msg):
         settings = self.settings

@@ -11,7 +11,8 @@ from vessel_control.core.model import VesselModel
 from vessel_control.core.supervisor import RestartRule
 from vessel_control.core.validate import POSITIVE, POSITIVE_OR_INF, Range
 from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,
-                                          model_from_values, MODEL_SPECS, named, spec)
+                                          model_from_values, MODEL_SPECS,
+                                          MULTIPLE_PUBLISHERS_SPEC, named, spec)
 
 __all__ = ["CONTROLLER_NODE", "CONTROLLER_PARAMETERS", "ControllerSettings", "InputLimits",
            "TRIGGERS", "controller_settings"]
@@ -92,6 +93,7 @@ CONTROLLER_PARAMETERS = (
          "an odometry farther than this (m) from where the previous one's velocity led means "
          "the vessel or its simulator restarted (the state jumping): the law is reset "
          "(.inf: never)", POSITIVE_OR_INF),
+    MULTIPLE_PUBLISHERS_SPEC,
     spec("input_limits.position", 1.0e6,
          "odometry and reference positions beyond this magnitude (m) are dropped", POSITIVE),
     spec("input_limits.velocity", 100.0,

@@ -12,7 +12,8 @@ from vessel_control.core.model import VesselModel
 from vessel_control.core.simulation import INTEGRATORS
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF, Range
 from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,
-                                          model_from_values, MODEL_SPECS, named, spec)
+                                          model_from_values, MODEL_SPECS,
+                                          MULTIPLE_PUBLISHERS_SPEC, named, spec)
 
 __all__ = ["DISTURBANCE_MODELS", "PLANT_NODE", "PLANT_PARAMETERS", "PlantSettings",
            "disturbance_from_parameters", "plant_settings"]
@@ -63,6 +64,7 @@ PLANT_PARAMETERS = (
          "mean force added to the Gauss-Markov process (N, N, N m)", length=3),
     spec("disturbance.gauss_markov.frame", "earth", "frame of the Gauss-Markov force",
          choices=FRAMES),
+    MULTIPLE_PUBLISHERS_SPEC,
     spec("command_timeout", 0.5,
          "realtime: thrust is set to zero when no command came for this long (s), the "
          "vessel's own watchdog (.inf: hold the last command forever)", POSITIVE_OR_INF),

@@ -20,10 +20,11 @@ import numpy as np
 
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import PAPER_D, PAPER_M, VesselModel
+from vessel_control.core.publishers import MULTIPLE_PUBLISHER_ACTIONS
 from vessel_control.core.validate import Range
 
-__all__ = ["MODES", "MODE_SPEC", "MODEL_SPECS", "ParameterSpec", "checked_values",
-           "frame_names", "model_from_values", "named", "spec", "suggest"]
+__all__ = ["MODES", "MODE_SPEC", "MODEL_SPECS", "MULTIPLE_PUBLISHERS_SPEC", "ParameterSpec",
+           "checked_values", "frame_names", "model_from_values", "named", "spec", "suggest"]
 
 #: realtime: wall-clock timers; lockstep: one step per exchanged message on the plant's clock.
 MODES = ("realtime", "lockstep")
@@ -170,6 +171,14 @@ def _flat(matrix):
 MODE_SPEC = spec("mode", "realtime",
                  "realtime: steps on a wall-clock timer; lockstep: one step per exchanged "
                  "message, driven by the plant's /clock", choices=MODES, read_only=True)
+#: What the plant and the controller do while a topic they watch (cmd_wrench; odom for the
+#: controller) has more than one publisher (core.publishers).
+MULTIPLE_PUBLISHERS_SPEC = spec(
+    "multiple_publishers", "warn",
+    "while cmd_wrench (and, for the controller, odom) has more than one publisher: warn "
+    "(log and /diagnostics, naming the nodes) or refuse (the same, and the plant applies "
+    "zero thrust, the controller sends no command, until one remains)",
+    choices=MULTIPLE_PUBLISHER_ACTIONS)
 MODEL_SPECS = (
     spec("model.M", _flat(PAPER_M),
          "inertia matrix M of (1) including added mass, 9 elements row by row "

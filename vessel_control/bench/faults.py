@@ -1,0 +1,405 @@
+"""
+A node that dies: the three nodes as processes in realtime, one killed and started again.
+
+``python -m vessel_control.bench.faults [--json FILE]`` runs the paper's ellipse with the
+plant simulator, the trajectory generator and the controller as separate processes
+(realtime mode, a ROS domain of their own, discovery on this host), waits until the
+vessel tracks, then SIGKILLs one node, starts it again and measures what follows:
+
+* the controller killed: the time from the kill, and from the last command, to zero
+  thrust on the plant (its ``command_timeout`` watchdog, read off its ``/diagnostics``
+  stamp); the odometries no command answered; after the restart, the first command
+  against the first command of a fresh start, and the time to track again;
+* the plant killed: the time to the controller's first zero wrench (its odometry gone
+  stale); after the restart (the vessel back at its initial pose), whether the
+  controller saw the restart and reset, and the time to track again;
+* the generator killed: the time to the first zero wrench (the reference gone stale),
+  the zero wrenches sent, and the time to track again once it is back (with a new time
+  base: the trajectory starts over).
+
+"Tracking" is a position error (the controller's own ``e``) under ``TRACK_TOLERANCE``
+for ``TRACK_HOLD`` seconds of odometry stamps. Times are wall-clock seconds on this
+machine; they are figures, and the tests (``test/test_fault_nodes.py``) run the same
+functions for their behaviour only.
+"""
+
+import argparse
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from vessel_control.bench.dds import environment
+
+__all__ = ["LoopProcesses", "NODES", "TRACK_HOLD", "TRACK_TOLERANCE", "controller_killed",
+           "format_figures", "generator_killed", "main", "measure", "plant_killed"]
+
+#: The node executables, each also ``vessel_control.nodes.<name>:main``.
+NODES = ("plant_simulator", "trajectory_generator", "adaptive_controller")
+#: Tracking: the position error below this (m) ...
+TRACK_TOLERANCE = 0.1
+#: ... for this long (s of odometry stamps).
+TRACK_HOLD = 1.0
+_CONFIG = "ellipse"
+_REALTIME = {"plant_simulator": ["mode:=realtime", "use_sim_time:=false"],
+             "trajectory_generator": ["use_sim_time:=false"],
+             "adaptive_controller": ["mode:=realtime", "use_sim_time:=false"]}
+
+
+def _node_command(executable, extra):
+    from vessel_control.params.files import resolve_config
+    found = shutil.which(executable, path=os.path.dirname(sys.executable)) \
+        or shutil.which(executable)
+    command = [found] if found else [
+        sys.executable, "-c", f"import sys; from vessel_control.nodes.{executable} import main; "
+                              f"sys.exit(main())"]
+    return command + ["--ros-args", "--params-file", resolve_config(_CONFIG)] + \
+        [item for pair in extra for item in ("-p", pair)]
+
+
+class LoopProcesses:
+    """
+    The three nodes as processes, and a probe node in this process that records the loop.
+
+    Parameters
+    ----------
+    domain : int
+        The ROS domain of the processes and the probe (discovery on this host only).
+    extra : dict, optional
+        More ``-p name:=value`` per executable.
+
+    Notes
+    -----
+    The probe records, with the system clock at receipt (ns): ``odoms`` ``(receipt,
+    stamp)``, ``commands`` ``(receipt, stamp, tau)``, ``errors`` ``(stamp, |e_xy|)``
+    from the controller's internals, and ``status`` ``{node: [(stamp, message,
+    values)]}`` from ``/diagnostics``.
+
+    """
+
+    def __init__(self, domain, extra=None):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.domain = int(domain)
+        self.extra = extra or {}
+        self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain),
+                        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+        self.processes = {}
+        self._logs = tempfile.mkdtemp(prefix="vessel_control-faults-")
+        self._log_files = {}
+        self.odoms, self.commands, self.errors = [], [], []
+        self.status = {}
+        self._rclpy = rclpy
+        self.context = Context()
+        with environment(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=self.domain):
+            rclpy.init(context=self.context, domain_id=self.domain)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.node = rclpy.create_node("fault_probe", context=self.context,
+                                      start_parameter_services=False, enable_rosout=False)
+        self.executor.add_node(self.node)
+        self._subscribe()
+
+    def _subscribe(self):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import WrenchStamped
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+
+        from vessel_control.messages.read import joint_state_to_internals, stamp_to_ns
+        qos = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE)
+        now = time.time_ns
+
+        def on_odom(msg):
+            self.odoms.append((now(), stamp_to_ns(msg.header.stamp)))
+
+        def on_command(msg):
+            f, t = msg.wrench.force, msg.wrench.torque
+            self.commands.append((now(), stamp_to_ns(msg.header.stamp),
+                                  np.array([f.x, f.y, t.z])))
+
+        def on_internals(msg):
+            stamp, values = joint_state_to_internals(msg)
+            self.errors.append((stamp, float(np.hypot(*values["e"][0:2]))))
+
+        def on_diagnostics(msg):
+            for status in msg.status:
+                self.status.setdefault(status.hardware_id, []).append(
+                    (stamp_to_ns(msg.header.stamp), status.message,
+                     {kv.key: kv.value for kv in status.values}))
+
+        self.node.create_subscription(Odometry, "odom", on_odom, qos)
+        self.node.create_subscription(WrenchStamped, "cmd_wrench", on_command, qos)
+        self.node.create_subscription(JointState, "adaptive_controller/internals", on_internals,
+                                      qos)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, qos)
+
+    # --- processes --------------------------------------------------------------------
+    def start(self, name):
+        """Start the node ``name``; return the system clock (ns) just before."""
+        log = open(os.path.join(self._logs, f"{name}.log"), "a", encoding="utf-8")
+        self._log_files[name] = log
+        started = time.time_ns()
+        self.processes[name] = subprocess.Popen(
+            _node_command(name, _REALTIME[name] + list(self.extra.get(name, ()))),
+            env=self.env, stdout=log, stderr=subprocess.STDOUT)
+        return started
+
+    def kill(self, name):
+        """SIGKILL the node ``name``; return the system clock (ns) just before."""
+        process = self.processes.pop(name)
+        killed = time.time_ns()
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=30)
+        return killed
+
+    def log(self, name):
+        """Return everything the node ``name`` printed, over all its starts."""
+        if name in self._log_files:
+            self._log_files[name].flush()
+        path = os.path.join(self._logs, f"{name}.log")
+        if not os.path.exists(path):
+            return ""
+        with open(path, encoding="utf-8") as stream:
+            return stream.read()
+
+    def died(self):
+        """Return the names of the nodes that exited by themselves."""
+        return [name for name, p in self.processes.items() if p.poll() is not None]
+
+    def close(self):
+        """Stop every process (SIGINT, then SIGKILL) and the probe."""
+        for process in self.processes.values():
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+        for process in self.processes.values():
+            try:
+                process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        for log in self._log_files.values():
+            log.close()
+        shutil.rmtree(self._logs, ignore_errors=True)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # --- watching ---------------------------------------------------------------------
+    def spin_until(self, predicate, timeout):
+        """Spin the probe until ``predicate()`` holds; return it (None on timeout)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+            value = predicate()
+            if value:
+                return value
+            dead = self.died()
+            if dead:
+                raise RuntimeError(f"{', '.join(dead)} exited by itself:\n"
+                                   + "\n".join(self.log(name)[-2000:] for name in dead))
+        return None
+
+    def first_command(self, after_ns, nonzero=True):
+        """Return the first command ``(receipt, stamp, tau)`` received after ``after_ns``."""
+        return next((c for c in self.commands if c[0] > after_ns
+                     and (bool(np.any(c[2])) == nonzero)), None)
+
+    def tracking_since(self, after_ns):
+        """
+        Return the stamp from which the error stays under the tolerance, or None.
+
+        Only once it has stayed there for ``TRACK_HOLD`` seconds of stamps after
+        ``after_ns``.
+        """
+        errors = [(s, e) for s, e in self.errors if s > after_ns]
+        if not errors:
+            return None
+        since = None
+        for stamp, error in errors:
+            if error >= TRACK_TOLERANCE:
+                since = None
+            elif since is None:
+                since = stamp
+        if since is not None and errors[-1][0] - since >= TRACK_HOLD * 1e9:
+            return since
+        return None
+
+    def status_after(self, node, after_ns, message):
+        """Return the first ``/diagnostics`` status ``message`` of ``node`` after ``after_ns``."""
+        return next((s for s in self.status.get(node, ()) if s[0] > after_ns
+                     and s[1] == message), None)
+
+    def start_all(self, timeout):
+        """Start the three nodes and wait until the vessel tracks; return the fresh start."""
+        started = min(self.start(name) for name in NODES)
+        first = self.spin_until(lambda: self.first_command(started), timeout)
+        if first is None:
+            raise RuntimeError("the loop did not close:\n" + "\n".join(
+                self.log(name)[-1500:] for name in NODES))
+        if self.spin_until(lambda: self.tracking_since(started), timeout) is None:
+            raise RuntimeError("the vessel did not track after a fresh start")
+        return {"first_command": first[2]}
+
+
+def _seconds(later_ns, earlier_ns):
+    return None if later_ns is None or earlier_ns is None else (later_ns - earlier_ns) * 1e-9
+
+
+def _restart_and_track(loop, name, timeout):
+    """Start ``name`` again; the first command after it and the time to track again."""
+    restarted = loop.start(name)
+    first = loop.spin_until(lambda: loop.first_command(restarted), timeout)
+    since = loop.spin_until(lambda: loop.tracking_since(restarted), timeout)
+    return restarted, first, since
+
+
+def controller_killed(loop, fresh, timeout=60.0):
+    """
+    SIGKILL the controller while tracking, then start it again; the figures.
+
+    ``fresh`` is what :meth:`LoopProcesses.start_all` returned.
+    """
+    killed = loop.kill("adaptive_controller")
+    zero = loop.spin_until(lambda: loop.status_after("plant_simulator", killed,
+                                                     "command timeout: zero thrust"), timeout)
+    last = max((c[0] for c in loop.commands if c[0] <= killed), default=None)
+    restarted, first, since = _restart_and_track(loop, "adaptive_controller", timeout)
+    unanswered = sum(1 for receipt, _ in loop.odoms
+                     if last is not None and first is not None and last < receipt < first[0])
+    return {
+        "zero_thrust": zero is not None,
+        "kill_to_zero_thrust_s": _seconds(zero and zero[0], killed),
+        "last_command_to_zero_thrust_s": _seconds(zero and zero[0], last),
+        "odometry_unanswered": unanswered,
+        "restart_to_first_command_s": _seconds(first and first[0], restarted),
+        "first_command_after_restart": None if first is None else first[2].tolist(),
+        "first_command_of_a_fresh_start": fresh["first_command"].tolist(),
+        "restart_to_tracking_s": _seconds(since, restarted),
+    }
+
+
+def plant_killed(loop, timeout=60.0):
+    """SIGKILL the plant while tracking, then start it again; the figures."""
+    killed = loop.kill("plant_simulator")
+    zero = loop.spin_until(lambda: loop.first_command(killed, nonzero=False), timeout)
+    restarted, first, since = _restart_and_track(loop, "plant_simulator", timeout)
+    reset = loop.spin_until(lambda: loop.status_after(
+        "adaptive_controller", restarted, "vessel restarted: state reset"), timeout)
+    return {
+        "kill_to_zero_wrench_s": _seconds(zero and zero[0], killed),
+        "controller_reset": reset is not None,
+        "restart_to_reset_s": _seconds(reset and reset[0], restarted),
+        "restart_to_first_command_s": _seconds(first and first[0], restarted),
+        "restart_to_tracking_s": _seconds(since, restarted),
+    }
+
+
+def generator_killed(loop, timeout=60.0):
+    """SIGKILL the generator while tracking, then start it again; the figures."""
+    killed = loop.kill("trajectory_generator")
+    zero = loop.spin_until(lambda: loop.first_command(killed, nonzero=False), timeout)
+    restarted, first, since = _restart_and_track(loop, "trajectory_generator", timeout)
+    zeros = sum(1 for receipt, _, tau in loop.commands
+                if killed < receipt and (first is None or receipt < first[0])
+                and not np.any(tau))
+    return {
+        "kill_to_zero_wrench_s": _seconds(zero and zero[0], killed),
+        "zero_wrenches": zeros,
+        "restart_to_first_command_s": _seconds(first and first[0], restarted),
+        "restart_to_tracking_s": _seconds(since, restarted),
+    }
+
+
+def measure(domain=None, timeout=90.0):
+    """
+    Run the three faults, each on a fresh loop; return their figures.
+
+    Returns
+    -------
+    dict
+        ``controller``, ``plant``, ``generator`` (what :func:`controller_killed`,
+        :func:`plant_killed` and :func:`generator_killed` return) and ``load_average``
+        before and after.
+
+    """
+    domain = 1 + os.getpid() % 9 if domain is None else domain      # the tests use 10..101
+    figures = {"load_before": list(os.getloadavg())}
+    for key, fault in (("controller", controller_killed), ("plant", plant_killed),
+                       ("generator", generator_killed)):
+        with LoopProcesses(domain) as loop:
+            fresh = loop.start_all(timeout)
+            figures[key] = fault(loop, fresh, timeout) if key == "controller" else \
+                fault(loop, timeout)
+    figures["load_after"] = list(os.getloadavg())
+    return figures
+
+
+def _fmt(value, unit=" s"):
+    if value is None:
+        return "never"
+    if isinstance(value, float):
+        return f"{value:.3f}{unit}"
+    return str(value)
+
+
+def format_figures(figures):
+    """Return the figures as Markdown lines."""
+    c, p, g = figures["controller"], figures["plant"], figures["generator"]
+    norm = (lambda v: "-" if v is None else f"{math.hypot(*v):.1f} N")
+    return "\n".join([
+        "| fault | figure | measured |", "|---|---|---|",
+        f"| controller SIGKILLed | kill to zero thrust on the plant | "
+        f"{_fmt(c['kill_to_zero_thrust_s'])} |",
+        f"| | last command to zero thrust | {_fmt(c['last_command_to_zero_thrust_s'])} |",
+        f"| | odometries no command answered | {c['odometry_unanswered']} |",
+        f"| | restart to first command | {_fmt(c['restart_to_first_command_s'])} |",
+        f"| | first command after restart / of a fresh start (norm of X, Y) | "
+        f"{norm(c['first_command_after_restart'])} / "
+        f"{norm(c['first_command_of_a_fresh_start'])} |",
+        f"| | restart to tracking again | {_fmt(c['restart_to_tracking_s'])} |",
+        f"| plant SIGKILLed | kill to the controller's first zero wrench | "
+        f"{_fmt(p['kill_to_zero_wrench_s'])} |",
+        f"| | controller reset on the restarted plant | {p['controller_reset']} "
+        f"({_fmt(p['restart_to_reset_s'])} after the restart) |",
+        f"| | restart to tracking again | {_fmt(p['restart_to_tracking_s'])} |",
+        f"| generator SIGKILLed | kill to the first zero wrench | "
+        f"{_fmt(g['kill_to_zero_wrench_s'])} |",
+        f"| | zero wrenches until it is back | {g['zero_wrenches']} |",
+        f"| | restart to tracking again | {_fmt(g['restart_to_tracking_s'])} |",
+        f"\nload average {figures['load_before'][0]:.2f} before, "
+        f"{figures['load_after'][0]:.2f} after"])
+
+
+def main(argv=None):
+    """``python -m vessel_control.bench.faults``: measure and print the table."""
+    parser = argparse.ArgumentParser(prog="python -m vessel_control.bench.faults",
+                                     description=__doc__.strip().splitlines()[0])
+    parser.add_argument("--json", help="also write the figures as JSON here")
+    parser.add_argument("--domain", type=int, default=None, help="ROS domain id (1..9 default)")
+    args = parser.parse_args(argv)
+    figures = measure(args.domain)
+    print(format_figures(figures))
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as stream:
+            json.dump(figures, stream, indent=2, default=float)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
