@@ -8,8 +8,10 @@ vessel tracks, then SIGKILLs one node, starts it again and measures what follows
 
 * the controller killed: the time from the kill, and from the last command, to zero
   thrust on the plant (its ``command_timeout`` watchdog, read off its ``/diagnostics``
-  stamp); the odometries no command answered; after the restart, the first command
-  against the first command of a fresh start, and the time to track again;
+  stamp); the odometries no command answered; after the restart, the first command and
+  the largest in the first second against those of a fresh start (the core's offline run
+  of the same file: the first realtime command equals it, and the probe may join a fresh
+  loop too late to hear it), and the time to track again;
 * the plant killed: the time to the controller's first zero wrench (its odometry gone
   stale); after the restart (the vessel back at its initial pose), whether the
   controller saw the restart and reset, and the time to track again;
@@ -25,7 +27,6 @@ functions for their behaviour only.
 
 import argparse
 import json
-import math
 import os
 import shutil
 import signal
@@ -39,7 +40,8 @@ import numpy as np
 from vessel_control.bench.dds import environment
 
 __all__ = ["LoopProcesses", "NODES", "TRACK_HOLD", "TRACK_TOLERANCE", "controller_killed",
-           "format_figures", "generator_killed", "main", "measure", "plant_killed"]
+           "format_figures", "fresh_start", "generator_killed", "main", "measure",
+           "plant_killed"]
 
 #: The node executables, each also ``vessel_control.nodes.<name>:main``.
 NODES = ("plant_simulator", "trajectory_generator", "adaptive_controller")
@@ -246,7 +248,7 @@ class LoopProcesses:
                      and s[1] == message), None)
 
     def start_all(self, timeout):
-        """Start the three nodes and wait until the vessel tracks; return the fresh start."""
+        """Start the three nodes and wait until the vessel tracks."""
         started = min(self.start(name) for name in NODES)
         first = self.spin_until(lambda: self.first_command(started), timeout)
         if first is None:
@@ -254,7 +256,12 @@ class LoopProcesses:
                 self.log(name)[-1500:] for name in NODES))
         if self.spin_until(lambda: self.tracking_since(started), timeout) is None:
             raise RuntimeError("the vessel did not track after a fresh start")
-        return {"first_command": first[2]}
+
+    def peak_command(self, from_ns, seconds=1.0):
+        """Return the largest ``|tau|`` per axis received in ``seconds`` from ``from_ns``."""
+        taus = [np.abs(c[2]) for c in self.commands
+                if from_ns <= c[0] <= from_ns + seconds * 1e9]
+        return np.max(taus, axis=0) if taus else np.zeros(3)
 
 
 def _seconds(later_ns, earlier_ns):
@@ -269,17 +276,28 @@ def _restart_and_track(loop, name, timeout):
     return restarted, first, since
 
 
-def controller_killed(loop, fresh, timeout=60.0):
+def fresh_start(seconds=1.0):
     """
-    SIGKILL the controller while tracking, then start it again; the figures.
+    Return the first command and the largest in ``seconds`` of a fresh start, per axis.
 
-    ``fresh`` is what :meth:`LoopProcesses.start_all` returned.
+    From the core's offline run of the same parameters file at the controller's 100 Hz,
+    which the first command of the realtime loop reproduces.
     """
+    from vessel_control.params.experiments import load_experiment
+    run = load_experiment(_CONFIG, seconds).run("adaptive", rate_hz=100.0)
+    tau = np.asarray(run.tau)
+    return {"first_command": tau[0], "peak_first_second": np.max(np.abs(tau), axis=0)}
+
+
+def controller_killed(loop, timeout=60.0):
+    """SIGKILL the controller while tracking, then start it again; the figures."""
+    fresh = fresh_start()
     killed = loop.kill("adaptive_controller")
     zero = loop.spin_until(lambda: loop.status_after("plant_simulator", killed,
                                                      "command timeout: zero thrust"), timeout)
     last = max((c[0] for c in loop.commands if c[0] <= killed), default=None)
     restarted, first, since = _restart_and_track(loop, "adaptive_controller", timeout)
+    peak = None if first is None else loop.peak_command(first[0]).tolist()
     unanswered = sum(1 for receipt, _ in loop.odoms
                      if last is not None and first is not None and last < receipt < first[0])
     return {
@@ -290,6 +308,8 @@ def controller_killed(loop, fresh, timeout=60.0):
         "restart_to_first_command_s": _seconds(first and first[0], restarted),
         "first_command_after_restart": None if first is None else first[2].tolist(),
         "first_command_of_a_fresh_start": fresh["first_command"].tolist(),
+        "peak_first_second_after_restart": peak,
+        "peak_first_second_of_a_fresh_start": fresh["peak_first_second"].tolist(),
         "restart_to_tracking_s": _seconds(since, restarted),
     }
 
@@ -338,14 +358,15 @@ def measure(domain=None, timeout=90.0):
         before and after.
 
     """
-    domain = 1 + os.getpid() % 9 if domain is None else domain      # the tests use 10..101
+    # 215..232: above the ephemeral ports, and clear of the tests' (10..101) and of the
+    # realtime benchmark's (1..9) domains, which runs elsewhere on the machine may use.
+    domain = 215 + os.getpid() % 18 if domain is None else domain
     figures = {"load_before": list(os.getloadavg())}
     for key, fault in (("controller", controller_killed), ("plant", plant_killed),
                        ("generator", generator_killed)):
         with LoopProcesses(domain) as loop:
-            fresh = loop.start_all(timeout)
-            figures[key] = fault(loop, fresh, timeout) if key == "controller" else \
-                fault(loop, timeout)
+            loop.start_all(timeout)
+            figures[key] = fault(loop, timeout)
     figures["load_after"] = list(os.getloadavg())
     return figures
 
@@ -358,10 +379,13 @@ def _fmt(value, unit=" s"):
     return str(value)
 
 
+def _triple(values):
+    return "-" if values is None else f"({values[0]:.0f}, {values[1]:.0f}, {values[2]:.1f})"
+
+
 def format_figures(figures):
     """Return the figures as Markdown lines."""
     c, p, g = figures["controller"], figures["plant"], figures["generator"]
-    norm = (lambda v: "-" if v is None else f"{math.hypot(*v):.1f} N")
     return "\n".join([
         "| fault | figure | measured |", "|---|---|---|",
         f"| controller SIGKILLed | kill to zero thrust on the plant | "
@@ -369,9 +393,12 @@ def format_figures(figures):
         f"| | last command to zero thrust | {_fmt(c['last_command_to_zero_thrust_s'])} |",
         f"| | odometries no command answered | {c['odometry_unanswered']} |",
         f"| | restart to first command | {_fmt(c['restart_to_first_command_s'])} |",
-        f"| | first command after restart / of a fresh start (norm of X, Y) | "
-        f"{norm(c['first_command_after_restart'])} / "
-        f"{norm(c['first_command_of_a_fresh_start'])} |",
+        f"| | first command after restart / of a fresh start | "
+        f"{_triple(c['first_command_after_restart'])} / "
+        f"{_triple(c['first_command_of_a_fresh_start'])} |",
+        f"| | largest abs(X, Y, N) in the first second after restart / of a fresh start | "
+        f"{_triple(c['peak_first_second_after_restart'])} / "
+        f"{_triple(c['peak_first_second_of_a_fresh_start'])} |",
         f"| | restart to tracking again | {_fmt(c['restart_to_tracking_s'])} |",
         f"| plant SIGKILLed | kill to the controller's first zero wrench | "
         f"{_fmt(p['kill_to_zero_wrench_s'])} |",
@@ -391,7 +418,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m vessel_control.bench.faults",
                                      description=__doc__.strip().splitlines()[0])
     parser.add_argument("--json", help="also write the figures as JSON here")
-    parser.add_argument("--domain", type=int, default=None, help="ROS domain id (1..9 default)")
+    parser.add_argument("--domain", type=int, default=None,
+                        help="ROS domain id (default: one of 215..232, by process id)")
     args = parser.parse_args(argv)
     figures = measure(args.domain)
     print(format_figures(figures))
