@@ -35,10 +35,10 @@ def test_a_killed_controller_gives_zero_thrust_and_a_restarted_one_tracks_again(
     assert "no command for 0.5 s (command_timeout): thrust set to zero" in \
         loop.log("plant_simulator")
     assert figures["odometry_unanswered"] > 0
-    # The restarted controller starts from its initial state: no command of its first
-    # second is larger than those of a fresh start, axis by axis.
-    peak = np.array(figures["peak_first_second_after_restart"])
-    assert np.all(peak <= np.array(figures["peak_first_second_of_a_fresh_start"])), figures
+    # The restarted controller starts from its initial state: its first command is the
+    # first command of a fresh start (z = 0, K_hat(0)) on the same input, no larger jump.
+    np.testing.assert_allclose(figures["first_command_after_restart"],
+                               figures["fresh_law_on_the_same_input"], rtol=1e-9, atol=1e-9)
     assert figures["restart_to_tracking_s"] is not None, "no tracking after the restart"
 
 

@@ -8,10 +8,12 @@ vessel tracks, then SIGKILLs one node, starts it again and measures what follows
 
 * the controller killed: the time from the kill, and from the last command, to zero
   thrust on the plant (its ``command_timeout`` watchdog, read off its ``/diagnostics``
-  stamp); the odometries no command answered; after the restart, the first command and
-  the largest in the first second against those of a fresh start (the core's offline run
-  of the same file: the first realtime command equals it, and the probe may join a fresh
-  loop too late to hear it), and the time to track again;
+  stamp); the odometries no command answered; after the restart, the first command
+  against the command a fresh law (z = 0, K_hat(0)) computes from the same odometry and
+  reference sample (they are equal when the controller starts from its initial state),
+  the position error it started from, the largest command of its first second against
+  that of a fresh start of the whole loop (the core's offline run of the same file, whose
+  first command the realtime loop reproduces), and the time to track again;
 * the plant killed: the time to the controller's first zero wrench (its odometry gone
   stale); after the restart (the vessel back at its initial pose), whether the
   controller saw the restart and reset, and the time to track again;
@@ -27,6 +29,7 @@ functions for their behaviour only.
 
 import argparse
 import json
+import math
 import os
 import shutil
 import signal
@@ -40,7 +43,7 @@ import numpy as np
 from vessel_control.bench.dds import environment
 
 __all__ = ["LoopProcesses", "NODES", "TRACK_HOLD", "TRACK_TOLERANCE", "controller_killed",
-           "format_figures", "fresh_start", "generator_killed", "main", "measure",
+           "format_figures", "fresh_command", "fresh_start", "generator_killed", "main", "measure",
            "plant_killed"]
 
 #: The node executables, each also ``vessel_control.nodes.<name>:main``.
@@ -80,9 +83,11 @@ class LoopProcesses:
     Notes
     -----
     The probe records, with the system clock at receipt (ns): ``odoms`` ``(receipt,
-    stamp)``, ``commands`` ``(receipt, stamp, tau)``, ``errors`` ``(stamp, |e_xy|)``
-    from the controller's internals, and ``status`` ``{node: [(stamp, message,
-    values)]}`` from ``/diagnostics``.
+    stamp)`` and ``states`` ``{stamp: (eta, nu)}``, ``commands`` ``(receipt, stamp,
+    tau)``, ``errors`` ``(stamp, |e_xy|)`` and ``internals`` ``{stamp: values}`` from the
+    controller's internals, and ``status`` ``{node: [(stamp, message, values)]}`` from
+    ``/diagnostics``. Figures are taken from the stamps (the clocks of the nodes, all this
+    machine's), not from the probe's receipt, which lags when the machine is busy.
 
     """
 
@@ -99,7 +104,7 @@ class LoopProcesses:
         self._logs = tempfile.mkdtemp(prefix="vessel_control-faults-")
         self._log_files = {}
         self.odoms, self.commands, self.errors = [], [], []
-        self.status = {}
+        self.states, self.internals, self.status = {}, {}, {}
         self._rclpy = rclpy
         self.context = Context()
         with environment(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=self.domain):
@@ -117,12 +122,15 @@ class LoopProcesses:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
 
-        from vessel_control.messages.read import joint_state_to_internals, stamp_to_ns
+        from vessel_control.messages.read import (joint_state_to_internals, odometry_to_state,
+                                                  stamp_to_ns)
         qos = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE)
         now = time.time_ns
 
         def on_odom(msg):
-            self.odoms.append((now(), stamp_to_ns(msg.header.stamp)))
+            stamp, eta, nu = odometry_to_state(msg)
+            self.odoms.append((now(), stamp))
+            self.states[stamp] = (eta, nu)
 
         def on_command(msg):
             f, t = msg.wrench.force, msg.wrench.torque
@@ -132,6 +140,7 @@ class LoopProcesses:
         def on_internals(msg):
             stamp, values = joint_state_to_internals(msg)
             self.errors.append((stamp, float(np.hypot(*values["e"][0:2]))))
+            self.internals[stamp] = values
 
         def on_diagnostics(msg):
             for status in msg.status:
@@ -218,8 +227,8 @@ class LoopProcesses:
         return None
 
     def first_command(self, after_ns, nonzero=True):
-        """Return the first command ``(receipt, stamp, tau)`` received after ``after_ns``."""
-        return next((c for c in self.commands if c[0] > after_ns
+        """Return the first command ``(receipt, stamp, tau)`` stamped after ``after_ns``."""
+        return next((c for c in self.commands if c[1] > after_ns
                      and (bool(np.any(c[2])) == nonzero)), None)
 
     def tracking_since(self, after_ns):
@@ -260,7 +269,7 @@ class LoopProcesses:
     def peak_command(self, from_ns, seconds=1.0):
         """Return the largest ``|tau|`` per axis received in ``seconds`` from ``from_ns``."""
         taus = [np.abs(c[2]) for c in self.commands
-                if from_ns <= c[0] <= from_ns + seconds * 1e9]
+                if from_ns <= c[1] <= from_ns + seconds * 1e9]
         return np.max(taus, axis=0) if taus else np.zeros(3)
 
 
@@ -286,7 +295,25 @@ def fresh_start(seconds=1.0):
     from vessel_control.params.experiments import load_experiment
     run = load_experiment(_CONFIG, seconds).run("adaptive", rate_hz=100.0)
     tau = np.asarray(run.tau)
-    return {"first_command": tau[0], "peak_first_second": np.max(np.abs(tau), axis=0)}
+    return {"first_command": tau[0], "peak_first_second": np.max(np.abs(tau), axis=0),
+            "error": float(np.hypot(*np.asarray(run.e)[0, 0:2]))}
+
+
+def fresh_command(state, internals):
+    """
+    Return the command of a fresh law (z = 0, K_hat(0)) on one step's inputs, per axis.
+
+    ``state`` is the odometry's ``(eta, nu)``, ``internals`` the controller's internals of
+    the same stamp: its reference sample ``eta_d``, and ``e_dot``, from which the
+    reference rate is ``R(psi) nu - e_dot``.
+    """
+    from vessel_control.params.experiments import load_experiment
+    eta, nu = (np.asarray(v, dtype=float) for v in state)
+    c, s = math.cos(eta[2]), math.sin(eta[2])
+    eta_dot = np.array([c * nu[0] - s * nu[1], s * nu[0] + c * nu[1], nu[2]])   # (2)
+    eta_d_dot = eta_dot - np.asarray(internals["e_dot"], dtype=float)
+    law = load_experiment(_CONFIG, 1.0).make_law()
+    return law.step(eta, nu, np.asarray(internals["eta_d"], dtype=float), eta_d_dot).tau
 
 
 def controller_killed(loop, timeout=60.0):
@@ -295,19 +322,30 @@ def controller_killed(loop, timeout=60.0):
     killed = loop.kill("adaptive_controller")
     zero = loop.spin_until(lambda: loop.status_after("plant_simulator", killed,
                                                      "command timeout: zero thrust"), timeout)
-    last = max((c[0] for c in loop.commands if c[0] <= killed), default=None)
+    # Every command stamped before the kill has arrived by then (0.5 s later).
+    last = max((c[1] for c in loop.commands), default=None)
     restarted, first, since = _restart_and_track(loop, "adaptive_controller", timeout)
-    peak = None if first is None else loop.peak_command(first[0]).tolist()
-    unanswered = sum(1 for receipt, _ in loop.odoms
-                     if last is not None and first is not None and last < receipt < first[0])
+    peak = None if first is None else loop.peak_command(first[1]).tolist()
+    unanswered = sum(1 for _, stamp in loop.odoms
+                     if last is not None and first is not None and last < stamp < first[1])
+    loop.spin_until(lambda: first is None or first[1] in loop.internals, 5.0)
+    same = None
+    if first is not None and first[1] in loop.states and first[1] in loop.internals:
+        same = fresh_command(loop.states[first[1]], loop.internals[first[1]]).tolist()
+        error = float(np.hypot(*loop.internals[first[1]]["e"][0:2]))
+    else:
+        error = None
     return {
         "zero_thrust": zero is not None,
         "kill_to_zero_thrust_s": _seconds(zero and zero[0], killed),
         "last_command_to_zero_thrust_s": _seconds(zero and zero[0], last),
         "odometry_unanswered": unanswered,
-        "restart_to_first_command_s": _seconds(first and first[0], restarted),
+        "restart_to_first_command_s": _seconds(first and first[1], restarted),
         "first_command_after_restart": None if first is None else first[2].tolist(),
+        "fresh_law_on_the_same_input": same,
+        "error_at_restart_m": error,
         "first_command_of_a_fresh_start": fresh["first_command"].tolist(),
+        "error_at_fresh_start_m": fresh["error"],
         "peak_first_second_after_restart": peak,
         "peak_first_second_of_a_fresh_start": fresh["peak_first_second"].tolist(),
         "restart_to_tracking_s": _seconds(since, restarted),
@@ -322,10 +360,10 @@ def plant_killed(loop, timeout=60.0):
     reset = loop.spin_until(lambda: loop.status_after(
         "adaptive_controller", restarted, "vessel restarted: state reset"), timeout)
     return {
-        "kill_to_zero_wrench_s": _seconds(zero and zero[0], killed),
+        "kill_to_zero_wrench_s": _seconds(zero and zero[1], killed),
         "controller_reset": reset is not None,
         "restart_to_reset_s": _seconds(reset and reset[0], restarted),
-        "restart_to_first_command_s": _seconds(first and first[0], restarted),
+        "restart_to_first_command_s": _seconds(first and first[1], restarted),
         "restart_to_tracking_s": _seconds(since, restarted),
     }
 
@@ -335,13 +373,12 @@ def generator_killed(loop, timeout=60.0):
     killed = loop.kill("trajectory_generator")
     zero = loop.spin_until(lambda: loop.first_command(killed, nonzero=False), timeout)
     restarted, first, since = _restart_and_track(loop, "trajectory_generator", timeout)
-    zeros = sum(1 for receipt, _, tau in loop.commands
-                if killed < receipt and (first is None or receipt < first[0])
-                and not np.any(tau))
+    zeros = sum(1 for _, stamp, tau in loop.commands
+                if killed < stamp and (first is None or stamp < first[1]) and not np.any(tau))
     return {
-        "kill_to_zero_wrench_s": _seconds(zero and zero[0], killed),
+        "kill_to_zero_wrench_s": _seconds(zero and zero[1], killed),
         "zero_wrenches": zeros,
-        "restart_to_first_command_s": _seconds(first and first[0], restarted),
+        "restart_to_first_command_s": _seconds(first and first[1], restarted),
         "restart_to_tracking_s": _seconds(since, restarted),
     }
 
@@ -393,8 +430,12 @@ def format_figures(figures):
         f"| | last command to zero thrust | {_fmt(c['last_command_to_zero_thrust_s'])} |",
         f"| | odometries no command answered | {c['odometry_unanswered']} |",
         f"| | restart to first command | {_fmt(c['restart_to_first_command_s'])} |",
-        f"| | first command after restart / of a fresh start | "
+        f"| | first command after restart / of a fresh law on the same input | "
         f"{_triple(c['first_command_after_restart'])} / "
+        f"{_triple(c['fresh_law_on_the_same_input'])} |",
+        f"| | position error at restart / at a fresh start | "
+        f"{_fmt(c['error_at_restart_m'], ' m')} / {_fmt(c['error_at_fresh_start_m'], ' m')} |",
+        f"| | first command of a fresh start | "
         f"{_triple(c['first_command_of_a_fresh_start'])} |",
         f"| | largest abs(X, Y, N) in the first second after restart / of a fresh start | "
         f"{_triple(c['peak_first_second_after_restart'])} / "
