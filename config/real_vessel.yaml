@@ -31,6 +31,7 @@ adaptive_controller:
     law: adaptive               # controller O: needs no model of the vessel
     rate_hz: 20.0               # CHANGE: the control rate your odometry supports (Hz)
     state_timeout: 0.5          # CHANGE: zero wrench while odometry/reference is older (s)
+    multiple_publishers: refuse # no command while another node publishes this cmd_wrench or odom
     frame_id: odom              # CHANGE: the frame_id of your odometry (Earth-fixed)
     body_frame_id: base_link    # CHANGE: its child_frame_id (the body frame)
 
