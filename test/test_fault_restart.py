@@ -135,3 +135,57 @@ def test_the_rule_names_the_size_of_the_jump():
     assert rule.check(previous, 1_000_000_000, (1.0, 0.4, 0.0)) is None
     assert "jumped by 0.60 m in 1.000 s" in rule.check(previous, 1_000_000_000, (1.0, 0.6, 0.0))
     assert rule.check(None, 0, (9.0, 9.0, 0.0)) is None
+
+
+def test_a_lockstep_plant_started_again_is_tracked_again_exactly_as_the_first_time(make_ros):
+    """
+    The lockstep plant replaced by a new one: time goes back to 0, the run repeats.
+
+    Three nodes in one context on the ellipse's file; after 1 s the plant node is
+    destroyed and a new one started. Its odometry starts again at t = 0, the generator's
+    time base restarts with ``/clock``, and the controller (on the system clock, so no
+    clock jump tells it) resets on the odometry alone: the commands of the second run
+    equal those of the first, stamp for stamp.
+    """
+    from geometry_msgs.msg import WrenchStamped
+
+    from vessel_control.messages.read import stamp_to_ns, wrench_to_vector
+    from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
+    from vessel_control.nodes.plant_simulator import PlantSimulator
+    from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
+    from vessel_control.params.files import resolve_config
+
+    ros = make_ros(args=["--ros-args", "--params-file", resolve_config("ellipse")])
+    commands = ros.collect(WrenchStamped, "cmd_wrench", 1000)
+    controller = ros.start(AdaptiveControllerNode, {"use_sim_time": False})
+    ros.start(TrajectoryGenerator, {"use_sim_time": True})
+    plant = ros.start(PlantSimulator, {"use_sim_time": False})
+    assert ros.spin_until(lambda: plant.step_index >= 100, timeout=60.0)
+    ros.executor.remove_node(plant)
+    ros.nodes.remove(plant)
+    plant.destroy_node()
+    first = {stamp_to_ns(m.header.stamp): wrench_to_vector(m)[0] for m in commands}
+    count = len(commands)
+    plant = ros.start(PlantSimulator, {"use_sim_time": False})
+    assert ros.spin_until(lambda: plant.step_index >= 100, timeout=60.0), \
+        "the loop did not go on after the plant started again"
+    assert controller.supervisor.restarts == 1
+    again = {}
+    for m in commands[count:]:
+        again.setdefault(stamp_to_ns(m.header.stamp), wrench_to_vector(m)[0])
+    shared = sorted(set(first) & set(again))
+    assert len(shared) >= 90 and shared[0] == 0
+    for stamp in shared:
+        np.testing.assert_array_equal(again[stamp], first[stamp], err_msg=f"t = {stamp} ns")
+
+
+def test_a_reference_of_the_new_time_base_heard_before_the_odometry_is_kept():
+    """The generator may restart its time base before the restarted plant's odometry comes."""
+    sup = supervisor()
+    for k in range(0, 300, 10):
+        sup.add_reference(horizon(k, length=40))
+        _run(sup, k, k + 10)
+    assert sup.add_reference(horizon(0, length=40)).action == IGNORE   # the new time base
+    assert sup.add_odometry(0, ETA0, NU0).action == IGNORE
+    again = sup.add_odometry(0, ETA0, NU0)
+    assert again.action == COMMAND and sup.restarts == 1

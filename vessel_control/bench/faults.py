@@ -124,7 +124,7 @@ class LoopProcesses:
 
         from vessel_control.messages.read import (joint_state_to_internals, odometry_to_state,
                                                   stamp_to_ns)
-        qos = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE)
+        qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
         now = time.time_ns
 
         def on_odom(msg):
@@ -216,7 +216,11 @@ class LoopProcesses:
         """Spin the probe until ``predicate()`` holds; return it (None on timeout)."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
+            # The predicates scan what was recorded: looked at every 50 ms, not after each
+            # message, or the probe falls behind a busy loop and its queues overflow.
+            look = time.monotonic() + 0.05
+            while time.monotonic() < look:
+                self.executor.spin_once(timeout_sec=0.01)
             value = predicate()
             if value:
                 return value

@@ -28,7 +28,9 @@ The rules (README, *Fail-safe behaviour*):
   restart: the law is reset to its initial state (z = 0, K_hat(0)), as for a backward jump
   of the clock, and that odometry is taken as the first. A single stray message (a late
   duplicate, an outlier) therefore never resets the law. Time going backwards also forgets
-  the references (their time base is gone); a jump of the state keeps them. The Decision
+  the references (their time base is gone), except those older than the one in use that
+  came meanwhile (the new time base's, which the generator may send first); a jump of the
+  state keeps them. The Decision
   of the confirming odometry names the reason in ``restarted``.
 
 Stamps are integer nanoseconds.
@@ -170,6 +172,7 @@ class ControlSupervisor:
     def clear_inputs(self):
         """Forget every held input and stamp (after a backward jump of the clock)."""
         self._references.clear()
+        self._rewound = deque(maxlen=REFERENCES_HELD)   # references from before "in use"
         self.reference_ns = None         # newest accepted reference's stamp
         self._used_reference_ns = None   # stamp of the reference of the last step
         self._forget_odometry()
@@ -204,17 +207,26 @@ class ControlSupervisor:
         In lockstep an odometry waiting for a reference is answered now.
         """
         stamp = reference.first_ns
+        used = self._used_reference_ns
+        if used is not None and (used - stamp) * 1e-9 > self.restart.backward_time:
+            # Perhaps a time base started again with a restarted vessel (the generator may
+            # hear of it first): kept aside for a restart that the odometry confirms.
+            self._rewound.append(reference)
         if any(held.first_ns == stamp for held in self._references):
             return self._ignore(f"stamp {stamp * 1e-9:.9f} s is already held")
-        if self._used_reference_ns is not None and stamp < self._used_reference_ns:
+        if used is not None and stamp < used:
             return self._ignore(f"stamp {stamp * 1e-9:.9f} s is older than the reference "
                                 f"in use")
-        self._references.append(reference)
-        self.reference_ns = stamp if self.reference_ns is None else max(self.reference_ns,
-                                                                        stamp)
+        self._add_held(reference)
         if self._pending is not None:
             return self._answer_pending()
         return Decision(NOTHING)
+
+    def _add_held(self, reference):
+        stamp = reference.first_ns
+        self._references.append(reference)
+        self.reference_ns = stamp if self.reference_ns is None else max(self.reference_ns,
+                                                                        stamp)
 
     def add_odometry(self, stamp, eta, nu):
         """Take a measured state (``eta`` Earth pose, ``nu`` body velocity); a Decision."""
@@ -230,7 +242,11 @@ class ControlSupervisor:
         # Two odometries that agree with each other and not with the past: a restart.
         self._suspect = None
         self.restarts += 1
-        self.reset(keep_references=stamp > self._previous[0])
+        back = stamp <= self._previous[0]
+        rewound = list(self._rewound) if back else []
+        self.reset(keep_references=not back)
+        for reference in rewound:        # the new time base's, heard before the odometry's
+            self._add_held(reference)
         decision = self._add_odometry(stamp, eta, nu)
         decision.restarted = suspect[3]
         return decision
