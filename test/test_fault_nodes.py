@@ -29,7 +29,7 @@ def loop():
 
 def test_a_killed_controller_gives_zero_thrust_and_a_restarted_one_tracks_again(loop):
     loop.start_all(TIMEOUT)
-    figures = controller_killed(loop, TIMEOUT)
+    figures = controller_killed(loop, TIMEOUT, gate=True)
     print(figures)
     assert figures["zero_thrust"], "the plant's command_timeout never zeroed the thrust"
     assert "no command for 0.5 s (command_timeout): thrust set to zero" in \

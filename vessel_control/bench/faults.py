@@ -42,9 +42,9 @@ import numpy as np
 
 from vessel_control.bench.dds import environment
 
-__all__ = ["LoopProcesses", "NODES", "TRACK_HOLD", "TRACK_TOLERANCE", "controller_killed",
-           "format_figures", "fresh_command", "fresh_start", "generator_killed", "main", "measure",
-           "plant_killed"]
+__all__ = ["GATED_REFERENCE", "LoopProcesses", "NODES", "TRACK_HOLD", "TRACK_TOLERANCE",
+           "controller_killed", "format_figures", "fresh_command", "fresh_start",
+           "generator_killed", "main", "measure", "plant_killed"]
 
 #: The node executables, each also ``vessel_control.nodes.<name>:main``.
 NODES = ("plant_simulator", "trajectory_generator", "adaptive_controller")
@@ -53,12 +53,15 @@ TRACK_TOLERANCE = 0.1
 #: ... for this long (s of odometry stamps).
 TRACK_HOLD = 1.0
 _CONFIG = "ellipse"
+#: Where a controller started with ``gate=True`` takes its reference from: the probe relays
+#: it there once it hears the controller's publishers, so that it hears its first command.
+GATED_REFERENCE = "reference_gated"
 _REALTIME = {"plant_simulator": ["mode:=realtime", "use_sim_time:=false"],
              "trajectory_generator": ["use_sim_time:=false"],
              "adaptive_controller": ["mode:=realtime", "use_sim_time:=false"]}
 
 
-def _node_command(executable, extra):
+def _node_command(executable, extra, remaps=()):
     from vessel_control.params.files import resolve_config
     found = shutil.which(executable, path=os.path.dirname(sys.executable)) \
         or shutil.which(executable)
@@ -66,7 +69,8 @@ def _node_command(executable, extra):
         sys.executable, "-c", f"import sys; from vessel_control.nodes.{executable} import main; "
                               f"sys.exit(main())"]
     return command + ["--ros-args", "--params-file", resolve_config(_CONFIG)] + \
-        [item for pair in extra for item in ("-p", pair)]
+        [item for pair in extra for item in ("-p", pair)] + \
+        [item for remap in remaps for item in ("-r", remap)]
 
 
 class LoopProcesses:
@@ -119,8 +123,9 @@ class LoopProcesses:
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import WrenchStamped
         from nav_msgs.msg import Odometry
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import MultiDOFJointTrajectory
 
         from vessel_control.messages.read import (joint_state_to_internals, odometry_to_state,
                                                   stamp_to_ns)
@@ -149,19 +154,43 @@ class LoopProcesses:
                      {kv.key: kv.value for kv in status.values}))
 
         self.node.create_subscription(Odometry, "odom", on_odom, qos)
-        self.node.create_subscription(WrenchStamped, "cmd_wrench", on_command, qos)
-        self.node.create_subscription(JointState, "adaptive_controller/internals", on_internals,
-                                      qos)
+        self._commands_sub = self.node.create_subscription(WrenchStamped, "cmd_wrench",
+                                                           on_command, qos)
+        self._internals_sub = self.node.create_subscription(
+            JointState, "adaptive_controller/internals", on_internals, qos)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, qos)
+        # The reference gate (see gate_reference): the generator's reference, relayed.
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._gate = {"open": False, "latest": None}
+        self._gate_pub = self.node.create_publisher(MultiDOFJointTrajectory, GATED_REFERENCE,
+                                                    latched)
+
+        def on_reference(data):
+            self._gate["latest"] = data
+            if self._gate["open"]:
+                self._gate_pub.publish(data)
+        self.node.create_subscription(MultiDOFJointTrajectory, "reference", on_reference,
+                                      latched, raw=True)
+
+    def listeners(self):
+        """Return how many publishers the probe hears on ``cmd_wrench`` and the internals."""
+        return self._commands_sub.get_publisher_count(), self._internals_sub.get_publisher_count()
+
+    def open_gate(self):
+        """Relay the generator's reference to ``GATED_REFERENCE`` from now on."""
+        self._gate["open"] = True
+        if self._gate["latest"] is not None:
+            self._gate_pub.publish(self._gate["latest"])
 
     # --- processes --------------------------------------------------------------------
-    def start(self, name):
-        """Start the node ``name``; return the system clock (ns) just before."""
+    def start(self, name, remaps=()):
+        """Start the node ``name`` (``remaps``: ``-r`` rules); return the clock (ns) before."""
         log = open(os.path.join(self._logs, f"{name}.log"), "a", encoding="utf-8")
         self._log_files[name] = log
         started = time.time_ns()
         self.processes[name] = subprocess.Popen(
-            _node_command(name, _REALTIME[name] + list(self.extra.get(name, ()))),
+            _node_command(name, _REALTIME[name] + list(self.extra.get(name, ())), remaps),
             env=self.env, stdout=log, stderr=subprocess.STDOUT)
         return started
 
@@ -320,15 +349,56 @@ def fresh_command(state, internals):
     return law.step(eta, nu, np.asarray(internals["eta_d"], dtype=float), eta_d_dot).tau
 
 
-def controller_killed(loop, timeout=60.0):
-    """SIGKILL the controller while tracking, then start it again; the figures."""
+def _log_instant(line):
+    """Return the time (ns) of a ROS log line ``[LEVEL] [sec.nsec] [node]: text``."""
+    try:
+        return int(round(float(line.split("] [", 2)[1].split("]")[0]) * 1e9))
+    except (IndexError, ValueError):
+        return None
+
+
+def _log_interval(loop, node, start, end, after_ns, timeout=60.0):
+    """
+    Seconds from the kill to the log line ``end`` of ``node``, if ``start`` came before.
+
+    The graph keeps a SIGKILLed node's publishers until the middleware's lease on its
+    participant runs out: the plant sees two controllers meanwhile.
+    """
+    def found():
+        lines = [line for line in loop.log(node).splitlines()
+                 if (_log_instant(line) or 0) > after_ns]
+        began = any(start in line for line in lines)
+        ended = next((_log_instant(line) for line in lines if end in line), None)
+        return (began, ended) if ended is not None else None
+    seen = loop.spin_until(found, timeout)
+    return None if seen is None or not seen[0] else (seen[1] - after_ns) * 1e-9
+
+
+def controller_killed(loop, timeout=60.0, gate=False):
+    """
+    SIGKILL the controller while tracking, then start it again; the figures.
+
+    With ``gate`` the restarted controller takes its reference from the probe
+    (:data:`GATED_REFERENCE`), which relays it only once it hears the controller's
+    publishers: the probe then hears its very first command (DDS discovery may otherwise
+    match the probe after the plant), at the cost of that wait in the restart's figures.
+    """
     fresh = fresh_start()
     killed = loop.kill("adaptive_controller")
     zero = loop.spin_until(lambda: loop.status_after("plant_simulator", killed,
                                                      "command timeout: zero thrust"), timeout)
     # Every command stamped before the kill has arrived by then (0.5 s later).
     last = max((c[1] for c in loop.commands), default=None)
-    restarted, first, since = _restart_and_track(loop, "adaptive_controller", timeout)
+    if gate:
+        heard = loop.listeners()       # the killed controller's, until its lease runs out
+        restarted = loop.start("adaptive_controller", [f"reference:={GATED_REFERENCE}"])
+        loop.spin_until(lambda: all(now > before for now, before in
+                                    zip(loop.listeners(), heard)), timeout)
+        loop.open_gate()
+        first = loop.spin_until(lambda: loop.first_command(restarted), timeout)
+        since = loop.spin_until(lambda: loop.tracking_since(restarted), timeout)
+    else:
+        restarted, first, since = _restart_and_track(loop, "adaptive_controller", timeout)
     peak = None if first is None else loop.peak_command(first[1]).tolist()
     unanswered = sum(1 for _, stamp in loop.odoms
                      if last is not None and first is not None and last < stamp < first[1])
@@ -348,6 +418,11 @@ def controller_killed(loop, timeout=60.0):
         "first_command_after_restart": None if first is None else first[2].tolist(),
         "fresh_law_on_the_same_input": same,
         "error_at_restart_m": error,
+        "k_hat_at_first_command": None if same is None else
+        [float(k) for k in loop.internals[first[1]]["k_hat"]],
+        "dead_controller_on_the_graph_s": _log_interval(
+            loop, "plant_simulator", "cmd_wrench has 2 publishers",
+            "cmd_wrench has 1 publisher again", killed),
         "first_command_of_a_fresh_start": fresh["first_command"].tolist(),
         "error_at_fresh_start_m": fresh["error"],
         "peak_first_second_after_restart": peak,
@@ -445,6 +520,8 @@ def format_figures(figures):
         f"{_triple(c['peak_first_second_after_restart'])} / "
         f"{_triple(c['peak_first_second_of_a_fresh_start'])} |",
         f"| | restart to tracking again | {_fmt(c['restart_to_tracking_s'])} |",
+        f"| | kill to the dead controller leaving the graph (two publishers meanwhile) | "
+        f"{_fmt(c['dead_controller_on_the_graph_s'])} |",
         f"| plant SIGKILLed | kill to the controller's first zero wrench | "
         f"{_fmt(p['kill_to_zero_wrench_s'])} |",
         f"| | controller reset on the restarted plant | {p['controller_reset']} "
