@@ -37,6 +37,7 @@ def test_a_killed_controller_gives_zero_thrust_and_a_restarted_one_tracks_again(
     assert figures["odometry_unanswered"] > 0
     # The restarted controller starts from its initial state: its first command is the
     # first command of a fresh start (z = 0, K_hat(0)) on the same input, no larger jump.
+    assert figures["first_command_heard"], figures
     np.testing.assert_allclose(figures["first_command_after_restart"],
                                figures["fresh_law_on_the_same_input"], rtol=1e-9, atol=1e-9)
     assert figures["restart_to_tracking_s"] is not None, "no tracking after the restart"

@@ -44,7 +44,7 @@ from vessel_control.bench.dds import environment
 
 __all__ = ["GATED_REFERENCE", "LoopProcesses", "NODES", "TRACK_HOLD", "TRACK_TOLERANCE",
            "controller_killed", "format_figures", "fresh_command", "fresh_start",
-           "generator_killed", "main", "measure", "plant_killed"]
+           "generator_killed", "load_k_hat0", "main", "measure", "plant_killed"]
 
 #: The node executables, each also ``vessel_control.nodes.<name>:main``.
 NODES = ("plant_simulator", "trajectory_generator", "adaptive_controller")
@@ -374,6 +374,12 @@ def _log_interval(loop, node, start, end, after_ns, timeout=60.0):
     return None if seen is None or not seen[0] else (seen[1] - after_ns) * 1e-9
 
 
+def load_k_hat0():
+    """Return the controller's K_hat(0) in the parameters file."""
+    from vessel_control.params.experiments import load_experiment
+    return list(load_experiment(_CONFIG, 1.0).controller.gains.k_hat0)
+
+
 def controller_killed(loop, timeout=60.0, gate=False):
     """
     SIGKILL the controller while tracking, then start it again; the figures.
@@ -399,33 +405,39 @@ def controller_killed(loop, timeout=60.0, gate=False):
         since = loop.spin_until(lambda: loop.tracking_since(restarted), timeout)
     else:
         restarted, first, since = _restart_and_track(loop, "adaptive_controller", timeout)
+    # The plant says when commands come again (its diagnostics, stamped by its clock):
+    # unlike the probe, it cannot have joined the new controller late.
+    resumed = loop.spin_until(lambda: loop.status_after("plant_simulator", restarted,
+                                                        "stepping"), timeout)
+    resumed_ns = None if resumed is None else resumed[0]
     peak = None if first is None else loop.peak_command(first[1]).tolist()
     unanswered = sum(1 for _, stamp in loop.odoms
-                     if last is not None and first is not None and last < stamp < first[1])
+                     if last is not None and resumed_ns is not None and last < stamp < resumed_ns)
     loop.spin_until(lambda: first is None or first[1] in loop.internals, 5.0)
-    same = None
+    same = error = k_hat = None
     if first is not None and first[1] in loop.states and first[1] in loop.internals:
-        same = fresh_command(loop.states[first[1]], loop.internals[first[1]]).tolist()
-        error = float(np.hypot(*loop.internals[first[1]]["e"][0:2]))
-    else:
-        error = None
+        k_hat = [float(k) for k in loop.internals[first[1]]["k_hat"]]
+        # Only where the probe heard the first step (K_hat still K_hat(0)).
+        if np.allclose(k_hat, load_k_hat0(), rtol=0, atol=0):
+            same = fresh_command(loop.states[first[1]], loop.internals[first[1]]).tolist()
+            error = float(np.hypot(*loop.internals[first[1]]["e"][0:2]))
     return {
         "zero_thrust": zero is not None,
         "kill_to_zero_thrust_s": _seconds(zero and zero[0], killed),
         "last_command_to_zero_thrust_s": _seconds(zero and zero[0], last),
         "odometry_unanswered": unanswered,
-        "restart_to_first_command_s": _seconds(first and first[1], restarted),
-        "first_command_after_restart": None if first is None else first[2].tolist(),
+        "restart_to_first_command_s": _seconds(resumed_ns, restarted),
+        "first_command_heard": first is not None and same is not None,
+        "first_command_after_restart": None if same is None else first[2].tolist(),
         "fresh_law_on_the_same_input": same,
         "error_at_restart_m": error,
-        "k_hat_at_first_command": None if same is None else
-        [float(k) for k in loop.internals[first[1]]["k_hat"]],
+        "k_hat_at_first_command_heard": k_hat,
         "dead_controller_on_the_graph_s": _log_interval(
             loop, "plant_simulator", "cmd_wrench has 2 publishers",
             "cmd_wrench has 1 publisher again", killed),
         "first_command_of_a_fresh_start": fresh["first_command"].tolist(),
         "error_at_fresh_start_m": fresh["error"],
-        "peak_first_second_after_restart": peak,
+        "peak_first_second_after_restart": peak if same is not None else None,
         "peak_first_second_of_a_fresh_start": fresh["peak_first_second"].tolist(),
         "restart_to_tracking_s": _seconds(since, restarted),
     }
@@ -508,10 +520,12 @@ def format_figures(figures):
         f"{_fmt(c['kill_to_zero_thrust_s'])} |",
         f"| | last command to zero thrust | {_fmt(c['last_command_to_zero_thrust_s'])} |",
         f"| | odometries no command answered | {c['odometry_unanswered']} |",
-        f"| | restart to first command | {_fmt(c['restart_to_first_command_s'])} |",
-        f"| | first command after restart / of a fresh law on the same input | "
-        f"{_triple(c['first_command_after_restart'])} / "
-        f"{_triple(c['fresh_law_on_the_same_input'])} |",
+        f"| | restart to the first command at the plant | "
+        f"{_fmt(c['restart_to_first_command_s'])} |",
+        "| | first command after restart / of a fresh law on the same input | "
+        + (f"{_triple(c['first_command_after_restart'])} / "
+           f"{_triple(c['fresh_law_on_the_same_input'])} |" if c["first_command_heard"] else
+           "not heard: the probe joined the new controller late |"),
         f"| | position error at restart / at a fresh start | "
         f"{_fmt(c['error_at_restart_m'], ' m')} / {_fmt(c['error_at_fresh_start_m'], ' m')} |",
         f"| | first command of a fresh start | "

@@ -23,6 +23,13 @@ PUBLISHER_CHECK_PERIOD = 0.5
 _PARAMETER = "multiple_publishers"
 
 
+def _node_name(info):
+    """Return the fully qualified node name of a publisher's ``TopicEndpointInfo``."""
+    if info.node_name == "_NODE_NAME_UNKNOWN_":
+        return "(a node not discovered yet)"      # its participant is known, not its nodes
+    return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+
+
 class PublisherWatch:
     """
     Watch ``topics`` of ``node`` for more than one publisher each.
@@ -68,8 +75,7 @@ class PublisherWatch:
         guard.action = node.get_parameter(_PARAMETER).value
         changed = False
         for topic, name in self._names.items():
-            names = [f"{info.node_namespace.rstrip('/')}/{info.node_name}"
-                     for info in node.get_publishers_info_by_topic(name)]
+            names = [_node_name(info) for info in node.get_publishers_info_by_topic(name)]
             said = guard.update(topic, names)
             if said is not None:
                 changed = True
