@@ -157,9 +157,13 @@ def test_the_controller_sends_no_command_while_its_topics_have_another_publisher
         f"{topic} has 2 publishers" in m.msg and "/second_source" in m.msg
         and "no command until one remains" in m.msg for m in bench.logs))
     bench.forget()
+    held = bench.node.law.state
     for _ in range(5):
         stamp += PERIOD_NS
         assert bench.tick(stamp, required=False) is None        # no command, not even zero
+    # Refusing to act, the law does not step: z and K_hat are held for the vessel's return.
+    np.testing.assert_array_equal(bench.node.law.state.z, held.z)
+    np.testing.assert_array_equal(bench.node.law.state.k_hat, held.k_hat)
     other.destroy_publisher(publisher)
     assert ros.spin_until(lambda: _status(bench.diagnostics, name)[-1].level
                           == DiagnosticStatus.OK, timeout=10.0)

@@ -185,6 +185,8 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         answered = self._supervisor.answered_ns
         if settings.mode == "lockstep" and answered is not None and stamp > answered:
             self._check_period(stamp - answered)
+        if self._commanders.blocked:
+            return                 # refusing to act: the law is not stepped, z and K_hat held
         self._act(self._supervisor.add_odometry(stamp, eta, nu), "odom")
 
     def _check_period(self, step_ns):
@@ -198,11 +200,14 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
 
     def _on_tick(self):
         """Realtime control timer (``trigger: timer``)."""
-        self._act(self._supervisor.tick(self.get_clock().now().nanoseconds), "tick")
+        if not self._commanders.blocked:
+            self._act(self._supervisor.tick(self.get_clock().now().nanoseconds), "tick")
 
     def _on_watchdog(self):
         """Realtime, stepping on each odometry: zero wrenches while the odometry is stale."""
-        self._act(self._supervisor.watchdog(self.get_clock().now().nanoseconds), "watchdog")
+        if not self._commanders.blocked:
+            self._act(self._supervisor.watchdog(self.get_clock().now().nanoseconds),
+                      "watchdog")
 
     # --- outputs ----------------------------------------------------------------------
     def _act(self, decision, topic):
