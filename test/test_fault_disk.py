@@ -227,3 +227,14 @@ def test_the_bag_recorder_exits_4_after_a_write_it_could_not_make(tmp_path):
     assert "Traceback" not in output, output
     _, counts = recover_bag(bag, tmp_path / "fixed")
     assert 0 < counts["/numbers"] < 5000
+
+
+def test_the_bag_recorder_refuses_to_start_below_its_minimum_free_space(ros, tmp_path):
+    from vessel_control.nodes.bag_recorder import BagRecorder
+
+    with pytest.raises(ParameterError, match="MiB free on the filesystem"):
+        ros.start(BagRecorder, {"output": str(tmp_path / "bag"),
+                                "min_free_space_mb": float(2**40)})
+    assert not (tmp_path / "bag").exists()
+    with pytest.raises(ParameterError, match="min_free_space_mb must be >= 0"):
+        ros.start(BagRecorder, {"output": str(tmp_path / "bag"), "min_free_space_mb": -1.0})
