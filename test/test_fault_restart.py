@@ -20,7 +20,7 @@ ETA0, NU0 = np.array([5.0, 7.5, 0.5]), np.zeros(3)
 def supervisor(lockstep=True, rule=None):
     # No state_timeout: the references below are published once, long horizons.
     return ControlSupervisor(AdaptiveController(AdaptiveGains(), dt=0.01), math.inf, lockstep,
-                             restart=rule)
+                             restart_rule=rule)
 
 
 def horizon(first_k, length=400):

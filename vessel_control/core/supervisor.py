@@ -143,16 +143,16 @@ class ControlSupervisor:
         Lockstep (True) or realtime.
     per_odometry : bool, optional
         Step once per odometry (the default in lockstep) or on :meth:`tick`.
-    restart : RestartRule, optional
+    restart_rule : RestartRule, optional
         When an odometry reveals a restart of the vessel (the default rule by default).
 
     """
 
-    def __init__(self, law, state_timeout, lockstep, per_odometry=None, restart=None):
+    def __init__(self, law, state_timeout, lockstep, per_odometry=None, restart_rule=None):
         self.law = law
         self.state_timeout = state_timeout
         self.per_odometry = lockstep if per_odometry is None else per_odometry
-        self.restart = RestartRule() if restart is None else restart
+        self.restart_rule = RestartRule() if restart_rule is None else restart_rule
         #: Resets of the law after an odometry revealed a restart of the vessel.
         self.restarts = 0
         self._references = deque(maxlen=REFERENCES_HELD)
@@ -208,7 +208,7 @@ class ControlSupervisor:
         """
         stamp = reference.first_ns
         used = self._used_reference_ns
-        if used is not None and (used - stamp) * 1e-9 > self.restart.backward_time:
+        if used is not None and (used - stamp) * 1e-9 > self.restart_rule.backward_time:
             # Perhaps a time base started again with a restarted vessel (the generator may
             # hear of it first): kept aside for a restart that the odometry confirms.
             self._rewound.append(reference)
@@ -230,13 +230,13 @@ class ControlSupervisor:
 
     def add_odometry(self, stamp, eta, nu):
         """Take a measured state (``eta`` Earth pose, ``nu`` body velocity); a Decision."""
-        restarted = self.restart.check(self._previous, stamp, eta)
+        restarted = self.restart_rule.check(self._previous, stamp, eta)
         if restarted is None:
             self._suspect = None
             return self._add_odometry(stamp, eta, nu)
         suspect, self._suspect = self._suspect, (stamp, np.asarray(eta, dtype=float),
                                                  np.asarray(nu, dtype=float), restarted)
-        if suspect is None or self.restart.check(suspect[0:3], stamp, eta) is not None:
+        if suspect is None or self.restart_rule.check(suspect[0:3], stamp, eta) is not None:
             return self._ignore(f"{restarted}; a restart of the vessel if the next odometry "
                                 f"agrees")
         # Two odometries that agree with each other and not with the past: a restart.

@@ -64,7 +64,7 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         lockstep = settings.mode == "lockstep"
         per_odometry = lockstep or settings.trigger == "odometry"
         self._supervisor = ControlSupervisor(settings.make_law(), settings.state_timeout,
-                                             lockstep, per_odometry, settings.restart)
+                                             lockstep, per_odometry, settings.restart_rule)
         self._warned_period = False
         self._answer = ()
         #: Resets of the law and its inputs after a backward jump of the clock.
@@ -129,7 +129,7 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
             law.state = old.state   # new gains, same integrator and adaptive gains
         self._supervisor.law = law
         self._supervisor.state_timeout = settings.state_timeout
-        self._supervisor.restart = settings.restart
+        self._supervisor.restart_rule = settings.restart_rule
 
     def _diagnostic_values(self):
         settings = self.settings

@@ -144,7 +144,7 @@ class ControllerSettings:
     state_timeout: float
     input_limits: "InputLimits"
     trigger: str = "odometry"
-    restart: RestartRule = RestartRule()
+    restart_rule: RestartRule = RestartRule()
 
     @property
     def dt(self):
@@ -179,7 +179,7 @@ def controller_settings(values):
         model=model_from_values(v),
         tau_max=tau_max, frame_id=v["frame_id"], body_frame_id=v["body_frame_id"],
         state_timeout=v["state_timeout"], trigger=v["trigger"],
-        restart=RestartRule(v["restart.backward_time"], v["restart.position_jump"]),
+        restart_rule=RestartRule(v["restart.backward_time"], v["restart.position_jump"]),
         input_limits=InputLimits(v["input_limits.position"], v["input_limits.velocity"],
                                  v["input_limits.acceleration"],
                                  v["input_limits.quaternion_tolerance"]))
