@@ -8,17 +8,33 @@ from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDist
                                               GaussMarkovDisturbance, NoDisturbance,
                                               PaperDisturbance, SinusoidalDisturbance)
 from vessel_control.core.errors import ParameterError
+from vessel_control.core.link import IMPAIRMENT_RANGES, LinkImpairment
 from vessel_control.core.model import VesselModel
 from vessel_control.core.simulation import INTEGRATORS
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF, Range
 from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,
                                           model_from_values, MODEL_SPECS, named, spec)
 
-__all__ = ["DISTURBANCE_MODELS", "PLANT_NODE", "PLANT_PARAMETERS", "PlantSettings",
-           "disturbance_from_parameters", "plant_settings"]
+__all__ = ["DISTURBANCE_MODELS", "LINK_DIRECTIONS", "LINK_SPECS", "PLANT_NODE",
+           "PLANT_PARAMETERS", "PlantSettings", "disturbance_from_parameters",
+           "link_from_parameters", "plant_settings"]
 
 PLANT_NODE = "plant_simulator"
 DISTURBANCE_MODELS = ("none", "paper", "constant", "sinusoids", "gauss_markov")
+#: The simulated link's two directions: odometry to the controller, commands to the vessel.
+LINK_DIRECTIONS = {"odom": "odometry published to the controller",
+                   "cmd": "commands taken from cmd_wrench"}
+_LINK_TEXT = {
+    "delay": "fixed latency added to {what} (s)",
+    "jitter": "extra latency of {what}, uniform on [0, jitter) per message (s)",
+    "loss": "probability that a message of {what} is lost",
+    "duplicate": "probability that a message of {what} is delivered twice",
+    "reorder": "probability that a message of {what} is held back until after the next",
+}
+LINK_SPECS = tuple(
+    spec(f"link.{direction}.{name}", 0.0, _LINK_TEXT[name].format(what=what),
+         IMPAIRMENT_RANGES[name], read_only=True)
+    for direction, what in LINK_DIRECTIONS.items() for name in IMPAIRMENT_RANGES)
 
 PLANT_PARAMETERS = (
     MODE_SPEC,
@@ -66,6 +82,12 @@ PLANT_PARAMETERS = (
     spec("command_timeout", 0.5,
          "realtime: thrust is set to zero when no command came for this long (s), the "
          "vessel's own watchdog (.inf: hold the last command forever)", POSITIVE_OR_INF),
+    *LINK_SPECS,
+    spec("link.seed", 0, "seed of the link's draws (loss, jitter, reordering, duplication)",
+         Range(0), read_only=True),
+    spec("link.resolution", 0.001,
+         "realtime: how often messages in flight on an impaired link are checked for "
+         "delivery (s); lockstep rounds delays to whole steps", POSITIVE, read_only=True),
     spec("lockstep.timeout", 1.0,
          "lockstep: wall-clock seconds to wait for the command answering the latest "
          "odometry before stepping with the last command held (.inf: wait forever)",
@@ -132,6 +154,9 @@ class PlantSettings:
     child_frame_id: str
     lockstep_timeout: float
     command_timeout: float
+    link: dict              # {"odom": LinkImpairment, "cmd": LinkImpairment}
+    link_seed: int
+    link_resolution: float
 
     @property
     def dt(self):
@@ -154,4 +179,14 @@ def plant_settings(values):
         disturbance=disturbance_from_parameters(v),
         eta0=np.array(v["initial.eta"]), nu0=np.array(v["initial.nu"]),
         frame_id=v["frame_id"], child_frame_id=v["child_frame_id"],
-        lockstep_timeout=v["lockstep.timeout"], command_timeout=v["command_timeout"])
+        lockstep_timeout=v["lockstep.timeout"], command_timeout=v["command_timeout"],
+        link=link_from_parameters(v), link_seed=v["link.seed"],
+        link_resolution=v["link.resolution"])
+
+
+def link_from_parameters(values):
+    """Build the simulated link's impairments, ``{direction: LinkImpairment}``, from values."""
+    return {direction: LinkImpairment(
+                **{name: values[f"link.{direction}.{name}"] for name in IMPAIRMENT_RANGES},
+                name=f"link.{direction}.")
+            for direction in LINK_DIRECTIONS}
