@@ -110,7 +110,11 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
     if missing:
         raise FileNotFoundError(f"{bag} has no {', '.join(missing)} topic; it holds "
                                 f"{', '.join(sorted(topics))}")
+    # The plant's true state, when its odometry went over an impaired link.
+    truth_topic = odom_topic + "/truth" if odom_topic + "/truth" in topics else None
     wanted = [odom_topic, command_topic, applied_topic, *internals.values()]
+    if truth_topic is not None:
+        wanted.append(truth_topic)
     if joint_topic is not None:
         wanted.append(joint_topic)
     messages = read_bag(bag, topics=wanted)
@@ -123,7 +127,7 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
     else:
         names = list(internals)
     record = RunRecord(names)
-    for _, msg in messages.get(odom_topic, []):
+    for _, msg in messages.get(odom_topic, []) + messages.get(truth_topic, []):
         record.add_odometry(*odometry_to_state(msg))
     for _, msg in messages.get(command_topic, []):
         record.add_command(stamp_to_ns(msg.header.stamp), wrench_to_vector(msg)[0])

@@ -226,11 +226,17 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
             spinner.add_node(node)
 
         started = time.perf_counter()
+        impaired = plant.link_counts()
         if lockstep:
             steps = int(round(duration * rate_hz))
             stamps = [grid_ns(k, plant.settings.period_ns) for k in range(steps + 1)]
             origin = 0
-            _spin_lockstep(spinner, plant, recorder, stamps[-1], steps, progress)
+            _spin_lockstep(spinner, plant, recorder, stamps[-1], steps, progress,
+                           impaired=bool(impaired))
+            if impaired:
+                # The steps the controller took on the odometry that got through.
+                stamps = [s for s in recorder.command_stamps()
+                          if s <= stamps[-1] and recorder.has_step(s, with_state=True)]
         else:
             stamps, origin = _spin_realtime(spinner, recorder, duration, progress)
             steps = len(stamps) - 1
@@ -257,13 +263,24 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
                                  for node in (plant, controller)},
             "missing_reference": controller.supervisor.missing_reference,
         }
+        expected_steps = int(round(duration * rate_hz))
+        if impaired:
+            info["link"] = {direction: dict(plant.settings.link[direction].__dict__,
+                                            **plant.link_counts()[direction])
+                            for direction in impaired}
+            info["link"]["seed"] = plant.settings.link_seed
+            odometry = plant.link_counts().get("odom")
+            if odometry and odometry["sent"]:
+                # Only odometry delivered in order can be stepped on: the link sets the count.
+                expected_steps = int(round(expected_steps * (
+                    plant.odometry_in_order + odometry["in_flight"]) / odometry["sent"]))
         metrics = result_metrics(result, horizons=horizons)
         info["health"] = run_health(
             result, plant_running=plant.running, plant_finite=bool(
                 np.all(np.isfinite(plant.state))),
             dropped=sum(info["dropped_messages"].values()),
             zero_wrenches=controller.supervisor.zero_wrench_cycles,
-            expected_steps=int(round(duration * rate_hz)), limits=controller.settings.input_limits)
+            expected_steps=expected_steps, limits=controller.settings.input_limits)
         if bag_recorder is not None:
             # Stop the loop (no more steps, no more /clock), then let the recorder take
             # what is still in flight, so the bag ends where the run did.
@@ -297,6 +314,7 @@ RUN_TOPICS = (
     ("/parameter_events", "rcl_interfaces/msg/ParameterEvent", False),
     ("/clock", "rosgraph_msgs/msg/Clock", False),
     ("odom", "nav_msgs/msg/Odometry", False),
+    ("odom/truth", "nav_msgs/msg/Odometry", False),
     ("cmd_wrench", "geometry_msgs/msg/WrenchStamped", False),
     ("reference", "trajectory_msgs/msg/MultiDOFJointTrajectory", True),
     ("reference/path", "nav_msgs/msg/Path", True),
@@ -322,7 +340,7 @@ def _drain(executor, bag_recorder, quiet=0.3, limit=10.0):
 _PROGRESS_PERIOD = 0.1
 
 
-def _spin_lockstep(executor, plant, recorder, last_stamp, steps, progress):
+def _spin_lockstep(executor, plant, recorder, last_stamp, steps, progress, impaired=False):
     from rclpy.clock import Clock, ClockType
     from rclpy.task import Future
 
@@ -336,11 +354,20 @@ def _spin_lockstep(executor, plant, recorder, last_stamp, steps, progress):
     # spin_until_future_complete does not return at its timeout while callbacks keep
     # coming; the timer ends each period on both executors.) Between periods, progress
     # and the stall check.
-    done = recorder.step_recorded(last_stamp, on_done=end_period)
+    # Over an impaired link the last step's odometry may never reach the controller: the
+    # run ends with the plant's last state, and the answers in flight come in.
+    done = recorder.step_recorded(last_stamp, on_done=end_period, state_only=impaired)
     timer = recorder.create_timer(_PROGRESS_PERIOD, end_period,
                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
     try:
         _spin_periods(executor, plant, done, period, steps, progress)
+        if impaired:
+            # The plant stops stepping (its counts are the run's); the controller's
+            # answers in flight come in.
+            executor.remove_node(plant)
+            settle = time.monotonic() + 0.2
+            while time.monotonic() < settle:
+                executor.spin_once(timeout_sec=0.01)
     finally:
         recorder.destroy_timer(timer)
 

@@ -8,6 +8,14 @@ WrenchStamped: force.x, force.y, torque.z) and ``disturbance`` (an external
 WrenchStamped, Earth- or body-frame by its header.frame_id, added to the configured
 model and held until the next one).
 
+The link between vessel and controller can be impaired (``link.odom.*``, ``link.cmd.*``:
+delay, jitter, loss, duplication, reordering; seeded; :mod:`vessel_control.core.link`). The
+odometry then goes through it, and the plant also publishes the true state, every step, on
+``odom/truth`` (for analysis: a run's metrics are those of the vessel, not of what reached
+the controller); a command acts when the link delivers it. In lockstep the delays are whole
+steps; the start-up handshake (the first odometry, sent until a command answers it) is not
+impaired, and a step whose odometry the link did not deliver is taken without waiting.
+
 The plant is the core's :class:`~vessel_control.core.plant.HeldCommandPlant`: in lockstep
 it is integrated over ``[k h, k h + h]`` with ``h = 1 / rate_hz``, exactly as
 :func:`~vessel_control.core.simulation.simulate_sampled` does; in realtime over the wall
@@ -29,6 +37,7 @@ from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from vessel_control.core.disturbances import ConstantDisturbance
+from vessel_control.core.link import ImpairedLink
 from vessel_control.core.plant import HeldCommandPlant
 from vessel_control.core.reference import grid_ns
 from vessel_control.messages.cdr import (clock_to_cdr, planar_wrench_to_cdr,
@@ -38,11 +47,14 @@ from vessel_control.nodes.common import QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run
     WARN_THROTTLE
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
 
-__all__ = ["PlantSimulator", "STARTUP_RETRY_PERIOD", "main"]
+__all__ = ["MAX_UNANSWERED_STEPS", "PlantSimulator", "STARTUP_RETRY_PERIOD", "main"]
 
 #: Lockstep start-up: how often (wall-clock s) the first odometry is sent again until a
 #: controller answers it, so that a controller that comes up late does not miss it.
 STARTUP_RETRY_PERIOD = 0.1
+#: Lockstep over an impaired link: steps taken in a row without odometry to wait for
+#: before the plant waits for its lockstep timeout instead (a link that loses nearly all).
+MAX_UNANSWERED_STEPS = 1000
 
 
 class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
@@ -55,8 +67,20 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         self._plant = HeldCommandPlant(settings.model, settings.disturbance,
                                        np.concatenate([settings.eta0, settings.nu0]),
                                        settings.integrator, settings.substeps, settings.dt)
+        # Lockstep: the stamp of the odometry whose answer the plant waits for (None: the
+        # link delivered none this step, so it does not wait); the newest delivered; the
+        # bytes of the latest one (sent again at start-up).
         self._stamp_ns = None
+        self._newest_delivered = -1
+        self._last_odometry = None
         self._answered = False
+        lockstep = settings.mode == "lockstep"
+        self._links = {
+            direction: ImpairedLink(impairment, seed=[settings.link_seed, index],
+                                    step_ns=settings.period_ns if lockstep else None)
+            for index, (direction, impairment) in enumerate(settings.link.items())
+            if impairment.active}
+        self._odom_link, self._cmd_link = self._links.get("odom"), self._links.get("cmd")
         self._warned_ignored = self._stop_reported = False
         # Counters: steps taken (odometry k has stamp k / rate_hz in lockstep); lockstep
         # steps taken with the command held because none answered in time; lockstep
@@ -64,11 +88,20 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         # thrust because no command came within command_timeout.
         self.step_index = self.lockstep_timeouts = self.stale_commands = 0
         self.command_timeouts = 0
+        #: Odometry the link delivered newer than any before: the steps a controller that
+        #: ignores out-of-order odometry can take.
+        self.odometry_in_order = 0
 
         quiet = {"event_callbacks": QUIET_PUBLISHER}
         self._odom_pub = self.create_publisher(Odometry, "odom", 10, **quiet)
         self._applied_pub = self.create_publisher(WrenchStamped, "disturbance/applied", 10,
                                                   **quiet)
+        self._truth_pub = None if self._odom_link is None else self.create_publisher(
+            Odometry, "odom/truth", 10, **quiet)
+        if self._links:
+            self.get_logger().info("impaired link: " + "; ".join(
+                f"{direction}: {settings.link[direction].describe()}"
+                for direction in self._links) + f" (seed {settings.link_seed})")
         self.create_subscription(WrenchStamped, "cmd_wrench", self._on_command, 10, raw=True,
                                  event_callbacks=QUIET_SUBSCRIPTION)
         self.create_subscription(WrenchStamped, "disturbance", self._on_external, 10,
@@ -79,6 +112,8 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         if settings.mode == "realtime":
             self._clock_pub = None
             self.create_timer(settings.dt, self._on_tick, clock=steady)
+            if self._links:
+                self.create_timer(settings.link_resolution, self._on_link_timer, clock=steady)
         elif settings.mode == "lockstep":
             self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10, **quiet)
             if math.isfinite(settings.lockstep_timeout):
@@ -119,7 +154,13 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
                 "dropped_messages": self.dropped_messages,
                 "stale_commands": self.stale_commands,
                 "lockstep_timeouts": self.lockstep_timeouts,
-                "command_timeouts": self.command_timeouts}
+                "command_timeouts": self.command_timeouts,
+                **{f"link_{direction}_{name}": value for direction, counts
+                   in self.link_counts().items() for name, value in counts.items()}}
+
+    def link_counts(self):
+        """Return each impaired direction's counters: ``{"odom": {"sent": ..}, "cmd": ..}``."""
+        return {direction: link.counts() for direction, link in self._links.items()}
 
     def _on_new_settings(self, settings, changed):
         if any(name.startswith("disturbance.") for name in changed):
@@ -135,16 +176,41 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
             self._clock_pub.publish(clock_to_cdr(stamp))
         else:
             stamp = self._plant.state_ns       # the state's own instant
-        self._stamp_ns = stamp
         eta, nu = self._plant.state[0:3], self._plant.state[3:6]
         # Published as serialized bytes (messages.cdr): the same messages, without rclpy
         # converting a Python message on each publish.
-        self._odom_pub.publish(state_to_odometry_cdr(eta, nu, stamp, settings.frame_id,
-                                                     settings.child_frame_id))
+        odometry = state_to_odometry_cdr(eta, nu, stamp, settings.frame_id,
+                                         settings.child_frame_id)
         applied = self._plant.applied().body_force(self.time, eta, nu)
         self._applied_pub.publish(planar_wrench_to_cdr(applied, stamp, settings.child_frame_id))
+        if self._odom_link is None or (settings.mode == "lockstep" and not self._answered):
+            self._stamp_ns = stamp
+            self._last_odometry = odometry
+            self._odom_pub.publish(odometry)
+        else:
+            self._truth_pub.publish(odometry)
+            self._stamp_ns = None
+            self._odom_link.send((stamp, odometry), stamp)
+            self._deliver_odometry(stamp)
         if self._timeout_timer is not None:
             self._timeout_timer.reset()
+
+    def _deliver_odometry(self, now_ns):
+        """Publish the odometry the link delivers by ``now_ns``; lockstep waits on the newest."""
+        for stamp, odometry in self._odom_link.deliver(now_ns):
+            self._odom_pub.publish(odometry)
+            if stamp > self._newest_delivered:
+                self._newest_delivered = self._stamp_ns = stamp
+                self._last_odometry = odometry
+                self.odometry_in_order += 1
+
+    def _deliver_commands(self, now_ns):
+        """Apply the commands the link delivers by ``now_ns``, in their order of arrival."""
+        for tau in self._cmd_link.deliver(now_ns):
+            if self.settings.mode == "lockstep":
+                self._plant.command = tau
+            elif not self._apply_realtime(tau, now_ns):
+                return
 
     def _stopped(self, t0):
         """Report, once, that the state became non-finite after ``t0`` (s): no more odometry."""
@@ -158,15 +224,25 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
                                           f"stopped")
 
     def _advance(self):
-        """Lockstep: one period with the command held, then the next odometry."""
-        if not self.running:
-            return
-        t0 = self.time
-        if not self._plant.integrate(t0, t0 + self.settings.dt):
-            self._stopped(t0)
-            return
-        self.step_index += 1
-        self._publish_sample()
+        """
+        Lockstep: one period with the command held, then the next odometry.
+
+        Over an impaired link, the commands due at this step act first, and the steps whose
+        odometry the link did not deliver follow at once (nothing to wait for).
+        """
+        for _ in range(MAX_UNANSWERED_STEPS):
+            if not self.running:
+                return
+            if self._cmd_link is not None:
+                self._deliver_commands(grid_ns(self.step_index, self.settings.period_ns))
+            t0 = self.time
+            if not self._plant.integrate(t0, t0 + self.settings.dt):
+                self._stopped(t0)
+                return
+            self.step_index += 1
+            self._publish_sample()
+            if self._stamp_ns is not None:
+                return
 
     def _on_tick(self):
         """Realtime: bring the state to now, watch the command's age, publish odometry."""
@@ -190,13 +266,25 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         self.step_index += 1
         self._publish_sample()
 
+    def _on_link_timer(self):
+        """Realtime over an impaired link: deliver what is due, both ways."""
+        if not self._plant.started:
+            return
+        now = self.get_clock().now().nanoseconds
+        if self._odom_link is not None:
+            self._deliver_odometry(now)
+        if self._cmd_link is not None:
+            self._deliver_commands(now)
+
     def _on_timeout(self):
         """Lockstep: no command answered the latest odometry within lockstep.timeout."""
         if not self._answered or not self.running:
             return
         self.lockstep_timeouts += 1
+        waited = "none delivered" if self._stamp_ns is None else \
+            f"t = {self._stamp_ns * 1e-9:.3f} s"
         self.get_logger().warning(
-            f"no command answered the odometry of t = {self._stamp_ns * 1e-9:.3f} s within "
+            f"no command answered the odometry of {waited} within "
             f"{self.settings.lockstep_timeout:g} s; stepping with the last command held "
             f"({self.lockstep_timeouts} so far)", throttle_duration_sec=WARN_THROTTLE)
         self._advance()
@@ -207,7 +295,10 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
             self._retry_timer.cancel()
             return
         self.info_throttled("waiting for the first command on cmd_wrench")
-        self._publish_sample()
+        if self._odom_link is None:
+            self._publish_sample()
+        elif self._last_odometry is not None:
+            self._odom_pub.publish(self._last_odometry)
 
     # --- inputs -----------------------------------------------------------------------
     def _on_command(self, data):
@@ -229,24 +320,40 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
                 "cmd_wrench: force.z, torque.x and torque.y are ignored by the planar model "
                 "(warned once)")
         if settings.mode == "realtime":
-            # The command acts from the instant it arrives: the state is brought to now
-            # with the one it replaces.
-            plant, now = self._plant, self.get_clock().now().nanoseconds
-            expired = plant.command_ns is not None and \
-                (now - plant.command_ns) * 1e-9 > settings.command_timeout
-            t0 = self.time
-            if not plant.apply(tau, now):
-                self._stopped(t0)
-                return
-            if self.command_timeouts and expired:
-                self._diagnostics.update("ok", "stepping")
+            now = self.get_clock().now().nanoseconds
+            if self._cmd_link is None:
+                self._apply_realtime(tau, now)
+            else:
+                self._cmd_link.send(tau, now)
+                self._deliver_commands(now)
             return
         if stamp != self._stamp_ns:
             self.stale_commands += 1
             return
-        self._plant.command = tau
+        if self._cmd_link is None:
+            self._plant.command = tau
+        else:
+            self._cmd_link.send(tau, grid_ns(self.step_index, settings.period_ns))
         self._answered = True
         self._advance()
+
+    def _apply_realtime(self, tau, now):
+        """
+        Realtime: the command acts from ``now``, the instant it arrives.
+
+        The state is first brought to ``now`` with the command it replaces. Return False
+        if the plant stopped.
+        """
+        plant = self._plant
+        expired = plant.command_ns is not None and \
+            (now - plant.command_ns) * 1e-9 > self.settings.command_timeout
+        t0 = self.time
+        if not plant.apply(tau, now):
+            self._stopped(t0)
+            return False
+        if self.command_timeouts and expired:
+            self._diagnostics.update("ok", "stepping")
+        return True
 
     def _on_external(self, msg):
         settings = self.settings

@@ -86,7 +86,10 @@ class ScenarioRecorder(Node):
                 record.add_internal(name, stamp, value)
             check(stamp)
 
+        # odom/truth: the plant's true state when its odometry goes over an impaired link;
+        # the odometry that does get through carries the same values for its stamp.
         subscriptions = [(Odometry, "odom", add_odometry),
+                         (Odometry, "odom/truth", add_odometry),
                          (WrenchStamped, "cmd_wrench", add_command),
                          (WrenchStamped, "disturbance/applied", add_applied),
                          (JointState, internals_topic, add_internals)]
@@ -104,23 +107,27 @@ class ScenarioRecorder(Node):
         return {topic: callback for topic, (_, callback) in self._handlers.items()}
 
     def _check(self, stamp):
-        if stamp == self._target and self.record.has_step(stamp, with_state=True):
+        if stamp == self._target and self._complete(stamp):
             self._target = None
             self._done.set_result(stamp)
             if self._on_done is not None:
                 self._on_done()
 
-    def step_recorded(self, stamp, on_done=None):
+    def step_recorded(self, stamp, on_done=None, state_only=False):
         """
         Return a Future done once the step ``stamp`` is recorded, state included.
 
         An executor's ``spin_until_future_complete`` then runs the loop without coming
         back to Python after every message. ``on_done()``, if given, is called right
-        after the Future is done (in the same callback).
+        after the Future is done (in the same callback). With ``state_only``, the plant's
+        state of that instant is enough (over an impaired link, the controller may never
+        see it).
         """
         self._done = Future()
         self._on_done = on_done
-        if self.record.has_step(stamp, with_state=True):
+        self._complete = (lambda s: s in self.record.odometry) if state_only else \
+            (lambda s: self.record.has_step(s, with_state=True))
+        if self._complete(stamp):
             self._done.set_result(stamp)
             if on_done is not None:
                 on_done()
