@@ -12,21 +12,22 @@ import time
 from vessel_control.bench.dds import CONFIG, environment
 from vessel_control.bench.stats import summary
 
-__all__ = ["latency_figures", "realtime_latency"]
+__all__ = ["bench_domain_id", "latency_figures", "node_command", "realtime_latency",
+           "stop_processes"]
 
 #: The node executables, each also ``vessel_control.nodes.<name>:main``.
 _NODES = ("plant_simulator", "trajectory_generator", "adaptive_controller")
 
 
-def _domain_id():
+def bench_domain_id():
     """Return a ROS domain of its own: 1..9 (the tests use 10..101)."""
     return 1 + os.getpid() % 9
 
 
-def _node_command(executable, extra):
-    """Return the command line of one node on the scenario's parameters, ``-p`` ``extra``."""
+def node_command(executable, extra, config=CONFIG):
+    """Return the command line of one node on the parameters file ``config``, ``-p`` ``extra``."""
     from vessel_control.params.files import resolve_config
-    path = resolve_config(CONFIG)
+    path = resolve_config(config)
     found = shutil.which(executable, path=os.path.dirname(sys.executable)) \
         or shutil.which(executable)
     if found:
@@ -39,7 +40,8 @@ def _node_command(executable, extra):
         [item for pair in extra for item in ("-p", pair)]
 
 
-def _stop(processes):
+def stop_processes(processes):
+    """Stop ``processes`` as Ctrl-C would (SIGINT); kill those still running after 5 s."""
     for process in processes:
         if process.poll() is None:
             process.send_signal(signal.SIGINT)
@@ -117,7 +119,7 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
     from rclpy.executors import SingleThreadedExecutor
 
     load_before = list(os.getloadavg())
-    domain = _domain_id()
+    domain = bench_domain_id()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     logs = tempfile.TemporaryFile(mode="w+")
     processes = []
@@ -135,7 +137,7 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
         _probe_subscriptions(node, recording, odoms, commands, errors, samples)
         realtime = ["mode:=realtime", "use_sim_time:=false"]
         for executable, extra in zip(_NODES, (realtime, ["use_sim_time:=false"], realtime)):
-            processes.append(subprocess.Popen(_node_command(executable, extra), env=env,
+            processes.append(subprocess.Popen(node_command(executable, extra), env=env,
                                               stdout=logs, stderr=logs))
         deadline = time.monotonic() + startup_timeout
         while not commands:
@@ -158,7 +160,7 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
         for _ in range(20):     # internals of the last commands
             executor.spin_once(timeout_sec=0.01)
     finally:
-        _stop(processes)
+        stop_processes(processes)
         logs.close()
         executor.shutdown()
         if node is not None:
