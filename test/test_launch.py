@@ -106,8 +106,14 @@ def test_ros2_param_set_refuses_a_bad_value_and_the_running_value_stays():
             if "/adaptive_controller" in listed.stdout:
                 break
             time.sleep(0.5)
-        refused = subprocess.run([ROS2, "param", "set", "/adaptive_controller", "gains.k_p",
-                                  "-1.0"], env=env, capture_output=True, text=True, timeout=60)
+        # The node's parameter services can show up after its name does (a busy machine).
+        while True:
+            refused = subprocess.run([ROS2, "param", "set", "/adaptive_controller",
+                                      "gains.k_p", "-1.0"], env=env, capture_output=True,
+                                     text=True, timeout=60)
+            if "Node not found" not in refused.stderr or time.monotonic() > deadline:
+                break
+            time.sleep(0.5)
         kept = subprocess.run([ROS2, "param", "get", "/adaptive_controller", "gains.k_p"],
                               env=env, capture_output=True, text=True, timeout=60)
     finally:
