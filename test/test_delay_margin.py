@@ -15,6 +15,7 @@ import pytest
 
 from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains
 from vessel_control.core.disturbances import PaperDisturbance
+from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import VesselModel
 from vessel_control.core.simulation import simulate_sampled
 from vessel_control.core.trajectories import EllipseTrajectory
@@ -121,3 +122,61 @@ def test_the_stated_margins_are_those_of_the_linear_model(d):
     assert _spectral_radius(1.02 * bound, d, predictor=False) > 1.0
     assert _spectral_radius(1.98, d, predictor=True) < 1.0
     assert _spectral_radius(2.02, d, predictor=True) > 1.0
+
+
+# --- the loop delay in seconds: fractional periods, jitter, loss ------------------------
+
+def test_a_latency_of_whole_periods_is_the_delay_in_periods_bit_for_bit():
+    periods = _ellipse(AdaptiveGains(loop_delay=3 * H), duration=5.0, delay=3)
+    seconds = _ellipse(AdaptiveGains(loop_delay=3 * H), duration=5.0, latency=3 * H)
+    for name in ("eta", "nu", "tau", "s", "z", "k_hat"):
+        assert np.array_equal(getattr(periods, name), getattr(seconds, name)), name
+    assert np.array_equal(periods.info["tau_computed"], seconds.info["tau_computed"])
+
+
+@pytest.mark.parametrize("latency", [0.025, 0.045])
+def test_a_known_fractional_delay_is_tracked(latency):
+    run = _ellipse(AdaptiveGains(loop_delay=latency), latency=latency)
+    assert "diverged_at" not in run.info, run.info.get("message")
+    assert max(_error_after(run)) <= 0.05
+
+
+def test_a_jittery_lossy_delay_is_tracked_with_its_mean_predicted():
+    # 30 to 50 ms, uniform per command, 10 % of the commands lost: the prediction takes
+    # the mean, 40 ms.
+    run = _ellipse(AdaptiveGains(loop_delay=0.04), latency=0.03, jitter=0.02, loss=0.1,
+                   seed=1)
+    assert "diverged_at" not in run.info, run.info.get("message")
+    assert max(_error_after(run)) <= 0.05
+    # Jitter of 20 ms at 10 ms periods: some commands overtook the one before them.
+    again = _ellipse(AdaptiveGains(loop_delay=0.04), latency=0.03, jitter=0.02, loss=0.1,
+                     seed=1)
+    assert np.array_equal(run.eta, again.eta)               # seeded: the same run
+
+
+@pytest.mark.parametrize("latency, jitter", [(0.015, 0.0), (0.02, 0.01)])
+def test_a_fractional_delay_without_the_prediction_diverges_and_is_reported(latency, jitter):
+    run = _ellipse(AdaptiveGains(), latency=latency, jitter=jitter)
+    assert run.info["diverged_at"] < 5.0, run.info
+    assert "position error exceeded" in run.info["message"]
+
+
+def test_past_five_periods_even_the_predicted_loop_stops_tracking():
+    """The measured edge of the margin: 50 ms tracks, 60 ms does not (docs/equations.md)."""
+    inside = _ellipse(AdaptiveGains(loop_delay=0.05), latency=0.05)
+    assert max(_error_after(inside)) <= 0.05
+    outside = _ellipse(AdaptiveGains(loop_delay=0.06), latency=0.06)
+    assert _error_after(outside)[0] > 1.0, _error_after(outside)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"latency": -0.01}, "latency must be in [0, inf), got -0.01"),
+    ({"jitter": float("nan")}, "jitter must be finite, got nan"),
+    ({"latency": "late"}, "latency must be a number, got 'late'"),
+    ({"latency": 0.02, "delay": 2}, "give the loop delay either in periods (delay = 2) or in "
+                                    "seconds (latency = 0.02, jitter = 0), not both"),
+])
+def test_bad_latencies_are_refused_naming_the_argument(kwargs, message):
+    with pytest.raises(ParameterError) as caught:
+        _ellipse(AdaptiveGains(), duration=1.0, **kwargs)
+    assert str(caught.value) == message

@@ -14,6 +14,7 @@ Two modes:
 
 import collections
 from dataclasses import dataclass, field
+import heapq
 import math
 import time
 
@@ -25,7 +26,7 @@ from vessel_control.core.disturbances import NoDisturbance
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.filters import LowPassFilter
 from vessel_control.core.model import rotation, wrap_angle
-from vessel_control.core.validate import as_vector, positive
+from vessel_control.core.validate import as_vector, NON_NEGATIVE, positive, scalar
 
 __all__ = ["DIVERGENCE", "INTEGRATORS", "SimulationResult", "impairment_draws",
            "integrate_plant", "rk4_plant", "simulate_continuous", "simulate_sampled"]
@@ -162,27 +163,44 @@ def _impairments(delay, loss, noise, seed, on_divergence, max_error):
     return int(delay), loss, noise, int(seed), on_divergence, max_error
 
 
-def impairment_draws(seed, samples, loss, noise):
+def impairment_draws(seed, samples, loss, noise, jitter=0.0):
     """
-    Draw the seeded impairments of a run: ``(lost, noise)``.
+    Draw the seeded impairments of a run: ``(lost, noise)``, with jitter a third array.
 
-    ``lost`` is a bool array (samples,) or None, ``noise`` an array (samples, 6) of
-    odometry errors or None. Two independent streams of ``numpy.random.SeedSequence(seed)``
-    (one for losses, one for noise), so turning one impairment on does not change the
-    draws of the other.
+    With ``jitter`` > 0 the draws are ``(lost, noise, extra latency)``. ``lost`` is a
+    bool array (samples,) or None, ``noise`` an array (samples, 6) of odometry errors or
+    None, the extra latency an array (samples,) uniform on ``[0, jitter)`` (s). Independent streams of ``numpy.random.SeedSequence(seed)`` (one
+    for losses, one for noise, one for jitter), so turning one impairment on does not
+    change the draws of another.
     """
-    loss_seq, noise_seq = np.random.SeedSequence(seed).spawn(2)
+    loss_seq, noise_seq, jitter_seq = np.random.SeedSequence(seed).spawn(3)
     lost = None if loss == 0.0 else np.random.default_rng(loss_seq).random(samples) < loss
     errors = None if noise is None else (
         np.random.default_rng(noise_seq).standard_normal((samples, 6)) * noise)
-    return lost, errors
+    if jitter == 0.0:
+        return lost, errors
+    return lost, errors, np.random.default_rng(jitter_seq).random(samples) * jitter
+
+
+#: Arrival instants this close to a sample (s) count as at the sample: a latency of whole
+#: periods then splits no integration interval.
+_SAMPLE_SNAP = 1e-9
+
+
+def _check_latency(latency, jitter, delay):
+    latency = scalar("latency", latency, NON_NEGATIVE)
+    jitter = scalar("jitter", jitter, NON_NEGATIVE)
+    if (latency > 0.0 or jitter > 0.0) and delay > 0:
+        raise ParameterError(f"give the loop delay either in periods (delay = {delay}) or in "
+                             f"seconds (latency = {latency:g}, jitter = {jitter:g}), not both")
+    return latency, jitter
 
 
 def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
                      nu0=(0, 0, 0), duration=40.0, rate_hz=100.0, integrator="rk4",
                      substeps=10, command_filter=None, label="", progress=None, delay=0,
                      loss=0.0, noise=None, seed=0, on_divergence="raise", max_error=math.inf,
-                     hold=1):
+                     hold=1, latency=0.0, jitter=0.0):
     """
     Run the loop with the controller sampled at ``rate_hz`` and its command held.
 
@@ -236,6 +254,13 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         The controller steps at every ``hold``-th sample only (missed ticks), >= 1; its
         command is held in between. Each step is given the sample's time, so the law
         sees how long it has been since its last step.
+    latency, jitter : float
+        The loop delay in seconds instead of whole periods (not with ``delay``): the
+        command computed at sample k arrives at ``t_k + latency + u_k jitter``, ``u_k``
+        uniform on [0, 1) and seeded, and acts from that instant (the plant's integration
+        is split there) until the next one arrives. With jitter a command can overtake
+        the one before it; the plant applies each as it arrives. ``loss`` loses commands
+        before they arrive.
 
     Returns
     -------
@@ -265,8 +290,13 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     lowpass = None if command_filter is None else LowPassFilter(command_filter, h)
     steps = int(round(duration * rate_hz))
     state = tuple(_initial_state(eta0, nu0).tolist())
-    lost, errors = impairment_draws(seed, steps + 1, loss, noise)
-    impaired = delay > 0 or lost is not None
+    latency, jitter = _check_latency(latency, jitter, delay)
+    timed = latency > 0.0 or jitter > 0.0
+    draws = impairment_draws(seed, steps + 1, loss, noise, jitter)
+    lost, errors = draws[0], draws[1]
+    extra = draws[2] if jitter > 0.0 else None
+    impaired = delay > 0 or lost is not None or timed
+    arrivals = []                       # timed: heap of (arrival instant, sample, command)
     pending = collections.deque()
     applied = (0.0, 0.0, 0.0)
     computed, measured = [], []
@@ -310,7 +340,15 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         if errors is not None:
             measured.append((e, e_dot))
             e, e_dot = _true_errors(eta, nu, eta_d, eta_d_dot)
-        if impaired:
+        if timed:
+            computed.append(tau)
+            if lost is None or not lost[k]:
+                arrival = t + latency + (0.0 if extra is None else float(extra[k]))
+                heapq.heappush(arrivals, (arrival, k, tau))
+            while arrivals and arrivals[0][0] <= t + _SAMPLE_SNAP:
+                applied = heapq.heappop(arrivals)[2]
+            tau = applied
+        elif impaired:
             computed.append(tau)
             pending.append(tau)
             due = pending.popleft() if len(pending) > delay else None
@@ -320,11 +358,17 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         records.append((eta, nu, eta_d.tolist(), eta_d_dot.tolist(), e, e_dot, s, z, k_hat, tau,
                         disturbance.body_force_values(t, eta, nu)))
         if k < steps:
-            if integrator == "rk4":
-                state = rk4_plant(model, disturbance, state, tau, t, t + h, int(substeps))
-            else:
-                state = tuple(integrate_plant(model, disturbance, np.array(state), tau, t, t + h,
-                                              integrator).tolist())
+            start = t
+            # timed: the commands arriving inside the period split its integration
+            while timed and arrivals and arrivals[0][0] < t + h - _SAMPLE_SNAP:
+                arrival, _, command = heapq.heappop(arrivals)
+                state = _integrate_values(model, disturbance, state, applied, start, arrival,
+                                          integrator, substeps, h)
+                start, applied = arrival, command
+            if timed:
+                tau = applied
+            state = _integrate_values(model, disturbance, state, tau, start, t + h,
+                                      integrator, substeps, h)
         if progress is not None and k % report_every == 0:
             progress(k / steps)
     wall = time.perf_counter() - started
@@ -340,6 +384,18 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         info.update(diverged_at=len(records) * h, message=diverged)
     return SimulationResult(t=np.arange(len(records)) * h, label=label, rate_hz=rate_hz,
                             wall_time=wall, info=info, **rows)
+
+
+def _integrate_values(model, disturbance, state, tau, t0, t1, integrator, substeps, h):
+    """Advance the state tuple from ``t0`` to ``t1`` with ``tau`` held (RK4: substeps per h)."""
+    if t1 <= t0:
+        return state
+    if integrator == "rk4":
+        count = int(substeps) if t1 - t0 > h - _SAMPLE_SNAP else \
+            max(1, math.ceil(int(substeps) * (t1 - t0) / h - 1e-9))
+        return rk4_plant(model, disturbance, state, tau, t0, t1, count)
+    return tuple(integrate_plant(model, disturbance, np.array(state), tau, t0, t1,
+                                 integrator).tolist())
 
 
 def _true_errors(eta, nu, eta_d, eta_d_dot):
