@@ -169,9 +169,10 @@ def impairment_draws(seed, samples, loss, noise, jitter=0.0):
 
     With ``jitter`` > 0 the draws are ``(lost, noise, extra latency)``. ``lost`` is a
     bool array (samples,) or None, ``noise`` an array (samples, 6) of odometry errors or
-    None, the extra latency an array (samples,) uniform on ``[0, jitter)`` (s). Independent streams of ``numpy.random.SeedSequence(seed)`` (one
-    for losses, one for noise, one for jitter), so turning one impairment on does not
-    change the draws of another.
+    None, the extra latency an array (samples,) uniform on ``[0, jitter)`` (s).
+    Independent streams of ``numpy.random.SeedSequence(seed)`` (one for losses, one for
+    noise, one for jitter), so turning one impairment on does not change the draws of
+    another.
     """
     loss_seq, noise_seq, jitter_seq = np.random.SeedSequence(seed).spawn(3)
     lost = None if loss == 0.0 else np.random.default_rng(loss_seq).random(samples) < loss
