@@ -274,6 +274,9 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
                 # Only odometry delivered in order can be stepped on: the link sets the count.
                 expected_steps = int(round(expected_steps * (
                     plant.odometry_in_order + odometry["in_flight"]) / odometry["sent"]))
+        if impaired:
+            # The last rows are those whose odometry got through: I is read where they end.
+            horizons = tuple(h for h in horizons if h <= result.t[-1] + 1e-9)
         metrics = result_metrics(result, horizons=horizons)
         info["health"] = run_health(
             result, plant_running=plant.running, plant_finite=bool(
