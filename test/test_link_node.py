@@ -137,3 +137,15 @@ def test_a_bad_link_parameter_is_refused_by_name(tmp_path, name, value, message)
     config = _config(tmp_path, {direction: {field: value}})
     with pytest.raises(Exception, match=message):
         run_scenario(config, duration=1.0)
+
+
+def test_the_bag_of_an_impaired_run_gives_back_its_rows(tmp_path):
+    from vessel_control.commands.analyze import load_run
+
+    link = {"odom": {"delay": 0.02, "loss": 0.1}, "cmd": {"loss": 0.1}}
+    bag = tmp_path / "bag"
+    run = run_scenario(_config(tmp_path, link, loop_delay=0.02), duration=3.0, bag=str(bag))
+    result, info, _ = load_run(bag)
+    assert info["info"]["link"]["odom"]["lost"] == run.info["link"]["odom"]["lost"] > 0
+    for name in ("t", *COMPARED, "tau"):
+        np.testing.assert_array_equal(getattr(result, name), getattr(run.result, name), name)
