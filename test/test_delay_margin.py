@@ -180,3 +180,38 @@ def test_bad_latencies_are_refused_naming_the_argument(kwargs, message):
     with pytest.raises(ParameterError) as caught:
         _ellipse(AdaptiveGains(), duration=1.0, **kwargs)
     assert str(caught.value) == message
+
+
+# --- sampling jitter: a realtime plant's timer ---------------------------------------------
+
+def _chatter_with_sample_jitter(sample_jitter):
+    from vessel_control.core.metrics import chatter
+    run = _ellipse(AdaptiveGains(), duration=30.0, sample_jitter=sample_jitter, seed=2)
+    return chatter(run.t, run.tau, 20.0), run
+
+
+def test_a_timer_jitter_does_not_reach_the_command():
+    on_grid, _ = _chatter_with_sample_jitter(0.0)
+    jittered, run = _chatter_with_sample_jitter(0.0005)
+    assert np.all(jittered <= 0.01), jittered
+    np.testing.assert_allclose(jittered, on_grid, rtol=0.05)
+    offsets = run.t - np.arange(len(run.t)) * H
+    assert offsets[0] == 0.0 and 0.0004 < np.max(np.abs(offsets)) <= 0.0005
+
+
+def test_sized_for_each_jittered_interval_the_command_chatters(monkeypatch):
+    """The same jitter with every elapsed time taken as a period of its own (the law before)."""
+    import vessel_control.core.adaptive as adaptive
+    monkeypatch.setattr(adaptive, "PERIOD_TOLERANCE", 1e-9)
+    jittered, _ = _chatter_with_sample_jitter(0.0005)
+    assert np.all(jittered[:2] > 0.01), jittered
+
+
+@pytest.mark.parametrize("value, message", [
+    (0.005, "sample_jitter must be below half a period (0.005 s), got 0.005"),
+    (-1e-3, "sample_jitter must be in [0, inf), got -0.001"),
+])
+def test_a_bad_sample_jitter_is_refused(value, message):
+    with pytest.raises(ParameterError) as caught:
+        _ellipse(AdaptiveGains(), duration=1.0, sample_jitter=value)
+    assert str(caught.value) == message

@@ -49,7 +49,7 @@ from vessel_control.core.validate import (as_vector, NON_NEGATIVE, POSITIVE, pos
                                           POSITIVE_OR_INF, Range, scalar, vector_in)
 
 __all__ = ["AdaptiveController", "AdaptiveGains", "AdaptiveState", "DISCRETIZATIONS",
-           "ELAPSED_BOUNDS",
+           "ELAPSED_BOUNDS", "PERIOD_TOLERANCE",
            "GAIN_CHOICES", "GAIN_RANGES", "PROPORTIONAL_KINDS", "SIGMA_KINDS", "THETA_KINDS"]
 
 SIGMA_KINDS = ("saturation", "tanh")
@@ -71,6 +71,11 @@ GAIN_RANGES = {
 #: one (a burst) counts as the lower bound; a gap longer than the upper bound is an outage,
 #: after which the law takes up its nominal period again.
 ELAPSED_BOUNDS = (0.25, 5.0)
+#: An elapsed time within this share of ``dt`` of it is ``dt``: a timer's jitter, not
+#: another period. Sizing each command for the jittered interval instead put the jitter
+#: into the command (chatter after 20 s 0.016 / 0.020 / 0.005 on X / Y / N with the samples
+#: +-0.5 ms off the grid, against 0.003 / 0.005 / 0.003 on it; test_delay_margin.py).
+PERIOD_TOLERANCE = 0.25
 _VECTOR_GAINS = ("lam", "beta", "k_hat0", "nominal_inertia", "tau_max")
 #: The options of controller O and their choices.
 GAIN_CHOICES = {"proportional": PROPORTIONAL_KINDS, "sigma": SIGMA_KINDS,
@@ -257,8 +262,9 @@ class AdaptiveController:
         The states integrate over the time elapsed since the last step. The command is
         sized for the time it will act, estimated by the shorter of the last two elapsed
         times: steady missed ticks (every interval 3 dt) give 3 dt, one late step does not
-        weaken the next command. Both are the nominal ``dt`` on the nominal grid (up to the
-        stamps' rounding), at the first step, and after an outage.
+        weaken the next command. Both are the nominal ``dt`` for an elapsed time within
+        :data:`PERIOD_TOLERANCE` of it (a timer's jitter), at the first step, and after an
+        outage.
         """
         nominal = self._nominal
         if stamp is None or self._last_stamp is None:
@@ -267,7 +273,7 @@ class AdaptiveController:
         h0 = nominal[0]
         low, high = ELAPSED_BOUNDS
         elapsed = stamp - self._last_stamp
-        if abs(elapsed - h0) <= 1e-9 * h0 or elapsed > high * h0:
+        if abs(elapsed - h0) <= PERIOD_TOLERANCE * h0 or elapsed > high * h0:
             self._last_elapsed = None if elapsed > high * h0 else h0
             return nominal, nominal
         elapsed = max(elapsed, low * h0)

@@ -201,7 +201,7 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
                      nu0=(0, 0, 0), duration=40.0, rate_hz=100.0, integrator="rk4",
                      substeps=10, command_filter=None, label="", progress=None, delay=0,
                      loss=0.0, noise=None, seed=0, on_divergence="raise", max_error=math.inf,
-                     hold=1, latency=0.0, jitter=0.0):
+                     hold=1, latency=0.0, jitter=0.0, sample_jitter=0.0):
     """
     Run the loop with the controller sampled at ``rate_hz`` and its command held.
 
@@ -262,6 +262,12 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         is split there) until the next one arrives. With jitter a command can overtake
         the one before it; the plant applies each as it arrives. ``loss`` loses commands
         before they arrive.
+    sample_jitter : float
+        The instants at which the odometry is sampled and the controller steps deviate
+        from the grid ``k h`` by a seeded draw uniform on ``[-sample_jitter,
+        sample_jitter]`` (s, below ``h / 2``; none for the first), as a realtime plant's
+        timer does; the plant is integrated between the actual instants and the
+        controller is given them as stamps.
 
     Returns
     -------
@@ -292,12 +298,24 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     steps = int(round(duration * rate_hz))
     state = tuple(_initial_state(eta0, nu0).tolist())
     latency, jitter = _check_latency(latency, jitter, delay)
+    sample_jitter = scalar("sample_jitter", sample_jitter, NON_NEGATIVE)
+    if sample_jitter >= 0.5 * h:
+        raise ParameterError(f"sample_jitter must be below half a period ({0.5 * h:g} s), got "
+                             f"{sample_jitter:g}")
     timed = latency > 0.0 or jitter > 0.0
     draws = impairment_draws(seed, steps + 1, loss, noise, jitter)
     lost, errors = draws[0], draws[1]
     extra = draws[2] if jitter > 0.0 else None
     impaired = delay > 0 or lost is not None or timed
     arrivals = []                       # timed: heap of (arrival instant, sample, command)
+    # The sampling instants: the grid (k h, integrated to k h + h as always), or jittered.
+    instants = None
+    if sample_jitter > 0.0:
+        offsets_seq = np.random.SeedSequence(seed).spawn(4)[3]
+        instants = (np.arange(steps + 2) * h)
+        instants[1:] += np.random.default_rng(offsets_seq).uniform(
+            -sample_jitter, sample_jitter, steps + 1)
+        instants = instants.tolist()
     pending = collections.deque()
     applied = (0.0, 0.0, 0.0)
     computed, measured = [], []
@@ -310,7 +328,11 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     started = time.perf_counter()
     # Plain tuples in the loop; numpy's per-call cost would dominate on 3-vectors.
     for k in range(steps + 1):
-        t = k * h
+        if instants is None:
+            t = k * h
+            t_next = t + h
+        else:
+            t, t_next = instants[k], instants[k + 1]
         if not all(map(math.isfinite, state)):
             diverged = f"plant state became non-finite at t = {t:.3f} s"
         eta, nu = state[0:3], state[3:6]
@@ -361,14 +383,14 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         if k < steps:
             start = t
             # timed: the commands arriving inside the period split its integration
-            while timed and arrivals and arrivals[0][0] < t + h - _SAMPLE_SNAP:
+            while timed and arrivals and arrivals[0][0] < t_next - _SAMPLE_SNAP:
                 arrival, _, command = heapq.heappop(arrivals)
                 state = _integrate_values(model, disturbance, state, applied, start, arrival,
                                           integrator, substeps, h)
                 start, applied = arrival, command
             if timed:
                 tau = applied
-            state = _integrate_values(model, disturbance, state, tau, start, t + h,
+            state = _integrate_values(model, disturbance, state, tau, start, t_next,
                                       integrator, substeps, h)
         if progress is not None and k % report_every == 0:
             progress(k / steps)
@@ -382,8 +404,11 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         info["e_measured"] = np.array([m[0] for m in measured])
         info["e_dot_measured"] = np.array([m[1] for m in measured])
     if diverged is not None:
-        info.update(diverged_at=len(records) * h, message=diverged)
-    return SimulationResult(t=np.arange(len(records)) * h, label=label, rate_hz=rate_hz,
+        info.update(diverged_at=len(records) * h if instants is None else
+                    instants[len(records)], message=diverged)
+    times = np.arange(len(records)) * h if instants is None else np.array(
+        instants[:len(records)])
+    return SimulationResult(t=times, label=label, rate_hz=rate_hz,
                             wall_time=wall, info=info, **rows)
 
 
