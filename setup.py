@@ -45,6 +45,7 @@ setup(
             "trajectory_generator = vessel_control.nodes.trajectory_generator:main",
             "adaptive_controller = vessel_control.nodes.adaptive_controller:main",
             "bag_recorder = vessel_control.nodes.bag_recorder:main",
+            "lockstep_clock = vessel_control.nodes.lockstep_clock:main",
         ],
     },
 )

@@ -1,15 +1,18 @@
 """
 Run a scenario from a parameters file: the three nodes over topics, print the metrics.
 
-``vessel_control run CONFIG [--duration S] [--mode lockstep|realtime] [--out DIR]``
+``vessel_control run CONFIG [--duration S] [--mode lockstep|realtime] [--vessels N] [--out DIR]``
 
-The nodes run in one process (:func:`~vessel_control.commands.scenario.run_scenario`);
+The nodes run in one process (:func:`~vessel_control.commands.scenario.run_scenario`;
+with ``--vessels N`` a fleet of N in namespaces, :func:`~vessel_control.commands.fleet.run_fleet`,
+its metrics per vessel);
 this command checks the file, makes the run folder (bag, ``metrics.json``, the parameter
 file used, figures) without ever writing over results or leaving a failed run behind,
 prints the metrics and exits non-zero when the run is unhealthy. ``--visible`` makes the
 run's topics reachable by other processes per the usual ``ROS_*`` settings.
 """
 
+import argparse
 import importlib.util
 import json
 import math
@@ -18,15 +21,17 @@ import shutil
 import sys
 import time
 
+from vessel_control.commands.fleet import run_fleet
 from vessel_control.commands.folders import CreatedFolder, output_folder
 from vessel_control.commands.scenario import DEFAULT_DURATION, DEFAULT_EXECUTOR, run_scenario
 from vessel_control.core.control import law_name, LAW_SYMBOLS, LAWS
 from vessel_control.core.errors import VesselControlError
+from vessel_control.core.fleet import DEFAULT_SPACING, vessel_count
 from vessel_control.core.metrics import format_number, json_ready
 from vessel_control.params.files import resolve_config
 from vessel_control.params.schema import MODES
 
-__all__ = ["UNHEALTHY_STATUS", "add_arguments", "format_metrics", "main"]
+__all__ = ["UNHEALTHY_STATUS", "add_arguments", "format_fleet", "format_metrics", "main"]
 
 #: The exit status of a run that completed but whose numbers cannot be trusted.
 UNHEALTHY_STATUS = 3
@@ -66,6 +71,45 @@ def format_metrics(run):
     return "\n".join(lines)
 
 
+def format_fleet(fleet):
+    """Format a short summary of a :class:`~vessel_control.commands.fleet.FleetRun`."""
+    info = fleet.info
+    lines = [f"{os.path.basename(info['config'])}: a fleet of {info['vessels']} in {info['mode']},"
+             f" {info['duration']:g} s at {info['rate_hz']:g} Hz, {info['spacing']:g} m apart",
+             f"  wall time {info['wall_time']:.2f} s ({info['real_time_factor']:.1f}x real time "
+             f"for the fleet, {info['executor']} executor), {info['clock_timeouts']} clock "
+             f"timeouts"]
+    for name, run in fleet.vessels.items():
+        vessel = run.info
+        lines.append(f"{name}: law {vessel['law']}, {vessel['steps']} steps, offset "
+                     f"({vessel['offset'][0]:g}, {vessel['offset'][1]:g}) m, frames "
+                     f"{vessel['frame_id']} / {vessel['child_frame_id']}, "
+                     f"{vessel['lockstep_timeouts']} lockstep timeouts")
+        # The vessel's own metrics; its first two lines (the run, the wall time) are above.
+        lines += format_metrics(run).splitlines()[2:]
+    return "\n".join(lines)
+
+
+def _vessels(text):
+    """Parse ``--vessels``: an integer >= 1."""
+    try:
+        return vessel_count(text, "the number of vessels")
+    except VesselControlError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _spacing(text):
+    """Parse ``--spacing``: metres, finite and >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"the spacing must be a finite number >= 0 (m), "
+                                         f"got {text!r}")
+    return value
+
+
 def _seconds(value):
     """Format a settling time: ``5.33 s``, or ``never`` for a run that did not settle."""
     text = format_number(value, "{:.2f}")
@@ -84,6 +128,15 @@ def add_arguments(parser):
                              "realtime: wall-clock timers")
     parser.add_argument("--law", choices=(*LAWS, *LAW_SYMBOLS.values()), default=None,
                         help="override the controller's law: adaptive (O) or linearizing (L)")
+    parser.add_argument("--vessels", type=_vessels, default=1, metavar="N",
+                        help="run a fleet of N vessels, each in namespace vessel<i> with its "
+                             "own plant, generator and controller, on one clock, its frames "
+                             "prefixed vessel<i>/ and its start pose and reference moved "
+                             "(i - 1) x --spacing along x; metrics per vessel (default 1: "
+                             "the single vessel, no namespace)")
+    parser.add_argument("--spacing", type=_spacing, default=DEFAULT_SPACING, metavar="M",
+                        help=f"distance between neighbouring vessels of a fleet along x "
+                             f"(default {DEFAULT_SPACING:g} m)")
     parser.add_argument("--out", metavar="DIR",
                         help="the run folder to create: bag/, metrics.json, params/, figures/ "
                              "(default runs/<config>-<UTC time>); if it already holds "
@@ -124,14 +177,18 @@ def _write_results(run, folder, figures=True):
     """Print the metrics, write ``metrics.json`` and the figures; return the figures."""
     if sys.stderr.isatty():
         print("\r", end="", file=sys.stderr)
-    print(format_metrics(run))
+    fleet = hasattr(run, "vessels")
+    print(format_fleet(run) if fleet else format_metrics(run))
     with open(os.path.join(folder, "metrics.json"), "w", encoding="utf-8") as stream:
         json.dump(json_ready(run.as_dict(), infinity="null"), stream, indent=2, allow_nan=False)
         stream.write("\n")
     if not figures:
         return []
     from vessel_control.commands.analyze import draw_run
-    return draw_run(run.result, os.path.join(folder, "figures"))
+    if not fleet:
+        return draw_run(run.result, os.path.join(folder, "figures"))
+    return [figure for name, vessel in run.vessels.items()
+            for figure in draw_run(vessel.result, os.path.join(folder, "figures", name))]
 
 
 def main(args):
@@ -162,13 +219,16 @@ def main(args):
             os.makedirs(os.path.join(folder, "params"))
             shutil.copy2(config_path,
                          os.path.join(folder, "params", os.path.basename(config_path)))
-            run = run_scenario(config_path, duration=args.duration, mode=args.mode,
-                               isolated=not args.visible,
-                               progress=progress if sys.stderr.isatty() else None,
-                               bag=None if args.no_bag else os.path.join(folder, "bag"),
-                               storage=args.storage,
-                               law=None if args.law is None else law_name(args.law),
-                               allow_unknown=args.allow_unknown, executor=args.executor)
+            options = dict(duration=args.duration, mode=args.mode, isolated=not args.visible,
+                           progress=progress if sys.stderr.isatty() else None,
+                           bag=None if args.no_bag else os.path.join(folder, "bag"),
+                           storage=args.storage,
+                           law=None if args.law is None else law_name(args.law),
+                           allow_unknown=args.allow_unknown, executor=args.executor)
+            if args.vessels > 1:
+                run = run_fleet(config_path, args.vessels, spacing=args.spacing, **options)
+            else:
+                run = run_scenario(config_path, **options)
             figures = _write_results(run, folder, figures=not args.no_figures)
     except (FileNotFoundError, VesselControlError, RuntimeError) as exc:
         if sys.stderr.isatty():
@@ -178,7 +238,7 @@ def main(args):
     print(f"run folder: {folder} (metrics.json, params/"
           f"{', bag/' if not args.no_bag else ''}"
           f"{f', figures/ ({len(figures)} PNG)' if figures else ''})")
-    problems = run.info["health"]["problems"]
+    problems = run.problems if hasattr(run, "vessels") else run.info["health"]["problems"]
     if problems:
         print(f"vessel_control run: the run is unhealthy: {'; '.join(problems)} (metrics.json, "
               f"health)", file=sys.stderr)

@@ -14,7 +14,7 @@ from vessel_control.core.errors import ParameterError
 from vessel_control.core.validate import as_vector, positive, scalar
 
 __all__ = ["EllipseTrajectory", "RestToRestTrajectory", "StationKeepingTrajectory", "Trajectory",
-           "bezier_blend"]
+           "TranslatedTrajectory", "bezier_blend"]
 
 
 class Trajectory:
@@ -120,3 +120,22 @@ class StationKeepingTrajectory(Trajectory):
 
     def sample(self, t):
         return self.eta_hold.copy(), np.zeros(3), np.zeros(3)
+
+
+class TranslatedTrajectory(Trajectory):
+    """
+    A trajectory moved by ``[dx, dy]`` (m) in the Earth frame: a fleet vessel's own copy.
+
+    ``eta_d = base eta_d + [dx, dy, 0]``; the rates and accelerations are the base's.
+    """
+
+    def __init__(self, base, offset):
+        if not isinstance(base, Trajectory):
+            raise ParameterError(f"base must be a Trajectory, got {type(base).__name__}")
+        self.base = base
+        self.offset = as_vector("offset", offset, size=2)
+        self._shift = np.array([self.offset[0], self.offset[1], 0.0])
+
+    def sample(self, t):
+        eta, eta_dot, eta_ddot = self.base.sample(t)
+        return eta + self._shift, eta_dot, eta_ddot

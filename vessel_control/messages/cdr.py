@@ -21,7 +21,7 @@ import numpy as np
 
 from vessel_control.messages.read import check_point_entries, MessageError, NS_PER_S
 
-__all__ = ["clock_to_cdr", "joint_state_from_cdr", "JointStateSerializer", "odometry_from_cdr",
+__all__ = ["clock_from_cdr", "clock_to_cdr", "joint_state_from_cdr", "JointStateSerializer", "odometry_from_cdr",
            "odometry_to_cdr", "planar_wrench_to_cdr", "reference_to_trajectory_cdr",
            "state_to_odometry_cdr", "trajectory_from_cdr", "wrench_from_cdr", "wrench_to_cdr"]
 
@@ -89,6 +89,11 @@ def odometry_from_cdr(data):
     pose = cursor.unpack("d", 8, 7 + 36)
     twist = cursor.unpack("d", 8, 6)
     return stamp, frame_id, child_frame_id, pose[0:3], pose[3:7], twist[0:3], twist[3:6]
+
+
+def clock_from_cdr(data):
+    """Read a serialized ``rosgraph_msgs/Clock``: its time (ns)."""
+    return _Cursor(data).stamp()
 
 
 def wrench_from_cdr(data):

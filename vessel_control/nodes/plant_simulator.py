@@ -6,7 +6,10 @@ Publishes ``odom`` (nav_msgs/Odometry: pose in ``frame_id``, body twist in
 sample); in lockstep mode also ``/clock``. Subscribes ``cmd_wrench`` (body-frame
 WrenchStamped: force.x, force.y, torque.z) and ``disturbance`` (an external
 WrenchStamped, Earth- or body-frame by its header.frame_id, added to the configured
-model and held until the next one).
+model and held until the next one). With ``lockstep.clock: shared`` (a fleet) it publishes
+no ``/clock`` but follows the one of a ``lockstep_clock`` node: it steps when the command
+answering its odometry has come and ``/clock`` has reached its next step
+(:class:`~vessel_control.core.fleet.SharedClockStep`).
 
 The plant is the core's :class:`~vessel_control.core.plant.HeldCommandPlant`: in lockstep
 it is integrated over ``[k h, k h + h]`` with ``h = 1 / rate_hz``, exactly as
@@ -29,9 +32,10 @@ from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from vessel_control.core.disturbances import ConstantDisturbance
+from vessel_control.core.fleet import SharedClockStep
 from vessel_control.core.plant import HeldCommandPlant
 from vessel_control.core.reference import grid_ns
-from vessel_control.messages.cdr import (clock_to_cdr, planar_wrench_to_cdr,
+from vessel_control.messages.cdr import (clock_from_cdr, clock_to_cdr, planar_wrench_to_cdr,
                                          state_to_odometry_cdr, wrench_from_cdr)
 from vessel_control.messages.read import MessageError, wrench_fields_to_vector, wrench_to_vector
 from vessel_control.nodes.common import QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, VesselNode, \
@@ -76,11 +80,17 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         self._diagnostics.update("ok", "stepping")
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timeout_timer = None
+        self._shared = None
         if settings.mode == "realtime":
             self._clock_pub = None
             self.create_timer(settings.dt, self._on_tick, clock=steady)
         elif settings.mode == "lockstep":
-            self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10, **quiet)
+            if settings.lockstep_clock == "shared":
+                self._clock_pub, self._shared = None, SharedClockStep()
+                self.create_subscription(ClockMsg, "/clock", self._on_shared_clock, 10,
+                                         raw=True, event_callbacks=QUIET_SUBSCRIPTION)
+            else:
+                self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10, **quiet)
             if math.isfinite(settings.lockstep_timeout):
                 self._timeout_timer = self.create_timer(settings.lockstep_timeout,
                                                         self._on_timeout, clock=steady)
@@ -132,7 +142,8 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         settings = self.settings
         if settings.mode == "lockstep":
             stamp = grid_ns(self.step_index, settings.period_ns)
-            self._clock_pub.publish(clock_to_cdr(stamp))
+            if self._clock_pub is not None:
+                self._clock_pub.publish(clock_to_cdr(stamp))
         else:
             stamp = self._plant.state_ns       # the state's own instant
         self._stamp_ns = stamp
@@ -166,7 +177,24 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
             self._stopped(t0)
             return
         self.step_index += 1
+        if self._shared is not None:
+            self._shared.stepped()
         self._publish_sample()
+
+    def _answer_step(self):
+        """Lockstep: the current step is answered; step now, or when the shared clock is due."""
+        if self._shared is None:
+            self._advance()
+        elif self._shared.answer(self._next_stamp_ns()):
+            self._advance()
+
+    def _next_stamp_ns(self):
+        return grid_ns(self.step_index + 1, self.settings.period_ns)
+
+    def _on_shared_clock(self, data):
+        """Lockstep on a fleet's clock: step once /clock reaches the next step, if answered."""
+        if self._shared.tick(clock_from_cdr(data), self._next_stamp_ns()):
+            self._advance()
 
     def _on_tick(self):
         """Realtime: bring the state to now, watch the command's age, publish odometry."""
@@ -194,12 +222,14 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         """Lockstep: no command answered the latest odometry within lockstep.timeout."""
         if not self._answered or not self.running:
             return
+        if self._shared is not None and self._shared.answered:
+            return                  # answered: waiting for the fleet's clock, not for a command
         self.lockstep_timeouts += 1
         self.get_logger().warning(
             f"no command answered the odometry of t = {self._stamp_ns * 1e-9:.3f} s within "
             f"{self.settings.lockstep_timeout:g} s; stepping with the last command held "
             f"({self.lockstep_timeouts} so far)", throttle_duration_sec=WARN_THROTTLE)
-        self._advance()
+        self._answer_step()
 
     def _on_retry(self):
         """Lockstep start-up: send the first odometry again until a command answers."""
@@ -246,7 +276,7 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
             return
         self._plant.command = tau
         self._answered = True
-        self._advance()
+        self._answer_step()
 
     def _on_external(self, msg):
         settings = self.settings

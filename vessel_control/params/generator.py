@@ -5,7 +5,7 @@ import math
 
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.trajectories import (EllipseTrajectory, RestToRestTrajectory,
-                                              StationKeepingTrajectory)
+                                              StationKeepingTrajectory, TranslatedTrajectory)
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE
 from vessel_control.params.schema import checked_values, frame_names, named, spec
 
@@ -35,6 +35,9 @@ GENERATOR_PARAMETERS = (
     spec("trajectory.rest_to_rest.t_final", 15.0, "end of the manoeuvre (s, trajectory time)"),
     spec("trajectory.station_keeping.eta_hold", [0.0, 0.0, 0.0],
          "pose to hold [x (m), y (m), psi (rad)]", length=3),
+    spec("offset", [0.0, 0.0],
+         "translation [x, y] (m) of the whole trajectory in frame_id: a fleet vessel's own "
+         "copy of the reference", length=2, read_only=True),
     spec("start_mode", "first_tick",
          "first_tick: trajectory time 0 is start_time seconds after the first tick (the "
          "first /clock message with use_sim_time); absolute: trajectory time 0 is the ROS "
@@ -115,6 +118,8 @@ def generator_settings(values):
            f"horizon must exceed the publish period 1/publish_rate_hz = "
            f"{1.0 / v['publish_rate_hz']:g} s, got {v['horizon']:g} s")
     path_duration = v["path.duration"] or default_path_duration(trajectory)
+    if any(v["offset"]):
+        trajectory = TranslatedTrajectory(trajectory, v["offset"])
     return GeneratorSettings(
         trajectory=trajectory, start_mode=v["start_mode"], start_time=v["start_time"],
         publish_rate_hz=v["publish_rate_hz"], sample_rate_hz=v["sample_rate_hz"],

@@ -14,11 +14,13 @@ from vessel_control.core.validate import NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF
 from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,
                                           model_from_values, MODEL_SPECS, named, spec)
 
-__all__ = ["DISTURBANCE_MODELS", "PLANT_NODE", "PLANT_PARAMETERS", "PlantSettings",
+__all__ = ["DISTURBANCE_MODELS", "LOCKSTEP_CLOCKS", "PLANT_NODE", "PLANT_PARAMETERS",
+           "PlantSettings",
            "disturbance_from_parameters", "plant_settings"]
 
 PLANT_NODE = "plant_simulator"
 DISTURBANCE_MODELS = ("none", "paper", "constant", "sinusoids", "gauss_markov")
+LOCKSTEP_CLOCKS = ("own", "shared")
 
 PLANT_PARAMETERS = (
     MODE_SPEC,
@@ -70,6 +72,11 @@ PLANT_PARAMETERS = (
          "lockstep: wall-clock seconds to wait for the command answering the latest "
          "odometry before stepping with the last command held (.inf: wait forever)",
          POSITIVE_OR_INF),
+    spec("lockstep.clock", "own",
+         "lockstep: own (this plant publishes /clock and steps when the command answering "
+         "its odometry arrives) or shared (a fleet's lockstep_clock publishes /clock; the "
+         "plant steps when that command has arrived and /clock has reached its next step)",
+         choices=LOCKSTEP_CLOCKS, read_only=True),
 )
 
 
@@ -132,6 +139,7 @@ class PlantSettings:
     child_frame_id: str
     lockstep_timeout: float
     command_timeout: float
+    lockstep_clock: str = "own"
 
     @property
     def dt(self):
@@ -154,4 +162,5 @@ def plant_settings(values):
         disturbance=disturbance_from_parameters(v),
         eta0=np.array(v["initial.eta"]), nu0=np.array(v["initial.nu"]),
         frame_id=v["frame_id"], child_frame_id=v["child_frame_id"],
-        lockstep_timeout=v["lockstep.timeout"], command_timeout=v["command_timeout"])
+        lockstep_timeout=v["lockstep.timeout"], command_timeout=v["command_timeout"],
+        lockstep_clock=v["lockstep.clock"])
