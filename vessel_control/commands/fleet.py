@@ -279,7 +279,7 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
 
 def _vessel_run(vessel, path, mode, stamps, origin, duration, horizons, wall, executor_name,
                 lockstep, rate_hz):
-    """The ScenarioRun of one vessel, as run_scenario describes a single one."""
+    """Return the ScenarioRun of one vessel, described as run_scenario describes one."""
     plant, controller = vessel.plant, vessel.controller
     label = f"{os.path.basename(path)} {mode} {controller.settings.law} {vessel.name}"
     result = vessel.recorder.result(stamps, origin, rate_hz=controller.settings.rate_hz,
@@ -309,7 +309,7 @@ def _vessel_run(vessel, path, mode, stamps, origin, duration, horizons, wall, ex
 
 
 def _bag_info(vessel, run, stamps, origin, lockstep, horizons, internals_topic):
-    """What analysis needs to rebuild one vessel's rows from the fleet's bag."""
+    """Return what analysis needs to rebuild one vessel's rows from the fleet's bag."""
     controller = vessel.controller
     return {"label": run.result.label,
             "origin_ns": origin, "first_ns": stamps[0], "last_ns": stamps[-1],

@@ -219,12 +219,13 @@ def main(args):
             os.makedirs(os.path.join(folder, "params"))
             shutil.copy2(config_path,
                          os.path.join(folder, "params", os.path.basename(config_path)))
-            options = dict(duration=args.duration, mode=args.mode, isolated=not args.visible,
-                           progress=progress if sys.stderr.isatty() else None,
-                           bag=None if args.no_bag else os.path.join(folder, "bag"),
-                           storage=args.storage,
-                           law=None if args.law is None else law_name(args.law),
-                           allow_unknown=args.allow_unknown, executor=args.executor)
+            options = {"duration": args.duration, "mode": args.mode,
+                       "isolated": not args.visible,
+                       "progress": progress if sys.stderr.isatty() else None,
+                       "bag": None if args.no_bag else os.path.join(folder, "bag"),
+                       "storage": args.storage,
+                       "law": None if args.law is None else law_name(args.law),
+                       "allow_unknown": args.allow_unknown, "executor": args.executor}
             if args.vessels > 1:
                 run = run_fleet(config_path, args.vessels, spacing=args.spacing, **options)
             else:

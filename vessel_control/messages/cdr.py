@@ -21,7 +21,8 @@ import numpy as np
 
 from vessel_control.messages.read import check_point_entries, MessageError, NS_PER_S
 
-__all__ = ["clock_from_cdr", "clock_to_cdr", "joint_state_from_cdr", "JointStateSerializer", "odometry_from_cdr",
+__all__ = ["clock_from_cdr", "clock_to_cdr", "joint_state_from_cdr", "JointStateSerializer",
+           "odometry_from_cdr",
            "odometry_to_cdr", "planar_wrench_to_cdr", "reference_to_trajectory_cdr",
            "state_to_odometry_cdr", "trajectory_from_cdr", "wrench_from_cdr", "wrench_to_cdr"]
 

@@ -77,7 +77,7 @@ _SPECS = {PLANT_NODE: PLANT_PARAMETERS, GENERATOR_NODE: GENERATOR_PARAMETERS,
 
 
 def _value(document, node, name):
-    """The value the file gives ``node``'s parameter ``name``, else its default."""
+    """Return the value the file gives ``node``'s parameter ``name``, else its default."""
     values = node_parameters(document, node)
     if name in values:
         return values[name]
