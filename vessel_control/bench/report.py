@@ -18,9 +18,10 @@ __all__ = ["DDS_SECTIONS", "NOT_MEASURED", "ReportTemplate", "SECTIONS", "benchm
 SECTIONS = (("control_step", "h_step"), ("offline", "h_offline"),
             ("lockstep", "h_lockstep"), ("breakdown", "h_breakdown"),
             ("messages", "h_messages"), ("realtime", "h_realtime"),
-            ("memory", "h_memory"), ("memory_traced", None))
+            ("memory", "h_memory"), ("memory_traced", None), ("fleet", "h_fleet"))
 #: Sections that need rclpy.
-DDS_SECTIONS = ("lockstep", "breakdown", "messages", "realtime", "memory", "memory_traced")
+DDS_SECTIONS = ("lockstep", "breakdown", "messages", "realtime", "memory", "memory_traced",
+                "fleet")
 
 _BLOCK = re.compile(r"^<!-- (\w+) -->$", re.MULTILINE)
 
@@ -99,10 +100,19 @@ def section_reason(results, key, template):
     return None
 
 
+def _run_sections(results):
+    """Return the sections ``results`` was asked to run (all, without ``sections``)."""
+    asked = results.get("sections")
+    if asked is None:
+        return [key for key, _ in SECTIONS]
+    asked = set(asked) | ({"memory_traced"} if "memory" in asked else set())
+    return [key for key, _ in SECTIONS if key in asked]
+
+
 def missing_sections(results, template=None):
-    """Return ``(key, reason)`` of each section of ``results`` that measured nothing."""
+    """Return ``(key, reason)`` of each section asked of ``results`` that measured nothing."""
     template = template or ReportTemplate()
-    found = [(key, section_reason(results, key, template)) for key, _ in SECTIONS]
+    found = [(key, section_reason(results, key, template)) for key in _run_sections(results)]
     bag = results.get("lockstep_bag")
     if isinstance(bag, dict) and "not_measured" in bag:
         found.append(("lockstep_bag", bag["not_measured"]))
@@ -287,10 +297,20 @@ def _memory(t, results, measured):
     return [t.fill("memory", rows="\n".join(rows), ru_maxrss=note)]
 
 
+def _fleet(t, results, measured):
+    fleet = results["fleet"]
+    rows = [t.fill("fleet_row", **row) for row in fleet["rows"]]
+    return [t.fill("fleet", rows="\n".join(rows), single_rtf=fleet["single"]["real_time_factor"],
+                   single_wall=fleet["single"]["wall_s"], load_before=fleet["load_before"][0],
+                   load_after=fleet["load_after"][0],
+                   **{key: value for key, value in fleet.items()
+                      if key not in ("rows", "single", "load_before", "load_after")})]
+
+
 #: Heading block -> what renders the section's body, given the measured sections.
 _BODIES = {"h_step": _step, "h_offline": _offline, "h_lockstep": _lockstep,
            "h_breakdown": _breakdown, "h_messages": _messages, "h_realtime": _realtime,
-           "h_memory": _memory}
+           "h_memory": _memory, "h_fleet": _fleet}
 
 
 def benchmark_table(results, template=None):
@@ -318,8 +338,9 @@ def benchmark_table(results, template=None):
         parts.append(t.fill("quick_note"))
     reasons = {key: section_reason(results, key, t) for key, _ in SECTIONS}
     measured = {key for key, reason in reasons.items() if reason is None}
+    asked = _run_sections(results)
     for key, heading in SECTIONS:
-        if heading is None:
+        if heading is None or key not in asked:
             continue
         parts.append(t.fill(heading))
         if key in measured:
