@@ -11,26 +11,75 @@ Its arguments:
 - ``mode``: ``lockstep`` (the plant publishes /clock and steps once per command; the
   generator and controller use sim time) or ``realtime`` (wall-clock timers);
 - ``law``: ``adaptive`` (controller O), ``linearizing`` (L), or empty for the file's;
-- ``namespace``: the vessel's namespace (topics and node names under it);
+- ``namespace``: the vessel's namespace (topics and node names under it; the file's
+  sections by node name reach the nodes there too);
+- ``frame_prefix``: put in front of the file's frames (``vessel1/`` gives ``vessel1/odom``,
+  ``vessel1/base_link``);
+- ``offset``: ``x,y`` (m), added to the plant's start pose and to the reference;
+- ``clock``: ``own`` (the plant publishes ``/clock``) or ``shared`` (lockstep on a fleet's
+  ``lockstep_clock``; ``fleet.launch.py`` sets it);
 - ``record``: ``true`` starts ``bag_recorder`` on the vessel's topics, into ``output``.
 """
+
+import os
+import tempfile
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from vessel_control.params.files import resolve_config
+import yaml
 
-__all__ = ["ARGUMENTS", "generate_launch_description", "vessel_nodes"]
+from vessel_control.core.errors import ParameterError
+from vessel_control.params.files import load_parameters_file, resolve_config
+from vessel_control.params.fleet import any_namespace_document, vessel_overrides
+
+__all__ = ["ARGUMENTS", "RECORDED", "generate_launch_description", "parse_offset",
+           "recorded_topics", "vessel_nodes"]
 
 #: The vessel's topics a recording takes (relative: under its namespace).
 RECORDED = ("odom", "cmd_wrench", "reference", "reference/path", "disturbance/applied",
             "adaptive_controller/internals", "/diagnostics")
 
 
+def recorded_topics(namespace=""):
+    """Return the fully qualified topics a recording of the vessel in ``namespace`` takes."""
+    return [topic if topic.startswith("/") else
+            f"/{namespace.strip('/')}/{topic}".replace("//", "/") for topic in RECORDED]
+
+
+def parse_offset(text):
+    """Return the ``offset`` argument ``x,y`` (or ``[x, y]``) as two floats (m)."""
+    parts = [part for part in text.strip().strip("[]").replace(",", " ").split() if part]
+    try:
+        values = [float(part) for part in parts]
+    except ValueError:
+        values = []
+    if len(values) != 2 or not all(abs(v) < float("inf") for v in values):
+        raise ParameterError(f"offset must be two finite numbers x,y (m), got {text!r}")
+    return values
+
+
+def _parameters_file(path, namespace):
+    """
+    Return the parameters file the vessel's nodes read.
+
+    In a namespace, a copy whose ``plant_simulator:`` sections read ``/**/plant_simulator:``:
+    ROS matches a bare node name only outside any namespace.
+    """
+    if not namespace.strip("/"):
+        return path
+    with open(path, encoding="utf-8") as stream:
+        raw = yaml.safe_load(stream)
+    handle, copy = tempfile.mkstemp(prefix="vessel_control_", suffix=".yaml")
+    with os.fdopen(handle, "w", encoding="utf-8") as stream:
+        yaml.safe_dump(any_namespace_document(raw), stream)
+    return copy
+
+
 def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=False,
-                 output=""):
+                 output="", frame_prefix="", offset=(0.0, 0.0), clock="own"):
     """
     Return the launch_ros Nodes of one vessel.
 
@@ -50,12 +99,26 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
         Add a ``bag_recorder`` on the vessel's topics.
     output : str
         The recorder's bag folder.
+    frame_prefix : str
+        Put in front of the file's frames of every node.
+    offset : sequence of 2 float
+        Translation (m) of the plant's start pose and of the reference.
+    clock : {"own", "shared"}
+        Lockstep: the plant publishes ``/clock``, or steps on a fleet's.
 
     """
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
-    path = resolve_config(config)
+    if clock not in ("own", "shared"):
+        raise ValueError(f"clock must be own or shared, got {clock!r}")
+    source = resolve_config(config)
+    path = _parameters_file(source, namespace)
+    fleet = vessel_overrides(load_parameters_file(source), frame_prefix, offset,
+                             shared_clock=clock == "shared" and mode == "lockstep") \
+        if frame_prefix or any(offset) or clock == "shared" else {}
     overrides = overrides or {}
+    overrides = {node: {**fleet.get(node, {}), **overrides.get(node, {})}
+                 for node in {*fleet, *overrides}}
     sim_time = mode == "lockstep"
     common = {"output": "screen", "namespace": namespace, "emulate_tty": True}
     controller = {"mode": mode, "use_sim_time": sim_time, **overrides.get(
@@ -74,9 +137,7 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
              name="adaptive_controller", parameters=[path, controller], **common),
     ]
     if record:
-        topics = [topic if topic.startswith("/") else
-                  f"/{namespace.strip('/')}/{topic}".replace("//", "/")
-                  for topic in RECORDED]
+        topics = recorded_topics(namespace)
         nodes.append(Node(package="vessel_control", executable="bag_recorder",
                           name="bag_recorder", parameters=[{
                               "output": output, "topics": topics, "use_sim_time": sim_time}],
@@ -90,6 +151,9 @@ ARGUMENTS = (
     ("mode", "lockstep", "lockstep (sim time from the plant) or realtime"),
     ("law", "", "adaptive (O), linearizing (L), or '' for the file's"),
     ("namespace", "", "vessel namespace"),
+    ("frame_prefix", "", "prefix of the vessel's frames (vessel1/: vessel1/odom, ...)"),
+    ("offset", "0,0", "x,y (m) added to the plant's start pose and to the reference"),
+    ("clock", "own", "lockstep: own (the plant publishes /clock) or shared (a fleet's)"),
     ("record", "false", "true: record the vessel's topics to a bag"),
     ("output", "", "bag folder of the recording (default bag_<time>)"),
 )
@@ -99,7 +163,8 @@ def _launch(context):
     value = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
     return vessel_nodes(value["config"], value["mode"], value["law"], value["namespace"],
                         record=value["record"].lower() in ("true", "1", "yes"),
-                        output=value["output"])
+                        output=value["output"], frame_prefix=value["frame_prefix"],
+                        offset=parse_offset(value["offset"]), clock=value["clock"])
 
 
 def generate_launch_description():

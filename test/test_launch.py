@@ -78,7 +78,8 @@ def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
 
 
 @pytest.mark.parametrize("executable", ["plant_simulator", "trajectory_generator",
-                                        "adaptive_controller", "bag_recorder"])
+                                        "adaptive_controller", "bag_recorder",
+                                        "lockstep_clock"])
 def test_ros2_run_finds_every_executable(executable):
     done = subprocess.run([ROS2, "pkg", "executables", "vessel_control"], env=subprocess_env(),
                           capture_output=True, text=True, timeout=60)

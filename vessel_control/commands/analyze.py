@@ -30,6 +30,7 @@ import yaml
 
 from vessel_control.bags.rosbag import bag_summary, read_bag
 from vessel_control.bags.run_record import RunRecord
+from vessel_control.commands.fleet import FLEET_INFO_KEY
 from vessel_control.commands.folders import CreatedFolder, output_folder
 from vessel_control.core.metrics import format_number, json_ready, result_metrics
 from vessel_control.messages.read import (INTERNAL_NAMES, joint_state_to_internals,
@@ -58,15 +59,23 @@ def find_bag(path):
     raise FileNotFoundError(f"no bag at {path} (expected metadata.yaml there or in {path}/bag)")
 
 
-def run_info(bag):
-    """Return the run description stored by ``vessel_control run``, or None."""
+def run_info(bag, namespace=""):
+    """
+    Return the run description stored by ``vessel_control run``, or None.
+
+    With ``namespace``, that vessel's of a fleet's bag (``run --vessels N``).
+    """
     with open(Path(bag) / "metadata.yaml", encoding="utf-8") as handle:
         meta = yaml.safe_load(handle)["rosbag2_bagfile_information"]
-    text = (meta.get("custom_data") or {}).get(RUN_INFO_KEY)
+    custom = meta.get("custom_data") or {}
+    if namespace:
+        text = custom.get(FLEET_INFO_KEY)
+        return json.loads(text).get(namespace.strip("/")) if text else None
+    text = custom.get(RUN_INFO_KEY)
     return json.loads(text) if text else None
 
 
-def _internals_layout(topics, info):
+def _internals_layout(topics, info, namespace=""):
     """
     Return where a bag's internals are: ``(JointState topic or None, {name: topic})``.
 
@@ -79,8 +88,10 @@ def _internals_layout(topics, info):
         return None, info["internal_topics"]
     # A bag from elsewhere: the controller's ~/internals, or its older ~/name topics,
     # wherever its node runs.
+    inside = f"/{namespace.strip('/')}/" if namespace.strip("/") else "/"
     joint = [t for t, (msgtype, _) in topics.items()
-             if t.endswith("/internals") and t.count("/") >= 2 and msgtype == _JOINT_STATE]
+             if t.endswith("/internals") and t.count("/") >= 2 and msgtype == _JOINT_STATE
+             and t.startswith(inside)]
     if len(joint) == 1:
         return joint[0], {}
     found = {}
@@ -92,9 +103,12 @@ def _internals_layout(topics, info):
 
 
 def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
-             applied_topic="/disturbance/applied"):
+             applied_topic="/disturbance/applied", namespace=""):
     """
     Rebuild a run from its bag.
+
+    ``namespace`` (``vessel2``) takes one vessel of a fleet's bag: its topics are those
+    below it (``/vessel2/odom``, ...).
 
     Returns
     -------
@@ -103,9 +117,13 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
 
     """
     bag = find_bag(path)
-    info = run_info(bag)
+    info = run_info(bag, namespace)
+    if namespace.strip("/"):
+        inside = f"/{namespace.strip('/')}"
+        odom_topic, command_topic, applied_topic = (
+            inside + topic for topic in (odom_topic, command_topic, applied_topic))
     topics = bag_summary(bag)
-    joint_topic, internals = _internals_layout(topics, info)
+    joint_topic, internals = _internals_layout(topics, info, namespace)
     missing = [t for t in (odom_topic, command_topic) if t not in topics]
     if missing:
         raise FileNotFoundError(f"{bag} has no {', '.join(missing)} topic; it holds "

@@ -34,7 +34,8 @@ from vessel_control.commands.scenario import (_drain, _IsolatedDiscovery, _PROGR
                                               REALTIME_GRACE, RUN_TOPICS, ScenarioRun,
                                               STALL_TIMEOUT)
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.fleet import DEFAULT_SPACING, fleet_offsets, vessel_count, vessel_names
+from vessel_control.core.fleet import (DEFAULT_SPACING, fleet_offsets, frame_prefix,
+                                       vessel_count, vessel_names)
 from vessel_control.core.metrics import json_ready, result_metrics
 from vessel_control.core.reference import grid_ns
 from vessel_control.params.check import ALLOW_UNKNOWN, check_parameters_file
@@ -170,7 +171,7 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
                 bag_recorder.add_topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
             law_override = [] if law is None else [Parameter("law", value=law)]
             for vessel in fleet:
-                overrides = vessel_overrides(document, vessel.name, vessel.offset,
+                overrides = vessel_overrides(document, frame_prefix(vessel.name), vessel.offset,
                                              shared_clock=lockstep)
 
                 def parameters(node, extra, overrides=overrides):

@@ -2,7 +2,7 @@
 A fleet's parameters: the lockstep clock node's, and what each vessel changes in the file.
 
 Every vessel of a fleet runs the same parameters file; :func:`vessel_overrides` gives
-what differs for the vessel in one namespace (frames prefixed, start pose and reference
+what differs for one vessel (frames prefixed, start pose and reference
 translated, the plant on the fleet's clock), and :func:`any_namespace_document` makes the
 file's ``plant_simulator:`` sections reach the nodes in a namespace too (ROS matches a
 bare node name only outside any namespace).
@@ -11,7 +11,7 @@ bare node name only outside any namespace).
 from dataclasses import dataclass
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.fleet import frame_prefix, prefixed_frame
+from vessel_control.core.fleet import prefixed_frame
 from vessel_control.core.validate import POSITIVE, POSITIVE_OR_INF
 from vessel_control.params.controller import CONTROLLER_NODE, CONTROLLER_PARAMETERS
 from vessel_control.params.files import node_parameters
@@ -84,25 +84,24 @@ def _value(document, node, name):
     return next(item.default for item in _SPECS[node] if item.name == name)
 
 
-def vessel_overrides(document, namespace, offset=(0.0, 0.0), shared_clock=False):
+def vessel_overrides(document, prefix="", offset=(0.0, 0.0), shared_clock=False):
     """
-    Return ``{node name: {parameter: value}}`` for the vessel in ``namespace``.
+    Return ``{node name: {parameter: value}}`` for one vessel of a fleet.
 
     Parameters
     ----------
     document : dict
         The parameters file, as :func:`~vessel_control.params.files.load_parameters_file`
         reads it.
-    namespace : str
-        The vessel's namespace (``vessel2``); its frames get the prefix ``vessel2/``
-        (none for ``""``).
+    prefix : str
+        The prefix of the vessel's frames (``vessel2/``: ``vessel2/odom``; ``""`` for
+        none), :func:`~vessel_control.core.fleet.frame_prefix` of its namespace.
     offset : sequence of 2 float
         Translation (m) of the plant's ``initial.eta`` and of the generator's reference.
     shared_clock : bool
         Put the plant on the fleet's clock (``lockstep.clock: shared``).
 
     """
-    prefix = frame_prefix(namespace)
     out = {node: {name: prefixed_frame(prefix, _value(document, node, name))
                   for name in names}
            for node, names in FRAME_PARAMETERS.items()}
