@@ -246,7 +246,7 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
                                             executor_name, lockstep, rate_hz)
         simulated = max(run.info["duration"] for run in runs.values())
         info = {
-            "config": path, "mode": mode, "vessels": count, "spacing": spacing,
+            "config": path, "mode": mode, "fleet_size": count, "spacing": spacing,
             "duration": simulated, "requested_duration": duration, "rate_hz": rate_hz,
             "wall_time": wall, "real_time_factor": simulated / wall if wall > 0 else math.inf,
             "executor": executor_name,
