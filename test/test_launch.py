@@ -38,10 +38,10 @@ def _interrupt_like_a_terminal(process, timeout=20.0):
     return out
 
 
-def _wait_for(path, timeout=60.0):
+def _wait_for(path, timeout=60.0, size=2e5):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        if any(path.glob("*.mcap")) and sum(f.stat().st_size for f in path.glob("*.mcap")) > 2e5:
+        if any(path.glob("*.mcap")) and sum(f.stat().st_size for f in path.glob("*.mcap")) > size:
             return True
         time.sleep(0.5)
     return False
@@ -75,6 +75,37 @@ def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
     late = result.t >= result.t[-1] - 5.0
     error = np.hypot(result.e[late, 0], result.e[late, 1])
     assert np.all(np.isfinite(error)) and error.max() <= 0.05, error.max()
+
+
+def test_a_fleet_of_three_launches_each_tracking_its_own_reference_and_stops_on_ctrl_c(
+        tmp_path):
+    bag = tmp_path / "bag"
+    process = subprocess.Popen(
+        [ROS2, "launch", "vessel_control", "fleet.launch.py", "vessels:=3", "config:=ellipse",
+         "mode:=lockstep", "spacing:=40.0", "record:=true", f"output:={bag}"],
+        env=subprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        start_new_session=True, cwd=tmp_path)
+    try:
+        assert _wait_for(bag, size=6e5), "no recording appeared"
+        time.sleep(6.0)                                 # some tens of simulated seconds
+    finally:
+        out = _interrupt_like_a_terminal(process)
+    assert "Traceback" not in out and "KeyboardInterrupt" not in out, out[-3000:]
+    assert "process has died" not in out, out[-3000:]
+    # Three vessels of three nodes, the clock and the recorder: eleven processes, all 0.
+    assert out.count("process has finished cleanly") == 11, out[-3000:]
+    assert out.count("sent a zero wrench") == 3
+    for vessel in ("vessel1", "vessel2", "vessel3"):
+        assert f"[{vessel}.adaptive_controller]: shutting down: sent a zero wrench" in out
+    for i, vessel in enumerate(("vessel1", "vessel2", "vessel3")):
+        result, _, _ = load_run(bag, namespace=vessel)
+        assert result.t[-1] >= 10.0, (vessel, result.t[-1])
+        late = result.t >= result.t[-1] - 5.0
+        error = np.hypot(result.e[late, 0], result.e[late, 1])
+        assert np.all(np.isfinite(error)) and error.max() <= 0.05, (vessel, error.max())
+        # Its own reference: the ellipse moved 40 m along x per vessel, and it stays there.
+        assert np.all(np.abs(result.eta_d[:, 0] - 40.0 * i) <= 10.0 + 1e-6), vessel
+        assert np.all(np.abs(result.eta[late, 0] - 40.0 * i) <= 10.5), vessel
 
 
 @pytest.mark.parametrize("executable", ["plant_simulator", "trajectory_generator",
