@@ -33,7 +33,7 @@ FIELDS = ("nu", "tau", "e", "e_dot", "s", "z", "k_hat", "eta_d_dot", "disturbanc
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """The single ellipse and a fleet of three of it, the fleet recorded to a bag."""
+    """Run the single ellipse and a fleet of three of it, the fleet recorded to a bag."""
     bag = tmp_path_factory.mktemp("fleet") / "bag"
     single = run_scenario("ellipse", duration=DURATION)
     fleet = run_fleet("ellipse", 3, duration=DURATION, spacing=40.0, bag=str(bag))
