@@ -75,7 +75,8 @@ def format_fleet(fleet):
     """Format a short summary of a :class:`~vessel_control.commands.fleet.FleetRun`."""
     info = fleet.info
     lines = [f"{os.path.basename(info['config'])}: a fleet of {info['fleet_size']} in "
-             f"{info['mode']}, {info['duration']:g} s at {info['rate_hz']:g} Hz, {info['spacing']:g} m apart",
+             f"{info['mode']}, {info['duration']:g} s at {info['rate_hz']:g} Hz, "
+             f"{info['spacing']:g} m apart",
              f"  wall time {info['wall_time']:.2f} s ({info['real_time_factor']:.1f}x real time "
              f"for the fleet, {info['executor']} executor), {info['clock_timeouts']} clock "
              f"timeouts"]
