@@ -100,7 +100,7 @@ def _run_without_out(monkeypatch, tmp_path, results, argv):
     local.write_text("# the published table\n", encoding="utf-8")
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
-    monkeypatch.setattr(bench_cli, "measure", lambda quick: copy.deepcopy(results))
+    monkeypatch.setattr(bench_cli, "measure", lambda quick, **_: copy.deepcopy(results))
     published = _published_bytes()
     status = main(["bench", *argv])
     assert _published_bytes() == published
@@ -202,6 +202,55 @@ def test_incomplete_run_says_not_measured_and_leaves_the_published_table(monkeyp
         encoding="utf-8") == text
 
 
+def test_a_section_run_alone_runs_and_reports_only_it(monkeypatch):
+    from vessel_control.bench import step
+
+    def offline(**options):
+        return {"not_measured": "called"}
+    monkeypatch.setattr(step, "offline_loop", offline)
+    monkeypatch.setattr(step, "time_control_step",
+                        lambda **_: pytest.fail("a section not asked for ran"))
+    monkeypatch.setattr(bench_cli, "_ros_available", lambda: False)
+    lines = []
+    results = bench_cli.measure(quick=True, say=lines.append, sections=["offline"])
+    assert results["sections"] == ["offline"] and "control_step" not in results
+    assert [line.split(" (")[0] for line in lines if line.startswith("[")] == \
+        ["[2/2] offline closed loop"]
+    text = benchmark_table(results)
+    assert "## 2. Offline closed loop" in text and "## 1." not in text and "## 3." not in text
+    assert [key for key, _ in missing_sections(results)] == ["offline"]
+
+
+@pytest.mark.skipif(not HAVE_ROS, reason="needs the fleet section's figures")
+def test_the_fleet_section_alone_leaves_the_published_table(monkeypatch, tmp_path, figures):
+    results = {key: value for key, value in _complete(figures).items()
+               if key in ("machine", "machine_info", "date", "quick", "load_average", "fleet",
+                          "bench_wall_s")}
+    results["sections"] = ["fleet"]
+    fleet = results["fleet"]
+    assert [row["vessels"] for row in fleet["rows"]] == [1, 2]        # --quick: two sizes
+    assert fleet["rows"][0]["relative_to_one"] == 1.0
+    for row in fleet["rows"]:
+        assert row["vessel_steps_per_s"] == pytest.approx(
+            row["vessels"] * fleet["steps"] / row["wall_s"])
+    text = benchmark_table(results)
+    assert "## 6. A fleet in lockstep" in text and "## 5." not in text
+    assert "| 2 | " in text and not NAN.search(text)
+    assert missing_sections(results) == []
+    status, local = _run_without_out(monkeypatch, tmp_path, results, ["--section", "fleet"])
+    assert status == 0
+    assert local.read_text(encoding="utf-8") == "# the published table\n"
+    assert (tmp_path / "tmp" / "vessel_control-bench-sections.md").read_text(
+        encoding="utf-8") == text
+
+
+def test_bench_refuses_an_unknown_section(capsys):
+    with pytest.raises(SystemExit) as stopped:
+        main(["bench", "--section", "fleets"])
+    assert stopped.value.code == 2
+    assert "argument --section: invalid choice: 'fleets'" in capsys.readouterr().err
+
+
 def test_a_failing_section_is_reported_and_the_others_run(monkeypatch):
     from vessel_control.bench import step
 
@@ -225,7 +274,7 @@ def test_a_failing_section_is_reported_and_the_others_run(monkeypatch):
     text = benchmark_table(results)
     section = text.split("## 1.")[1].split("## 2.")[0]
     assert "not measured: RuntimeError: no control step today." in section
-    for heading in ("## 3.", "## 4.", "## 5."):
+    for heading in ("## 3.", "## 4.", "## 5.", "## 6."):
         assert heading in text
 
 
