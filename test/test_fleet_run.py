@@ -92,6 +92,19 @@ def test_the_fleets_bag_gives_each_vessels_rows_back(runs):
             np.testing.assert_array_equal(getattr(result, field), getattr(run.result, field))
 
 
+def test_analyze_compares_the_vessels_of_a_fleets_run_or_takes_one(runs, tmp_path):
+    _, fleet, bag = runs
+    assert main(["analyze", str(bag), "--out", str(tmp_path / "all")]) == 0
+    written = json.loads((tmp_path / "all" / "metrics.json").read_text(encoding="utf-8"))
+    assert [label.split()[-1] for label in written] == ["vessel1", "vessel2", "vessel3"]
+    for label, metrics in written.items():
+        live = json_ready(fleet.vessels[label.split()[-1]].metrics, infinity="null")
+        assert metrics == live, label
+    assert main(["analyze", str(bag), "--vessel", "vessel2", "--out", str(tmp_path / "one")]) == 0
+    one = json.loads((tmp_path / "one" / "metrics.json").read_text(encoding="utf-8"))
+    assert list(one.values()) == [written[next(k for k in written if k.endswith("vessel2"))]]
+
+
 def test_run_vessels_writes_metrics_per_vessel(tmp_path, capsys):
     out = tmp_path / "fleet"
     status = main(["run", "ellipse", "--vessels", "2", "--spacing", "30", "--duration", "1",

@@ -38,7 +38,7 @@ from vessel_control.messages.read import (INTERNAL_NAMES, joint_state_to_interna
                                           wrench_to_vector)
 
 __all__ = ["INTERNAL_NAMES", "RUN_INFO_KEY", "add_arguments", "draw_comparison", "draw_run",
-           "find_bag", "load_run", "metrics_of", "metrics_table", "run_command", "run_info"]
+           "find_bag", "fleet_vessels", "load_run", "metrics_of", "metrics_table", "run_command", "run_info"]
 
 RUN_INFO_KEY = "vessel_control.run"
 _JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -73,6 +73,14 @@ def run_info(bag, namespace=""):
         return json.loads(text).get(namespace.strip("/")) if text else None
     text = custom.get(RUN_INFO_KEY)
     return json.loads(text) if text else None
+
+
+def fleet_vessels(bag):
+    """Return the vessels (namespaces) of a fleet's bag, in order; ``[]`` for one vessel's."""
+    with open(Path(bag) / "metadata.yaml", encoding="utf-8") as handle:
+        meta = yaml.safe_load(handle)["rosbag2_bagfile_information"]
+    text = (meta.get("custom_data") or {}).get(FLEET_INFO_KEY)
+    return list(json.loads(text)) if text else []
 
 
 def _internals_layout(topics, info, namespace=""):
@@ -242,6 +250,10 @@ def add_arguments(parser):
                              "results, the next free OUT.2, OUT.3 ... is used")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace the results already in --out")
+    parser.add_argument("--vessel", default=None, metavar="NAMESPACE",
+                        help="the vessel (vessel2) to read from each run of a fleet "
+                             "('run --vessels N', 'fleet.launch.py'); by default a fleet's "
+                             "run stands for all its vessels, compared")
     parser.add_argument("--labels", nargs="+", default=None,
                         help="names of the runs in figures, tables and subfolders (default: "
                              "from the bags: file, mode and law)")
@@ -269,15 +281,20 @@ def run_command(args):
               f"{len(args.runs)} runs", file=sys.stderr)
         return 2
     loaded = []
+    vessel = getattr(args, "vessel", None) or ""
     for k, path in enumerate(args.runs):
         try:
-            result, info, bag = load_run(path)
+            fleet = [] if vessel else fleet_vessels(find_bag(path))
+            for name in fleet or [vessel]:
+                result, info, bag = load_run(path, namespace=name)
+                result.label = (f"{args.labels[k]} {name}".strip() if fleet else args.labels[k]) \
+                    if args.labels else _default_label(result, info)
+                loaded.append((result, info, bag))
+                print(f"read {bag}{f' ({name})' if name else ''}: {len(result.t)} control "
+                      f"steps, {result.t[-1]:.3g} s", file=sys.stderr)
         except (FileNotFoundError, ValueError) as exc:
             print(f"vessel_control analyze: {exc}", file=sys.stderr)
             return 2
-        result.label = args.labels[k] if args.labels else _default_label(result, info)
-        loaded.append((result, info, bag))
-        print(f"read {bag}: {len(result.t)} control steps, {result.t[-1]:.3g} s", file=sys.stderr)
     single = len(loaded) == 1
     if args.out:
         requested = args.out
