@@ -38,7 +38,8 @@ from vessel_control.messages.read import (INTERNAL_NAMES, joint_state_to_interna
                                           wrench_to_vector)
 
 __all__ = ["INTERNAL_NAMES", "RUN_INFO_KEY", "add_arguments", "draw_comparison", "draw_run",
-           "find_bag", "fleet_vessels", "load_run", "metrics_of", "metrics_table", "run_command", "run_info"]
+           "find_bag", "fleet_vessels", "load_run", "metrics_of", "metrics_table", "run_command",
+           "run_info"]
 
 RUN_INFO_KEY = "vessel_control.run"
 _JOINT_STATE = "sensor_msgs/msg/JointState"
