@@ -15,8 +15,8 @@ from vessel_control.core.validate import NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF
 from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,
                                           model_from_values, MODEL_SPECS, named, spec)
 
-__all__ = ["DISTURBANCE_MODELS", "LINK_DIRECTIONS", "LINK_SPECS", "PLANT_NODE",
-           "PLANT_PARAMETERS", "PlantSettings", "disturbance_from_parameters",
+__all__ = ["DISTURBANCE_MODELS", "LINK_DIRECTIONS", "LINK_SPECS", "LOCKSTEP_CLOCKS",
+           "PLANT_NODE", "PLANT_PARAMETERS", "PlantSettings", "disturbance_from_parameters",
            "link_from_parameters", "plant_settings"]
 
 PLANT_NODE = "plant_simulator"
@@ -35,6 +35,7 @@ LINK_SPECS = tuple(
     spec(f"link.{direction}.{name}", 0.0, _LINK_TEXT[name].format(what=what),
          IMPAIRMENT_RANGES[name], read_only=True)
     for direction, what in LINK_DIRECTIONS.items() for name in IMPAIRMENT_RANGES)
+LOCKSTEP_CLOCKS = ("own", "shared")
 
 PLANT_PARAMETERS = (
     MODE_SPEC,
@@ -92,6 +93,11 @@ PLANT_PARAMETERS = (
          "lockstep: wall-clock seconds to wait for the command answering the latest "
          "odometry before stepping with the last command held (.inf: wait forever)",
          POSITIVE_OR_INF),
+    spec("lockstep.clock", "own",
+         "lockstep: own (this plant publishes /clock and steps when the command answering "
+         "its odometry arrives) or shared (a fleet's lockstep_clock publishes /clock; the "
+         "plant steps when that command has arrived and /clock has reached its next step)",
+         choices=LOCKSTEP_CLOCKS, read_only=True),
 )
 
 
@@ -157,6 +163,7 @@ class PlantSettings:
     link: dict              # {"odom": LinkImpairment, "cmd": LinkImpairment}
     link_seed: int
     link_resolution: float
+    lockstep_clock: str = "own"
 
     @property
     def dt(self):
@@ -173,6 +180,12 @@ def plant_settings(values):
     """:class:`PlantSettings` from a mapping of plant parameter values."""
     v = checked_values(PLANT_PARAMETERS, values)
     frame_names(v, "frame_id", "child_frame_id")
+    link = link_from_parameters(v)
+    if v["lockstep.clock"] == "shared" and v["mode"] == "lockstep" and any(
+            impairment.active for impairment in link.values()):
+        raise ParameterError("link.*: a plant on a fleet's shared lockstep clock "
+                             "(lockstep.clock: shared) takes no link impairments; run the "
+                             "vessel on its own clock, or in realtime")
     return PlantSettings(
         mode=v["mode"], rate_hz=v["rate_hz"], integrator=v["integrator"],
         substeps=v["substeps"], model=model_from_values(v),
@@ -180,8 +193,8 @@ def plant_settings(values):
         eta0=np.array(v["initial.eta"]), nu0=np.array(v["initial.nu"]),
         frame_id=v["frame_id"], child_frame_id=v["child_frame_id"],
         lockstep_timeout=v["lockstep.timeout"], command_timeout=v["command_timeout"],
-        link=link_from_parameters(v), link_seed=v["link.seed"],
-        link_resolution=v["link.resolution"])
+        link=link, link_seed=v["link.seed"],
+        link_resolution=v["link.resolution"], lockstep_clock=v["lockstep.clock"])
 
 
 def link_from_parameters(values):
