@@ -7,8 +7,11 @@ but not to other contexts, other test runs or other ROS systems on the machine. 
 that start processes get a domain id of their own from :func:`subprocess_env`.
 """
 
+import atexit
+import collections
 import itertools
 import os
+import tempfile
 import time
 
 import pytest
@@ -19,12 +22,73 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
 _DOMAINS = itertools.cycle(range(90, 102))
 for _ in range(os.getpid() % 12):
     next(_DOMAINS)
+#: The domains this test process holds (a lock file each), the newest last.
+_CLAIMED = collections.deque()
+_KEEP_CLAIMED = 3
+
+
+def _claim_domain():
+    """
+    Return a domain id no other test run on this machine holds, and hold it.
+
+    Two suites run at once must not meet on a domain: each id is claimed with a lock file
+    (created exclusively, holding the claimant's pid; a dead claimant's file is taken
+    over). A process keeps its last few claims and releases the older ones.
+    """
+    for _ in range(12):
+        domain = next(_DOMAINS)
+        lock = os.path.join(tempfile.gettempdir(), f"vessel_control-test-domain-{domain}")
+        try:
+            handle = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            try:
+                with open(lock, encoding="ascii") as stream:
+                    owner = int(stream.read() or 0)
+            except (OSError, ValueError):
+                continue
+            if owner == os.getpid() or _alive(owner):
+                continue
+            os.remove(lock)                       # its claimant is gone
+            try:
+                handle = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                continue
+        os.write(handle, str(os.getpid()).encode("ascii"))
+        os.close(handle)
+        _CLAIMED.append(lock)
+        while len(_CLAIMED) > _KEEP_CLAIMED:
+            _release(_CLAIMED.popleft())
+        return domain
+    return next(_DOMAINS)                         # all held: share one rather than fail
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _release(lock):
+    try:
+        os.remove(lock)
+    except FileNotFoundError:
+        pass
+
+
+@atexit.register
+def _release_all():
+    while _CLAIMED:
+        _release(_CLAIMED.popleft())
 
 
 def subprocess_env(discovery="LOCALHOST"):
     """Environment for a ROS subprocess: its own domain id, discovery on this host only."""
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(next(_DOMAINS))
+    env["ROS_DOMAIN_ID"] = str(_claim_domain())
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery
     return env
 
