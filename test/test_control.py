@@ -13,6 +13,7 @@ from scipy.optimize import brentq, root
 
 from vessel_control.bench.numpy_step import step_numpy
 from vessel_control.core.adaptive import AdaptiveController, AdaptiveGains, AdaptiveState
+from vessel_control.core.continuous import simulate_continuous
 from vessel_control.core.control import (LinearizingController, signed_power, tracking_errors,
                                          unit_saturation)
 from vessel_control.core.disturbances import NoDisturbance, PaperDisturbance
@@ -21,7 +22,7 @@ from vessel_control.core.filters import filter_signal, LowPassFilter
 from vessel_control.core.implicit import implicit_surface
 from vessel_control.core.model import (PAPER_M, rotation, rotation_derivative, VesselModel,
                                        wrap_angle)
-from vessel_control.core.simulation import simulate_continuous, simulate_sampled
+from vessel_control.core.simulation import simulate_sampled
 from vessel_control.core.trajectories import EllipseTrajectory
 
 ETA0 = (5.0, 7.5, 0.5)

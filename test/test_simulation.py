@@ -14,13 +14,13 @@ from scipy.integrate import solve_ivp
 from reference_math import rk4_step
 from vessel_control.core import metrics
 from vessel_control.core.adaptive import AdaptiveController
+from vessel_control.core.continuous import simulate_continuous
 from vessel_control.core.control import LinearizingController
 from vessel_control.core.disturbances import (GaussMarkovDisturbance, NoDisturbance,
                                               PaperDisturbance)
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.model import VesselModel
-from vessel_control.core.simulation import (integrate_plant, rk4_plant, simulate_continuous,
-                                            simulate_sampled)
+from vessel_control.core.simulation import integrate_plant, rk4_plant, simulate_sampled
 from vessel_control.core.trajectories import EllipseTrajectory, RestToRestTrajectory
 
 ELLIPSE_ETA0 = (5.0, 7.5, 0.5)

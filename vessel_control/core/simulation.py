@@ -7,9 +7,9 @@ Two modes:
   held between samples (zero-order hold), as in a ROS node. The plant between
   samples is integrated with fixed-step RK4 (``integrator="rk4"``, ``substeps``
   steps per period) or with scipy's ``solve_ivp`` (``integrator="accurate"``).
-* :func:`simulate_continuous`: the continuous-time law and the plant as one ODE,
-  integrated with a stiff variable-step method (Radau by default); the reference
-  against which the sampled forms are judged.
+* :func:`vessel_control.core.continuous.simulate_continuous`: the continuous-time law and
+  the plant as one ODE, integrated with a stiff variable-step method (Radau by default);
+  the reference against which the sampled forms are judged.
 """
 
 import collections
@@ -20,16 +20,14 @@ import time
 
 import numpy as np
 
-from vessel_control.core.adaptive import AdaptiveController
-from vessel_control.core.control import LinearizingController
 from vessel_control.core.disturbances import NoDisturbance
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.filters import LowPassFilter
-from vessel_control.core.model import rotation, wrap_angle
+from vessel_control.core.model import wrap_angle
 from vessel_control.core.validate import as_vector, NON_NEGATIVE, positive, scalar
 
 __all__ = ["DIVERGENCE", "INTEGRATORS", "SimulationResult", "impairment_draws",
-           "integrate_plant", "rk4_plant", "simulate_continuous", "simulate_sampled"]
+           "initial_state", "integrate_plant", "rk4_plant", "simulate_sampled"]
 
 INTEGRATORS = ("rk4", "accurate")
 #: What :func:`simulate_sampled` does when the run diverges.
@@ -136,7 +134,8 @@ def integrate_plant(model, disturbance, state, tau, t0, t1, integrator="rk4", su
     raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
 
 
-def _initial_state(eta0, nu0):
+def initial_state(eta0, nu0):
+    """Return ``[eta0, nu0]`` as one checked state vector (6,)."""
     return np.concatenate([as_vector("eta0", eta0), as_vector("nu0", nu0)])
 
 
@@ -296,7 +295,7 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     controller.reset()
     lowpass = None if command_filter is None else LowPassFilter(command_filter, h)
     steps = int(round(duration * rate_hz))
-    state = tuple(_initial_state(eta0, nu0).tolist())
+    state = tuple(initial_state(eta0, nu0).tolist())
     latency, jitter = _check_latency(latency, jitter, delay)
     sample_jitter = scalar("sample_jitter", sample_jitter, NON_NEGATIVE)
     if sample_jitter >= 0.5 * h:
@@ -433,71 +432,3 @@ def _true_errors(eta, nu, eta_d, eta_d_dot):
     dxd, dyd, dpsid = (float(a) for a in eta_d_dot)
     return ((x - xd, y - yd, wrap_angle(psi - psid)),
             (c * u - s * v - dxd, s * u + c * v - dyd, r - dpsid))
-
-
-def simulate_continuous(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
-                        nu0=(0, 0, 0), duration=40.0, output_rate_hz=1000.0, method="Radau",
-                        rtol=1e-8, atol=1e-9, label="", progress=None):
-    """
-    Integrate plant and continuous-time law as one stiff ODE.
-
-    The state is ``[eta, nu, z, K_0, K_1, K_2]`` (12,) for controller O and
-    ``[eta, nu]`` for L. Outputs are read on a grid of ``output_rate_hz``.
-    """
-    duration = positive("duration", duration)
-    disturbance = disturbance if disturbance is not None else NoDisturbance()
-    disturbance.reset()
-    adaptive = isinstance(controller, AdaptiveController)
-    if not adaptive and not isinstance(controller, LinearizingController):
-        raise ParameterError(f"unsupported controller {type(controller).__name__}")
-    controller.reset()
-    x0 = _initial_state(eta0, nu0)
-    if adaptive:
-        x0 = np.concatenate([x0, controller.state.z, controller.state.k_hat])
-    next_report = [0.0]
-
-    def law(t, x):
-        eta, nu = x[0:3], x[3:6]
-        eta_d, eta_d_dot, eta_d_ddot = trajectory.sample(t)
-        if adaptive:
-            tau_n, z_dot, k_dot, s = controller.continuous_law(eta, nu, eta_d, eta_d_dot,
-                                                               x[6:9], x[9:12])
-            return rotation(eta[2]).T @ tau_n, z_dot, k_dot
-        tau = controller.command(eta, nu, eta_d, eta_d_dot, eta_d_ddot)[0]
-        return tau, None, None
-
-    def rhs(t, x):
-        tau, z_dot, k_dot = law(t, x)
-        plant = model.derivative(t, x[0:6], tau, disturbance.body_force(t, x[0:3], x[3:6]))
-        if progress is not None and t >= next_report[0]:
-            progress(min(t / duration, 1.0))
-            next_report[0] = t + duration / 20.0
-        return plant if not adaptive else np.concatenate([plant, z_dot, k_dot])
-
-    from scipy.integrate import solve_ivp
-    t_eval = np.linspace(0.0, duration, int(round(duration * output_rate_hz)) + 1)
-    started = time.perf_counter()
-    sol = solve_ivp(rhs, (0.0, duration), x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol)
-    if not sol.success:
-        raise RuntimeError(f"continuous-time integration failed: {sol.message}")
-    wall = time.perf_counter() - started
-    n = len(sol.t)
-    rows = {key: np.zeros((n, 3)) for key in
-            ("eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat", "tau",
-             "disturbance")}
-    for k in range(n):
-        t, x = sol.t[k], sol.y[:, k]
-        eta, nu = x[0:3], x[3:6]
-        eta_d, eta_d_dot, eta_d_ddot = trajectory.sample(t)
-        tau = law(t, x)[0]
-        if adaptive:
-            e, e_dot, s, _, _ = controller.surface(eta, nu, eta_d, eta_d_dot)
-            rows["z"][k], rows["k_hat"][k] = x[6:9], x[9:12]
-        else:
-            _, _, e, e_dot, s = controller.command(eta, nu, eta_d, eta_d_dot, eta_d_ddot)
-        for key, value in (("eta", eta), ("nu", nu), ("eta_d", eta_d), ("eta_d_dot", eta_d_dot),
-                           ("e", e), ("e_dot", e_dot), ("s", s), ("tau", tau),
-                           ("disturbance", disturbance.body_force(t, eta, nu))):
-            rows[key][k] = value
-    return SimulationResult(t=sol.t, label=label, wall_time=wall,
-                            info={"nfev": int(sol.nfev), "method": method}, **rows)

@@ -15,9 +15,10 @@ reads: the run's length and the instants at which I(t) is read.
 from dataclasses import dataclass, replace
 import os
 
+from vessel_control.core.continuous import simulate_continuous
 from vessel_control.core.control import LAWS
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.simulation import simulate_continuous, simulate_sampled
+from vessel_control.core.simulation import simulate_sampled
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE
 from vessel_control.params.controller import (CONTROLLER_NODE, controller_settings,
                                               ControllerSettings)
