@@ -63,6 +63,18 @@ class RosHarness:
         return self.add(node_class(context=self.context, parameter_overrides=parameters,
                                    **kwargs))
 
+    def start_active(self, node_class, overrides=None, **kwargs):
+        """
+        Construct and spin a node as the launch files start it.
+
+        A managed node (the controller) with ``start_state: active``, so that it
+        configures and activates itself; any other node as :meth:`start` does.
+        """
+        overrides = dict(overrides or {})
+        if any(spec.name == "start_state" for spec in node_class.PARAMETERS):
+            overrides.setdefault("start_state", "active")
+        return self.start(node_class, overrides, **kwargs)
+
     def spin_until(self, predicate, timeout=5.0):
         """Spin until ``predicate()`` is true; returns whether it became true in time."""
         deadline = time.monotonic() + timeout

@@ -51,7 +51,7 @@ class SimBench:
             sim, **{"trajectory.type": "station_keeping"}, **(generator or {})))
         # The timer-driven realtime controller: each tick of /clock is one control cycle.
         overrides = dict({"trigger": "timer"}, **(controller or {}))
-        self.node = ros.start(AdaptiveControllerNode, dict(
+        self.node = ros.start_active(AdaptiveControllerNode, dict(
             sim, mode="realtime", rate_hz=100.0, **overrides))
         self.clock_pub = ros.publisher(ClockMsg, "/clock")
         self.seen = {}
@@ -215,7 +215,8 @@ def test_a_signal_makes_the_controller_send_one_zero_wrench_before_it_exits(stop
     env = subprocess_env("LOCALHOST")
     process = subprocess.Popen(
         [os.path.join(os.path.dirname(sys.executable), "adaptive_controller"), "--ros-args",
-         "-p", "mode:=realtime", "-p", "rate_hz:=50.0", "-p", f"executor:={executor}"],
+         "-p", "mode:=realtime", "-p", "rate_hz:=50.0", "-p", f"executor:={executor}",
+         "-p", "start_state:=active"],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     ros = localhost_harness(env)
     try:

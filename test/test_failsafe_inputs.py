@@ -38,7 +38,7 @@ class Bench:
         self.ros = ros
         self.commands = ros.collect(WrenchStamped, "cmd_wrench", 1000)
         self.logs = ros.collect(Log, "/rosout", 1000)
-        self.node = ros.start(AdaptiveControllerNode, CONTROLLER)
+        self.node = ros.start_active(AdaptiveControllerNode, CONTROLLER)
         self.grid = ReferenceGrid(EllipseTrajectory(), 0, 100.0)
         self.reference_pub = ros.publisher(MultiDOFJointTrajectory, "reference", LATCHED)
         self.odom_pub = ros.publisher(Odometry, "odom")

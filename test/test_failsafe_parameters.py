@@ -83,14 +83,14 @@ def _id(row):
                          ids=[_id(r) for r in TABLE + STARTUP_ONLY])
 def test_refused_at_start_up_naming_the_parameter(ros, node_class, base, name, value, message):
     with pytest.raises(STARTUP_ERRORS, match=message):
-        ros.start(node_class, dict(base, **{name: value}))
+        ros.start_active(node_class, dict(base, **{name: value}))
 
 
 @pytest.mark.parametrize("node_class, base, name, value, message", TABLE,
                          ids=[_id(r) for r in TABLE])
 def test_refused_at_runtime_and_the_running_values_stay(ros, node_class, base, name, value,
                                                         message):
-    node = ros.start(node_class, base)
+    node = ros.start_active(node_class, base)
     before = node.get_parameter(name).value
     settings = node.settings
     law = getattr(node, "law", None)
@@ -107,7 +107,7 @@ def test_refused_at_runtime_and_the_running_values_stay(ros, node_class, base, n
 @pytest.mark.parametrize("name", [row[2] for row in STARTUP_ONLY])
 def test_periods_are_read_only_at_runtime(ros, name):
     node_class = next(row[0] for row in STARTUP_ONLY if row[2] == name)
-    node = ros.start(node_class)
+    node = ros.start_active(node_class)
     (result,) = node.set_parameters([Parameter(name, value=1.0)])
     assert not result.successful and f"read-only parameter: {name}" in result.reason
 

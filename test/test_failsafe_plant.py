@@ -68,8 +68,8 @@ def test_a_non_finite_plant_stops_and_the_controller_falls_to_a_zero_wrench(ros)
     plant = ros.start(PlantSimulator, {"mode": "realtime", "rate_hz": rate,
                                        "initial.eta": [5.0, 7.5, 0.5]})
     ros.start(TrajectoryGenerator)
-    controller = ros.start(AdaptiveControllerNode, {"mode": "realtime", "rate_hz": rate,
-                                                    "state_timeout": timeout})
+    controller = ros.start_active(AdaptiveControllerNode, {"mode": "realtime", "rate_hz": rate,
+                                                           "state_timeout": timeout})
     assert ros.spin_until(lambda: controller.supervisor.steps >= 20, timeout=20.0)
     # An absurd, finite external force: the state overflows in the next step.
     ros.publisher(WrenchStamped, "disturbance").publish(

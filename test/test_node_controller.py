@@ -36,7 +36,7 @@ class Bench:
         self.commands = ros.collect(WrenchStamped, "cmd_wrench")
         self.names = internals
         self.internals = ros.collect(JointState, "/adaptive_controller/internals")
-        self.node = ros.start(AdaptiveControllerNode, overrides)
+        self.node = ros.start_active(AdaptiveControllerNode, overrides)
         self.trajectory = trajectory or EllipseTrajectory()
         self.grid = ReferenceGrid(self.trajectory, 0, 1.0 / H)
         self.reference_pub = ros.probe.create_publisher(MultiDOFJointTrajectory, "reference",
@@ -202,8 +202,8 @@ def test_odometry_in_other_frames_or_not_finite_is_dropped(ros, field, value):
 def test_realtime_commands_on_its_timer_from_best_effort_odometry(ros):
     commands = ros.collect(WrenchStamped, "cmd_wrench")
     ros.start(TrajectoryGenerator, {})
-    node = ros.start(AdaptiveControllerNode, {"mode": "realtime", "rate_hz": 50.0,
-                                              "state_timeout": 0.2})
+    node = ros.start_active(AdaptiveControllerNode, {"mode": "realtime", "rate_hz": 50.0,
+                                                     "state_timeout": 0.2})
     sensor = ros.publisher(Odometry, "odom", qos_profile_sensor_data)
     eta, nu = np.array([0.5, 15.0, 1.6]), np.zeros(3)
 

@@ -191,9 +191,11 @@ def test_separate_processes_with_remapped_topics_follow_the_offline_run():
     config = resolve_config("ellipse")
     env = subprocess_env("LOCALHOST")
     remap = ["-r", "odom:=/vessel/odometry"]
+    extra = {"plant_simulator": remap, "trajectory_generator": [],
+             "adaptive_controller": remap + ["-p", "start_state:=active"]}
     processes = [subprocess.Popen(
         [os.path.join(os.path.dirname(sys.executable), name), "--ros-args", "--params-file",
-         config, *(remap if name != "trajectory_generator" else [])],
+         config, *extra[name]],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         for name in ("plant_simulator", "trajectory_generator", "adaptive_controller")]
     ros = localhost_harness(env)

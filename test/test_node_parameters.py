@@ -167,7 +167,7 @@ STARTUP = [
                          ids=[f"{c.NODE_NAME}-{next(iter(o))}" for c, o, _ in STARTUP])
 def test_invalid_parameters_are_refused_at_start_up(ros, node_class, overrides, message):
     with pytest.raises(STARTUP_ERRORS, match=message):
-        ros.start(node_class, overrides)
+        ros.start_active(node_class, overrides)
 
 
 @pytest.mark.parametrize("script, argument, message", [
@@ -230,7 +230,7 @@ RUNTIME = [
 @pytest.mark.parametrize("node_class, name, value, message", RUNTIME,
                          ids=[f"{c.NODE_NAME}-{n}-{v}" for c, n, v, _ in RUNTIME])
 def test_invalid_parameters_are_refused_at_runtime(ros, node_class, name, value, message):
-    node = ros.start(node_class)
+    node = ros.start_active(node_class)
     before = node.get_parameter(name).value
     settings = node.settings
     client = AsyncParameterClient(ros.probe, node.get_name())

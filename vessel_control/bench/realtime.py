@@ -134,7 +134,9 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
         executor.add_node(node)
         _probe_subscriptions(node, recording, odoms, commands, errors, samples)
         realtime = ["mode:=realtime", "use_sim_time:=false"]
-        for executable, extra in zip(_NODES, (realtime, ["use_sim_time:=false"], realtime)):
+        # The controller configures and activates itself, as under the launch files.
+        controller = realtime + ["start_state:=active"]
+        for executable, extra in zip(_NODES, (realtime, ["use_sim_time:=false"], controller)):
             processes.append(subprocess.Popen(_node_command(executable, extra), env=env,
                                               stdout=logs, stderr=logs))
         deadline = time.monotonic() + startup_timeout

@@ -191,7 +191,8 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
             law_override = [] if law is None else [Parameter("law", value=law)]
             controller = AdaptiveControllerNode(
                 parameter_overrides=common + law_override + [
-                    Parameter("mode", value=mode), Parameter("use_sim_time", value=False)],
+                    Parameter("mode", value=mode), Parameter("use_sim_time", value=False),
+                    Parameter("start_state", value="active")],
                 **kwargs)
             nodes.append(controller)
             if bag_recorder is not None:

@@ -121,6 +121,31 @@ class ControlSupervisor:
         self.law.reset()
         self.clear_inputs()
 
+    def restart(self, keep_state):
+        """
+        Start commanding afresh, as a managed controller's ``activate`` does.
+
+        The law starts from its initial state (z = 0, K_hat(0)), or from its state as held
+        when ``keep_state``. Odometry held from before is forgotten and, as at start,
+        nothing is sent before the first command; the references are kept (the plan has
+        not changed) and so are the stamps already used, so that older inputs stay ignored.
+        """
+        if not keep_state:
+            self.law.reset()
+        self.pause()
+
+    def pause(self):
+        """
+        Stop commanding, as a managed controller's ``deactivate`` does: z and K_hat held.
+
+        The odometry held is forgotten, so that no reference arriving later steps the law
+        for it; :meth:`restart` commands again.
+        """
+        self._latest = None
+        self._pending = None
+        self.commanded = False
+        self.holding = None
+
     @property
     def references_held(self):
         """How many reference horizons are held."""

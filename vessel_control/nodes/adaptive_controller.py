@@ -20,8 +20,16 @@ same answer again, without a second step.
 The fail-safe rules (stale or uncovered inputs give a zero wrench with z and K_hat held,
 old inputs are ignored) are the core's :class:`~vessel_control.core.supervisor.
 ControlSupervisor`; this node drops malformed messages and ones in other frames, resets
-the law on a backward jump of the clock, sends one zero wrench at shutdown and reports
-its status on ``/diagnostics``.
+the law on a backward jump of the clock and reports its status on ``/diagnostics``.
+
+It is a managed node (:mod:`vessel_control.nodes.lifecycle`), as ros2_control's
+controllers: ``configure`` validates the parameters and builds the law, subscribes and
+starts the timer; while **inactive** it publishes nothing (references are still held);
+``activate`` commands from z = 0, K_hat(0), or from z and K_hat as held
+(``activate_from: held``); ``deactivate`` sends one zero wrench and holds z and K_hat;
+``cleanup`` drops the law; error processing and ``shutdown`` from active (SIGINT, SIGTERM)
+send one zero wrench. ``start_state`` (default ``unconfigured``) is the state it takes by
+itself at start-up; the launch files ask for ``active``.
 """
 
 from geometry_msgs.msg import WrenchStamped
@@ -39,8 +47,8 @@ from vessel_control.messages.cdr import (JointStateSerializer, odometry_from_cdr
                                          planar_wrench_to_cdr, trajectory_from_cdr)
 from vessel_control.messages.read import (MessageError, odometry_fields_to_state,
                                           trajectory_rows_to_reference)
-from vessel_control.nodes.common import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, \
-    VesselNode
+from vessel_control.nodes.common import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run
+from vessel_control.nodes.lifecycle import ManagedVesselNode
 from vessel_control.params.controller import (CONTROLLER_NODE, CONTROLLER_PARAMETERS,
                                               controller_settings)
 
@@ -48,56 +56,103 @@ __all__ = ["AdaptiveControllerNode", "LOCKSTEP_ODOM_QOS", "SHUTDOWN_ACK_TIMEOUT"
 
 #: Lockstep odometry comes from the simulator, reliable, so that no step is lost.
 LOCKSTEP_ODOM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-#: How long (s) a shutdown waits for the subscribers to acknowledge the zero wrench.
+#: How long (s) a zero wrench waits for the subscribers to acknowledge it.
 SHUTDOWN_ACK_TIMEOUT = 1.0
 _ZERO = np.zeros(3)
 
 
-class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTROLLER_PARAMETERS,
-                             build=controller_settings):
+class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
+                             parameters=CONTROLLER_PARAMETERS, build=controller_settings):
     """Runs the core's discrete-time law on odometry and a reference horizon."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        settings = self.settings
-        lockstep = settings.mode == "lockstep"
-        per_odometry = lockstep or settings.trigger == "odometry"
-        self._supervisor = ControlSupervisor(settings.make_law(), settings.state_timeout,
-                                             lockstep, per_odometry)
+        self._supervisor = None
+        self._active = False
         self._warned_period = False
         self._answer = ()
+        self._inputs = []
         #: Resets of the law and its inputs after a backward jump of the clock.
         self.clock_resets = 0
         #: Messages received per input topic, whatever became of them.
         self.received = {"odom": 0, "reference": 0}
-
-        # In realtime best effort accepts both sensor-data and reliable publishers.
-        # Odometry and references are read from their serialized bytes: the fields the law
-        # needs, checked as odometry_to_state and trajectory_msg_to_reference do, without
-        # rclpy building the whole message (a 31-point horizon took 630 µs to convert).
-        self.create_subscription(Odometry, "odom", self._on_odometry,
-                                 LOCKSTEP_ODOM_QOS if lockstep else qos_profile_sensor_data,
-                                 raw=True, event_callbacks=QUIET_SUBSCRIPTION)
-        self.create_subscription(MultiDOFJointTrajectory, "reference", self._on_reference,
-                                 LATCHED, raw=True, event_callbacks=QUIET_SUBSCRIPTION)
+        # The outputs exist in every state, so that a zero wrench can always go out and
+        # the subscribers are matched before the first command.
         self._cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", 10,
                                               event_callbacks=QUIET_PUBLISHER)
+        self._internals_pub = self.create_publisher(JointState, "~/internals", 10,
+                                                    event_callbacks=QUIET_PUBLISHER)
+        self.on_backward_jump(self._on_time_jump)
+        self.take_start_state()
+
+    # --- lifecycle ----------------------------------------------------------------------
+    def _configure(self, settings):
+        """Build the law under its fail-safe supervisor, subscribe, start the timer."""
+        lockstep = settings.mode == "lockstep"
+        per_odometry = lockstep or settings.trigger == "odometry"
+        self._supervisor = ControlSupervisor(settings.make_law(), settings.state_timeout,
+                                             lockstep, per_odometry)
         names = ["e", "e_dot", "s", "eta_d"] + (["z", "k_hat"] if settings.law == "adaptive"
                                                 else [])
         self._internals = InternalsMessage(names, settings.frame_id)
         self._internals_bytes = JointStateSerializer(settings.frame_id, self._internals.fields)
-        self._internals_pub = self.create_publisher(JointState, "~/internals", 10,
-                                                    event_callbacks=QUIET_PUBLISHER)
-        self._diagnostics.update("ok", "waiting for odometry and a reference")
-        self.on_backward_jump(self._on_time_jump)
+        # In realtime best effort accepts both sensor-data and reliable publishers.
+        # Odometry and references are read from their serialized bytes: the fields the law
+        # needs, checked as odometry_to_state and trajectory_msg_to_reference do, without
+        # rclpy building the whole message (a 31-point horizon took 630 µs to convert).
+        self._inputs = [
+            self.create_subscription(Odometry, "odom", self.guarded(self._on_odometry),
+                                     LOCKSTEP_ODOM_QOS if lockstep else qos_profile_sensor_data,
+                                     raw=True, event_callbacks=QUIET_SUBSCRIPTION),
+            self.create_subscription(MultiDOFJointTrajectory, "reference",
+                                     self.guarded(self._on_reference), LATCHED, raw=True,
+                                     event_callbacks=QUIET_SUBSCRIPTION)]
         if not lockstep:
             # Stepping per odometry, the timer only watches the odometry's age.
-            self.create_timer(settings.dt, self._on_watchdog if per_odometry else self._on_tick)
+            self._inputs.append(self.create_timer(settings.dt, self.guarded(
+                self._on_watchdog if per_odometry else self._on_tick)))
 
+    def _activate(self, settings):
+        """Command from z = 0, K_hat(0), or from z and K_hat as held (``activate_from``)."""
+        held = settings.activate_from == "held"
+        self._supervisor.restart(keep_state=held)
+        self._answer = ()
+        self._active = True
+        self.get_logger().info(f"active: commanding from "
+                               f"{'z and K_hat as held' if held else 'z = 0, K_hat(0)'}")
+        self._diagnostics.update("ok", "active: waiting for odometry and a reference")
+
+    def _deactivate(self):
+        """Stop commanding: one zero wrench; z and K_hat are held."""
+        self._supervisor.pause()
+        self._make_safe("deactivated")
+
+    def _cleanup(self):
+        """Destroy the subscriptions, the timer and the law."""
+        self._active = False
+        for entity in self._inputs:
+            (self.destroy_timer if hasattr(entity, "timer_period_ns")
+             else self.destroy_subscription)(entity)
+        self._inputs = []
+        self._supervisor = None
+        self._answer = ()
+
+    def _make_safe(self, reason):
+        """Send one zero wrench, wait (bounded) for its subscribers to have it; stop commanding."""
+        self._active = False
+        self._answer = ()
+        frame = (self.settings.body_frame_id if self.settings is not None
+                 else self.get_parameter("body_frame_id").value)
+        self._cmd_pub.publish(vector_to_wrench(_ZERO, self.get_clock().now().nanoseconds,
+                                               frame))
+        self._cmd_pub.wait_for_all_acked(Duration(seconds=SHUTDOWN_ACK_TIMEOUT))
+        self.get_logger().info(f"{reason}: sent a zero wrench")
+
+    # --- state --------------------------------------------------------------------------
     @property
     def supervisor(self):
         """
-        Return the core's :class:`ControlSupervisor`.
+        Return the core's :class:`ControlSupervisor` (None while unconfigured).
 
         It holds the law, its inputs and the counts of steps, zero wrenches and ignored
         inputs.
@@ -127,16 +182,18 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         self._supervisor.state_timeout = settings.state_timeout
 
     def _diagnostic_values(self):
-        settings = self.settings
-        return {"mode": settings.mode, "law": settings.law,
-                "state_timeout": settings.state_timeout, "steps": self._supervisor.steps,
-                "zero_wrench_cycles": self._supervisor.zero_wrench_cycles,
-                "dropped_messages": self.dropped_messages,
-                "out_of_order_messages": self._supervisor.out_of_order,
-                "missing_reference": self._supervisor.missing_reference,
-                "clock_resets": self.clock_resets,
-                "odom_received": self.received["odom"],
-                "reference_received": self.received["reference"]}
+        values = {"lifecycle_state": self.lifecycle_state,
+                  "dropped_messages": self.dropped_messages, "clock_resets": self.clock_resets,
+                  "odom_received": self.received["odom"],
+                  "reference_received": self.received["reference"]}
+        settings, supervisor = self.settings, self._supervisor
+        if settings is not None and supervisor is not None:
+            values.update({"mode": settings.mode, "law": settings.law,
+                           "state_timeout": settings.state_timeout, "steps": supervisor.steps,
+                           "zero_wrench_cycles": supervisor.zero_wrench_cycles,
+                           "out_of_order_messages": supervisor.out_of_order,
+                           "missing_reference": supervisor.missing_reference})
+        return values
 
     # --- inputs -----------------------------------------------------------------------
     def _on_reference(self, data):
@@ -160,6 +217,8 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
 
     def _on_odometry(self, data):
         self.received["odom"] += 1
+        if not self._active:
+            return                 # inactive: the law does not step
         settings = self.settings
         try:
             stamp, frame_id, child_frame_id, position, orientation, linear, angular = \
@@ -192,16 +251,20 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
 
     def _on_tick(self):
         """Realtime control timer (``trigger: timer``)."""
-        self._act(self._supervisor.tick(self.get_clock().now().nanoseconds), "tick")
+        if self._active:
+            self._act(self._supervisor.tick(self.get_clock().now().nanoseconds), "tick")
 
     def _on_watchdog(self):
         """Realtime, stepping on each odometry: zero wrenches while the odometry is stale."""
-        self._act(self._supervisor.watchdog(self.get_clock().now().nanoseconds), "watchdog")
+        if self._active:
+            self._act(self._supervisor.watchdog(self.get_clock().now().nanoseconds), "watchdog")
 
     # --- outputs ----------------------------------------------------------------------
     def _act(self, decision, topic):
-        """Publish, log or do nothing, as the supervisor decided."""
+        """Publish, log or do nothing, as the supervisor decided (nothing while inactive)."""
         action = decision.action
+        if not self._active:
+            return
         if action == COMMAND:
             self._answer = self._command(decision)
         elif action == ZERO:
@@ -240,9 +303,11 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
         return [(self._internals_pub, self._internals_bytes.serialize(stamp, position)),
                 (self._cmd_pub, planar_wrench_to_cdr(out.tau, stamp, settings.body_frame_id))]
 
-    # --- clock jumps and shutdown -----------------------------------------------------
+    # --- clock jumps -------------------------------------------------------------------
     def _on_time_jump(self, jump):
         """Handle a backward jump of the node's clock: reset the law and forget every stamp."""
+        if self._supervisor is None:
+            return                 # unconfigured: no law, no stamps
         self._supervisor.reset()
         self._answer = ()
         self.clock_resets += 1
@@ -251,14 +316,6 @@ class AdaptiveControllerNode(VesselNode, name=CONTROLLER_NODE, parameters=CONTRO
             f"state reset (z = 0, K_hat = K_hat(0)) and held odometry and references "
             f"discarded")
         self._diagnostics.update("warn", "clock jumped back: state reset")
-
-    def on_shutdown(self):
-        """Send one zero wrench and wait (bounded) for its subscribers to have it."""
-        msg = vector_to_wrench(_ZERO, self.get_clock().now().nanoseconds,
-                               self.settings.body_frame_id)
-        self._cmd_pub.publish(msg)
-        self._cmd_pub.wait_for_all_acked(Duration(seconds=SHUTDOWN_ACK_TIMEOUT))
-        self.get_logger().info("shutting down: sent a zero wrench")
 
 
 def main(args=None):

@@ -90,9 +90,14 @@ class ValidatedParameters:
     built the same way on the candidate values: a refusal answers
     ``successful=False`` with the reason and keeps the old values; an acceptance
     calls ``apply(settings, changed_names)``.
+
+    ``deferred=True`` (a managed node) declares without building: until :meth:`build`
+    succeeds (the node's ``configure``) and after :meth:`release` (its ``cleanup``),
+    ``settings`` is None and runtime changes are checked only by ROS (type, range,
+    read-only), so that a set refused at ``configure`` can be mended one value at a time.
     """
 
-    def __init__(self, node, specs, build, apply=None):
+    def __init__(self, node, specs, build, apply=None, deferred=False):
         self._node = node
         self._specs = specs
         self._build = build
@@ -102,8 +107,17 @@ class ValidatedParameters:
                                      for spec in specs])
         self.values = {spec.name: _plain(node.get_parameter(spec.name).value)
                        for spec in specs}
-        self.settings = build(self.values)
+        self.settings = None if deferred else build(self.values)
         node.add_on_set_parameters_callback(self._on_set)
+
+    def build(self):
+        """Build the settings from the values in force (raises ParameterError); return them."""
+        self.settings = self._build(self.values)
+        return self.settings
+
+    def release(self):
+        """Forget the settings: runtime changes are checked by ROS alone until :meth:`build`."""
+        self.settings = None
 
     def _check_overrides(self):
         """
@@ -132,6 +146,9 @@ class ValidatedParameters:
         ours = {spec.name for spec in self._specs}
         changes = {p.name: _plain(p.value) for p in parameters if p.name in ours}
         if not changes:
+            return SetParametersResult(successful=True)
+        if self.settings is None:
+            self.values.update(changes)     # checked as a whole when it is built
             return SetParametersResult(successful=True)
         candidate = dict(self.values, **changes)
         try:
@@ -216,12 +233,15 @@ class VesselNode(Node):
     A subclass names itself, its ParameterSpec table and the builder of its settings
     as class keywords, ``class Plant(VesselNode, name=..., parameters=..., build=...)``
     (``diagnostics=False`` for no status), and may override :meth:`_on_new_settings` and
-    :meth:`_diagnostic_values`.
+    :meth:`_diagnostic_values`. A managed node (:mod:`vessel_control.nodes.lifecycle`)
+    builds its settings at ``configure``, not here: ``settings`` is None until then.
     """
 
     NODE_NAME = None
     PARAMETERS = ()
     DIAGNOSTICS = True
+    #: Whether the settings are built at ``configure`` (a managed node) rather than here.
+    DEFERRED_SETTINGS = False
 
     def __init_subclass__(cls, name=None, parameters=(), build=None, diagnostics=True,
                           **kwargs):
@@ -232,7 +252,8 @@ class VesselNode(Node):
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
         self._params = ValidatedParameters(self, self.PARAMETERS, type(self).build_settings,
-                                           self._on_new_settings)
+                                           self._on_new_settings,
+                                           deferred=self.DEFERRED_SETTINGS)
         #: Messages refused (non-finite or out-of-bound values, wrong frames, malformed).
         self.dropped_messages = 0
         if self.DIAGNOSTICS:
@@ -303,8 +324,9 @@ def run(node_class, args=None):
     it) or ``single`` (the ``SingleThreadedExecutor``), e.g.
     ``ros2 run vessel_control plant_simulator --ros-args -p executor:=single``.
 
-    SIGINT and SIGTERM end the spin; the node's ``on_shutdown()``, if it has one, then
-    runs while the context is still up (the controller sends its zero wrench there).
+    SIGINT and SIGTERM end the spin; the node's ``before_exit()``, if it has one, then
+    runs while the context is still up (the managed controller takes its ``shutdown``
+    transition there and, if it was active, sends its zero wrench).
 
     Returns the exit status: 0 after a normal shutdown, 1 when the node refuses its
     parameters at start-up (the reason, naming the parameter, goes to stderr).
@@ -343,8 +365,8 @@ def run(node_class, args=None):
     try:
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=SHUTDOWN_POLL_PERIOD)
-        if rclpy.ok() and hasattr(node, "on_shutdown"):
-            node.on_shutdown()
+        if rclpy.ok() and hasattr(node, "before_exit"):
+            node.before_exit()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:

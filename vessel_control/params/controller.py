@@ -12,12 +12,17 @@ from vessel_control.core.validate import POSITIVE, POSITIVE_OR_INF, Range
 from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,
                                           model_from_values, MODEL_SPECS, named, spec)
 
-__all__ = ["CONTROLLER_NODE", "CONTROLLER_PARAMETERS", "ControllerSettings", "InputLimits",
-           "TRIGGERS", "controller_settings"]
+__all__ = ["ACTIVATE_FROM", "CONTROLLER_NODE", "CONTROLLER_PARAMETERS", "ControllerSettings",
+           "InputLimits", "START_STATES", "TRIGGERS", "controller_settings"]
 
 CONTROLLER_NODE = "adaptive_controller"
 #: What makes the realtime controller step: each odometry, or its own timer.
 TRIGGERS = ("odometry", "timer")
+#: The lifecycle state the controller takes by itself at start-up: none of its own
+#: (unconfigured, waiting for a ``configure``), configured, or configured and activated.
+START_STATES = ("unconfigured", "inactive", "active")
+#: Where an ``activate`` starts the law: z = 0 and K_hat(0), or z and K_hat as held.
+ACTIVATE_FROM = ("initial", "held")
 
 
 def _gain(name, default, description, **kwargs):
@@ -27,8 +32,20 @@ def _gain(name, default, description, **kwargs):
     return spec(f"gains.{name}", default, description, GAIN_RANGES.get(name), **kwargs)
 
 
+_START_STATE = spec(
+    "start_state", "unconfigured",
+    "lifecycle state the node takes by itself at start-up: unconfigured (waits for "
+    "'ros2 lifecycle set <node> configure', then activate), inactive (configured, waits "
+    "for activate) or active (configured and activated: commanding at once)",
+    choices=START_STATES, read_only=True)
+
 CONTROLLER_PARAMETERS = (
     MODE_SPEC,
+    _START_STATE,
+    spec("activate_from", "initial",
+         "where each activate starts the law: initial (z = 0, K_hat = gains.k_hat0) or held "
+         "(z and K_hat as the last deactivate held them; initial at the first activate)",
+         choices=ACTIVATE_FROM),
     spec("law", "adaptive",
          "adaptive: controller O (22)-(23); linearizing: the model-based law L (31), which "
          "uses model.M and model.D", choices=LAWS, read_only=True),
@@ -133,6 +150,7 @@ class ControllerSettings:
     state_timeout: float
     input_limits: "InputLimits"
     trigger: str = "odometry"
+    activate_from: str = "initial"
 
     @property
     def dt(self):
@@ -167,6 +185,7 @@ def controller_settings(values):
         model=model_from_values(v),
         tau_max=tau_max, frame_id=v["frame_id"], body_frame_id=v["body_frame_id"],
         state_timeout=v["state_timeout"], trigger=v["trigger"],
+        activate_from=v["activate_from"],
         input_limits=InputLimits(v["input_limits.position"], v["input_limits.velocity"],
                                  v["input_limits.acceleration"],
                                  v["input_limits.quaternion_tolerance"]))
