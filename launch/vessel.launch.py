@@ -12,7 +12,12 @@ Its arguments:
   generator and controller use sim time) or ``realtime`` (wall-clock timers);
 - ``law``: ``adaptive`` (controller O), ``linearizing`` (L), or empty for the file's;
 - ``namespace``: the vessel's namespace (topics and node names under it);
-- ``record``: ``true`` starts ``bag_recorder`` on the vessel's topics, into ``output``.
+- ``record``: ``true`` starts ``bag_recorder`` on the vessel's topics, into ``output``;
+- ``controller_state``: the lifecycle state the managed controller takes by itself:
+  ``active`` (the default: configured and activated, commanding at once), ``inactive``
+  (configured, waiting for ``ros2 lifecycle set <ns>/adaptive_controller activate``) or
+  ``unconfigured``, for a supervisor that drives its transitions. In lockstep the plant
+  steps only once commanded (or after its ``lockstep.timeout``).
 """
 
 from launch import LaunchDescription
@@ -20,6 +25,7 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from vessel_control.params.controller import START_STATES
 from vessel_control.params.files import resolve_config
 
 __all__ = ["ARGUMENTS", "generate_launch_description", "vessel_nodes"]
@@ -30,7 +36,7 @@ RECORDED = ("odom", "cmd_wrench", "reference", "reference/path", "disturbance/ap
 
 
 def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=False,
-                 output=""):
+                 output="", controller_state="active"):
     """
     Return the launch_ros Nodes of one vessel.
 
@@ -50,16 +56,21 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
         Add a ``bag_recorder`` on the vessel's topics.
     output : str
         The recorder's bag folder.
+    controller_state : {"active", "inactive", "unconfigured"}
+        The controller's ``start_state``: the lifecycle state it takes by itself.
 
     """
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
+    if controller_state not in START_STATES:
+        raise ValueError(f"controller_state must be one of {', '.join(START_STATES)}, "
+                         f"got {controller_state!r}")
     path = resolve_config(config)
     overrides = overrides or {}
     sim_time = mode == "lockstep"
     common = {"output": "screen", "namespace": namespace, "emulate_tty": True}
-    controller = {"mode": mode, "use_sim_time": sim_time, **overrides.get(
-        "adaptive_controller", {})}
+    controller = {"mode": mode, "use_sim_time": sim_time, "start_state": controller_state,
+                  **overrides.get("adaptive_controller", {})}
     if law:
         controller["law"] = law
     nodes = [
@@ -92,6 +103,9 @@ ARGUMENTS = (
     ("namespace", "", "vessel namespace"),
     ("record", "false", "true: record the vessel's topics to a bag"),
     ("output", "", "bag folder of the recording (default bag_<time>)"),
+    ("controller_state", "active",
+     "lifecycle state the controller takes by itself: active, inactive (configured) or "
+     "unconfigured (for a supervisor to drive with ros2 lifecycle set)"),
 )
 
 
@@ -99,7 +113,7 @@ def _launch(context):
     value = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
     return vessel_nodes(value["config"], value["mode"], value["law"], value["namespace"],
                         record=value["record"].lower() in ("true", "1", "yes"),
-                        output=value["output"])
+                        output=value["output"], controller_state=value["controller_state"])
 
 
 def generate_launch_description():

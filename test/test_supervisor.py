@@ -128,3 +128,50 @@ def test_measured_yaw_is_kept_continuous(yaws, expected):
     for k, yaw in enumerate(yaws):
         sup.add_odometry(k * STEP, [0.0, 0.0, yaw], NU)
     assert sup._latest[1][2] == pytest.approx(expected, abs=1e-12)
+
+
+def _commanded(sup, first_k, steps):
+    for k in range(first_k, first_k + steps):
+        assert sup.add_odometry(k * STEP, ETA, NU).action == COMMAND, k
+
+
+@pytest.mark.parametrize("keep_state", [False, True])
+def test_restart_commands_from_the_initial_or_the_held_state(keep_state):
+    sup = supervisor()
+    sup.add_reference(horizon(0, length=400))
+    _commanded(sup, 0, 20)
+    sup.pause()
+    held = sup.law.state
+    assert np.any(held.z != 0.0) and np.any(held.k_hat != sup.law.gains.k_hat0)
+    sup.restart(keep_state=keep_state)
+    first = sup.add_odometry(20 * STEP, ETA, NU)
+    assert first.action == COMMAND
+    # The step integrates z and K_hat from where the restart left them.
+    fresh = AdaptiveController(AdaptiveGains(), dt=0.01)
+    if keep_state:
+        fresh.state = held
+    expected = fresh.step(ETA, NU, *GRID.window(0, 400 * STEP).sample(20 * STEP))
+    np.testing.assert_array_equal(first.output.tau, expected.tau)
+    np.testing.assert_array_equal(first.output.z, expected.z)
+
+
+def test_a_paused_supervisor_leaves_no_odometry_for_a_later_reference_to_answer():
+    sup = supervisor()
+    assert sup.add_odometry(0, ETA, NU).action == WAIT           # pending, no reference yet
+    sup.pause()
+    assert sup.add_reference(horizon(0)).action == NOTHING       # nothing stepped
+    assert sup.steps == 0
+    np.testing.assert_array_equal(sup.law.state.z, np.zeros(3))
+
+
+def test_after_a_restart_nothing_is_sent_before_the_first_command_and_old_stamps_stay_old():
+    sup = supervisor(lockstep=False, timeout=0.05)
+    sup.add_reference(horizon(0, length=400))
+    sup.add_odometry(0, ETA, NU)
+    assert sup.tick(STEP).action == COMMAND
+    sup.pause()
+    sup.restart(keep_state=True)
+    assert not sup.commanded
+    # Stale and no odometry since the restart: a wait, not a zero wrench.
+    assert sup.tick(STEP * 20).action == WAIT
+    assert sup.add_odometry(0, ETA, NU).action == IGNORE         # not newer than the last

@@ -49,10 +49,14 @@ class ManagedVesselNode(LifecycleNodeMixin, VesselNode):
 
     def __init__(self, **kwargs):
         VesselNode.__init__(self, **kwargs)
-        LifecycleNodeMixin.__init__(self)
         spec = next(s for s in self.PARAMETERS if s.name == START_STATE)
-        #: The state this node takes by itself (:meth:`take_start_state`).
-        self.start_state = spec.check(self.get_parameter(START_STATE).value)
+        try:
+            #: The state this node takes by itself (:meth:`take_start_state`).
+            self.start_state = spec.check(self.get_parameter(START_STATE).value)
+        except ParameterError:
+            self.destroy_node()
+            raise
+        LifecycleNodeMixin.__init__(self)
         #: The reason of the last refused ``configure``, or None.
         self.refusal = None
         self._fault = None
@@ -71,6 +75,8 @@ class ManagedVesselNode(LifecycleNodeMixin, VesselNode):
     def destroy_node(self):
         """Destroy the node, and its lifecycle state machine, which holds the node's handle."""
         super().destroy_node()
+        if not hasattr(self, "_state_machine"):
+            return
         # rclpy 7.1.6 leaves the state machine, and through it the rcl node and its /rosout
         # publisher, alive until garbage collection: the log lines of the next node of the
         # same name in this process went out through that dead publisher.
@@ -81,15 +87,19 @@ class ManagedVesselNode(LifecycleNodeMixin, VesselNode):
         Configure, and activate, as ``start_state`` asks.
 
         Raises ParameterError, naming the parameter, when ``configure`` refuses the
-        parameters, and RuntimeError when a transition fails otherwise.
+        parameters, and RuntimeError when a transition fails otherwise; the node is then
+        destroyed (its name would otherwise stay taken in this process until garbage
+        collection, and the log lines of the next node of that name lost).
         """
         self._diagnostics.update("ok", "unconfigured: waiting for configure")
         steps = {"unconfigured": (), "inactive": ("configure",),
                  "active": ("configure", "activate")}[self.start_state]
         for step in steps:
             if getattr(self, f"trigger_{step}")() != SUCCESS:
-                if self.refusal is not None:
-                    raise ParameterError(self.refusal)
+                refusal = self.refusal
+                self.destroy_node()
+                if refusal is not None:
+                    raise ParameterError(refusal)
                 raise RuntimeError(f"{self.get_name()}: {step} failed (start_state "
                                    f"{self.start_state}); see the log above")
 
