@@ -82,7 +82,7 @@ class Bench:
 
 
 def core_steps(ks, state=None):
-    """The core law's commands for the odometry of steps ``ks``, from ``state`` or initial."""
+    """Return the core law's commands for the odometry of steps ``ks`` (from ``state``)."""
     law = AdaptiveController(AdaptiveGains(), H)
     if state is not None:
         law.state = state
