@@ -6,17 +6,21 @@ them; in a pip environment ``../shared/ros2-tools/install`` adds them, as ``.ci/
 """
 
 import os
+import re
 import shutil
 import signal
 import subprocess
 import sys
 import time
 
+from geometry_msgs.msg import WrenchStamped
 import numpy as np
 import pytest
 
-from conftest import subprocess_env
+from conftest import localhost_harness, subprocess_env
+from vessel_control.bags.rosbag import read_bag
 from vessel_control.commands.analyze import load_run
+from vessel_control.messages.read import stamp_to_ns, wrench_to_vector
 
 ROS2 = shutil.which("ros2", path=os.path.dirname(sys.executable)) or shutil.which("ros2")
 pytestmark = pytest.mark.skipif(
@@ -26,15 +30,16 @@ pytestmark = pytest.mark.skipif(
            "or run ../shared/ros2-tools/install in this environment")
 
 
-def _interrupt_like_a_terminal(process, timeout=20.0):
-    """Send SIGINT to the whole process group, as Ctrl-C does; return the output."""
-    os.killpg(process.pid, signal.SIGINT)
+def _interrupt_like_a_terminal(process, timeout=20.0, signum=signal.SIGINT):
+    """Send SIGINT (Ctrl-C) or ``signum`` to the whole process group; return the output."""
+    os.killpg(process.pid, signum)
     try:
         out, _ = process.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
         os.killpg(process.pid, signal.SIGKILL)
         out, _ = process.communicate()
-        pytest.fail(f"ros2 launch did not end within {timeout:g} s of Ctrl-C:\n{out[-3000:]}")
+        pytest.fail(f"ros2 did not end within {timeout:g} s of {signal.Signals(signum).name}:"
+                    f"\n{out[-3000:]}")
     return out
 
 
@@ -116,3 +121,171 @@ def test_ros2_param_set_refuses_a_bad_value_and_the_running_value_stays():
     assert "gains.k_p" in refused.stdout + refused.stderr
     assert "10.0" in kept.stdout, kept
     assert node.returncode == 0 and "Traceback" not in out, out[-2000:]
+
+
+def _ros2(env, *args):
+    """Run ``ros2 ARGS``; return the finished process (text output)."""
+    return subprocess.run([ROS2, *args], env=env, capture_output=True, text=True, timeout=60)
+
+
+def _wait_for_node(env, name, timeout=60.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if name in _ros2(env, "lifecycle", "nodes").stdout.split():
+            return True
+        time.sleep(0.5)
+    return False
+
+
+def test_ros2_lifecycle_deactivates_and_reactivates_the_launched_controller(tmp_path):
+    bag = tmp_path / "bag"
+    env = subprocess_env()
+    process = subprocess.Popen(
+        [ROS2, "launch", "vessel_control", "vessel.launch.py", "config:=ellipse",
+         "mode:=lockstep", "record:=true", f"output:={bag}"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        start_new_session=True, cwd=tmp_path)
+    node = "/adaptive_controller"
+    try:
+        assert _wait_for(bag), "no recording appeared"
+        assert _wait_for_node(env, node)
+        states = [_ros2(env, "lifecycle", "get", node).stdout.strip()]
+        listed = _ros2(env, "lifecycle", "list", node).stdout
+        deactivated = _ros2(env, "lifecycle", "set", node, "deactivate")
+        states.append(_ros2(env, "lifecycle", "get", node).stdout.strip())
+        time.sleep(2.0)                 # the plant steps on lockstep.timeout, zero wrench held
+        activated = _ros2(env, "lifecycle", "set", node, "activate")
+        states.append(_ros2(env, "lifecycle", "get", node).stdout.strip())
+        time.sleep(6.0)                 # tens of simulated seconds of tracking again
+    finally:
+        out = _interrupt_like_a_terminal(process)
+    assert states == ["active [3]", "inactive [2]", "active [3]"], states
+    assert "deactivate [4]" in listed and "shutdown [7]" in listed, listed
+    for done in (deactivated, activated):
+        assert "Transitioning successful" in done.stdout, done.stdout + done.stderr
+    assert "Traceback" not in out and out.count("process has finished cleanly") == 4, out[-3000:]
+    assert "deactivated: sent a zero wrench" in out
+    assert out.count("active: commanding from z = 0, K_hat(0)") == 2, out[-3000:]
+    # The recording: commands stop with one zero wrench, resume, and tracking resumes.
+    commands = [(stamp_to_ns(msg.header.stamp) * 1e-9, wrench_to_vector(msg)[0])
+                for _, msg in read_bag(bag, ["/cmd_wrench"])["/cmd_wrench"]]
+    zeros = [k for k, (_, tau) in enumerate(commands) if not np.any(tau)]
+    # The deactivation's; then perhaps Ctrl-C's, if the recorder was still listening.
+    assert zeros and zeros[1:] in ([], [len(commands) - 1]), [commands[k][0] for k in zeros]
+    stopped, resumed = commands[zeros[0]][0], commands[zeros[0] + 1][0]
+    assert np.any(commands[zeros[0] + 1][1])
+    result, _, _ = load_run(bag)
+    print(f"zero wrench at t = {stopped:.2f} s, commanding again at {resumed:.2f} s, "
+          f"recorded until {result.t[-1]:.2f} s")
+    assert result.t[-1] - resumed >= 10.0, (resumed, result.t[-1])
+    late = result.t >= result.t[-1] - 5.0
+    error = np.hypot(result.e[late, 0], result.e[late, 1])
+    assert np.all(np.isfinite(error)) and error.max() <= 0.05, error.max()
+
+
+def test_ros2_lifecycle_configure_refuses_a_bad_parameter_until_it_is_mended():
+    env = subprocess_env()
+    node = "/adaptive_controller"
+    process = subprocess.Popen(
+        [ROS2, "run", "vessel_control", "adaptive_controller", "--ros-args", "-p",
+         "tau_max:=[1.0, .inf, 1.0]"], env=env, stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        assert _wait_for_node(env, node)
+        first = _ros2(env, "lifecycle", "get", node).stdout.strip()
+        refused = _ros2(env, "lifecycle", "set", node, "configure")
+        after = _ros2(env, "lifecycle", "get", node).stdout.strip()
+        mended = _ros2(env, "param", "set", node, "tau_max", "[500.0, 500.0, 50.0]")
+        configured = _ros2(env, "lifecycle", "set", node, "configure")
+        inactive = _ros2(env, "lifecycle", "get", node).stdout.strip()
+        shutdown = _ros2(env, "lifecycle", "set", node, "shutdown")
+        process.wait(timeout=30)            # finalized: the executable ends by itself
+    finally:
+        out = _interrupt_like_a_terminal(process) if process.poll() is None else \
+            process.communicate()[0]
+    assert (first, after, inactive) == ("unconfigured [1]", "unconfigured [1]",
+                                        "inactive [2]")
+    assert "Transitioning failed" in refused.stdout + refused.stderr, refused
+    assert "configure refused the parameters: tau_max must be finite on every axis" in out
+    assert "Set parameter successful" in mended.stdout, mended
+    assert "Transitioning successful" in configured.stdout, configured
+    assert "Transitioning successful" in shutdown.stdout, shutdown
+    assert process.returncode == 0 and "Traceback" not in out, out[-2000:]
+
+
+@pytest.mark.parametrize("controller_state", ["inactive", "unconfigured"])
+def test_a_launched_controller_left_to_a_supervisor_stops_cleanly_on_ctrl_c(controller_state):
+    env = subprocess_env()
+    process = subprocess.Popen(
+        [ROS2, "launch", "vessel_control", "vessel.launch.py", "mode:=realtime",
+         f"controller_state:={controller_state}"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        start_new_session=True)
+    node = "/adaptive_controller"
+    try:
+        assert _wait_for_node(env, node)
+        state = _ros2(env, "lifecycle", "get", node).stdout.split()[0]
+    finally:
+        started = time.monotonic()
+        out = _interrupt_like_a_terminal(process)
+        stopped = time.monotonic() - started
+    assert state == controller_state
+    assert "Traceback" not in out and "process has died" not in out, out[-3000:]
+    assert out.count("process has finished cleanly") == 3, out[-3000:]
+    assert "sent a zero wrench" not in out, out[-3000:]     # it never commanded
+    print(f"controller {controller_state}: the three nodes exited 0, {stopped:.2f} s after "
+          f"Ctrl-C")
+
+
+def _running(pid):
+    """Return whether process ``pid`` runs (a zombie has exited: its parent died first)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def _gone(pids, timeout=20.0):
+    """Wait until none of ``pids`` runs; return whether that came within ``timeout``."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if not any(_running(pid) for pid in pids):
+            return True
+        time.sleep(0.01)
+    return False
+
+
+def test_sigterm_to_a_launched_vessel_still_sends_the_zero_wrench():
+    """``ros2 launch`` itself dies of SIGTERM; its nodes, which get it too, stop cleanly."""
+    env = subprocess_env()
+    process = subprocess.Popen(
+        [ROS2, "launch", "vessel_control", "vessel.launch.py", "mode:=realtime"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        start_new_session=True)
+    ros = localhost_harness(env)
+    lines = []
+    try:
+        commands = ros.collect(WrenchStamped, "/cmd_wrench", 10000)
+        assert ros.spin_until(lambda: sum(np.any(wrench_to_vector(m)[0]) for m in commands)
+                              >= 50, timeout=60.0), process.poll()
+        while len(lines) < 20 and "adaptive_controller-3" not in "".join(lines):
+            lines.append(process.stdout.readline())
+        pids = [int(p) for p in re.findall(r"process started with pid \[(\d+)\]",
+                                           "".join(lines))]
+        os.killpg(process.pid, signal.SIGTERM)
+        started = time.monotonic()
+        assert _gone(pids), f"nodes still running 20 s after SIGTERM: {pids}"
+        stopped = time.monotonic() - started
+        ros.spin_for(0.5)
+    finally:
+        ros.close()
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+        process.communicate()
+    assert len(pids) == 3, lines
+    values = [wrench_to_vector(m)[0] for m in commands]
+    last_active = max(k for k, v in enumerate(values) if np.any(v))
+    tail = values[last_active + 1:]
+    assert len(tail) == 1 and not np.any(tail[0]), tail
+    print(f"SIGTERM: the three nodes gone {stopped:.2f} s after the signal, one zero wrench")

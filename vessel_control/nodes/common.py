@@ -324,7 +324,8 @@ def run(node_class, args=None):
     it) or ``single`` (the ``SingleThreadedExecutor``), e.g.
     ``ros2 run vessel_control plant_simulator --ros-args -p executor:=single``.
 
-    SIGINT and SIGTERM end the spin; the node's ``before_exit()``, if it has one, then
+    SIGINT and SIGTERM end the spin, and so does a managed node's ``shutdown`` transition
+    (its ``finished``); the node's ``before_exit()``, if it has one, then
     runs while the context is still up (the managed controller takes its ``shutdown``
     transition there and, if it was active, sends its zero wrench).
 
@@ -363,7 +364,8 @@ def run(node_class, args=None):
                       clock=Clock(clock_type=ClockType.STEADY_TIME))
     executor.add_node(node)
     try:
-        while not stop and rclpy.ok():
+        # A managed node finalized by a `shutdown` transition ends its executable too.
+        while not stop and rclpy.ok() and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=SHUTDOWN_POLL_PERIOD)
         if rclpy.ok() and hasattr(node, "before_exit"):
             node.before_exit()
