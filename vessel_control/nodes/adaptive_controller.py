@@ -22,14 +22,10 @@ old inputs are ignored) are the core's :class:`~vessel_control.core.supervisor.
 ControlSupervisor`; this node drops malformed messages and ones in other frames, resets
 the law on a backward jump of the clock and reports its status on ``/diagnostics``.
 
-It is a managed node (:mod:`vessel_control.nodes.lifecycle`), as ros2_control's
-controllers: ``configure`` validates the parameters and builds the law, subscribes and
-starts the timer; while **inactive** it publishes nothing (references are still held);
-``activate`` commands from z = 0, K_hat(0), or from z and K_hat as held
-(``activate_from: held``); ``deactivate`` sends one zero wrench and holds z and K_hat;
-``cleanup`` drops the law; error processing and ``shutdown`` from active (SIGINT, SIGTERM)
-send one zero wrench. ``start_state`` (default ``unconfigured``) is the state it takes by
-itself at start-up; the launch files ask for ``active``.
+A managed node (:mod:`vessel_control.nodes.lifecycle`): ``configure`` builds the law and
+subscribes; **inactive**, it publishes nothing; ``activate`` commands from z = 0, K_hat(0)
+or, with ``activate_from: held``, from z and K_hat as held; ``deactivate``, error processing
+and a ``shutdown`` from active send one zero wrench. It starts in ``start_state``.
 """
 
 from geometry_msgs.msg import WrenchStamped
@@ -37,6 +33,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -131,8 +128,8 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
         """Destroy the subscriptions, the timer and the law."""
         self._active = False
         for entity in self._inputs:
-            (self.destroy_timer if hasattr(entity, "timer_period_ns")
-             else self.destroy_subscription)(entity)
+            (self.destroy_timer if isinstance(entity, Timer) else self.destroy_subscription)(
+                entity)
         self._inputs = []
         self._supervisor = None
         self._answer = ()
@@ -151,12 +148,7 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
     # --- state --------------------------------------------------------------------------
     @property
     def supervisor(self):
-        """
-        Return the core's :class:`ControlSupervisor` (None while unconfigured).
-
-        It holds the law, its inputs and the counts of steps, zero wrenches and ignored
-        inputs.
-        """
+        """Return the core's :class:`ControlSupervisor`: the law, its inputs, the counts."""
         return self._supervisor
 
     @property
