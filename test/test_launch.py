@@ -166,14 +166,16 @@ def test_ros2_lifecycle_deactivates_and_reactivates_the_launched_controller(tmp_
     assert "Traceback" not in out and out.count("process has finished cleanly") == 4, out[-3000:]
     assert "deactivated: sent a zero wrench" in out
     assert out.count("active: commanding from z = 0, K_hat(0)") == 2, out[-3000:]
-    # The recording: commands stop with one zero wrench, resume, and tracking resumes.
+    # The recording: a zero wrench at the deactivation, nothing else until the activation
+    # (zero wrenches of the fail-safe aside, on a loaded machine), then tracking again.
+    (stopped,) = map(float, re.findall(r"deactivated: sent a zero wrench \(t = ([\d.]+) s\)",
+                                       out))
+    resumed = float(re.findall(r"active: commanding from z = 0, K_hat\(0\) \(t = ([\d.]+) s\)",
+                               out)[1])
     commands = [(stamp_to_ns(msg.header.stamp) * 1e-9, wrench_to_vector(msg)[0])
                 for _, msg in read_bag(bag, ["/cmd_wrench"])["/cmd_wrench"]]
-    zeros = [k for k, (_, tau) in enumerate(commands) if not np.any(tau)]
-    # The deactivation's; then perhaps Ctrl-C's, if the recorder was still listening.
-    assert zeros and zeros[1:] in ([], [len(commands) - 1]), [commands[k][0] for k in zeros]
-    stopped, resumed = commands[zeros[0]][0], commands[zeros[0] + 1][0]
-    assert np.any(commands[zeros[0] + 1][1])
+    assert any(abs(t - stopped) < 1e-6 and not np.any(tau) for t, tau in commands), stopped
+    assert not any(stopped < t < resumed and np.any(tau) for t, tau in commands)
     result, _, _ = load_run(bag)
     print(f"zero wrench at t = {stopped:.2f} s, commanding again at {resumed:.2f} s, "
           f"recorded until {result.t[-1]:.2f} s")

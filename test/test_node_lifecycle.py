@@ -26,6 +26,8 @@ from vessel_control.messages.build import reference_to_trajectory_msg, state_to_
 from vessel_control.messages.read import stamp_to_ns, wrench_to_vector
 from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
 from vessel_control.nodes.common import LATCHED, STARTUP_ERRORS
+from vessel_control.nodes.plant_simulator import PlantSimulator
+from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 H = 0.01
@@ -282,3 +284,20 @@ def test_shutdown_finalizes_and_sends_a_zero_wrench_only_if_active(ros, state, z
     ros.spin_for(0.3)
     assert len(bench.commands) == count + zero_wrenches
     assert all(not np.any(wrench_to_vector(m)[0]) for m in bench.commands[count:])
+
+
+def test_the_lockstep_plant_takes_the_deactivation_zero_wrench_as_its_next_command(ros):
+    """Stamped as the odometry the plant waits for: it steps with zero, not the old command."""
+    plant = ros.start(PlantSimulator, {"mode": "lockstep", "lockstep.timeout": math.inf})
+    ros.start(TrajectoryGenerator, {"use_sim_time": True})
+    node = ros.start(AdaptiveControllerNode, dict(LOCKSTEP, use_sim_time=True,
+                                                  start_state="active"))
+    assert ros.spin_until(lambda: node.supervisor.steps >= 20, timeout=30.0)
+    assert node.trigger_deactivate() == SUCCESS
+    answered = round(node.supervisor.answered_ns / STEP)
+    # The plant takes the last answer (step `answered`), then the zero wrench as the answer
+    # to the next odometry, then waits (the controller is inactive, no lockstep timeout).
+    assert ros.spin_until(lambda: plant.step_index == answered + 2)
+    ros.spin_for(0.3)
+    assert plant.step_index == answered + 2 and plant.stale_commands == 0
+    assert node.supervisor.steps == answered + 1

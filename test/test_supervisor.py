@@ -175,3 +175,17 @@ def test_after_a_restart_nothing_is_sent_before_the_first_command_and_old_stamps
     # Stale and no odometry since the restart: a wait, not a zero wrench.
     assert sup.tick(STEP * 20).action == WAIT
     assert sup.add_odometry(0, ETA, NU).action == IGNORE         # not newer than the last
+
+
+def test_next_stamp_is_the_grid_stamp_after_the_last_answered_odometry():
+    sup = supervisor()
+    assert sup.next_stamp(STEP) is None
+    sup.add_reference(horizon(0, length=400))
+    _commanded(sup, 0, 7)
+    assert sup.next_stamp(STEP) == 7 * STEP
+    period = 1e9 / 30.0                                # not a whole number of ns
+    sup = supervisor(timeout=math.inf)
+    sup.add_reference(GRID.window(0, 4_000_000_000))
+    stamp = int(round(29 * period))
+    assert sup.add_odometry(stamp, ETA, NU).action == COMMAND
+    assert sup.next_stamp(period) == int(round(30 * period))

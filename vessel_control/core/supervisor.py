@@ -32,7 +32,7 @@ import numpy as np
 
 from vessel_control.core.control import ControlOutput
 from vessel_control.core.errors import VesselControlError
-from vessel_control.core.reference import unwrap_yaw
+from vessel_control.core.reference import grid_ns, unwrap_yaw
 
 __all__ = ["COMMAND", "ControlSupervisor", "Decision", "IGNORE", "NOTHING", "REFERENCES_HELD",
            "REPEAT", "WAIT", "ZERO"]
@@ -145,6 +145,18 @@ class ControlSupervisor:
         self._pending = None
         self.commanded = False
         self.holding = None
+
+    def next_stamp(self, period_ns):
+        """
+        Return the stamp (ns) of the odometry after the last answered one, or None.
+
+        In lockstep the plant takes only a command stamped like the odometry it waits for,
+        which, once the last answer has reached it, is the next on its grid of ``period_ns``
+        (``grid_ns``): a zero wrench that must stop it carries that stamp.
+        """
+        if self.answered_ns is None:
+            return None
+        return grid_ns(round(self.answered_ns / period_ns) + 1, period_ns)
 
     @property
     def references_held(self):

@@ -116,7 +116,8 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
         self._answer = ()
         self._active = True
         self.get_logger().info(f"active: commanding from "
-                               f"{'z and K_hat as held' if held else 'z = 0, K_hat(0)'}")
+                               f"{'z and K_hat as held' if held else 'z = 0, K_hat(0)'} "
+                               f"(t = {self.get_clock().now().nanoseconds * 1e-9:.3f} s)")
         self._diagnostics.update("ok", "active: waiting for odometry and a reference")
 
     def _deactivate(self):
@@ -138,12 +139,16 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
         """Send one zero wrench, wait (bounded) for its subscribers to have it; stop commanding."""
         self._active = False
         self._answer = ()
-        frame = (self.settings.body_frame_id if self.settings is not None
+        settings, stamp = self.settings, self.get_clock().now().nanoseconds
+        if settings is not None and settings.mode == "lockstep" and self._supervisor is not None:
+            # The lockstep plant takes only the answer to the odometry it waits for; stamped
+            # with the clock, the zero wrench would be ignored and the last command held.
+            stamp = self._supervisor.next_stamp(1e9 / settings.rate_hz) or stamp
+        frame = (settings.body_frame_id if settings is not None
                  else self.get_parameter("body_frame_id").value)
-        self._cmd_pub.publish(vector_to_wrench(_ZERO, self.get_clock().now().nanoseconds,
-                                               frame))
+        self._cmd_pub.publish(vector_to_wrench(_ZERO, stamp, frame))
         self._cmd_pub.wait_for_all_acked(Duration(seconds=SHUTDOWN_ACK_TIMEOUT))
-        self.get_logger().info(f"{reason}: sent a zero wrench")
+        self.get_logger().info(f"{reason}: sent a zero wrench (t = {stamp * 1e-9:.3f} s)")
 
     # --- state --------------------------------------------------------------------------
     @property
