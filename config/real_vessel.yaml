@@ -9,6 +9,10 @@
 #       -r cmd_wrench:=/my_vessel/thrust_cmd \
 #       -r reference:=/my_vessel/reference
 #
+# then `ros2 lifecycle set /adaptive_controller configure` and `... activate` (or set
+# start_state below to active), or use `ros2 launch vessel_control controller.launch.py`;
+# `... deactivate` stops it with one zero wrench (README, section "Managed controller").
+#
 # and a reference: `ros2 run vessel_control trajectory_generator` with its section below,
 # or any publisher of trajectory_msgs/MultiDOFJointTrajectory in the same layout
 # (transient-local, reliable; see the README of vessel_control, section "The nodes").
@@ -33,6 +37,8 @@ adaptive_controller:
     state_timeout: 0.5          # CHANGE: zero wrench while odometry/reference is older (s)
     frame_id: odom              # CHANGE: the frame_id of your odometry (Earth-fixed)
     body_frame_id: base_link    # CHANGE: its child_frame_id (the body frame)
+    start_state: unconfigured   # waits for ros2 lifecycle set; active: commands at once
+    activate_from: initial      # held: each activate resumes from z and K_hat as held
 
     # Actuator limits in the body frame [X (N), Y (N), N (N m)]. The command is clipped
     # and the integrator and adaptive gains are frozen while it is (anti-windup).
