@@ -15,8 +15,8 @@ states of the ROS 2 design, *Managed nodes*):
 * an exception in a transition, or in a callback while configured, leads to
   **error processing**: the node makes its output safe and returns to unconfigured;
 * ``shutdown`` (from any state, and on SIGINT or SIGTERM through
-  :func:`~vessel_control.nodes.common.run`) makes the output safe and ends in
-  **finalized**, which ends the executable.
+  :func:`~vessel_control.nodes.common.run`) makes the output safe if it was active and
+  ends in **finalized**, which ends the executable.
 
 The state the node takes by itself at start-up is its read-only ``start_state``
 parameter: ``unconfigured`` (the default, as ros2_control's controllers), ``inactive``
