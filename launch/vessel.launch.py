@@ -18,7 +18,12 @@ Its arguments:
 - ``offset``: ``x,y`` (m), added to the plant's start pose and to the reference;
 - ``clock``: ``own`` (the plant publishes ``/clock``) or ``shared`` (lockstep on a fleet's
   ``lockstep_clock``; ``fleet.launch.py`` sets it);
-- ``record``: ``true`` starts ``bag_recorder`` on the vessel's topics, into ``output``.
+- ``record``: ``true`` starts ``bag_recorder`` on the vessel's topics, into ``output``;
+- ``controller_state``: the lifecycle state the managed controller takes by itself:
+  ``active`` (the default: configured and activated, commanding at once), ``inactive``
+  (configured, waiting for ``ros2 lifecycle set <ns>/adaptive_controller activate``) or
+  ``unconfigured``, for a supervisor that drives its transitions. In lockstep the plant
+  steps only once commanded (or after its ``lockstep.timeout``).
 """
 
 import os
@@ -32,6 +37,7 @@ from launch_ros.actions import Node
 import yaml
 
 from vessel_control.core.errors import ParameterError
+from vessel_control.params.controller import START_STATES
 from vessel_control.params.files import load_parameters_file, resolve_config
 from vessel_control.params.fleet import any_namespace_document, vessel_overrides
 
@@ -79,7 +85,8 @@ def _parameters_file(path, namespace):
 
 
 def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=False,
-                 output="", frame_prefix="", offset=(0.0, 0.0), clock="own"):
+                 output="", frame_prefix="", offset=(0.0, 0.0), clock="own",
+                 controller_state="active"):
     """
     Return the launch_ros Nodes of one vessel.
 
@@ -105,12 +112,17 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
         Translation (m) of the plant's start pose and of the reference.
     clock : {"own", "shared"}
         Lockstep: the plant publishes ``/clock``, or steps on a fleet's.
+    controller_state : {"active", "inactive", "unconfigured"}
+        The controller's ``start_state``: the lifecycle state it takes by itself.
 
     """
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
     if clock not in ("own", "shared"):
         raise ValueError(f"clock must be own or shared, got {clock!r}")
+    if controller_state not in START_STATES:
+        raise ValueError(f"controller_state must be one of {', '.join(START_STATES)}, "
+                         f"got {controller_state!r}")
     source = resolve_config(config)
     path = _parameters_file(source, namespace)
     fleet = vessel_overrides(load_parameters_file(source), frame_prefix, offset,
@@ -121,8 +133,8 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
                  for node in {*fleet, *overrides}}
     sim_time = mode == "lockstep"
     common = {"output": "screen", "namespace": namespace, "emulate_tty": True}
-    controller = {"mode": mode, "use_sim_time": sim_time, **overrides.get(
-        "adaptive_controller", {})}
+    controller = {"mode": mode, "use_sim_time": sim_time, "start_state": controller_state,
+                  **overrides.get("adaptive_controller", {})}
     if law:
         controller["law"] = law
     nodes = [
@@ -156,6 +168,9 @@ ARGUMENTS = (
     ("clock", "own", "lockstep: own (the plant publishes /clock) or shared (a fleet's)"),
     ("record", "false", "true: record the vessel's topics to a bag"),
     ("output", "", "bag folder of the recording (default bag_<time>)"),
+    ("controller_state", "active",
+     "lifecycle state the controller takes by itself: active, inactive (configured) or "
+     "unconfigured (for a supervisor to drive with ros2 lifecycle set)"),
 )
 
 
@@ -164,7 +179,8 @@ def _launch(context):
     return vessel_nodes(value["config"], value["mode"], value["law"], value["namespace"],
                         record=value["record"].lower() in ("true", "1", "yes"),
                         output=value["output"], frame_prefix=value["frame_prefix"],
-                        offset=parse_offset(value["offset"]), clock=value["clock"])
+                        offset=parse_offset(value["offset"]), clock=value["clock"],
+                        controller_state=value["controller_state"])
 
 
 def generate_launch_description():

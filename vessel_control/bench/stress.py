@@ -175,7 +175,8 @@ def _three_processes(config, duration, warmup=2.0, startup_timeout=60.0):
             RECORD_QOS, raw=True)
         realtime = ["mode:=realtime", "use_sim_time:=false"]
         nodes = (("trajectory_generator", ["use_sim_time:=false"]),
-                 ("adaptive_controller", realtime), ("plant_simulator", realtime))
+                 ("adaptive_controller", realtime + ["start_state:=active"]),
+                 ("plant_simulator", realtime))
         deadline = time.monotonic() + startup_timeout
         for executable, extra in nodes:
             if executable == "plant_simulator":

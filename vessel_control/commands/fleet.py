@@ -186,7 +186,9 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
                                                    latched=latched)
                 vessel.controller = AdaptiveControllerNode(parameter_overrides=parameters(
                     "adaptive_controller", law_override + [
-                        Parameter("mode", value=mode), Parameter("use_sim_time", value=False)]),
+                        Parameter("mode", value=mode), Parameter("use_sim_time", value=False),
+                        # The managed controller configures and activates itself.
+                        Parameter("start_state", value="active")]),
                     **space)
                 controller = vessel.controller
                 if bag_recorder is not None:
