@@ -32,6 +32,8 @@ pytestmark = pytest.mark.skipif(
 
 def _interrupt_like_a_terminal(process, timeout=20.0, signum=signal.SIGINT):
     """Send SIGINT (Ctrl-C) or ``signum`` to the whole process group; return the output."""
+    if process.returncode is not None:
+        return ""                       # already ended and read
     os.killpg(process.pid, signum)
     try:
         out, _ = process.communicate(timeout=timeout)
@@ -43,13 +45,21 @@ def _interrupt_like_a_terminal(process, timeout=20.0, signum=signal.SIGINT):
     return out
 
 
-def _wait_for(path, timeout=60.0, size=2e5):
+def _wait_for(path, process, timeout=180.0, size=2e5):
+    """
+    Wait until the bag at ``path`` holds ``size`` bytes; fail with the launch's output if not.
+
+    Generous: a busy machine makes the nodes slow to start, which is not what is tested.
+    """
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
+    while time.monotonic() < deadline and process.poll() is None:
         if any(path.glob("*.mcap")) and sum(f.stat().st_size for f in path.glob("*.mcap")) > size:
             return True
         time.sleep(0.5)
-    return False
+    ended = process.returncode is not None
+    out = process.communicate()[0] if ended else _interrupt_like_a_terminal(process)
+    pytest.fail(f"no recording of {size:g} bytes appeared within {timeout:g} s (launch "
+                f"{'ended' if ended else 'running'}):\n{out[-3000:]}")
 
 
 def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
@@ -60,7 +70,7 @@ def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
         env=subprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         start_new_session=True, cwd=tmp_path)
     try:
-        assert _wait_for(bag), "no recording appeared"
+        assert _wait_for(bag, process)
         time.sleep(4.0)                                 # some tens of simulated seconds
     finally:
         started = time.monotonic()
@@ -91,7 +101,7 @@ def test_a_fleet_of_three_launches_each_tracking_its_own_reference_and_stops_on_
         env=subprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         start_new_session=True, cwd=tmp_path)
     try:
-        assert _wait_for(bag, size=6e5), "no recording appeared"
+        assert _wait_for(bag, process, size=6e5)
         time.sleep(6.0)                                 # some tens of simulated seconds
     finally:
         out = _interrupt_like_a_terminal(process)
@@ -185,7 +195,7 @@ def test_ros2_lifecycle_deactivates_and_reactivates_the_launched_controller(tmp_
         start_new_session=True, cwd=tmp_path)
     node = "/adaptive_controller"
     try:
-        assert _wait_for(bag), "no recording appeared"
+        assert _wait_for(bag, process)
         assert _wait_for_node(env, node)
         states = [_ros2(env, "lifecycle", "get", node).stdout.strip()]
         listed = _ros2(env, "lifecycle", "list", node).stdout
