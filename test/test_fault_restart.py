@@ -157,7 +157,8 @@ def test_a_lockstep_plant_started_again_is_tracked_again_exactly_as_the_first_ti
 
     ros = make_ros(args=["--ros-args", "--params-file", resolve_config("ellipse")])
     commands = ros.collect(WrenchStamped, "cmd_wrench", 1000)
-    controller = ros.start(AdaptiveControllerNode, {"use_sim_time": False})
+    controller = ros.start(AdaptiveControllerNode, {"use_sim_time": False,
+                                                    "start_state": "active"})
     ros.start(TrajectoryGenerator, {"use_sim_time": True})
     plant = ros.start(PlantSimulator, {"use_sim_time": False})
     assert ros.spin_until(lambda: plant.step_index >= 100, timeout=60.0)

@@ -58,7 +58,8 @@ _CONFIG = "ellipse"
 GATED_REFERENCE = "reference_gated"
 _REALTIME = {"plant_simulator": ["mode:=realtime", "use_sim_time:=false"],
              "trajectory_generator": ["use_sim_time:=false"],
-             "adaptive_controller": ["mode:=realtime", "use_sim_time:=false"]}
+             "adaptive_controller": ["mode:=realtime", "use_sim_time:=false",
+                                     "start_state:=active"]}
 
 
 def _node_command(executable, extra, remaps=()):

@@ -30,6 +30,7 @@ import yaml
 
 from vessel_control.bags.rosbag import bag_summary, read_bag
 from vessel_control.bags.run_record import RunRecord
+from vessel_control.commands.fleet import FLEET_INFO_KEY
 from vessel_control.commands.folders import CreatedFolder, output_folder
 from vessel_control.core.metrics import format_number, json_ready, result_metrics
 from vessel_control.messages.read import (INTERNAL_NAMES, joint_state_to_internals,
@@ -37,7 +38,8 @@ from vessel_control.messages.read import (INTERNAL_NAMES, joint_state_to_interna
                                           wrench_to_vector)
 
 __all__ = ["INTERNAL_NAMES", "RUN_INFO_KEY", "add_arguments", "draw_comparison", "draw_run",
-           "find_bag", "load_run", "metrics_of", "metrics_table", "run_command", "run_info"]
+           "find_bag", "fleet_vessels", "load_run", "metrics_of", "metrics_table", "run_command",
+           "run_info"]
 
 RUN_INFO_KEY = "vessel_control.run"
 _JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -58,15 +60,31 @@ def find_bag(path):
     raise FileNotFoundError(f"no bag at {path} (expected metadata.yaml there or in {path}/bag)")
 
 
-def run_info(bag):
-    """Return the run description stored by ``vessel_control run``, or None."""
+def run_info(bag, namespace=""):
+    """
+    Return the run description stored by ``vessel_control run``, or None.
+
+    With ``namespace``, that vessel's of a fleet's bag (``run --vessels N``).
+    """
     with open(Path(bag) / "metadata.yaml", encoding="utf-8") as handle:
         meta = yaml.safe_load(handle)["rosbag2_bagfile_information"]
-    text = (meta.get("custom_data") or {}).get(RUN_INFO_KEY)
+    custom = meta.get("custom_data") or {}
+    if namespace:
+        text = custom.get(FLEET_INFO_KEY)
+        return json.loads(text).get(namespace.strip("/")) if text else None
+    text = custom.get(RUN_INFO_KEY)
     return json.loads(text) if text else None
 
 
-def _internals_layout(topics, info):
+def fleet_vessels(bag):
+    """Return the vessels (namespaces) of a fleet's bag, in order; ``[]`` for one vessel's."""
+    with open(Path(bag) / "metadata.yaml", encoding="utf-8") as handle:
+        meta = yaml.safe_load(handle)["rosbag2_bagfile_information"]
+    text = (meta.get("custom_data") or {}).get(FLEET_INFO_KEY)
+    return list(json.loads(text)) if text else []
+
+
+def _internals_layout(topics, info, namespace=""):
     """
     Return where a bag's internals are: ``(JointState topic or None, {name: topic})``.
 
@@ -79,8 +97,10 @@ def _internals_layout(topics, info):
         return None, info["internal_topics"]
     # A bag from elsewhere: the controller's ~/internals, or its older ~/name topics,
     # wherever its node runs.
+    inside = f"/{namespace.strip('/')}/" if namespace.strip("/") else "/"
     joint = [t for t, (msgtype, _) in topics.items()
-             if t.endswith("/internals") and t.count("/") >= 2 and msgtype == _JOINT_STATE]
+             if t.endswith("/internals") and t.count("/") >= 2 and msgtype == _JOINT_STATE
+             and t.startswith(inside)]
     if len(joint) == 1:
         return joint[0], {}
     found = {}
@@ -92,9 +112,12 @@ def _internals_layout(topics, info):
 
 
 def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
-             applied_topic="/disturbance/applied"):
+             applied_topic="/disturbance/applied", namespace=""):
     """
     Rebuild a run from its bag.
+
+    ``namespace`` (``vessel2``) takes one vessel of a fleet's bag: its topics are those
+    below it (``/vessel2/odom``, ...).
 
     Returns
     -------
@@ -103,14 +126,22 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
 
     """
     bag = find_bag(path)
-    info = run_info(bag)
+    info = run_info(bag, namespace)
+    if namespace.strip("/"):
+        inside = f"/{namespace.strip('/')}"
+        odom_topic, command_topic, applied_topic = (
+            inside + topic for topic in (odom_topic, command_topic, applied_topic))
     topics = bag_summary(bag)
-    joint_topic, internals = _internals_layout(topics, info)
+    joint_topic, internals = _internals_layout(topics, info, namespace)
     missing = [t for t in (odom_topic, command_topic) if t not in topics]
     if missing:
         raise FileNotFoundError(f"{bag} has no {', '.join(missing)} topic; it holds "
                                 f"{', '.join(sorted(topics))}")
+    # The plant's true state, when its odometry went over an impaired link.
+    truth_topic = odom_topic + "/truth" if odom_topic + "/truth" in topics else None
     wanted = [odom_topic, command_topic, applied_topic, *internals.values()]
+    if truth_topic is not None:
+        wanted.append(truth_topic)
     if joint_topic is not None:
         wanted.append(joint_topic)
     messages = read_bag(bag, topics=wanted)
@@ -123,7 +154,7 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
     else:
         names = list(internals)
     record = RunRecord(names)
-    for _, msg in messages.get(odom_topic, []):
+    for _, msg in messages.get(odom_topic, []) + messages.get(truth_topic, []):
         record.add_odometry(*odometry_to_state(msg))
     for _, msg in messages.get(command_topic, []):
         record.add_command(stamp_to_ns(msg.header.stamp), wrench_to_vector(msg)[0])
@@ -224,6 +255,10 @@ def add_arguments(parser):
                              "results, the next free OUT.2, OUT.3 ... is used")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace the results already in --out")
+    parser.add_argument("--vessel", default=None, metavar="NAMESPACE",
+                        help="the vessel (vessel2) to read from each run of a fleet "
+                             "('run --vessels N', 'fleet.launch.py'); by default a fleet's "
+                             "run stands for all its vessels, compared")
     parser.add_argument("--labels", nargs="+", default=None,
                         help="names of the runs in figures, tables and subfolders (default: "
                              "from the bags: file, mode and law)")
@@ -251,15 +286,20 @@ def run_command(args):
               f"{len(args.runs)} runs", file=sys.stderr)
         return 2
     loaded = []
+    vessel = getattr(args, "vessel", None) or ""
     for k, path in enumerate(args.runs):
         try:
-            result, info, bag = load_run(path)
+            fleet = [] if vessel else fleet_vessels(find_bag(path))
+            for name in fleet or [vessel]:
+                result, info, bag = load_run(path, namespace=name)
+                result.label = (f"{args.labels[k]} {name}".strip() if fleet else args.labels[k]) \
+                    if args.labels else _default_label(result, info)
+                loaded.append((result, info, bag))
+                print(f"read {bag}{f' ({name})' if name else ''}: {len(result.t)} control "
+                      f"steps, {result.t[-1]:.3g} s", file=sys.stderr)
         except (FileNotFoundError, ValueError) as exc:
             print(f"vessel_control analyze: {exc}", file=sys.stderr)
             return 2
-        result.label = args.labels[k] if args.labels else _default_label(result, info)
-        loaded.append((result, info, bag))
-        print(f"read {bag}: {len(result.t)} control steps, {result.t[-1]:.3g} s", file=sys.stderr)
     single = len(loaded) == 1
     if args.out:
         requested = args.out

@@ -1,9 +1,11 @@
 """
 Run a scenario from a parameters file: the three nodes over topics, print the metrics.
 
-``vessel_control run CONFIG [--duration S] [--mode lockstep|realtime] [--out DIR]``
+``vessel_control run CONFIG [--duration S] [--mode lockstep|realtime] [--vessels N] [--out DIR]``
 
-The nodes run in one process (:func:`~vessel_control.commands.scenario.run_scenario`);
+The nodes run in one process (:func:`~vessel_control.commands.scenario.run_scenario`;
+with ``--vessels N`` a fleet of N in namespaces, :func:`~vessel_control.commands.fleet.run_fleet`,
+its metrics per vessel);
 this command checks the file, makes the run folder (bag, ``metrics.json``, the parameter
 file used, figures) without ever writing over results or leaving a failed run behind,
 prints the metrics and exits non-zero when the run is unhealthy or its record on disk is
@@ -11,6 +13,7 @@ incomplete (a full disk stops the bag, never the run). ``--visible`` makes the r
 reachable by other processes per the usual ``ROS_*`` settings.
 """
 
+import argparse
 import importlib.util
 import json
 import math
@@ -20,16 +23,18 @@ import sys
 import time
 
 from vessel_control.bags.rosbag import RECORDING_INCOMPLETE_STATUS, WRITE_ERRORS
+from vessel_control.commands.fleet import run_fleet
 from vessel_control.commands.folders import CreatedFolder, output_folder
 from vessel_control.commands.scenario import DEFAULT_DURATION, DEFAULT_EXECUTOR, run_scenario
 from vessel_control.core.control import law_name, LAW_SYMBOLS, LAWS
 from vessel_control.core.errors import VesselControlError
+from vessel_control.core.fleet import DEFAULT_SPACING, vessel_count
 from vessel_control.core.metrics import format_number, json_ready
 from vessel_control.params.files import resolve_config
 from vessel_control.params.schema import MODES
 
-__all__ = ["RECORDING_INCOMPLETE_STATUS", "UNHEALTHY_STATUS", "add_arguments", "format_metrics",
-           "main"]
+__all__ = ["RECORDING_INCOMPLETE_STATUS", "UNHEALTHY_STATUS", "add_arguments",
+           "format_fleet", "format_metrics", "main"]
 
 #: The exit status of a run that completed but whose numbers cannot be trusted.
 UNHEALTHY_STATUS = 3
@@ -69,6 +74,46 @@ def format_metrics(run):
     return "\n".join(lines)
 
 
+def format_fleet(fleet):
+    """Format a short summary of a :class:`~vessel_control.commands.fleet.FleetRun`."""
+    info = fleet.info
+    lines = [f"{os.path.basename(info['config'])}: a fleet of {info['fleet_size']} in "
+             f"{info['mode']}, {info['duration']:g} s at {info['rate_hz']:g} Hz, "
+             f"{info['spacing']:g} m apart",
+             f"  wall time {info['wall_time']:.2f} s ({info['real_time_factor']:.1f}x real time "
+             f"for the fleet, {info['executor']} executor), {info['clock_timeouts']} clock "
+             f"timeouts"]
+    for name, run in fleet.vessels.items():
+        vessel = run.info
+        lines.append(f"{name}: law {vessel['law']}, {vessel['steps']} steps, offset "
+                     f"({vessel['offset'][0]:g}, {vessel['offset'][1]:g}) m, frames "
+                     f"{vessel['frame_id']} / {vessel['child_frame_id']}, "
+                     f"{vessel['lockstep_timeouts']} lockstep timeouts")
+        # The vessel's own metrics; its first two lines (the run, the wall time) are above.
+        lines += format_metrics(run).splitlines()[2:]
+    return "\n".join(lines)
+
+
+def _vessels(text):
+    """Parse ``--vessels``: an integer >= 1."""
+    try:
+        return vessel_count(text, "the number of vessels")
+    except VesselControlError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _spacing(text):
+    """Parse ``--spacing``: metres, finite and >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"the spacing must be a finite number >= 0 (m), "
+                                         f"got {text!r}")
+    return value
+
+
 def _seconds(value):
     """Format a settling time: ``5.33 s``, or ``never`` for a run that did not settle."""
     text = format_number(value, "{:.2f}")
@@ -87,6 +132,15 @@ def add_arguments(parser):
                              "realtime: wall-clock timers")
     parser.add_argument("--law", choices=(*LAWS, *LAW_SYMBOLS.values()), default=None,
                         help="override the controller's law: adaptive (O) or linearizing (L)")
+    parser.add_argument("--vessels", type=_vessels, default=1, metavar="N",
+                        help="run a fleet of N vessels, each in namespace vessel<i> with its "
+                             "own plant, generator and controller, on one clock, its frames "
+                             "prefixed vessel<i>/ and its start pose and reference moved "
+                             "(i - 1) x --spacing along x; metrics per vessel (default 1: "
+                             "the single vessel, no namespace)")
+    parser.add_argument("--spacing", type=_spacing, default=DEFAULT_SPACING, metavar="M",
+                        help=f"distance between neighbouring vessels of a fleet along x "
+                             f"(default {DEFAULT_SPACING:g} m)")
     parser.add_argument("--out", metavar="DIR",
                         help="the run folder to create: bag/, metrics.json, params/, figures/ "
                              "(default runs/<config>-<UTC time>); if it already holds "
@@ -136,7 +190,8 @@ def _write_results(run, folder, figures=True):
     """
     if sys.stderr.isatty():
         print("\r", end="", file=sys.stderr)
-    print(format_metrics(run))
+    fleet = hasattr(run, "vessels")
+    print(format_fleet(run) if fleet else format_metrics(run))
     unwritten = []
     try:
         with open(os.path.join(folder, "metrics.json"), "w", encoding="utf-8") as stream:
@@ -149,7 +204,11 @@ def _write_results(run, folder, figures=True):
         return [], unwritten
     from vessel_control.commands.analyze import draw_run
     try:
-        return draw_run(run.result, os.path.join(folder, "figures")), unwritten
+        if not fleet:
+            return draw_run(run.result, os.path.join(folder, "figures")), unwritten
+        return [figure for name, vessel in run.vessels.items()
+                for figure in draw_run(vessel.result, os.path.join(folder, "figures", name))], \
+            unwritten
     except WRITE_ERRORS as exc:
         return [], unwritten + [f"the figures could not be written ({exc})"]
 
@@ -182,13 +241,17 @@ def main(args):
             os.makedirs(os.path.join(folder, "params"))
             shutil.copy2(config_path,
                          os.path.join(folder, "params", os.path.basename(config_path)))
-            run = run_scenario(config_path, duration=args.duration, mode=args.mode,
-                               isolated=not args.visible,
-                               progress=progress if sys.stderr.isatty() else None,
-                               bag=None if args.no_bag else os.path.join(folder, "bag"),
-                               storage=args.storage,
-                               law=None if args.law is None else law_name(args.law),
-                               allow_unknown=args.allow_unknown, executor=args.executor)
+            options = {"duration": args.duration, "mode": args.mode,
+                       "isolated": not args.visible,
+                       "progress": progress if sys.stderr.isatty() else None,
+                       "bag": None if args.no_bag else os.path.join(folder, "bag"),
+                       "storage": args.storage,
+                       "law": None if args.law is None else law_name(args.law),
+                       "allow_unknown": args.allow_unknown, "executor": args.executor}
+            if args.vessels > 1:
+                run = run_fleet(config_path, args.vessels, spacing=args.spacing, **options)
+            else:
+                run = run_scenario(config_path, **options)
             figures, unwritten = _write_results(run, folder, figures=not args.no_figures)
     except (FileNotFoundError, VesselControlError, RuntimeError) as exc:
         if sys.stderr.isatty():
@@ -203,7 +266,7 @@ def main(args):
         unwritten.insert(0, f"the bag: {recording['report']}")
     for problem in unwritten:
         print(f"vessel_control run: recording incomplete: {problem}", file=sys.stderr)
-    problems = run.info["health"]["problems"]
+    problems = run.problems if hasattr(run, "vessels") else run.info["health"]["problems"]
     if problems:
         print(f"vessel_control run: the run is unhealthy: {'; '.join(problems)} (metrics.json, "
               f"health)", file=sys.stderr)

@@ -7,28 +7,27 @@ Two modes:
   held between samples (zero-order hold), as in a ROS node. The plant between
   samples is integrated with fixed-step RK4 (``integrator="rk4"``, ``substeps``
   steps per period) or with scipy's ``solve_ivp`` (``integrator="accurate"``).
-* :func:`simulate_continuous`: the continuous-time law and the plant as one ODE,
-  integrated with a stiff variable-step method (Radau by default); the reference
-  against which the sampled forms are judged.
+* :func:`vessel_control.core.continuous.simulate_continuous`: the continuous-time law and
+  the plant as one ODE, integrated with a stiff variable-step method (Radau by default);
+  the reference against which the sampled forms are judged.
 """
 
 import collections
 from dataclasses import dataclass, field
+import heapq
 import math
 import time
 
 import numpy as np
 
-from vessel_control.core.adaptive import AdaptiveController
-from vessel_control.core.control import LinearizingController
 from vessel_control.core.disturbances import NoDisturbance
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.filters import LowPassFilter
-from vessel_control.core.model import rotation, wrap_angle
-from vessel_control.core.validate import as_vector, positive
+from vessel_control.core.model import wrap_angle
+from vessel_control.core.validate import as_vector, NON_NEGATIVE, positive, scalar
 
 __all__ = ["DIVERGENCE", "INTEGRATORS", "SimulationResult", "impairment_draws",
-           "integrate_plant", "rk4_plant", "simulate_continuous", "simulate_sampled"]
+           "initial_state", "integrate_plant", "rk4_plant", "simulate_sampled"]
 
 INTEGRATORS = ("rk4", "accurate")
 #: What :func:`simulate_sampled` does when the run diverges.
@@ -135,7 +134,8 @@ def integrate_plant(model, disturbance, state, tau, t0, t1, integrator="rk4", su
     raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
 
 
-def _initial_state(eta0, nu0):
+def initial_state(eta0, nu0):
+    """Return ``[eta0, nu0]`` as one checked state vector (6,)."""
     return np.concatenate([as_vector("eta0", eta0), as_vector("nu0", nu0)])
 
 
@@ -162,27 +162,45 @@ def _impairments(delay, loss, noise, seed, on_divergence, max_error):
     return int(delay), loss, noise, int(seed), on_divergence, max_error
 
 
-def impairment_draws(seed, samples, loss, noise):
+def impairment_draws(seed, samples, loss, noise, jitter=0.0):
     """
-    Draw the seeded impairments of a run: ``(lost, noise)``.
+    Draw the seeded impairments of a run: ``(lost, noise)``, with jitter a third array.
 
-    ``lost`` is a bool array (samples,) or None, ``noise`` an array (samples, 6) of
-    odometry errors or None. Two independent streams of ``numpy.random.SeedSequence(seed)``
-    (one for losses, one for noise), so turning one impairment on does not change the
-    draws of the other.
+    With ``jitter`` > 0 the draws are ``(lost, noise, extra latency)``. ``lost`` is a
+    bool array (samples,) or None, ``noise`` an array (samples, 6) of odometry errors or
+    None, the extra latency an array (samples,) uniform on ``[0, jitter)`` (s).
+    Independent streams of ``numpy.random.SeedSequence(seed)`` (one for losses, one for
+    noise, one for jitter), so turning one impairment on does not change the draws of
+    another.
     """
-    loss_seq, noise_seq = np.random.SeedSequence(seed).spawn(2)
+    loss_seq, noise_seq, jitter_seq = np.random.SeedSequence(seed).spawn(3)
     lost = None if loss == 0.0 else np.random.default_rng(loss_seq).random(samples) < loss
     errors = None if noise is None else (
         np.random.default_rng(noise_seq).standard_normal((samples, 6)) * noise)
-    return lost, errors
+    if jitter == 0.0:
+        return lost, errors
+    return lost, errors, np.random.default_rng(jitter_seq).random(samples) * jitter
+
+
+#: Arrival instants this close to a sample (s) count as at the sample: a latency of whole
+#: periods then splits no integration interval.
+_SAMPLE_SNAP = 1e-9
+
+
+def _check_latency(latency, jitter, delay):
+    latency = scalar("latency", latency, NON_NEGATIVE)
+    jitter = scalar("jitter", jitter, NON_NEGATIVE)
+    if (latency > 0.0 or jitter > 0.0) and delay > 0:
+        raise ParameterError(f"give the loop delay either in periods (delay = {delay}) or in "
+                             f"seconds (latency = {latency:g}, jitter = {jitter:g}), not both")
+    return latency, jitter
 
 
 def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
                      nu0=(0, 0, 0), duration=40.0, rate_hz=100.0, integrator="rk4",
                      substeps=10, command_filter=None, label="", progress=None, delay=0,
                      loss=0.0, noise=None, seed=0, on_divergence="raise", max_error=math.inf,
-                     hold=1):
+                     hold=1, latency=0.0, jitter=0.0, sample_jitter=0.0):
     """
     Run the loop with the controller sampled at ``rate_hz`` and its command held.
 
@@ -236,6 +254,19 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         The controller steps at every ``hold``-th sample only (missed ticks), >= 1; its
         command is held in between. Each step is given the sample's time, so the law
         sees how long it has been since its last step.
+    latency, jitter : float
+        The loop delay in seconds instead of whole periods (not with ``delay``): the
+        command computed at sample k arrives at ``t_k + latency + u_k jitter``, ``u_k``
+        uniform on [0, 1) and seeded, and acts from that instant (the plant's integration
+        is split there) until the next one arrives. With jitter a command can overtake
+        the one before it; the plant applies each as it arrives. ``loss`` loses commands
+        before they arrive.
+    sample_jitter : float
+        The instants at which the odometry is sampled and the controller steps deviate
+        from the grid ``k h`` by a seeded draw uniform on ``[-sample_jitter,
+        sample_jitter]`` (s, below ``h / 2``; none for the first), as a realtime plant's
+        timer does; the plant is integrated between the actual instants and the
+        controller is given them as stamps.
 
     Returns
     -------
@@ -264,9 +295,26 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     controller.reset()
     lowpass = None if command_filter is None else LowPassFilter(command_filter, h)
     steps = int(round(duration * rate_hz))
-    state = tuple(_initial_state(eta0, nu0).tolist())
-    lost, errors = impairment_draws(seed, steps + 1, loss, noise)
-    impaired = delay > 0 or lost is not None
+    state = tuple(initial_state(eta0, nu0).tolist())
+    latency, jitter = _check_latency(latency, jitter, delay)
+    sample_jitter = scalar("sample_jitter", sample_jitter, NON_NEGATIVE)
+    if sample_jitter >= 0.5 * h:
+        raise ParameterError(f"sample_jitter must be below half a period ({0.5 * h:g} s), got "
+                             f"{sample_jitter:g}")
+    timed = latency > 0.0 or jitter > 0.0
+    draws = impairment_draws(seed, steps + 1, loss, noise, jitter)
+    lost, errors = draws[0], draws[1]
+    extra = draws[2] if jitter > 0.0 else None
+    impaired = delay > 0 or lost is not None or timed
+    arrivals = []                       # timed: heap of (arrival instant, sample, command)
+    # The sampling instants: the grid (k h, integrated to k h + h as always), or jittered.
+    instants = None
+    if sample_jitter > 0.0:
+        offsets_seq = np.random.SeedSequence(seed).spawn(4)[3]
+        instants = (np.arange(steps + 2) * h)
+        instants[1:] += np.random.default_rng(offsets_seq).uniform(
+            -sample_jitter, sample_jitter, steps + 1)
+        instants = instants.tolist()
     pending = collections.deque()
     applied = (0.0, 0.0, 0.0)
     computed, measured = [], []
@@ -279,7 +327,11 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     started = time.perf_counter()
     # Plain tuples in the loop; numpy's per-call cost would dominate on 3-vectors.
     for k in range(steps + 1):
-        t = k * h
+        if instants is None:
+            t = k * h
+            t_next = t + h
+        else:
+            t, t_next = instants[k], instants[k + 1]
         if not all(map(math.isfinite, state)):
             diverged = f"plant state became non-finite at t = {t:.3f} s"
         eta, nu = state[0:3], state[3:6]
@@ -310,7 +362,15 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         if errors is not None:
             measured.append((e, e_dot))
             e, e_dot = _true_errors(eta, nu, eta_d, eta_d_dot)
-        if impaired:
+        if timed:
+            computed.append(tau)
+            if lost is None or not lost[k]:
+                arrival = t + latency + (0.0 if extra is None else float(extra[k]))
+                heapq.heappush(arrivals, (arrival, k, tau))
+            while arrivals and arrivals[0][0] <= t + _SAMPLE_SNAP:
+                applied = heapq.heappop(arrivals)[2]
+            tau = applied
+        elif impaired:
             computed.append(tau)
             pending.append(tau)
             due = pending.popleft() if len(pending) > delay else None
@@ -320,11 +380,17 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         records.append((eta, nu, eta_d.tolist(), eta_d_dot.tolist(), e, e_dot, s, z, k_hat, tau,
                         disturbance.body_force_values(t, eta, nu)))
         if k < steps:
-            if integrator == "rk4":
-                state = rk4_plant(model, disturbance, state, tau, t, t + h, int(substeps))
-            else:
-                state = tuple(integrate_plant(model, disturbance, np.array(state), tau, t, t + h,
-                                              integrator).tolist())
+            start = t
+            # timed: the commands arriving inside the period split its integration
+            while timed and arrivals and arrivals[0][0] < t_next - _SAMPLE_SNAP:
+                arrival, _, command = heapq.heappop(arrivals)
+                state = _integrate_values(model, disturbance, state, applied, start, arrival,
+                                          integrator, substeps, h)
+                start, applied = arrival, command
+            if timed:
+                tau = applied
+            state = _integrate_values(model, disturbance, state, tau, start, t_next,
+                                      integrator, substeps, h)
         if progress is not None and k % report_every == 0:
             progress(k / steps)
     wall = time.perf_counter() - started
@@ -337,9 +403,24 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         info["e_measured"] = np.array([m[0] for m in measured])
         info["e_dot_measured"] = np.array([m[1] for m in measured])
     if diverged is not None:
-        info.update(diverged_at=len(records) * h, message=diverged)
-    return SimulationResult(t=np.arange(len(records)) * h, label=label, rate_hz=rate_hz,
+        info.update(diverged_at=len(records) * h if instants is None else
+                    instants[len(records)], message=diverged)
+    times = np.arange(len(records)) * h if instants is None else np.array(
+        instants[:len(records)])
+    return SimulationResult(t=times, label=label, rate_hz=rate_hz,
                             wall_time=wall, info=info, **rows)
+
+
+def _integrate_values(model, disturbance, state, tau, t0, t1, integrator, substeps, h):
+    """Advance the state tuple from ``t0`` to ``t1`` with ``tau`` held (RK4: substeps per h)."""
+    if t1 <= t0:
+        return state
+    if integrator == "rk4":
+        count = int(substeps) if t1 - t0 > h - _SAMPLE_SNAP else \
+            max(1, math.ceil(int(substeps) * (t1 - t0) / h - 1e-9))
+        return rk4_plant(model, disturbance, state, tau, t0, t1, count)
+    return tuple(integrate_plant(model, disturbance, np.array(state), tau, t0, t1,
+                                 integrator).tolist())
 
 
 def _true_errors(eta, nu, eta_d, eta_d_dot):
@@ -351,71 +432,3 @@ def _true_errors(eta, nu, eta_d, eta_d_dot):
     dxd, dyd, dpsid = (float(a) for a in eta_d_dot)
     return ((x - xd, y - yd, wrap_angle(psi - psid)),
             (c * u - s * v - dxd, s * u + c * v - dyd, r - dpsid))
-
-
-def simulate_continuous(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
-                        nu0=(0, 0, 0), duration=40.0, output_rate_hz=1000.0, method="Radau",
-                        rtol=1e-8, atol=1e-9, label="", progress=None):
-    """
-    Integrate plant and continuous-time law as one stiff ODE.
-
-    The state is ``[eta, nu, z, K_0, K_1, K_2]`` (12,) for controller O and
-    ``[eta, nu]`` for L. Outputs are read on a grid of ``output_rate_hz``.
-    """
-    duration = positive("duration", duration)
-    disturbance = disturbance if disturbance is not None else NoDisturbance()
-    disturbance.reset()
-    adaptive = isinstance(controller, AdaptiveController)
-    if not adaptive and not isinstance(controller, LinearizingController):
-        raise ParameterError(f"unsupported controller {type(controller).__name__}")
-    controller.reset()
-    x0 = _initial_state(eta0, nu0)
-    if adaptive:
-        x0 = np.concatenate([x0, controller.state.z, controller.state.k_hat])
-    next_report = [0.0]
-
-    def law(t, x):
-        eta, nu = x[0:3], x[3:6]
-        eta_d, eta_d_dot, eta_d_ddot = trajectory.sample(t)
-        if adaptive:
-            tau_n, z_dot, k_dot, s = controller.continuous_law(eta, nu, eta_d, eta_d_dot,
-                                                               x[6:9], x[9:12])
-            return rotation(eta[2]).T @ tau_n, z_dot, k_dot
-        tau = controller.command(eta, nu, eta_d, eta_d_dot, eta_d_ddot)[0]
-        return tau, None, None
-
-    def rhs(t, x):
-        tau, z_dot, k_dot = law(t, x)
-        plant = model.derivative(t, x[0:6], tau, disturbance.body_force(t, x[0:3], x[3:6]))
-        if progress is not None and t >= next_report[0]:
-            progress(min(t / duration, 1.0))
-            next_report[0] = t + duration / 20.0
-        return plant if not adaptive else np.concatenate([plant, z_dot, k_dot])
-
-    from scipy.integrate import solve_ivp
-    t_eval = np.linspace(0.0, duration, int(round(duration * output_rate_hz)) + 1)
-    started = time.perf_counter()
-    sol = solve_ivp(rhs, (0.0, duration), x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol)
-    if not sol.success:
-        raise RuntimeError(f"continuous-time integration failed: {sol.message}")
-    wall = time.perf_counter() - started
-    n = len(sol.t)
-    rows = {key: np.zeros((n, 3)) for key in
-            ("eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat", "tau",
-             "disturbance")}
-    for k in range(n):
-        t, x = sol.t[k], sol.y[:, k]
-        eta, nu = x[0:3], x[3:6]
-        eta_d, eta_d_dot, eta_d_ddot = trajectory.sample(t)
-        tau = law(t, x)[0]
-        if adaptive:
-            e, e_dot, s, _, _ = controller.surface(eta, nu, eta_d, eta_d_dot)
-            rows["z"][k], rows["k_hat"][k] = x[6:9], x[9:12]
-        else:
-            _, _, e, e_dot, s = controller.command(eta, nu, eta_d, eta_d_dot, eta_d_ddot)
-        for key, value in (("eta", eta), ("nu", nu), ("eta_d", eta_d), ("eta_d_dot", eta_d_dot),
-                           ("e", e), ("e_dot", e_dot), ("s", s), ("tau", tau),
-                           ("disturbance", disturbance.body_force(t, eta, nu))):
-            rows[key][k] = value
-    return SimulationResult(t=sol.t, label=label, wall_time=wall,
-                            info={"nfev": int(sol.nfev), "method": method}, **rows)

@@ -44,7 +44,7 @@ import numpy as np
 
 from vessel_control.core.control import ControlOutput
 from vessel_control.core.errors import VesselControlError
-from vessel_control.core.reference import unwrap_yaw
+from vessel_control.core.reference import grid_ns, unwrap_yaw
 
 __all__ = ["COMMAND", "ControlSupervisor", "Decision", "IGNORE", "NOTHING", "REFERENCES_HELD",
            "REPEAT", "RestartRule", "WAIT", "ZERO"]
@@ -193,6 +193,44 @@ class ControlSupervisor:
             self._forget_odometry()
         else:
             self.clear_inputs()
+
+    def restart(self, keep_state):
+        """
+        Start commanding afresh, as a managed controller's ``activate`` does.
+
+        The law starts from its initial state (z = 0, K_hat(0)), or from its state as held
+        when ``keep_state``. Odometry held from before is forgotten and, as at start,
+        nothing is sent before the first command; the references are kept (the plan has
+        not changed) and so are the stamps already used, so that older inputs stay ignored.
+        """
+        if not keep_state:
+            self.law.reset()
+        self.pause()
+
+    def pause(self):
+        """
+        Stop commanding, as a managed controller's ``deactivate`` does: z and K_hat held.
+
+        The odometry held is forgotten, so that no reference arriving later steps the law
+        for it; :meth:`restart` commands again.
+        """
+        self._latest = None
+        self._pending = None
+        self._previous = self._suspect = None   # the vessel moves meanwhile: no restart
+        self.commanded = False
+        self.holding = None
+
+    def next_stamp(self, period_ns):
+        """
+        Return the stamp (ns) of the odometry after the last answered one, or None.
+
+        In lockstep the plant takes only a command stamped like the odometry it waits for,
+        which, once the last answer has reached it, is the next on its grid of ``period_ns``
+        (``grid_ns``): a zero wrench that must stop it carries that stamp.
+        """
+        if self.answered_ns is None:
+            return None
+        return grid_ns(round(self.answered_ns / period_ns) + 1, period_ns)
 
     @property
     def references_held(self):
