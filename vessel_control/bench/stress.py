@@ -33,7 +33,7 @@ import yaml
 from vessel_control.bench.machine import describe, machine_info
 from vessel_control.bench.realtime import bench_domain_id, node_command, stop_processes
 from vessel_control.bench.stats import summary
-from vessel_control.core.metrics import format_number, result_metrics
+from vessel_control.core.metrics import compute_metrics, format_number
 from vessel_control.params.files import resolve_config
 
 __all__ = ["CASES", "StressCase", "add_arguments", "case_config", "cpu_hogs", "run_case",
@@ -135,6 +135,16 @@ def _one_process(config, duration, folder, mode="realtime"):
     return run.result, run.info["health"]["expected_steps"], latency, run.info["health"]
 
 
+@dataclass
+class _Rows:
+    """What the metrics read of a run: times (s), tracking errors, their rates, commands."""
+
+    t: np.ndarray
+    e: np.ndarray
+    e_dot: np.ndarray
+    tau: np.ndarray
+
+
 def _check_started(processes, logs, deadline):
     if time.monotonic() > deadline or any(p.poll() is not None for p in processes):
         logs.seek(0)
@@ -206,9 +216,14 @@ def _three_processes(config, duration, warmup=2.0, startup_timeout=60.0):
         rclpy.try_shutdown(context=context)
     stamps = recorder.command_stamps()
     origin, span = stamps[0], int(round(duration * 1e9))
-    rows = recorder.record.from_first_complete(
-        [s for s in stamps if s - origin <= span and recorder.has_step(s)])
-    result = recorder.result(rows, origin, rate_hz=100.0, label="three processes")
+    # The metrics need the controller's own e, e_dot and command only: from its first
+    # command on, whether or not this node heard the plant's first odometries (a new
+    # process's publisher can take seconds to be discovered by a third one).
+    rows = [s for s in stamps if s - origin <= span and recorder.has_step(s)]
+    record = recorder.record
+    result = _Rows(t=(np.array(rows, dtype=np.int64) - origin) / 1e9,
+                   e=record.internals["e"].rows(rows), e_dot=record.internals["e_dot"].rows(rows),
+                   tau=record.commands.rows(rows))
     latency = [(received - stamp) / 1e6 for stamp, received in receipts
                if origin <= stamp <= rows[-1]]
     return result, int(round(duration * 100.0)), latency, None
@@ -224,7 +239,7 @@ def run_case(case, duration, folder):
         else:
             result, expected, latency, health = _one_process(
                 config, duration, Path(folder) / case.key, case.mode)
-    metrics = result_metrics(result)
+    metrics = compute_metrics(result.t, result.e, result.e_dot, result.tau)
     late = result.t >= 12.0
     finite = bool(np.all(np.isfinite(result.e)))
     error = float(np.max(np.hypot(result.e[late, 0], result.e[late, 1]))) if np.any(late) \
