@@ -30,7 +30,8 @@ import yaml
 
 from vessel_control.commands.health import run_health
 from vessel_control.commands.scenario import (_drain, _IsolatedDiscovery, _PROGRESS_PERIOD,
-                                              DEFAULT_EXECUTOR, MAX_LOCKSTEP_TIMEOUTS,
+                                              checked_run_file, DEFAULT_EXECUTOR,
+                                              MAX_LOCKSTEP_TIMEOUTS,
                                               REALTIME_GRACE, RUN_TOPICS, ScenarioRun,
                                               STALL_TIMEOUT)
 from vessel_control.core.errors import ParameterError
@@ -38,11 +39,8 @@ from vessel_control.core.fleet import (DEFAULT_SPACING, fleet_offsets, frame_pre
                                        vessel_count, vessel_names)
 from vessel_control.core.metrics import json_ready, result_metrics
 from vessel_control.core.reference import grid_ns
-from vessel_control.params.check import ALLOW_UNKNOWN, check_parameters_file
-from vessel_control.params.experiments import EXPERIMENT_PARAMETERS, EXPERIMENT_SECTION
-from vessel_control.params.files import load_parameters_file, resolve_config
+from vessel_control.params.check import ALLOW_UNKNOWN
 from vessel_control.params.fleet import any_namespace_document, vessel_overrides
-from vessel_control.params.schema import checked_values, MODES, named
 
 __all__ = ["FLEET_INFO_KEY", "FleetRun", "run_fleet"]
 
@@ -113,7 +111,7 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
     from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
     from vessel_control.nodes.bag_recorder import BagRecorder
     from vessel_control.nodes.common import STARTUP_ERRORS
-    from vessel_control.nodes.executors import make_executor, resolve_executor
+    from vessel_control.nodes.executors import make_executor
     from vessel_control.nodes.lockstep_clock import LockstepClockNode
     from vessel_control.nodes.plant_simulator import PlantSimulator
     from vessel_control.nodes.recorder import ScenarioRecorder
@@ -122,19 +120,8 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
     count = vessel_count(vessels)
     fleet = [_Vessel(name, offset) for name, offset in
              zip(vessel_names(count), fleet_offsets(count, spacing))]
-    if mode not in MODES:
-        raise ParameterError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
-    path = resolve_config(config)
-    document = load_parameters_file(path)
-    check_parameters_file(document, path, allow_unknown=allow_unknown)
-    with named(f"{path}: {EXPERIMENT_SECTION}: "):
-        experiment = checked_values(EXPERIMENT_PARAMETERS, document.get(EXPERIMENT_SECTION, {}))
-    if duration is None:
-        duration = experiment["duration"]
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise ParameterError(f"duration must be a finite number > 0, got {duration!r}")
-    horizons = tuple(sorted({*(h for h in experiment["horizons"] if h < duration), duration}))
-    resolve_executor(executor)
+    path, document, duration, horizons = checked_run_file(config, mode, duration,
+                                                          allow_unknown, executor)
     lockstep = mode == "lockstep"
 
     # The file's sections by node name reach the nodes in every vessel's namespace.

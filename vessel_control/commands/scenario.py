@@ -36,7 +36,7 @@ from vessel_control.params.files import load_parameters_file, resolve_config
 from vessel_control.params.schema import checked_values, MODES, named
 
 __all__ = ["DEFAULT_DURATION", "DEFAULT_EXECUTOR", "MAX_LOCKSTEP_TIMEOUTS", "REALTIME_GRACE",
-           "RUN_TOPICS", "STALL_TIMEOUT", "ScenarioRun", "run_scenario"]
+           "RUN_TOPICS", "STALL_TIMEOUT", "ScenarioRun", "checked_run_file", "run_scenario"]
 
 DEFAULT_EXECUTOR = "events"
 
@@ -140,25 +140,13 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
     from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
     from vessel_control.nodes.bag_recorder import BagRecorder
     from vessel_control.nodes.common import STARTUP_ERRORS
-    from vessel_control.nodes.executors import make_executor, resolve_executor
+    from vessel_control.nodes.executors import make_executor
     from vessel_control.nodes.plant_simulator import PlantSimulator
     from vessel_control.nodes.recorder import ScenarioRecorder
     from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
 
-    if mode not in MODES:
-        raise ParameterError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
-    path = resolve_config(config)
-    # Refuse a malformed file, misspelt keys and numbers of the wrong type before any node.
-    document = load_parameters_file(path)
-    check_parameters_file(document, path, allow_unknown=allow_unknown)
-    with named(f"{path}: {EXPERIMENT_SECTION}: "):
-        experiment = checked_values(EXPERIMENT_PARAMETERS, document.get(EXPERIMENT_SECTION, {}))
-    if duration is None:
-        duration = experiment["duration"]
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise ParameterError(f"duration must be a finite number > 0, got {duration!r}")
-    horizons = tuple(sorted({*(h for h in experiment["horizons"] if h < duration), duration}))
-    resolve_executor(executor)
+    path, document, duration, horizons = checked_run_file(config, mode, duration,
+                                                          allow_unknown, executor)
     lockstep = mode == "lockstep"
 
     context = Context()
@@ -313,6 +301,42 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def checked_run_file(config, mode, duration, allow_unknown, executor):
+    """
+    Check a run's parameters file and options before any node starts.
+
+    Returns
+    -------
+    (str, dict, float, tuple)
+        The file's path, its parameters (:func:`load_parameters_file`), the run's duration
+        (the file's ``experiment.duration`` unless given) and the horizons at which I is
+        read (the file's, within the duration, and the duration).
+
+    Raises
+    ------
+    FileNotFoundError, ParameterError
+        For a missing file, a malformed one, misspelt keys and numbers of the wrong type,
+        a bad mode, duration or executor.
+
+    """
+    from vessel_control.nodes.executors import resolve_executor
+
+    if mode not in MODES:
+        raise ParameterError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    path = resolve_config(config)
+    document = load_parameters_file(path)
+    check_parameters_file(document, path, allow_unknown=allow_unknown)
+    with named(f"{path}: {EXPERIMENT_SECTION}: "):
+        experiment = checked_values(EXPERIMENT_PARAMETERS, document.get(EXPERIMENT_SECTION, {}))
+    if duration is None:
+        duration = experiment["duration"]
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        raise ParameterError(f"duration must be a finite number > 0, got {duration!r}")
+    horizons = tuple(sorted({*(h for h in experiment["horizons"] if h < duration), duration}))
+    resolve_executor(executor)
+    return path, document, duration, horizons
 
 
 #: The run's own topics recorded besides the controller's internals: (name, type, latched).
