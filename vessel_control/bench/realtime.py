@@ -12,8 +12,8 @@ import time
 from vessel_control.bench.dds import CONFIG, environment
 from vessel_control.bench.stats import summary
 
-__all__ = ["bench_domain_id", "latency_figures", "node_command", "realtime_latency",
-           "stop_processes"]
+__all__ = ["NodeProcesses", "bench_domain_id", "latency_figures", "node_command",
+           "realtime_latency", "stop_processes"]
 
 #: The node executables, each also ``vessel_control.nodes.<name>:main``.
 _NODES = ("plant_simulator", "trajectory_generator", "adaptive_controller")
@@ -52,6 +52,70 @@ def stop_processes(processes):
         except subprocess.TimeoutExpired:
             process.kill()
             process.wait()
+
+
+class NodeProcesses:
+    """
+    The nodes as processes in a ROS domain of their own, and this process's node among them.
+
+    Used as a context manager: on leaving, the processes are stopped (SIGINT, then killed),
+    the measuring nodes destroyed and the context shut down. Discovery stays on this host.
+    """
+
+    def __init__(self):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._rclpy = rclpy
+        self.domain = bench_domain_id()
+        self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain),
+                        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        self.logs = tempfile.TemporaryFile(mode="w+")
+        self.processes, self.nodes = [], []
+        self.context = Context()
+        with environment(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=self.domain):
+            rclpy.init(context=self.context, domain_id=self.domain)
+        self.executor = SingleThreadedExecutor(context=self.context)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        stop_processes(self.processes)
+        self.logs.close()
+        self.executor.shutdown()
+        for node in self.nodes:
+            node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+    def add(self, node):
+        """Spin ``node`` (built with :attr:`context`) here; return it."""
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def start(self, executable, extra, config=CONFIG):
+        """Start one node's executable on ``config`` with ``-p`` ``extra``."""
+        self.processes.append(subprocess.Popen(node_command(executable, extra, config),
+                                               env=self.env, stdout=self.logs,
+                                               stderr=self.logs))
+
+    def spin_until(self, done, timeout):
+        """Spin until ``done()``; raise with the nodes' output if one exits or time is up."""
+        deadline = time.monotonic() + timeout
+        while not done():
+            self.executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline or any(p.poll() is not None for p in self.processes):
+                self.logs.seek(0)
+                raise RuntimeError("the realtime nodes did not close the loop; their output:\n"
+                                   + self.logs.read()[-2000:])
+
+    def spin_for(self, seconds):
+        """Spin for ``seconds`` of wall time."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
 
 
 def _probe_subscriptions(node, recording, odoms, commands, errors, samples):
@@ -115,59 +179,29 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
 
     """
     import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
 
     load_before = list(os.getloadavg())
-    domain = bench_domain_id()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    logs = tempfile.TemporaryFile(mode="w+")
-    processes = []
-    context = Context()
-    with environment(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=domain):
-        rclpy.init(context=context, domain_id=domain)
-    node = None
-    executor = SingleThreadedExecutor(context=context)
     odoms, commands, errors, samples = [], [], {}, {}
     recording = [False]
-    try:
-        node = rclpy.create_node("bench_probe", context=context, start_parameter_services=False,
-                                 enable_rosout=False)
-        executor.add_node(node)
+    with NodeProcesses() as loop:
+        node = loop.add(rclpy.create_node("bench_probe", context=loop.context,
+                                          start_parameter_services=False, enable_rosout=False))
         _probe_subscriptions(node, recording, odoms, commands, errors, samples)
         realtime = ["mode:=realtime", "use_sim_time:=false"]
         # The controller configures and activates itself, as under the launch files.
         controller = realtime + ["start_state:=active"]
         for executable, extra in zip(_NODES, (realtime, ["use_sim_time:=false"], controller)):
-            processes.append(subprocess.Popen(node_command(executable, extra), env=env,
-                                              stdout=logs, stderr=logs))
-        deadline = time.monotonic() + startup_timeout
-        while not commands:
-            executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() > deadline or any(p.poll() is not None for p in processes):
-                logs.seek(0)
-                raise RuntimeError("the realtime nodes did not close the loop; their output:\n"
-                                   + logs.read()[-2000:])
-        settle = time.monotonic() + warmup
-        while time.monotonic() < settle:
-            executor.spin_once(timeout_sec=0.05)
+            loop.start(executable, extra)
+        loop.spin_until(lambda: commands, startup_timeout)
+        loop.spin_for(warmup)
         commands.clear()
         recording[0] = True
         if say:
             say(f"      loop closed; measuring for {duration:g} s")
-        end = time.monotonic() + duration
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+        loop.spin_for(duration)
         recording[0] = False
         for _ in range(20):     # internals of the last commands
-            executor.spin_once(timeout_sec=0.01)
-    finally:
-        stop_processes(processes)
-        logs.close()
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+            loop.executor.spin_once(timeout_sec=0.01)
     figures = latency_figures(odoms, commands, errors, samples)
     figures["load_before"], figures["load_after"] = load_before, list(os.getloadavg())
     return figures

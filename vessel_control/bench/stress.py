@@ -31,7 +31,7 @@ import numpy as np
 import yaml
 
 from vessel_control.bench.machine import describe, machine_info
-from vessel_control.bench.realtime import bench_domain_id, node_command, stop_processes
+from vessel_control.bench.realtime import NodeProcesses
 from vessel_control.bench.stats import summary
 from vessel_control.core.metrics import compute_metrics, format_number
 from vessel_control.params.files import resolve_config
@@ -145,75 +145,37 @@ class _Rows:
     tau: np.ndarray
 
 
-def _check_started(processes, logs, deadline):
-    if time.monotonic() > deadline or any(p.poll() is not None for p in processes):
-        logs.seek(0)
-        raise RuntimeError("the realtime nodes did not close the loop; their output:\n"
-                           + logs.read()[-2000:])
-
-
 def _three_processes(config, duration, warmup=2.0, startup_timeout=60.0):
     """Run the nodes as three processes, with a recorder and a latency probe in this one."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
+    from geometry_msgs.msg import WrenchStamped
 
-    from vessel_control.bench.dds import environment
     from vessel_control.messages.cdr import wrench_from_cdr
     from vessel_control.messages.read import INTERNAL_NAMES
     from vessel_control.nodes.recorder import RECORD_QOS, ScenarioRecorder
 
-    domain = bench_domain_id()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    logs = tempfile.TemporaryFile(mode="w+")
-    processes = []
-    context = Context()
-    with environment(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=domain):
-        rclpy.init(context=context, domain_id=domain)
-    executor = SingleThreadedExecutor(context=context)
-    recorder = None
     receipts = []
-    try:
-        recorder = ScenarioRecorder(INTERNAL_NAMES, "/adaptive_controller/internals",
-                                    context=context, start_parameter_services=False,
-                                    enable_rosout=False)
-        executor.add_node(recorder)
-        from geometry_msgs.msg import WrenchStamped
+    with NodeProcesses() as loop:
+        recorder = loop.add(ScenarioRecorder(
+            INTERNAL_NAMES, "/adaptive_controller/internals", context=loop.context,
+            start_parameter_services=False, enable_rosout=False))
         recorder.create_subscription(
             WrenchStamped, "cmd_wrench",
             lambda data: receipts.append((wrench_from_cdr(data)[0], time.time_ns())),
             RECORD_QOS, raw=True)
         realtime = ["mode:=realtime", "use_sim_time:=false"]
-        nodes = (("trajectory_generator", ["use_sim_time:=false"]),
-                 ("adaptive_controller", realtime + ["start_state:=active"]),
-                 ("plant_simulator", realtime))
+        loop.start("trajectory_generator", ["use_sim_time:=false"], config)
+        loop.start("adaptive_controller", realtime + ["start_state:=active"], config)
+        # The plant last, once this node hears the controller and the generator: the loop
+        # closes with the recorder listening, its first command recorded.
         deadline = time.monotonic() + startup_timeout
-        for executable, extra in nodes:
-            if executable == "plant_simulator":
-                # The plant last, once this node hears the controller and the generator:
-                # the loop closes with the recorder listening, its first command recorded.
-                while (recorder.count_publishers("/cmd_wrench") < 1
-                       or recorder.count_publishers("/reference") < 1):
-                    executor.spin_once(timeout_sec=0.05)
-                    _check_started(processes, logs, deadline)
-            processes.append(subprocess.Popen(node_command(executable, extra, config), env=env,
-                                              stdout=logs, stderr=logs))
-        while not receipts:
-            executor.spin_once(timeout_sec=0.05)
-            _check_started(processes, logs, deadline)
+        loop.spin_until(lambda: recorder.count_publishers("/cmd_wrench") >= 1
+                        and recorder.count_publishers("/reference") >= 1, startup_timeout)
+        loop.start("plant_simulator", realtime, config)
+        loop.spin_until(lambda: receipts, max(1.0, deadline - time.monotonic()))
         # The run's origin is its first command, as for vessel_control run.
-        end = time.monotonic() + duration + warmup
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+        loop.spin_for(duration + warmup)
         for _ in range(20):
-            executor.spin_once(timeout_sec=0.01)
-    finally:
-        stop_processes(processes)
-        logs.close()
-        executor.shutdown()
-        if recorder is not None:
-            recorder.destroy_node()
-        rclpy.try_shutdown(context=context)
+            loop.executor.spin_once(timeout_sec=0.01)
     stamps = recorder.command_stamps()
     origin, span = stamps[0], int(round(duration * 1e9))
     # The metrics need the controller's own e, e_dot and command only: from its first
