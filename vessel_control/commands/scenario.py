@@ -28,6 +28,7 @@ import numpy as np
 
 from vessel_control.commands.health import run_health
 from vessel_control.core.errors import ParameterError
+from vessel_control.core.link import IMPAIRMENTS
 from vessel_control.core.metrics import json_ready, result_metrics
 from vessel_control.core.reference import grid_ns
 from vessel_control.params.check import ALLOW_UNKNOWN, check_parameters_file
@@ -254,11 +255,12 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
         }
         expected_steps = int(round(duration * rate_hz))
         if impaired:
-            info["link"] = {direction: dict(plant.settings.link[direction].__dict__,
-                                            **plant.link_counts()[direction])
-                            for direction in impaired}
+            # What each impaired direction was set to, and what it did.
+            info["link"] = {direction: dict(
+                {name: getattr(plant.settings.link[direction], name) for name in IMPAIRMENTS},
+                **counts) for direction, counts in plant.link_counts().items()}
             info["link"]["seed"] = plant.settings.link_seed
-            odometry = plant.link_counts().get("odom")
+            odometry = info["link"].get("odom")
             if odometry and odometry["sent"]:
                 # Only odometry delivered in order can be stepped on: the link sets the count.
                 expected_steps = int(round(expected_steps * (
