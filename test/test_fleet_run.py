@@ -22,7 +22,7 @@ from vessel_control.commands.scenario import run_scenario
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.metrics import json_ready
 from vessel_control.messages.build import ns_to_stamp, vector_to_wrench
-from vessel_control.messages.read import stamp_to_ns
+from vessel_control.messages.read import stamp_to_ns, wrench_to_vector
 from vessel_control.nodes.lockstep_clock import LockstepClockNode
 from vessel_control.nodes.plant_simulator import PlantSimulator
 
@@ -201,3 +201,76 @@ def test_a_plant_on_the_shared_clock_steps_on_its_command_and_the_clock(ros):
     # It publishes no /clock of its own, and counted no timeout.
     assert {stamp_to_ns(msg.clock) for msg in ticks} == {10_000_000, 20_000_000}
     assert plant.lockstep_timeouts == 0
+
+
+def test_the_clock_sends_its_time_again_while_it_waits_at_a_step(ros):
+    """A plant whose subscription matched after the advance hears the clock's time later."""
+    clock = ros.start(LockstepClockNode, {"vessels": ["a"], "rate_hz": 100.0,
+                                          "lockstep.timeout": 30.0})
+    ticks = ros.collect(ClockMsg, "/clock")
+    to_a = ros.publisher(WrenchStamped, "/a/cmd_wrench")
+    assert ros.spin_until(lambda: ticks, timeout=10.0)
+    to_a.publish(_command(0))
+    assert ros.spin_until(lambda: clock.step_index == 1, timeout=10.0)
+    # Nothing answers step 1 (and the timeout is long): 10 ms is sent again and again.
+    assert ros.spin_until(
+        lambda: sum(stamp_to_ns(msg.clock) == 10_000_000 for msg in ticks) >= 3, timeout=10.0)
+    assert clock.step_index == 1 and clock.lockstep_timeouts == 0
+    assert {stamp_to_ns(msg.clock) for msg in ticks} == {0, 10_000_000}
+
+
+def test_a_plant_on_the_shared_clock_sends_its_first_odometry_until_the_clock_moves(ros):
+    """The clock may come up after the first command: answered again, it hears it."""
+    plant = ros.start(PlantSimulator, {"mode": "lockstep", "rate_hz": 100.0,
+                                       "lockstep.clock": "shared", "lockstep.timeout": 30.0},
+                      namespace="vessel1")
+    odometry = ros.collect(Odometry, "/vessel1/odom")
+    to_plant = ros.publisher(WrenchStamped, "/vessel1/cmd_wrench")
+    clock = ros.publisher(ClockMsg, "/clock")
+    assert ros.spin_until(lambda: odometry, timeout=10.0)
+    to_plant.publish(_command(0))
+    assert ros.spin_until(lambda: plant._answered, timeout=10.0)
+    answered_at = len(odometry)
+    assert ros.spin_until(lambda: len(odometry) >= answered_at + 3, timeout=10.0)
+    assert plant.step_index == 0
+    assert {stamp_to_ns(msg.header.stamp) for msg in odometry} == {0}
+    clock.publish(ClockMsg(clock=ns_to_stamp(10_000_000)))
+    assert ros.spin_until(lambda: plant.step_index == 1, timeout=10.0)
+    ros.spin_for(0.5)
+    # Once stepped, it waits for the command of step 1 and sends nothing more.
+    stamps = [stamp_to_ns(msg.header.stamp) for msg in odometry]
+    assert stamps[-1] == 10_000_000 and stamps.count(10_000_000) == 1, stamps[-5:]
+
+
+def test_a_fleet_starts_when_its_clock_comes_up_after_the_first_command(ros):
+    """
+    The lockstep clock started after a vessel's controller answered the first odometry.
+
+    Its command went out before the clock subscribed; the plant sends that odometry
+    again, the controller answers it again (no second step) and the fleet steps.
+    """
+    from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
+    from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
+
+    commands = ros.collect(WrenchStamped, "/vessel1/cmd_wrench", 1000)
+    lockstep = {"mode": "lockstep", "use_sim_time": True}
+    controller = ros.start(AdaptiveControllerNode, dict(lockstep, start_state="active"),
+                           namespace="vessel1")
+    ros.start(TrajectoryGenerator, {"use_sim_time": True}, namespace="vessel1")
+    plant = ros.start(PlantSimulator, {"mode": "lockstep", "lockstep.clock": "shared",
+                                       "lockstep.timeout": 30.0}, namespace="vessel1")
+    # The generator's first horizon needs /clock at 0, as the clock node sends at start-up.
+    zero = ros.publisher(ClockMsg, "/clock")
+    assert ros.spin_until(lambda: zero.publish(ClockMsg()) or plant._answered, timeout=30.0)
+    ros.spin_for(0.5)
+    assert plant.step_index == 0
+    clock = ros.start(LockstepClockNode, {"vessels": ["vessel1"], "lockstep.timeout": 30.0})
+    assert ros.spin_until(lambda: clock.step_index >= 50, timeout=60.0), \
+        (clock.step_index, clock.clock.pending)
+    assert clock.lockstep_timeouts == 0 and plant.step_index >= 49
+    # The first odometry was answered more than once, always with the same command.
+    first = [wrench_to_vector(m)[0] for m in commands if stamp_to_ns(m.header.stamp) == 0]
+    assert len(first) >= 2
+    for tau in first[1:]:
+        np.testing.assert_array_equal(tau, first[0])
+    assert controller.supervisor.restarts == 0

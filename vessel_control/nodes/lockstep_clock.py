@@ -5,8 +5,10 @@ Publishes ``/clock``; subscribes each vessel's command (``/<vessel>/cmd_wrench``
 its stamp is read). Step ``k`` ends when every vessel's command of stamp ``k h`` has come
 (:class:`~vessel_control.core.fleet.LockstepClock`); ``/clock`` then advances to
 ``(k + 1) h``, once for the whole fleet, and each plant (``lockstep.clock: shared``)
-steps on it. Until every vessel has answered its first odometry, ``/clock`` at 0 is sent
-again now and then, so that nodes which come up late hear it. A vessel whose command
+steps on it. While the clock waits (until every vessel has answered its first odometry,
+and at any step that takes longer than ``STARTUP_RETRY_PERIOD``), its time is sent again
+now and then, so that a plant which came up late, or missed the advance before its
+subscription matched, hears it. A vessel whose command
 does not come within ``lockstep.timeout`` is left behind: the clock advances without it
 (counted, warned about), as a single plant steps with its command held.
 
@@ -42,6 +44,8 @@ class LockstepClockNode(VesselNode, name=CLOCK_NODE, parameters=CLOCK_PARAMETERS
         #: Steps the clock advanced without every vessel's command (lockstep.timeout).
         self.lockstep_timeouts = 0
         self._started = False
+        #: The clock advanced since the retry timer last fired (nothing to send again).
+        self._advanced = False
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10,
                                                 event_callbacks=QUIET_PUBLISHER)
         for vessel in settings.vessels:
@@ -77,8 +81,8 @@ class LockstepClockNode(VesselNode, name=CLOCK_NODE, parameters=CLOCK_PARAMETERS
     def _advance(self):
         if not self._started:
             self._started = True
-            self._retry_timer.cancel()
             self._diagnostics.update("ok", "stepping")
+        self._advanced = True
         self.clock.advance()
         self._publish()
 
@@ -107,11 +111,14 @@ class LockstepClockNode(VesselNode, name=CLOCK_NODE, parameters=CLOCK_PARAMETERS
         self._advance()
 
     def _on_retry(self):
-        """Start-up: send /clock at 0 again until every vessel answered its first odometry."""
-        if self._started:
+        """Send the current /clock again if it has not moved since the last call."""
+        if self._advanced:
+            self._advanced = False
             return
-        self.info_throttled(f"waiting for the first command of {', '.join(self.clock.pending)}")
-        self._publish()
+        if not self._started:
+            self.info_throttled(
+                f"waiting for the first command of {', '.join(self.clock.pending)}")
+        self._clock_pub.publish(clock_to_cdr(self.clock.stamp_ns))
 
 
 def main(args=None):

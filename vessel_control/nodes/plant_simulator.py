@@ -324,9 +324,20 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         self._answer_step()
 
     def _on_retry(self):
-        """Lockstep start-up: send the first odometry again until a command answers."""
-        if self._answered:
+        """
+        Lockstep start-up: send the first odometry again until a command answers it.
+
+        On a fleet's clock, also until the clock has moved: the clock may have come up
+        after the answer and missed it, and the controller answers the same odometry again
+        (the same command, no second step), so the clock hears it then.
+        """
+        if self._answered and (self._shared is None or self.step_index > 0):
             self._retry_timer.cancel()
+            return
+        if self._answered:
+            self.info_throttled("answered the first odometry; waiting for the fleet's /clock "
+                                "to move")
+            self._odom_pub.publish(self._last_odometry)
             return
         self.info_throttled("waiting for the first command on cmd_wrench")
         if self._odom_link is None:
