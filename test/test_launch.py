@@ -176,6 +176,21 @@ def _ros2(env, *args):
     return subprocess.run([ROS2, *args], env=env, capture_output=True, text=True, timeout=60)
 
 
+def _ros2_found(env, *args, timeout=60.0):
+    """
+    Run ``ros2 ARGS`` on a node, again while it says "Node not found".
+
+    Each call discovers the graph afresh: a node that ``ros2 lifecycle nodes`` listed can
+    be missing from the next call's first look on a busy machine.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        done = _ros2(env, *args)
+        if "Node not found" not in done.stderr or time.monotonic() > deadline:
+            return done
+        time.sleep(0.5)
+
+
 def _wait_for_node(env, name, timeout=60.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -197,13 +212,13 @@ def test_ros2_lifecycle_deactivates_and_reactivates_the_launched_controller(tmp_
     try:
         assert _wait_for(bag, process)
         assert _wait_for_node(env, node)
-        states = [_ros2(env, "lifecycle", "get", node).stdout.strip()]
-        listed = _ros2(env, "lifecycle", "list", node).stdout
-        deactivated = _ros2(env, "lifecycle", "set", node, "deactivate")
-        states.append(_ros2(env, "lifecycle", "get", node).stdout.strip())
+        states = [_ros2_found(env, "lifecycle", "get", node).stdout.strip()]
+        listed = _ros2_found(env, "lifecycle", "list", node).stdout
+        deactivated = _ros2_found(env, "lifecycle", "set", node, "deactivate")
+        states.append(_ros2_found(env, "lifecycle", "get", node).stdout.strip())
         time.sleep(2.0)                 # the plant steps on lockstep.timeout, zero wrench held
-        activated = _ros2(env, "lifecycle", "set", node, "activate")
-        states.append(_ros2(env, "lifecycle", "get", node).stdout.strip())
+        activated = _ros2_found(env, "lifecycle", "set", node, "activate")
+        states.append(_ros2_found(env, "lifecycle", "get", node).stdout.strip())
         time.sleep(6.0)                 # tens of simulated seconds of tracking again
     finally:
         out = _interrupt_like_a_terminal(process)
@@ -242,13 +257,13 @@ def test_ros2_lifecycle_configure_refuses_a_bad_parameter_until_it_is_mended():
         stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
         assert _wait_for_node(env, node)
-        first = _ros2(env, "lifecycle", "get", node).stdout.strip()
-        refused = _ros2(env, "lifecycle", "set", node, "configure")
-        after = _ros2(env, "lifecycle", "get", node).stdout.strip()
-        mended = _ros2(env, "param", "set", node, "tau_max", "[500.0, 500.0, 50.0]")
-        configured = _ros2(env, "lifecycle", "set", node, "configure")
-        inactive = _ros2(env, "lifecycle", "get", node).stdout.strip()
-        shutdown = _ros2(env, "lifecycle", "set", node, "shutdown")
+        first = _ros2_found(env, "lifecycle", "get", node).stdout.strip()
+        refused = _ros2_found(env, "lifecycle", "set", node, "configure")
+        after = _ros2_found(env, "lifecycle", "get", node).stdout.strip()
+        mended = _ros2_found(env, "param", "set", node, "tau_max", "[500.0, 500.0, 50.0]")
+        configured = _ros2_found(env, "lifecycle", "set", node, "configure")
+        inactive = _ros2_found(env, "lifecycle", "get", node).stdout.strip()
+        shutdown = _ros2_found(env, "lifecycle", "set", node, "shutdown")
         process.wait(timeout=30)            # finalized: the executable ends by itself
     finally:
         out = _interrupt_like_a_terminal(process) if process.poll() is None else \
@@ -274,7 +289,7 @@ def test_a_launched_controller_left_to_a_supervisor_stops_cleanly_on_ctrl_c(cont
     node = "/adaptive_controller"
     try:
         assert _wait_for_node(env, node)
-        state = _ros2(env, "lifecycle", "get", node).stdout.split()[0]
+        state = _ros2_found(env, "lifecycle", "get", node).stdout.split()[0]
     finally:
         started = time.monotonic()
         out = _interrupt_like_a_terminal(process)
