@@ -8,6 +8,7 @@ executables.
 import math
 import signal
 import sys
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -28,7 +29,7 @@ from vessel_control.nodes.executors import DEFAULT_EXECUTOR, EXECUTORS, make_exe
 from vessel_control.params.check import ALLOW_UNKNOWN, parameter_problems
 
 __all__ = ["DIAGNOSTICS_PERIOD", "DIAGNOSTIC_LEVELS", "DiagnosticsReporter", "EXECUTOR_PARAMETER",
-           "LATCHED",
+           "FINALIZED_LINGER", "LATCHED",
            "QUIET_PUBLISHER", "QUIET_SUBSCRIPTION", "RCLError", "SHUTDOWN_POLL_PERIOD",
            "STARTUP_ERRORS", "ValidatedParameters", "VesselNode", "WARN_THROTTLE", "descriptor",
            "run"]
@@ -50,6 +51,10 @@ _INT_LIMIT = 2 ** 63 - 1
 RCLError = _rclpy.RCLError
 #: Wall-clock period (s) at which an executable's executor wakes to notice a shutdown.
 SHUTDOWN_POLL_PERIOD = 0.5
+#: How long (wall-clock s) a node finalized by a ``shutdown`` service call spins on before
+#: its executable ends: the reply is written, but a process that exits at once can take it
+#: with it, and the caller (``ros2 lifecycle set``) then waits for it forever.
+FINALIZED_LINGER = 1.0
 
 
 def descriptor(spec):
@@ -369,6 +374,9 @@ def run(node_class, args=None):
         # A managed node finalized by a `shutdown` transition ends its executable too.
         while not stop and rclpy.ok() and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=SHUTDOWN_POLL_PERIOD)
+        linger = time.monotonic() + FINALIZED_LINGER
+        while not stop and rclpy.ok() and time.monotonic() < linger:
+            executor.spin_once(timeout_sec=0.05)        # finalized: let the reply go out
         if rclpy.ok() and hasattr(node, "before_exit"):
             node.before_exit()
     except (KeyboardInterrupt, ExternalShutdownException):
