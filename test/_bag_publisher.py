@@ -1,7 +1,8 @@
 """
 Helper process for the recorder tests: publish numbered std_msgs/String on /numbers.
 
-Usage: python _bag_publisher.py RATE_HZ COUNT. Prints the number published so far
+Usage: python _bag_publisher.py RATE_HZ COUNT [DEPTH] (the publisher's history, 1000 by
+default). Prints the number published so far
 after every 50th message and the last, so the test knows how many went out before it
 acted (at most 49 more than printed) without filling a pipe nobody reads yet.
 """
@@ -16,9 +17,10 @@ from std_msgs.msg import String
 
 def main():
     rate, count = float(sys.argv[1]), int(sys.argv[2])
+    depth = int(sys.argv[3]) if len(sys.argv) > 3 else 1000
     rclpy.init()
     node = rclpy.create_node("numbers_publisher")
-    publisher = node.create_publisher(String, "/numbers", 1000)
+    publisher = node.create_publisher(String, "/numbers", depth)
     try:
         # Wait for the recorder to match, so the first message is not lost to discovery.
         deadline = time.monotonic() + 20.0

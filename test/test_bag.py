@@ -124,17 +124,17 @@ def _environment(domain):
     return env
 
 
-def _start_recorder(bag, storage, domain):
+def _start_recorder(bag, storage, domain, extra=()):
     return subprocess.Popen(
         [sys.executable, "-m", "vessel_control.nodes.bag_recorder", "--ros-args",
          "-p", f"output:={bag}", "-p", f"storage:={storage}", "-p", "flush_period:=0.25",
-         "-p", "topics:=['/numbers:std_msgs/msg/String']"],
+         "-p", "topics:=['/numbers:std_msgs/msg/String']", *extra],
         env=_environment(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def _start_publisher(rate, count, domain):
+def _start_publisher(rate, count, domain, depth=1000):
     return subprocess.Popen([sys.executable, str(HERE / "_bag_publisher.py"), str(rate),
-                             str(count)],
+                             str(count), str(depth)],
                             env=_environment(domain), stdout=subprocess.PIPE, text=True)
 
 
@@ -217,15 +217,18 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_reads_it(tmp_path, st
 
 def test_recorder_survives_a_burst_of_ten_times_the_nominal_rate(tmp_path):
     """
-    The recorder takes 1000 messages/s for 10 s without loss.
+    The recorder takes 1000 messages/s for 10 s, and stopped, what it still had queued.
 
-    1000 messages/s (10x the 100 Hz of odometry) for 10 s: every message is in the
-    bag, in order, and the recorder reports no loss.
+    1000 messages/s (10x the 100 Hz of odometry) for 10 s, stopped 1 s after the last:
+    every message is in the bag, in order, and the recorder reports no loss. Both ends
+    keep the whole burst (a depth of 10,000), so a recorder that falls behind on a busy
+    machine catches up instead of losing the oldest; how far behind the default depth
+    of 1000 may fall is a matter of the machine's speed, not tested here.
     """
     domain = next(_DOMAINS)
     bag = tmp_path / "bag"
-    recorder = _start_recorder(bag, "mcap", domain)
-    publisher = _start_publisher(1000.0, 10000, domain)
+    recorder = _start_recorder(bag, "mcap", domain, ["-p", "queue_depth:=10000"])
+    publisher = _start_publisher(1000.0, 10000, domain, depth=10000)
     try:
         assert publisher.wait(timeout=120) == 0
         time.sleep(1.0)
@@ -244,3 +247,35 @@ def test_recorder_survives_a_burst_of_ten_times_the_nominal_rate(tmp_path):
     assert dropped == 0, f"dropped {dropped} of 10000:\n{output}"
     assert numbers == list(range(10000))
     assert "10000 messages recorded, 0 lost" in output
+
+
+def test_a_stopped_recorder_first_takes_what_is_still_queued(tmp_path):
+    """
+    SIGINT to a recorder with a backlog: what the middleware still holds is in the bag.
+
+    While 1000 messages/s go out, the recorder is held (SIGSTOP) for 0.3 s, as a busy
+    machine holds it; it is let go and stopped at once. Every message published before
+    it was let go is recorded before the bag closes, gap-free.
+    """
+    domain = next(_DOMAINS)
+    bag = tmp_path / "bag"
+    recorder = _start_recorder(bag, "mcap", domain, ["-p", "queue_depth:=10000"])
+    publisher = _start_publisher(1000.0, 3000, domain, depth=10000)
+    try:
+        held = _published_so_far(publisher, 1000)
+        recorder.send_signal(signal.SIGSTOP)
+        time.sleep(0.3)
+        # Published before the recorder is let go: read from the publisher's lines.
+        published = _published_so_far(publisher, held + 250)
+        recorder.send_signal(signal.SIGCONT)
+        recorder.send_signal(signal.SIGINT)
+        output, _ = recorder.communicate(timeout=30)
+    finally:
+        for process in (recorder, publisher):
+            if process.poll() is None:
+                process.send_signal(signal.SIGCONT)
+                process.kill()
+    numbers = [int(m.data) for _, m in read_bag(bag).get("/numbers", [])]
+    assert numbers == list(range(len(numbers))), "the bag must hold a gap-free prefix"
+    assert len(numbers) >= published, (len(numbers), published, output[-2000:])
+    assert f"{len(numbers)} messages recorded, 0 lost" in output, output[-2000:]

@@ -18,10 +18,16 @@ recover`` repairs the bag), and every later message is counted as lost. Below
 included. Either way the executable exits with status 4 (``RECORDING_INCOMPLETE_STATUS``)
 when it is stopped.
 
+Stopped by SIGINT or SIGTERM, it first takes what the middleware still holds for it (a
+backlog after a burst, on a busy machine), until nothing comes for 30 ms or
+``DRAIN_TIMEOUT`` (2 s) has passed, then closes the bag. Stopped alone while its
+publishers go on, it records for those 2 s more.
+
 Run: ``ros2 run vessel_control bag_recorder --ros-args -p output:=run1 -p topics:=[...]``.
 """
 
 import importlib
+import time
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -32,10 +38,15 @@ from vessel_control.bags.rosbag import (BagWriter, qos_profile, RECORDING_INCOMP
                                         STORAGES)
 from vessel_control.core.errors import ParameterError
 
-__all__ = ["BagRecorder", "DEFAULT_MIN_FREE_MB", "main", "message_class", "parse_topic_spec"]
+__all__ = ["BagRecorder", "DEFAULT_MIN_FREE_MB", "DRAIN_TIMEOUT", "main",
+           "message_class", "parse_topic_spec"]
 
 #: Free space (MiB) below which the recorder closes its bag, by default.
 DEFAULT_MIN_FREE_MB = 100.0
+#: At most this long (wall-clock s) the stopped recorder takes the messages still queued.
+DRAIN_TIMEOUT = 2.0
+#: Polls of 10 ms in a row without a message that end that.
+_IDLE_POLLS = 3
 
 
 def message_class(msgtype):
@@ -214,6 +225,15 @@ class BagRecorder(Node):
             log = self.get_logger().info if writer.status()["complete"] else \
                 self.get_logger().error
             log(f"closed {writer.path}: {writer.report()}{before}")
+
+    def before_exit(self):
+        """Record what the middleware still holds, once stopped (the bag closes on destroy)."""
+        executor, idle = self.executor, 0
+        deadline = time.monotonic() + DRAIN_TIMEOUT
+        while executor is not None and idle < _IDLE_POLLS and time.monotonic() < deadline:
+            before = sum(self.received.values())
+            executor.spin_once(timeout_sec=0.01)
+            idle = idle + 1 if sum(self.received.values()) == before else 0
 
     def destroy_node(self):
         self.close()
