@@ -169,6 +169,16 @@ def test_past_five_periods_even_the_predicted_loop_stops_tracking():
     assert _error_after(outside)[0] > 1.0, _error_after(outside)
 
 
+def test_past_five_periods_the_edge_moves_with_the_nominal_inertia():
+    """55 ms: lost with the paper's nominal_inertia, tracked with the vessel's own diagonal."""
+    paper = _ellipse(AdaptiveGains(loop_delay=0.055), latency=0.055)
+    assert _error_after(paper)[0] > 0.5, _error_after(paper)
+    vessel = tuple(float(m) for m in np.diag(VesselModel().M))
+    matched = _ellipse(AdaptiveGains(loop_delay=0.055, nominal_inertia=vessel), latency=0.055)
+    assert "diverged_at" not in matched.info, matched.info.get("message")
+    assert max(_error_after(matched)) <= 0.05, _error_after(matched)
+
+
 @pytest.mark.parametrize("kwargs, message", [
     ({"latency": -0.01}, "latency must be in [0, inf), got -0.01"),
     ({"jitter": float("nan")}, "jitter must be finite, got nan"),
