@@ -11,6 +11,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 from geometry_msgs.msg import WrenchStamped
@@ -321,6 +322,28 @@ def _gone(pids, timeout=20.0):
     return False
 
 
+def _where(pids):
+    """Describe what each of ``pids`` is doing: its state and the kernel call it waits in."""
+    described = []
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/stat") as stat, open(f"/proc/{pid}/wchan") as wchan, \
+                    open(f"/proc/{pid}/cmdline") as cmdline:
+                state = stat.read().rsplit(")", 1)[1].split()[0]
+                described.append(f"{pid} {state} in {wchan.read() or '-'}: "
+                                 f"{cmdline.read().replace(chr(0), ' ')[:120]}")
+        except FileNotFoundError:
+            described.append(f"{pid} gone")
+    return "; ".join(described)
+
+
+def _read_lines(stream, lines):
+    """Collect ``stream``'s lines into ``lines`` in a thread, so that its pipe never fills."""
+    reader = threading.Thread(target=lambda: lines.extend(stream), daemon=True)
+    reader.start()
+    return reader
+
+
 def test_sigterm_to_a_launched_vessel_still_sends_the_zero_wrench():
     """``ros2 launch`` itself dies of SIGTERM; its nodes, which get it too, stop cleanly."""
     env = subprocess_env()
@@ -329,25 +352,30 @@ def test_sigterm_to_a_launched_vessel_still_sends_the_zero_wrench():
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         start_new_session=True)
     ros = localhost_harness(env)
+    # Read all along: a launch whose output nobody reads blocks on a full pipe, and so
+    # do its nodes, which then cannot stop.
     lines = []
+    reader = _read_lines(process.stdout, lines)
+    pattern = r"process started with pid \[(\d+)\]"
     try:
         commands = ros.collect(WrenchStamped, "/cmd_wrench", 10000)
         assert ros.spin_until(lambda: sum(np.any(wrench_to_vector(m)[0]) for m in commands)
                               >= 50, timeout=60.0), process.poll()
-        while len(lines) < 20 and "adaptive_controller-3" not in "".join(lines):
-            lines.append(process.stdout.readline())
-        pids = [int(p) for p in re.findall(r"process started with pid \[(\d+)\]",
-                                           "".join(lines))]
+        assert ros.spin_until(lambda: len(re.findall(pattern, "".join(lines))) == 3,
+                              timeout=10.0), lines
+        pids = [int(p) for p in re.findall(pattern, "".join(lines))]
         os.killpg(process.pid, signal.SIGTERM)
         started = time.monotonic()
-        assert _gone(pids), f"nodes still running 20 s after SIGTERM: {pids}"
+        assert _gone(pids), (f"nodes still running 20 s after SIGTERM: {_where(pids)}\n"
+                             + "".join(lines)[-3000:])
         stopped = time.monotonic() - started
         ros.spin_for(0.5)
     finally:
         ros.close()
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
-        process.communicate()
+        process.wait()
+        reader.join(timeout=10.0)
     assert len(pids) == 3, lines
     values = [wrench_to_vector(m)[0] for m in commands]
     last_active = max(k for k, v in enumerate(values) if np.any(v))
