@@ -374,9 +374,10 @@ def run(node_class, args=None):
         # A managed node finalized by a `shutdown` transition ends its executable too.
         while not stop and rclpy.ok() and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=SHUTDOWN_POLL_PERIOD)
-        linger = time.monotonic() + FINALIZED_LINGER
-        while not stop and rclpy.ok() and time.monotonic() < linger:
-            executor.spin_once(timeout_sec=0.05)        # finalized: let the reply go out
+        if not stop and getattr(node, "finished", False):
+            linger = time.monotonic() + FINALIZED_LINGER    # let the reply go out
+            while not stop and rclpy.ok() and time.monotonic() < linger:
+                executor.spin_once(timeout_sec=0.05)
         if rclpy.ok() and hasattr(node, "before_exit"):
             node.before_exit()
     except (KeyboardInterrupt, ExternalShutdownException):

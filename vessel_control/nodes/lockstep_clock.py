@@ -6,7 +6,7 @@ its stamp is read). Step ``k`` ends when every vessel's command of stamp ``k h``
 (:class:`~vessel_control.core.fleet.LockstepClock`); ``/clock`` then advances to
 ``(k + 1) h``, once for the whole fleet, and each plant (``lockstep.clock: shared``)
 steps on it. While the clock waits (until every vessel has answered its first odometry,
-and at any step that takes longer than ``STARTUP_RETRY_PERIOD``), its time is sent again
+and at any step that takes longer than ``RESEND_PERIOD``), its time is sent again
 now and then, so that a plant which came up late, or missed the advance before its
 subscription matched, hears it. A vessel whose command
 does not come within ``lockstep.timeout`` is left behind: the clock advances without it
@@ -27,7 +27,7 @@ from vessel_control.messages.cdr import clock_to_cdr, wrench_from_cdr
 from vessel_control.messages.read import MessageError
 from vessel_control.nodes.common import QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, VesselNode, \
     WARN_THROTTLE
-from vessel_control.nodes.plant_simulator import STARTUP_RETRY_PERIOD
+from vessel_control.nodes.plant_simulator import RESEND_PERIOD
 from vessel_control.params.fleet import CLOCK_NODE, CLOCK_PARAMETERS, clock_settings
 
 __all__ = ["LockstepClockNode", "main"]
@@ -58,7 +58,7 @@ class LockstepClockNode(VesselNode, name=CLOCK_NODE, parameters=CLOCK_PARAMETERS
         if math.isfinite(settings.lockstep_timeout):
             self._timeout_timer = self.create_timer(settings.lockstep_timeout,
                                                     self._on_timeout, clock=steady)
-        self._retry_timer = self.create_timer(STARTUP_RETRY_PERIOD, self._on_retry,
+        self._retry_timer = self.create_timer(RESEND_PERIOD, self._on_retry,
                                               clock=steady)
         self._diagnostics.update("ok", f"waiting for {len(settings.vessels)} vessels")
         self._publish()
@@ -74,6 +74,7 @@ class LockstepClockNode(VesselNode, name=CLOCK_NODE, parameters=CLOCK_PARAMETERS
                 "dropped_messages": self.dropped_messages}
 
     def _publish(self):
+        # Not _publish(): sending the same time again must not put off the lockstep timeout.
         self._clock_pub.publish(clock_to_cdr(self.clock.stamp_ns))
         if self._timeout_timer is not None:
             self._timeout_timer.reset()
@@ -118,6 +119,7 @@ class LockstepClockNode(VesselNode, name=CLOCK_NODE, parameters=CLOCK_PARAMETERS
         if not self._started:
             self.info_throttled(
                 f"waiting for the first command of {', '.join(self.clock.pending)}")
+        # Not _publish(): sending the same time again must not put off the lockstep timeout.
         self._clock_pub.publish(clock_to_cdr(self.clock.stamp_ns))
 
 

@@ -52,11 +52,13 @@ from vessel_control.nodes.common import QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run
 from vessel_control.nodes.publishers import PublisherWatch
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
 
-__all__ = ["MAX_UNANSWERED_STEPS", "PlantSimulator", "STARTUP_RETRY_PERIOD", "main"]
+__all__ = ["MAX_UNANSWERED_STEPS", "PlantSimulator", "RESEND_PERIOD", "main"]
 
-#: Lockstep start-up: how often (wall-clock s) the first odometry is sent again until a
-#: controller answers it, so that a controller that comes up late does not miss it.
-STARTUP_RETRY_PERIOD = 0.1
+#: Lockstep: how often (wall-clock s) what a step waits on is sent again while it waits,
+#: so that a node whose subscription matched late does not miss it: the plant's first
+#: odometry until a controller answers it (on a fleet's clock, until the clock moves), and
+#: a fleet clock's time.
+RESEND_PERIOD = 0.1
 #: Lockstep over an impaired link: steps taken in a row without odometry to wait for
 #: before the plant waits for its lockstep timeout instead (a link that loses nearly all).
 MAX_UNANSWERED_STEPS = 1000
@@ -133,7 +135,7 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
             if math.isfinite(settings.lockstep_timeout):
                 self._timeout_timer = self.create_timer(settings.lockstep_timeout,
                                                         self._on_timeout, clock=steady)
-            self._retry_timer = self.create_timer(STARTUP_RETRY_PERIOD, self._on_retry,
+            self._retry_timer = self.create_timer(RESEND_PERIOD, self._on_retry,
                                                   clock=steady)
             self._publish_sample()
         else:
@@ -331,10 +333,10 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         after the answer and missed it, and the controller answers the same odometry again
         (the same command, no second step), so the clock hears it then.
         """
-        if self._answered and (self._shared is None or self.step_index > 0):
-            self._retry_timer.cancel()
-            return
         if self._answered:
+            if self._shared is None or self.step_index > 0:
+                self._retry_timer.cancel()
+                return
             self.info_throttled("answered the first odometry; waiting for the fleet's /clock "
                                 "to move")
             self._odom_pub.publish(self._last_odometry)
