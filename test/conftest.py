@@ -11,12 +11,18 @@ import atexit
 import collections
 import itertools
 import os
+import sys
 import tempfile
 import time
 
 import pytest
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
+
+#: The checkout: its benchmarks/ (beside the package, not installed) are tested from here.
+CHECKOUT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if CHECKOUT not in sys.path:
+    sys.path.insert(0, CHECKOUT)
 
 # Domain ids 90..101 are left to these tests (test_bag.py draws from 10..89).
 _DOMAINS = itertools.cycle(range(90, 102))

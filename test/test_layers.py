@@ -1,7 +1,7 @@
 """
 The package's folders are layers: each imports only the ones below it.
 
-    core < params < messages < bags < study < nodes < commands < bench
+    core < params < messages < bags < study < nodes < commands
 
 and the core imports nothing but the standard library, numpy and scipy. Checked on every
 import statement of every module (those inside functions included), by reading the source.
@@ -15,7 +15,7 @@ import pytest
 
 ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                     "vessel_control")
-LAYERS = ("core", "params", "messages", "bags", "study", "nodes", "commands", "bench")
+LAYERS = ("core", "params", "messages", "bags", "study", "nodes", "commands")
 #: What the core may import from outside the package.
 CORE_THIRD_PARTY = {"numpy", "scipy"}
 

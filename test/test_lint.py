@@ -19,7 +19,8 @@ import os
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PATHS = [os.path.join(ROOT, name) for name in ("vessel_control", "test", "launch", "setup.py")]
+PATHS = [os.path.join(ROOT, name)
+         for name in ("vessel_control", "benchmarks", "test", "launch", "setup.py")]
 
 
 def _package_modules():

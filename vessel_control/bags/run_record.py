@@ -3,7 +3,7 @@ The rows of a closed-loop run keyed by stamp, assembled into a core result.
 
 Filled from the run's topics while it runs (:class:`~vessel_control.nodes.recorder.
 ScenarioRecorder`) or from its bag afterwards (:mod:`vessel_control.commands.analyze`); both
-assemble the same :class:`~vessel_control.core.simulation.SimulationResult` from the same
+assemble the same :class:`~vessel_control.core.loop.sampled.SimulationResult` from the same
 values, so metrics computed live and from the bag agree exactly. numpy only.
 """
 
@@ -12,9 +12,9 @@ from bisect import bisect_left
 
 import numpy as np
 
-from vessel_control.core.model import rotation
-from vessel_control.core.reference import unwrap_yaw_sequence
-from vessel_control.core.simulation import SimulationResult
+from vessel_control.core.loop.sampled import SimulationResult
+from vessel_control.core.reference.grid import unwrap_yaw_sequence
+from vessel_control.core.vessel.model import rotation
 
 __all__ = ["RunRecord", "StampedTable"]
 

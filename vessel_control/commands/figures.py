@@ -1,7 +1,7 @@
 """
 Figures of closed-loop runs (matplotlib, no display needed).
 
-Every function takes one or more :class:`~vessel_control.core.simulation.SimulationResult`
+Every function takes one or more :class:`~vessel_control.core.loop.sampled.SimulationResult`
 (or any object with the same arrays) and returns a matplotlib Figure; ``save``
 writes it as PNG. The figure numbers in the docstrings are the paper's.
 """
@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 
 from vessel_control.core.filters import filter_signal  # noqa: E402
 from vessel_control.core.metrics import performance_index, settling_times  # noqa: E402
-from vessel_control.core.model import rotation, wrap_angle  # noqa: E402
+from vessel_control.core.vessel.model import rotation, wrap_angle  # noqa: E402
 
 __all__ = ["ERROR_LABELS", "POSE_LABELS", "STYLES", "TAU_LABELS", "ZOOM_BANDS",
            "comparison_errors", "comparison_response", "control", "errors", "internals", "pose",

@@ -38,7 +38,7 @@ from vessel_control.core.errors import ParameterError
 from vessel_control.core.fleet import (DEFAULT_SPACING, fleet_offsets, frame_prefix,
                                        vessel_count, vessel_names)
 from vessel_control.core.metrics import json_ready, result_metrics
-from vessel_control.core.reference import grid_ns
+from vessel_control.core.reference.grid import grid_ns
 from vessel_control.params.check import ALLOW_UNKNOWN
 from vessel_control.params.fleet import any_namespace_document, vessel_overrides
 
@@ -110,7 +110,7 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
 
     from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
     from vessel_control.nodes.bag_recorder import BagRecorder
-    from vessel_control.nodes.common import STARTUP_ERRORS
+    from vessel_control.nodes.parameters import STARTUP_ERRORS
     from vessel_control.nodes.executors import make_executor
     from vessel_control.nodes.lockstep_clock import LockstepClockNode
     from vessel_control.nodes.plant_simulator import PlantSimulator

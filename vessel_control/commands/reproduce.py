@@ -17,7 +17,7 @@ import sys
 import time
 
 from vessel_control.commands.arguments import positive_float, positive_int
-from vessel_control.core.control import LAW_SYMBOLS, LAWS
+from vessel_control.core.laws.base import LAW_SYMBOLS, LAWS
 from vessel_control.core.metrics import format_number, json_ready, result_metrics
 from vessel_control.params.experiments import ellipse_experiment, rest_to_rest_experiment
 

@@ -26,9 +26,9 @@ from vessel_control.bags.rosbag import RECORDING_INCOMPLETE_STATUS, WRITE_ERRORS
 from vessel_control.commands.fleet import run_fleet
 from vessel_control.commands.folders import CreatedFolder, output_folder
 from vessel_control.commands.scenario import DEFAULT_DURATION, DEFAULT_EXECUTOR, run_scenario
-from vessel_control.core.control import law_name, LAW_SYMBOLS, LAWS
 from vessel_control.core.errors import VesselControlError
 from vessel_control.core.fleet import DEFAULT_SPACING, vessel_count
+from vessel_control.core.laws.base import law_name, LAW_SYMBOLS, LAWS
 from vessel_control.core.metrics import format_number, json_ready
 from vessel_control.params.files import resolve_config
 from vessel_control.params.schema import MODES

@@ -30,7 +30,7 @@ from vessel_control.commands.health import run_health
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.link import IMPAIRMENTS
 from vessel_control.core.metrics import json_ready, result_metrics
-from vessel_control.core.reference import grid_ns
+from vessel_control.core.reference.grid import grid_ns
 from vessel_control.params.check import ALLOW_UNKNOWN, check_parameters_file
 from vessel_control.params.experiments import EXPERIMENT_PARAMETERS, EXPERIMENT_SECTION
 from vessel_control.params.files import load_parameters_file, resolve_config
@@ -54,7 +54,7 @@ REALTIME_GRACE = 10.0
 class ScenarioRun:
     """The outcome of :func:`run_scenario`."""
 
-    result: object          # vessel_control.core.simulation.SimulationResult, rows from topics
+    result: object          # vessel_control.core.loop.sampled.SimulationResult, rows from topics
     metrics: dict           # vessel_control.core.metrics.result_metrics of result
     info: dict = field(default_factory=dict)
 
@@ -97,7 +97,7 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
     duration : float, optional
         Simulated time (s), > 0; by default the file's ``experiment.duration`` (40 s when
         the file has none). In lockstep the run has ``duration * rate_hz`` steps
-        plus the initial sample, like :func:`vessel_control.core.simulation.simulate_sampled`.
+        plus the initial sample, like :func:`vessel_control.core.loop.sampled.simulate_sampled`.
     mode : {"lockstep", "realtime"}
         Overrides the file's ``mode`` of the plant and the controller. The generator
         uses sim time (the plant's ``/clock``) in lockstep and the system clock in
@@ -140,7 +140,7 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True,
 
     from vessel_control.nodes.adaptive_controller import AdaptiveControllerNode
     from vessel_control.nodes.bag_recorder import BagRecorder
-    from vessel_control.nodes.common import STARTUP_ERRORS
+    from vessel_control.nodes.parameters import STARTUP_ERRORS
     from vessel_control.nodes.executors import make_executor
     from vessel_control.nodes.plant_simulator import PlantSimulator
     from vessel_control.nodes.recorder import ScenarioRecorder

@@ -16,8 +16,8 @@ import math
 import numpy as np
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.model import rotation
 from vessel_control.core.validate import as_vector, positive, scalar
+from vessel_control.core.vessel.model import rotation
 
 FRAMES = ("earth", "body")
 

@@ -2,7 +2,7 @@
 The first-order low-pass G(s) = 1 / (T s + 1) of the paper's control-effort plots.
 
 The paper plots the control effort through it (Figures 4 and 7), and
-:func:`~vessel_control.core.simulation.simulate_sampled` can put it in the loop
+:func:`~vessel_control.core.loop.sampled.simulate_sampled` can put it in the loop
 (``command_filter``).
 """
 

@@ -21,7 +21,7 @@ import math
 import numbers
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.reference import grid_ns
+from vessel_control.core.reference.grid import grid_ns
 
 __all__ = ["DEFAULT_SPACING", "LockstepClock", "SharedClockStep", "VESSEL_PREFIX",
            "fleet_offsets", "frame_prefix", "prefixed_frame", "vessel_count", "vessel_names"]

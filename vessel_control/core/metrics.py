@@ -173,7 +173,7 @@ def compute_metrics(t, e, e_dot, tau, horizons=(), tolerance=0.05, chatter_after
 
 
 def result_metrics(result, horizons=(), tolerance=0.05, chatter_after=20.0):
-    """:func:`compute_metrics` of a :class:`~vessel_control.core.simulation.SimulationResult`."""
+    """:func:`compute_metrics` of a :class:`~vessel_control.core.loop.sampled.SimulationResult`."""
     return compute_metrics(result.t, result.e, result.e_dot, result.tau, horizons, tolerance,
                            chatter_after)
 

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from vessel_control.core.errors import VesselControlError
-from vessel_control.core.reference import SampledReference
+from vessel_control.core.reference.grid import SampledReference
 
 __all__ = ["INTERNAL_COMPONENTS", "INTERNAL_NAMES", "MessageError", "NS_PER_S",
            "check_point_entries", "internal_field_names", "internals_from_fields",

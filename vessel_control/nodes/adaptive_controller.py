@@ -18,7 +18,7 @@ output with the odometry's stamp; an odometry whose stamp it already answered ge
 same answer again, without a second step.
 
 The fail-safe rules (stale or uncovered inputs give a zero wrench with z and K_hat held,
-old inputs are ignored) are the core's :class:`~vessel_control.core.supervisor.
+old inputs are ignored) are the core's :class:`~vessel_control.core.safety.supervisor.
 ControlSupervisor`; this node drops malformed messages and ones in other frames, resets
 the law on a backward jump of the clock and reports its status on ``/diagnostics``.
 
@@ -37,16 +37,18 @@ from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from vessel_control.core.adaptive import AdaptiveController
-from vessel_control.core.supervisor import COMMAND, ControlSupervisor, IGNORE, REPEAT, WAIT, ZERO
+from vessel_control.core.laws.adaptive import AdaptiveController
+from vessel_control.core.safety.supervisor import (COMMAND, ControlSupervisor, IGNORE, REPEAT,
+                                                   WAIT, ZERO)
 from vessel_control.messages.build import InternalsMessage, vector_to_wrench
 from vessel_control.messages.cdr import (JointStateSerializer, odometry_from_cdr,
                                          planar_wrench_to_cdr, trajectory_from_cdr)
 from vessel_control.messages.read import (MessageError, odometry_fields_to_state,
                                           trajectory_rows_to_reference)
-from vessel_control.nodes.common import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run
+from vessel_control.nodes.executable import run
 from vessel_control.nodes.lifecycle import ManagedVesselNode
-from vessel_control.nodes.publishers import PublisherWatch
+from vessel_control.nodes.publisher_watch import PublisherWatch
+from vessel_control.nodes.qos import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION
 from vessel_control.params.controller import (CONTROLLER_NODE, CONTROLLER_PARAMETERS,
                                               controller_settings)
 

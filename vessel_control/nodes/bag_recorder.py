@@ -241,7 +241,7 @@ class BagRecorder(Node):
 
 
 def main(args=None):
-    from vessel_control.nodes.common import run
+    from vessel_control.nodes.executable import run
 
     return run(BagRecorder, args)
 

@@ -1,5 +1,5 @@
 """
-Managed nodes: the ROS 2 node lifecycle around a :class:`~vessel_control.nodes.common.VesselNode`.
+Managed nodes: the ROS 2 node lifecycle around a :class:`~vessel_control.nodes.base.VesselNode`.
 
 The way ros2_control manages its controllers (and ``rclpy.lifecycle`` implements the
 states of the ROS 2 design, *Managed nodes*):
@@ -15,7 +15,7 @@ states of the ROS 2 design, *Managed nodes*):
 * an exception in a transition, or in a callback while configured, leads to
   **error processing**: the node makes its output safe and returns to unconfigured;
 * ``shutdown`` (from any state, and on SIGINT or SIGTERM through
-  :func:`~vessel_control.nodes.common.run`) makes the output safe if it was active and
+  :func:`~vessel_control.nodes.executable.run`) makes the output safe if it was active and
   ends in **finalized**, which ends the executable.
 
 The state the node takes by itself at start-up is its read-only ``start_state``
@@ -29,7 +29,7 @@ creates in :meth:`ManagedVesselNode.guarded`, and calls
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 
 from vessel_control.core.errors import ParameterError, VesselControlError
-from vessel_control.nodes.common import VesselNode
+from vessel_control.nodes.base import VesselNode
 
 __all__ = ["ERROR", "FAILURE", "ManagedVesselNode", "PRIMARY_STATES", "START_STATE", "SUCCESS"]
 

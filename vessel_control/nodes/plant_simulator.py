@@ -19,9 +19,9 @@ the controller); a command acts when the link delivers it. In lockstep the delay
 steps; the start-up handshake (the first odometry, sent until a command answers it) is not
 impaired, and a step whose odometry the link did not deliver is taken without waiting.
 
-The plant is the core's :class:`~vessel_control.core.plant.HeldCommandPlant`: in lockstep
+The plant is the core's :class:`~vessel_control.core.vessel.plant.HeldCommandPlant`: in lockstep
 it is integrated over ``[k h, k h + h]`` with ``h = 1 / rate_hz``, exactly as
-:func:`~vessel_control.core.simulation.simulate_sampled` does; in realtime over the wall
+:func:`~vessel_control.core.loop.sampled.simulate_sampled` does; in realtime over the wall
 time actually elapsed, a command acting from the instant it arrives, and the thrust zeroed
 after ``command_timeout`` without a command.
 
@@ -42,14 +42,15 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from vessel_control.core.disturbances import ConstantDisturbance
 from vessel_control.core.fleet import SharedClockStep
 from vessel_control.core.link import ImpairedLink
-from vessel_control.core.plant import HeldCommandPlant
-from vessel_control.core.reference import grid_ns
+from vessel_control.core.reference.grid import grid_ns
+from vessel_control.core.vessel.plant import HeldCommandPlant
 from vessel_control.messages.cdr import (clock_from_cdr, clock_to_cdr, planar_wrench_to_cdr,
                                          state_to_odometry_cdr, wrench_from_cdr)
 from vessel_control.messages.read import MessageError, wrench_fields_to_vector, wrench_to_vector
-from vessel_control.nodes.common import QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, VesselNode, \
-    WARN_THROTTLE
-from vessel_control.nodes.publishers import PublisherWatch
+from vessel_control.nodes.base import VesselNode, WARN_THROTTLE
+from vessel_control.nodes.executable import run
+from vessel_control.nodes.publisher_watch import PublisherWatch
+from vessel_control.nodes.qos import QUIET_PUBLISHER, QUIET_SUBSCRIPTION
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
 
 __all__ = ["MAX_UNANSWERED_STEPS", "PlantSimulator", "RESEND_PERIOD", "main"]

@@ -4,7 +4,7 @@ A node that records a closed-loop run from its topics, for ``vessel_control run`
 It subscribes to the plant's odometry and applied disturbance, the command and the
 controller's internals (one ``sensor_msgs/JointState`` a step), and keeps every value by stamp in a
 :class:`~vessel_control.bags.run_record.RunRecord`, which assembles the rows of a core
-:class:`~vessel_control.core.simulation.SimulationResult`, one per control step.
+:class:`~vessel_control.core.loop.sampled.SimulationResult`, one per control step.
 """
 
 from geometry_msgs.msg import WrenchStamped
@@ -18,7 +18,7 @@ from vessel_control.bags.run_record import RunRecord
 from vessel_control.messages.cdr import joint_state_from_cdr, odometry_from_cdr, wrench_from_cdr
 from vessel_control.messages.read import (internal_field_names, internals_from_fields,
                                           odometry_fields_to_state)
-from vessel_control.nodes.common import QUIET_SUBSCRIPTION
+from vessel_control.nodes.qos import QUIET_SUBSCRIPTION
 
 __all__ = ["RECORD_QOS", "ScenarioRecorder"]
 

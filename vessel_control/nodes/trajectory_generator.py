@@ -22,12 +22,13 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from vessel_control.core.reference import grid_ns, ReferenceGrid
+from vessel_control.core.reference.grid import grid_ns, ReferenceGrid
 from vessel_control.messages.build import poses_to_path
 from vessel_control.messages.cdr import reference_to_trajectory_cdr
 from vessel_control.messages.read import stamp_to_ns
-from vessel_control.nodes.common import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION, run, \
-    VesselNode
+from vessel_control.nodes.base import VesselNode
+from vessel_control.nodes.executable import run
+from vessel_control.nodes.qos import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION
 from vessel_control.params.generator import (GENERATOR_NODE, GENERATOR_PARAMETERS,
                                              generator_settings)
 

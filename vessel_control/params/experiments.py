@@ -15,10 +15,10 @@ reads: the run's length and the instants at which I(t) is read.
 from dataclasses import dataclass, replace
 import os
 
-from vessel_control.core.continuous import simulate_continuous
-from vessel_control.core.control import LAWS
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.simulation import simulate_sampled
+from vessel_control.core.laws.base import LAWS
+from vessel_control.core.loop.continuous import simulate_continuous
+from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE
 from vessel_control.params.controller import (CONTROLLER_NODE, controller_settings,
                                               ControllerSettings)
@@ -67,7 +67,7 @@ class Experiment:
         """
         Return the keyword arguments of a sampled simulation of this set-up.
 
-        They are those of :func:`~vessel_control.core.simulation.simulate_sampled` for this
+        They are those of :func:`~vessel_control.core.loop.sampled.simulate_sampled` for this
         set-up at the plant's rate, integrator and substeps.
         """
         plant = self.plant

@@ -4,8 +4,9 @@ from dataclasses import dataclass
 import math
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.trajectories import (EllipseTrajectory, RestToRestTrajectory,
-                                              StationKeepingTrajectory, TranslatedTrajectory)
+from vessel_control.core.reference.trajectories import (EllipseTrajectory, RestToRestTrajectory,
+                                                        StationKeepingTrajectory,
+                                                        TranslatedTrajectory)
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE
 from vessel_control.params.schema import checked_values, frame_names, named, spec
 

@@ -9,9 +9,9 @@ from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDist
                                               PaperDisturbance, SinusoidalDisturbance)
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.link import IMPAIRMENT_RANGES, LinkImpairment
-from vessel_control.core.model import VesselModel
-from vessel_control.core.simulation import INTEGRATORS
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF, Range
+from vessel_control.core.vessel.integration import INTEGRATORS
+from vessel_control.core.vessel.model import VesselModel
 from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,
                                           model_from_values, MODEL_SPECS,
                                           MULTIPLE_PUBLISHERS_SPEC, named, spec)

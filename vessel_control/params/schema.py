@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.model import PAPER_D, PAPER_M, VesselModel
-from vessel_control.core.publishers import MULTIPLE_PUBLISHER_ACTIONS
+from vessel_control.core.safety.single_publisher import MULTIPLE_PUBLISHER_ACTIONS
 from vessel_control.core.validate import Range
+from vessel_control.core.vessel.model import PAPER_D, PAPER_M, VesselModel
 
 __all__ = ["MODES", "MODE_SPEC", "MODEL_SPECS", "MULTIPLE_PUBLISHERS_SPEC", "ParameterSpec",
            "checked_values", "frame_names", "model_from_values", "named", "spec", "suggest"]

@@ -5,7 +5,7 @@ import os
 
 import numpy as np
 
-from vessel_control.core.control import LAW_SYMBOLS
+from vessel_control.core.laws.base import LAW_SYMBOLS
 from vessel_control.study.summary import factor_bins
 
 __all__ = ["boundary_figure", "distribution_figure", "heatmap_figure", "write_figures"]

@@ -18,9 +18,9 @@ import os
 
 import numpy as np
 
-from vessel_control.core.control import law_name
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.model import VesselModel
+from vessel_control.core.laws.base import law_name
+from vessel_control.core.vessel.model import VesselModel
 from vessel_control.params.files import resolve_config
 from vessel_control.params.schema import suggest
 

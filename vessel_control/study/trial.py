@@ -17,9 +17,9 @@ import numpy as np
 from vessel_control.core.disturbances import (ConstantDisturbance, Disturbance,
                                               GaussMarkovDisturbance, NoDisturbance,
                                               PaperDisturbance)
+from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.core.metrics import compute_metrics
-from vessel_control.core.model import FossenModel, VesselModel
-from vessel_control.core.simulation import simulate_sampled
+from vessel_control.core.vessel.model import FossenModel, VesselModel
 from vessel_control.params.experiments import load_experiment
 from vessel_control.study.spec import FACTORS, scaled_matrix
 

@@ -1,0 +1,299 @@
+"""Latency and jitter of the nodes as three processes in realtime mode (section 4)."""
+
+import bisect
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+from benchmarks.dds import CONFIG, environment
+from benchmarks.stats import summary
+
+__all__ = ["NodeProcesses", "bench_domain_id", "latency_figures", "node_command",
+           "realtime_latency", "stop_processes"]
+
+#: The node executables, each also ``vessel_control.nodes.<name>:main``.
+_NODES = ("plant_simulator", "trajectory_generator", "adaptive_controller")
+
+
+def bench_domain_id():
+    """Return a ROS domain of its own: 1..9 (the tests use 10..101)."""
+    return 1 + os.getpid() % 9
+
+
+def node_command(executable, extra, config=CONFIG):
+    """Return the command line of one node on the parameters file ``config``, ``-p`` ``extra``."""
+    from vessel_control.params.files import resolve_config
+    path = resolve_config(config)
+    found = shutil.which(executable, path=os.path.dirname(sys.executable)) \
+        or shutil.which(executable)
+    if found:
+        command = [found]
+    else:
+        command = [sys.executable, "-c",
+                   f"import sys; from vessel_control.nodes.{executable} import main; "
+                   f"sys.exit(main())"]
+    return command + ["--ros-args", "--params-file", path] + \
+        [item for pair in extra for item in ("-p", pair)]
+
+
+def stop_processes(processes):
+    """Stop ``processes`` as Ctrl-C would (SIGINT); kill those still running after 5 s."""
+    for process in processes:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + 5.0
+    for process in processes:
+        try:
+            process.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+class NodeProcesses:
+    """
+    The nodes as processes in a ROS domain of their own, and this process's node among them.
+
+    Used as a context manager: on leaving, the processes are stopped (SIGINT, then killed),
+    the measuring nodes destroyed and the context shut down. Discovery stays on this host.
+    """
+
+    def __init__(self):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._rclpy = rclpy
+        self.domain = bench_domain_id()
+        self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain),
+                        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        self.logs = tempfile.TemporaryFile(mode="w+")
+        self.processes, self.nodes = [], []
+        self.context = Context()
+        with environment(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=self.domain):
+            rclpy.init(context=self.context, domain_id=self.domain)
+        self.executor = SingleThreadedExecutor(context=self.context)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        stop_processes(self.processes)
+        self.logs.close()
+        self.executor.shutdown()
+        for node in self.nodes:
+            node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+    def add(self, node):
+        """Spin ``node`` (built with :attr:`context`) here; return it."""
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def start(self, executable, extra, config=CONFIG):
+        """Start one node's executable on ``config`` with ``-p`` ``extra``."""
+        self.processes.append(subprocess.Popen(node_command(executable, extra, config),
+                                               env=self.env, stdout=self.logs,
+                                               stderr=self.logs))
+
+    def spin_until(self, done, timeout):
+        """Spin until ``done()``; raise with the nodes' output if one exits or time is up."""
+        deadline = time.monotonic() + timeout
+        while not done():
+            self.executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline or any(p.poll() is not None for p in self.processes):
+                self.logs.seek(0)
+                raise RuntimeError("the realtime nodes did not close the loop; their output:\n"
+                                   + self.logs.read()[-2000:])
+
+    def spin_for(self, seconds):
+        """Spin for ``seconds`` of wall time."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
+
+
+def _probe_subscriptions(node, recording, odoms, commands, errors, samples):
+    """Subscribe ``node`` to the loop's topics; note each message's receipt while recording."""
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    from vessel_control.messages.read import joint_state_to_internals, stamp_to_ns
+    now_ns = time.time_ns
+    qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+
+    def on_odom(msg):
+        if recording[0]:
+            p = msg.pose.pose.position
+            odoms.append((stamp_to_ns(msg.header.stamp), now_ns(), p.x, p.y))
+
+    def on_command(msg):
+        received = now_ns()
+        if recording[0]:
+            commands.append((stamp_to_ns(msg.header.stamp), received))
+        elif not commands:
+            commands.append(None)       # the loop runs
+
+    def on_internals(msg):
+        if recording[0]:
+            stamp, values = joint_state_to_internals(msg)
+            errors[stamp] = tuple(values["e"][0:2])
+            samples[stamp] = tuple(values["eta_d"][0:2])
+    node.create_subscription(Odometry, "odom", on_odom, qos)
+    node.create_subscription(WrenchStamped, "cmd_wrench", on_command, qos)
+    node.create_subscription(JointState, "adaptive_controller/internals", on_internals, qos)
+
+
+def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
+    """
+    Measure latency odometry -> command and the control period's jitter, nodes in processes.
+
+    The plant, generator and controller run as separate processes in realtime mode
+    (wall-clock timers at the file's ``rate_hz``) in a domain of their own, discovery
+    on this host only. A measuring node in this process subscribes to ``odom``,
+    ``cmd_wrench`` and the controller's ``~/internals`` (``e`` and ``eta_d``), and notes the system
+    clock at each message's receipt.
+
+    Latency of odometry k: receipt of the first command computed from it minus the
+    odometry's stamp (the plant's system clock when it published it). Which odometry a
+    command was computed from follows from its internals: the position of the odometry
+    used is ``eta_d + e`` at the command's stamp. It includes the wait for the
+    controller's next timer tick (its timer is not synchronised with the plant's),
+    the control step and both transports. Its parts: ``command stamp - odometry
+    stamp`` (odometry transport plus the wait for the tick) and ``command receipt -
+    command stamp`` (the step, publishing and transport). Period jitter: ``|Δ - h|``
+    between consecutive command stamps (the controller's clock at each step).
+
+    Returns
+    -------
+    dict
+        What :func:`latency_figures` returns, with ``load_before`` and ``load_after``
+        (:func:`os.getloadavg`).
+
+    """
+    import rclpy
+
+    load_before = list(os.getloadavg())
+    odoms, commands, errors, samples = [], [], {}, {}
+    recording = [False]
+    with NodeProcesses() as loop:
+        node = loop.add(rclpy.create_node("bench_probe", context=loop.context,
+                                          start_parameter_services=False, enable_rosout=False))
+        _probe_subscriptions(node, recording, odoms, commands, errors, samples)
+        realtime = ["mode:=realtime", "use_sim_time:=false"]
+        # The controller configures and activates itself, as under the launch files.
+        controller = realtime + ["start_state:=active"]
+        for executable, extra in zip(_NODES, (realtime, ["use_sim_time:=false"], controller)):
+            loop.start(executable, extra)
+        loop.spin_until(lambda: commands, startup_timeout)
+        loop.spin_for(warmup)
+        commands.clear()
+        recording[0] = True
+        if say:
+            say(f"      loop closed; measuring for {duration:g} s")
+        loop.spin_for(duration)
+        recording[0] = False
+        for _ in range(20):     # internals of the last commands
+            loop.executor.spin_once(timeout_sec=0.01)
+    figures = latency_figures(odoms, commands, errors, samples)
+    figures["load_before"], figures["load_after"] = load_before, list(os.getloadavg())
+    return figures
+
+
+def _first_answers(odoms, odom_stamps, commands, errors, samples, period_ns):
+    """
+    Match each command to the odometry it was computed from, by its internals.
+
+    Returns
+    -------
+    tuple
+        ``{odometry index: (command stamp, command receipt)}`` of the first command
+        computed from each odometry, the number of commands whose internals matched no
+        odometry, and the number of commands that came without internals.
+
+    """
+    first_answer = {}
+    unmatched = without_internals = 0
+    for stamp, received in commands:
+        if stamp not in errors or stamp not in samples:
+            without_internals += 1      # a command sent without a control step
+            continue
+        x = samples[stamp][0] + errors[stamp][0]
+        y = samples[stamp][1] + errors[stamp][1]
+        index = bisect.bisect_right(odom_stamps, stamp) - 1
+        found = None
+        while index >= 0 and stamp - odom_stamps[index] < 20 * period_ns:
+            if abs(odoms[index][2] - x) < 1e-7 and abs(odoms[index][3] - y) < 1e-7:
+                found = index
+                break
+            index -= 1
+        if found is None:
+            unmatched += 1
+        elif found not in first_answer:
+            first_answer[found] = (stamp, received)
+    return first_answer, unmatched, without_internals
+
+
+def latency_figures(odoms, commands, errors, samples, period_ns=10**7):
+    """
+    Compute the realtime figures from what the measuring node received.
+
+    Parameters
+    ----------
+    odoms : list of tuple
+        ``(stamp, receipt, x, y)`` of each odometry, ns and m.
+    commands : list of tuple
+        ``(stamp, receipt)`` of each command, ns.
+    errors, samples : dict
+        The controller's ``e`` and ``eta_d`` (x, y) by stamp.
+    period_ns : int
+        The nominal period of the plant and the controller.
+
+    Returns
+    -------
+    dict
+        Counts (``commands``, ``odometries``, ``odometries_answered`` ...) and, per
+        figure, a :func:`~benchmarks.stats.summary` in ms (None figures where
+        there were no samples).
+
+    """
+    odoms.sort()
+    commands.sort()
+    odom_stamps = [o[0] for o in odoms]
+    first_answer, unmatched, without_internals = _first_answers(
+        odoms, odom_stamps, commands, errors, samples, period_ns)
+    latency, wait, out = [], [], []
+    for index, (stamp, received) in first_answer.items():
+        odom_stamp = odoms[index][0]
+        latency.append((received - odom_stamp) / 1e6)
+        wait.append((stamp - odom_stamp) / 1e6)
+        out.append((received - stamp) / 1e6)
+    transport = [(received - stamp) / 1e6 for stamp, received, _, _ in odoms]
+    stamps = [c[0] for c in commands]
+    jitter = [abs(b - a - period_ns) / 1e6 for a, b in zip(stamps, stamps[1:])]
+    plant_jitter = [abs(b - a - period_ns) / 1e6 for a, b in zip(odom_stamps, odom_stamps[1:])]
+    if odoms:
+        first, last = odom_stamps[0], odom_stamps[-1]
+        inside = [i for i in range(len(odoms)) if first <= odoms[i][0] <= last]
+    else:
+        inside = []
+    return {
+        "commands": len(commands), "odometries": len(odoms),
+        "unmatched_commands": unmatched,
+        "commands_without_internals": without_internals,
+        "odometries_answered": len(first_answer),
+        "odometries_not_used": len(inside) - len(first_answer),
+        "latency_ms": summary(latency),
+        "odom_to_control_step_ms": summary(wait),
+        "control_step_to_receipt_ms": summary(out),
+        "odom_transport_ms": summary(transport),
+        "control_period_jitter_ms": summary(jitter),
+        "plant_period_jitter_ms": summary(plant_jitter),
+    }

@@ -1,0 +1,62 @@
+"""
+A node that dies: the three nodes as processes in realtime, one SIGKILLed and started again.
+
+The same functions as ``python -m benchmarks.faults``, which measures the times;
+here only the behaviour is asserted, with generous timeouts (the machine is shared): the
+plant's watchdog zeroes the thrust, the controller falls to zero wrenches, a restarted
+controller's first command is no larger than a fresh start's, a restarted plant makes the
+controller reset, and the vessel tracks again every time.
+"""
+
+import numpy as np
+import pytest
+
+from benchmarks.faults import controller_killed, generator_killed, LoopProcesses, plant_killed
+from conftest import subprocess_env
+
+TIMEOUT = 120.0
+
+
+@pytest.fixture
+def loop():
+    processes = LoopProcesses(int(subprocess_env()["ROS_DOMAIN_ID"]))
+    try:
+        yield processes
+    finally:
+        processes.close()
+
+
+def test_a_killed_controller_gives_zero_thrust_and_a_restarted_one_tracks_again(loop):
+    loop.start_all(TIMEOUT)
+    figures = controller_killed(loop, TIMEOUT, gate=True)
+    print(figures)
+    assert figures["zero_thrust"], "the plant's command_timeout never zeroed the thrust"
+    assert "no command for 0.5 s (command_timeout): thrust set to zero" in \
+        loop.log("plant_simulator")
+    assert figures["odometry_unanswered"] > 0
+    # The restarted controller starts from its initial state: its first command is the
+    # first command of a fresh start (z = 0, K_hat(0)) on the same input, no larger jump.
+    assert figures["first_command_heard"], figures
+    np.testing.assert_allclose(figures["first_command_after_restart"],
+                               figures["fresh_law_on_the_same_input"], rtol=1e-9, atol=1e-9)
+    assert figures["restart_to_tracking_s"] is not None, "no tracking after the restart"
+
+
+def test_a_killed_plant_gives_zero_wrenches_and_a_restarted_one_resets_the_controller(loop):
+    loop.start_all(TIMEOUT)
+    figures = plant_killed(loop, TIMEOUT)
+    print(figures)
+    assert figures["kill_to_zero_wrench_s"] is not None
+    assert figures["controller_reset"], loop.log("adaptive_controller")[-2000:]
+    assert "the vessel or its simulator restarted; controller state reset" in \
+        loop.log("adaptive_controller")
+    assert figures["restart_to_tracking_s"] is not None, "no tracking after the restart"
+
+
+def test_a_killed_generator_gives_zero_wrenches_and_a_restarted_one_is_tracked_again(loop):
+    loop.start_all(TIMEOUT)
+    figures = generator_killed(loop, TIMEOUT)
+    print(figures)
+    assert figures["kill_to_zero_wrench_s"] is not None and figures["zero_wrenches"] > 0
+    assert "reference older than state_timeout" in loop.log("adaptive_controller")
+    assert figures["restart_to_tracking_s"] is not None, "no tracking after the restart"

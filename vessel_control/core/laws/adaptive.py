@@ -1,0 +1,483 @@
+"""
+Controller O: the adaptive PID + adaptive sliding surface of (22)-(23) and (30).
+
+The law computes the Earth-frame generalized force ``tau_n`` and sends the body-frame
+command ``tau = R^T(psi) tau_n`` (the paper's (3): ``tau_n = R tau``).
+
+Discrete time
+-------------
+A ROS node runs the law at a fixed rate and holds its command between samples.
+The literal law (22) with ``sign(s) ~ s / (||s|| + 0.001)`` then diverges: the
+adaptive gain ``G = sum_i K_i theta^i`` grows into the hundreds within a fraction
+of a second, so the effective gain ``G / 0.001`` near ``s = 0`` is far beyond what
+one sample can carry. The default ``discretization="implicit"`` replaces the
+switching and proportional terms of (22) by their backward-Euler (implicit)
+discretisation, after Acary & Brogliato (2010) and Huber, Acary & Brogliato (2016):
+
+    s_+ + A (k_p [s_+]^rho + G Sign(s_+)) = s_k,     A = diag(h / m_i)
+    tau_n = -A^-1 (s_k - s_+) - k_I sigma[z]
+
+``Sign`` is the set-valued vector sign (the unit ball at 0), ``h`` the control
+period and ``m_i`` a rough lower estimate of the inertia seen by each Earth-frame
+axis (``nominal_inertia``, default (1, 1, 0.1) for the paper's vessel). The only
+role of ``m_i`` is to bound how much the switching term may correct in one
+sample: far from the surface (``||A^-1 s_k|| > G``) the command is the paper's
+``-k_p [s]^rho - G s/||s||`` evaluated at the predicted ``s_+``; near it the
+switching term becomes the linear ``-A^-1 s_k``, which brings ``s`` to zero in
+about one sample, without chattering, whatever the size of ``G``. The loop stays
+stable for any true inertia ``J_i`` with ``m_i < 2 J_i``. As ``h -> 0`` the form
+tends to the continuous law with the exact (set-valued) sign. The integrator
+state and the gains are updated implicitly in their leakage terms:
+``z_+ = (z + h s_k) / (1 + h kappa)``, ``K_i+ = (K_i + h ||s_k|| theta^i) / (1 + h beta_i)``.
+
+``discretization="explicit"`` keeps the paper's literal form (22)-(23) with the
+smooth sign and forward-Euler updates, for comparison.
+"""
+
+from collections import deque
+from dataclasses import dataclass, field, replace
+import math
+
+import numpy as np
+
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.laws.base import (ControlOutput, signed_power, tracking_errors,
+                                           unit_saturation)
+from vessel_control.core.laws.implicit import implicit_surface, implicit_surface_linear
+from vessel_control.core.validate import (as_vector, NON_NEGATIVE, POSITIVE, positive,
+                                          POSITIVE_OR_INF, Range, scalar, vector_in)
+from vessel_control.core.vessel.model import wrap_angle
+
+__all__ = ["AdaptiveController", "AdaptiveGains", "AdaptiveState", "DISCRETIZATIONS",
+           "ELAPSED_BOUNDS", "PERIOD_TOLERANCE",
+           "GAIN_CHOICES", "GAIN_RANGES", "PROPORTIONAL_KINDS", "SIGMA_KINDS", "THETA_KINDS"]
+
+SIGMA_KINDS = ("saturation", "tanh")
+PROPORTIONAL_KINDS = ("power", "saturated")
+THETA_KINDS = ("error", "state")
+DISCRETIZATIONS = ("implicit", "explicit")
+
+#: The admissible values of each numeric gain (each element, for the vectors); the
+#: controller's ROS parameters declare their ranges from this table.
+GAIN_RANGES = {
+    "k_p": POSITIVE, "k_i": NON_NEGATIVE, "kappa": POSITIVE,
+    "rho": Range(0.0, 1.0, low_open=True),
+    "lam": POSITIVE, "beta": NON_NEGATIVE, "k_hat0": POSITIVE,
+    "sign_epsilon": POSITIVE, "dead_zone": NON_NEGATIVE, "nominal_inertia": POSITIVE,
+    "k_hat_max": POSITIVE_OR_INF, "z_max": POSITIVE_OR_INF, "tau_max": POSITIVE,
+    "loop_delay": NON_NEGATIVE,
+}
+#: The elapsed time between two steps that the law uses, as multiples of ``dt``: a shorter
+#: one (a burst) counts as the lower bound; a gap longer than the upper bound is an outage,
+#: after which the law takes up its nominal period again.
+ELAPSED_BOUNDS = (0.25, 5.0)
+#: An elapsed time within this share of ``dt`` of it is ``dt``: a timer's jitter, not
+#: another period. Sizing each command for the jittered interval instead put the jitter
+#: into the command (chatter after 20 s 0.016 / 0.020 / 0.005 on X / Y / N with the samples
+#: +-0.5 ms off the grid, against 0.003 / 0.005 / 0.003 on it; test_delay_margin.py).
+PERIOD_TOLERANCE = 0.25
+_VECTOR_GAINS = ("lam", "beta", "k_hat0", "nominal_inertia", "tau_max")
+#: The options of controller O and their choices.
+GAIN_CHOICES = {"proportional": PROPORTIONAL_KINDS, "sigma": SIGMA_KINDS,
+                "theta": THETA_KINDS, "discretization": DISCRETIZATIONS}
+
+
+def _floats(vector):
+    """Three Python floats from a sequence or an ndarray (tolist is the fast path)."""
+    if type(vector) is np.ndarray:
+        vector = vector.tolist()
+    a, b, c = vector
+    return float(a), float(b), float(c)
+
+
+@dataclass(frozen=True)
+class AdaptiveGains:
+    """
+    Gains and options of controller O. Defaults are the paper's Section 4.
+
+    Parameters
+    ----------
+    k_p : float
+        Proportional gain of (22), > 0.
+    k_i : float
+        Gain of the saturated integral term ``k_I sigma[z]``, >= 0.
+    kappa : float
+        Leakage of ``z_dot = s - kappa z``, > 0 (1/s).
+    rho : float
+        Exponent of ``[s]^rho``, in (0, 1].
+    lam : array_like, shape (3,)
+        Diagonal of Lambda in ``s = e_dot + Lambda e``, each > 0 (1/s).
+    beta : array_like, shape (3,)
+        Leakage beta_i of (23), each >= 0 (use a dead zone when 0).
+    k_hat0 : array_like, shape (3,)
+        Initial adaptive gains K_i(0), each > 0 (not given in the paper; 0.1).
+    proportional : {"power", "saturated"}
+        ``k_p [s]^rho`` of (22) or ``k_p sigma[s]`` of variant (30).
+    sigma : {"saturation", "tanh"}
+        The bounded function sigma of the integral term.
+    theta : {"error", "state"}
+        ``theta = ||[e_T, e_T_dot]||`` (our reading) or ``||[eta, eta_dot]||`` (literal).
+    sign_epsilon : float
+        Smoothing of the literal ``sign(s) = s / (||s|| + eps)``, > 0.
+    dead_zone : float
+        Adaptation stops while ``||s|| <= dead_zone`` (15); 0 disables it.
+    discretization : {"implicit", "explicit"}
+        See the module docstring.
+    nominal_inertia : array_like, shape (3,)
+        Lower estimate m_i of the Earth-frame inertia (kg, kg, kg m^2), implicit form only.
+    k_hat_max : float
+        Upper bound of each K_i (inf for none).
+    z_max : float
+        Bound of each element of z (inf for none).
+    tau_max : array_like, shape (3,), optional
+        Body-frame actuator limits (N, N, N m); the command is clipped and the
+        integrator and gains are frozen while it is (anti-windup).
+    loop_delay : float
+        Known loop delay D (s), >= 0: the time from the instant the state is measured
+        (the odometry's stamp) to the instant a command computed from it acts, beyond
+        the sample-and-hold. With D > 0 the implicit form predicts the surface over the
+        commands already sent (see :meth:`AdaptiveController.step_values`). 0 for none.
+
+    """
+
+    k_p: float = 10.0
+    k_i: float = 25.0
+    kappa: float = 0.1
+    rho: float = 1.0
+    lam: tuple = (1.0, 2.0, 2.0)
+    beta: tuple = (0.01, 0.01, 0.01)
+    k_hat0: tuple = (0.1, 0.1, 0.1)
+    proportional: str = "power"
+    sigma: str = "saturation"
+    theta: str = "error"
+    sign_epsilon: float = 0.001
+    dead_zone: float = 0.0
+    discretization: str = "implicit"
+    nominal_inertia: tuple = (1.0, 1.0, 0.1)
+    k_hat_max: float = math.inf
+    z_max: float = math.inf
+    tau_max: tuple = None
+    loop_delay: float = 0.0
+
+    def __post_init__(self):
+        for name, bounds in GAIN_RANGES.items():
+            value = getattr(self, name)
+            if name in _VECTOR_GAINS:
+                if value is not None:
+                    object.__setattr__(self, name,
+                                       tuple(vector_in(name, value, bounds).tolist()))
+            else:
+                object.__setattr__(self, name, scalar(name, value, bounds))
+        for name, kinds in GAIN_CHOICES.items():
+            if getattr(self, name) not in kinds:
+                raise ParameterError(f"{name} must be one of {kinds}, got {getattr(self, name)!r}")
+        if max(self.k_hat0) > self.k_hat_max:
+            raise ParameterError("k_hat0 must not exceed k_hat_max")
+
+    def with_(self, **changes):
+        """Return a copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+
+@dataclass
+class AdaptiveState:
+    """Internal state of controller O: the integrator z and the gains K_i."""
+
+    z: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    k_hat: np.ndarray = field(default_factory=lambda: np.full(3, 0.1))
+
+
+class AdaptiveController:
+    """
+    Controller O of the paper, with explicit state and a ``step``.
+
+    Parameters
+    ----------
+    gains : AdaptiveGains
+        Gains and options.
+    dt : float, optional
+        Control period h (s) for :meth:`step`; required for the discrete forms.
+
+    """
+
+    def __init__(self, gains=None, dt=None):
+        self.gains = gains if gains is not None else AdaptiveGains()
+        if not isinstance(self.gains, AdaptiveGains):
+            raise ParameterError(f"gains must be AdaptiveGains, got {type(self.gains).__name__}")
+        g = self.gains
+        self._lam = np.array(g.lam)
+        self._beta = np.array(g.beta)
+        # Plain floats for the pure-Python step (numpy costs ~1 us per call on 3-vectors).
+        self._power_law = g.proportional == "power" and g.rho == 1.0
+        self._use_tanh = g.sigma == "tanh"
+        self._theta_of_error = g.theta == "error"
+        self.dt = dt
+        self.reset()
+
+    @property
+    def dt(self):
+        """Control period h (s), or None for continuous-time use only."""
+        return self._dt
+
+    @dt.setter
+    def dt(self, value):
+        self._dt = None if value is None else positive("dt", value)
+        if self._dt is None:
+            return
+        self._nominal = self._period_constants(self._dt)
+
+    def _period_constants(self, h):
+        """``(h, A, 1 + A k_p, z leakage, K_i leakage)`` of the implicit form for period h."""
+        g = self.gains
+        a = tuple(h / m for m in g.nominal_inertia)                  # A = diag(h / m_i)
+        return (h, a, tuple(1.0 + ai * g.k_p for ai in a),           # 1 + a_i k_p
+                1.0 / (1.0 + h * g.kappa),                          # implicit leakage of z
+                tuple(1.0 / (1.0 + h * b) for b in g.beta))         # implicit leakage of K_i
+
+    @property
+    def state(self):
+        """Get or set the integrator z and gains K_i as an :class:`AdaptiveState` (copies)."""
+        return AdaptiveState(np.array(self._z), np.array(self._k))
+
+    @state.setter
+    def state(self, value):
+        z = as_vector("z", value.z)
+        k_hat = as_vector("k_hat", value.k_hat)
+        self._z = tuple(z.tolist())
+        self._k = tuple(k_hat.tolist())
+
+    def reset(self):
+        """Return z to 0 and K_i to K_i(0), and forget the previous step and commands sent."""
+        self._z = (0.0, 0.0, 0.0)
+        self._k = tuple(float(k) for k in self.gains.k_hat0)
+        self._last_stamp = None
+        self._last_elapsed = None
+        #: (stamp, u) of the commands sent, u = tau_n + k_I sigma[z] in the Earth frame.
+        self._sent = deque()
+
+    def _periods(self, stamp):
+        """
+        Return the implicit form's constants for the command and for the state update.
+
+        The states integrate over the time elapsed since the last step. The command is
+        sized for the time it will act, estimated by the shorter of the last two elapsed
+        times: steady missed ticks (every interval 3 dt) give 3 dt, one late step does not
+        weaken the next command. Both are the nominal ``dt`` for an elapsed time within
+        :data:`PERIOD_TOLERANCE` of it (a timer's jitter), at the first step, and after an
+        outage.
+        """
+        nominal = self._nominal
+        if stamp is None or self._last_stamp is None:
+            self._last_elapsed = None
+            return nominal, nominal
+        h0 = nominal[0]
+        low, high = ELAPSED_BOUNDS
+        elapsed = stamp - self._last_stamp
+        if abs(elapsed - h0) <= PERIOD_TOLERANCE * h0 or elapsed > high * h0:
+            self._last_elapsed = None if elapsed > high * h0 else h0
+            return nominal, nominal
+        elapsed = max(elapsed, low * h0)
+        previous, self._last_elapsed = self._last_elapsed, elapsed
+        states = self._period_constants(elapsed)
+        hold = elapsed if previous is None else min(elapsed, previous)
+        command = states if hold == elapsed else self._period_constants(hold)
+        return command, states
+
+    def _predicted_surface(self, s, stamp):
+        """
+        Predict s at ``stamp + loop_delay``, when the command computed now starts to act.
+
+        The commands sent during the last ``loop_delay`` seconds still act before it. Each
+        moves s at the rate ``u / m_i`` the law itself assumes (``u = tau_n + k_I sigma[z]``
+        is the command beyond what the integral term holds against the disturbance), for
+        the part of its action that falls in ``[stamp, stamp + loop_delay)``. Command j acts
+        from ``stamp_j + D`` until the next one does.
+        """
+        delay = self.gains.loop_delay
+        sent = self._sent
+        while len(sent) > 1 and sent[1][0] + delay <= stamp:
+            sent.popleft()                      # replaced before the window opens
+        horizon = stamp + delay
+        m0, m1, m2 = self.gains.nominal_inertia
+        p0, p1, p2 = s
+        for j, (sent_at, (u0, u1, u2)) in enumerate(sent):
+            start = max(sent_at + delay, stamp)
+            end = min(sent[j + 1][0] + delay if j + 1 < len(sent) else horizon, horizon)
+            if end > start:
+                span = end - start
+                p0, p1, p2 = p0 + span * u0 / m0, p1 + span * u1 / m1, p2 + span * u2 / m2
+        return p0, p1, p2
+
+    # --- pieces of (22)-(23) shared by the continuous and discrete forms -------------
+    def surface(self, eta, nu, eta_d, eta_d_dot):
+        """``(e, e_dot, s, theta, eta_dot)`` of (19) and (23)."""
+        e, e_dot, eta_dot = tracking_errors(eta, nu, eta_d, eta_d_dot)
+        s = e_dot + self._lam * e
+        if self.gains.theta == "error":
+            theta = math.sqrt(float(np.dot(e, e) + np.dot(e_dot, e_dot)))
+        else:
+            theta = math.sqrt(float(np.dot(eta, eta) + np.dot(eta_dot, eta_dot)))
+        return e, e_dot, s, theta, eta_dot
+
+    def _sigma(self, z):
+        return unit_saturation(z) if self.gains.sigma == "saturation" else np.tanh(z)
+
+    def _proportional(self, s):
+        g = self.gains
+        if g.proportional == "saturated":
+            return g.k_p * unit_saturation(s)
+        return g.k_p * (s if g.rho == 1.0 else signed_power(s, g.rho))
+
+    def _adaptation_rate(self, s_norm, theta):
+        """``||s|| theta^i`` of (23), zero inside the dead zone (15)."""
+        if s_norm <= self.gains.dead_zone:
+            return np.zeros(3)
+        return s_norm * np.array([1.0, theta, theta * theta])
+
+    # --- continuous time -------------------------------------------------------------
+    def continuous_law(self, eta, nu, eta_d, eta_d_dot, z, k_hat):
+        """Evaluate the literal continuous-time law: ``(tau_n, z_dot, k_hat_dot, s)``."""
+        g = self.gains
+        _, _, s, theta, _ = self.surface(eta, nu, eta_d, eta_d_dot)
+        s_norm = math.sqrt(float(np.dot(s, s)))
+        gain = k_hat[0] + k_hat[1] * theta + k_hat[2] * theta * theta
+        tau_n = (-self._proportional(s) - (s / (s_norm + g.sign_epsilon)) * gain
+                 - g.k_i * self._sigma(z))
+        z_dot = s - g.kappa * z
+        k_hat_dot = self._adaptation_rate(s_norm, theta) - self._beta * k_hat
+        return tau_n, z_dot, k_hat_dot, s
+
+    # --- discrete time ---------------------------------------------------------------
+    def step(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None, stamp=None):
+        """
+        One control step at period ``dt``: compute the command, advance the state.
+
+        Pure Python on floats: numpy's per-call cost would dominate on 3-vectors (the
+        plain numpy formulation, kept as a cross-check, is in the benchmarks).
+
+        Parameters
+        ----------
+        eta : array_like, shape (3,)
+            Measured Earth-frame pose [x, y, psi] (m, m, rad).
+        nu : array_like, shape (3,)
+            Measured body-frame velocity [u, v, r].
+        eta_d, eta_d_dot : array_like, shape (3,)
+            Reference pose and its Earth-frame rate at the same instant.
+        eta_d_ddot : ignored
+            Controller O does not use the reference acceleration.
+        stamp : float, optional
+            Instant (s) the state was measured; see :meth:`step_values`.
+
+        Returns
+        -------
+        ControlOutput
+
+        """
+        values = self.step_values(eta, nu, eta_d, eta_d_dot, stamp=stamp)
+        rows = np.array(values[:7])
+        return ControlOutput(tau=rows[0], tau_n=rows[1], e=rows[2], e_dot=rows[3], s=rows[4],
+                             z=rows[5], k_hat=rows[6], saturated=values[7])
+
+    def step_values(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None, stamp=None):
+        """
+        Take one :meth:`step`, returning plain tuples instead of a :class:`ControlOutput`.
+
+        They are ``(tau, tau_n, e, e_dot, s, z, k_hat, saturated)``.
+
+        ``stamp`` (s) is the instant the state was measured. Given, the implicit form uses
+        the time elapsed since the previous step as its period h (bounded to
+        :data:`ELAPSED_BOUNDS` times ``dt``) instead of ``dt``, and, with a
+        ``loop_delay``, solves the implicit step for the surface predicted at
+        ``stamp + loop_delay`` over the commands already sent (a Smith predictor on s).
+        The integrator and the gains integrate the measured s over the elapsed time.
+        """
+        if self._dt is None:
+            raise ParameterError("dt must be set to use the discrete-time step")
+        g = self.gains
+        command, states = self._periods(stamp)
+        a_diag, c_diag = command[1], command[2]
+        h, z_keep, k_keep = states[0], states[3], states[4]
+        x, y, psi = _floats(eta)
+        u, v, r = _floats(nu)
+        xd, yd, psid = _floats(eta_d)
+        dxd, dyd, dpsid = _floats(eta_d_dot)
+        cos_psi, sin_psi = math.cos(psi), math.sin(psi)
+        # (19) with eta_dot = R(psi) nu (2); the yaw error wrapped to (-pi, pi].
+        e0, e1, e2 = x - xd, y - yd, wrap_angle(psi - psid)
+        d0 = cos_psi * u - sin_psi * v - dxd
+        d1 = sin_psi * u + cos_psi * v - dyd
+        d2 = r - dpsid
+        lam0, lam1, lam2 = g.lam
+        s0, s1, s2 = d0 + lam0 * e0, d1 + lam1 * e1, d2 + lam2 * e2
+        if self._theta_of_error:
+            theta = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d0 * d0 + d1 * d1 + d2 * d2)
+        else:
+            dx, dy = d0 + dxd, d1 + dyd
+            theta = math.sqrt(x * x + y * y + psi * psi + dx * dx + dy * dy + r * r)
+        z0, z1, z2 = self._z
+        k0, k1, k2 = self._k
+        s_norm = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        gain = k0 + k1 * theta + k2 * theta * theta
+        if self._use_tanh:
+            i0, i1, i2 = g.k_i * math.tanh(z0), g.k_i * math.tanh(z1), g.k_i * math.tanh(z2)
+        else:
+            i0, i1, i2 = (g.k_i * min(1.0, max(-1.0, z0)), g.k_i * min(1.0, max(-1.0, z1)),
+                          g.k_i * min(1.0, max(-1.0, z2)))
+
+        if g.discretization == "implicit":
+            a0, a1, a2 = a_diag
+            # The surface the command will meet: measured, or predicted over the delay.
+            q0, q1, q2 = (s0, s1, s2) if stamp is None or g.loop_delay == 0.0 else \
+                self._predicted_surface((s0, s1, s2), stamp)
+            if self._power_law:
+                n0, n1, n2 = implicit_surface_linear(q0, q1, q2, a_diag, c_diag, gain)
+            else:
+                n0, n1, n2 = implicit_surface(np.array([q0, q1, q2]), np.array(a_diag),
+                                              g.k_p, gain, g.rho, g.proportional).tolist()
+            t0 = -(q0 - n0) / a0 - i0
+            t1 = -(q1 - n1) / a1 - i1
+            t2 = -(q2 - n2) / a2 - i2
+        else:
+            p0, p1, p2 = self._proportional(np.array([s0, s1, s2])).tolist()
+            w = gain / (s_norm + g.sign_epsilon)
+            t0, t1, t2 = -p0 - w * s0 - i0, -p1 - w * s1 - i1, -p2 - w * s2 - i2
+
+        # tau = R^T(psi) tau_n
+        X, Y, N = cos_psi * t0 + sin_psi * t1, -sin_psi * t0 + cos_psi * t1, t2
+        saturated = False
+        if g.tau_max is not None:
+            m0, m1, m2 = g.tau_max
+            if abs(X) > m0 or abs(Y) > m1 or abs(N) > m2:
+                saturated = True
+                X, Y, N = min(m0, max(-m0, X)), min(m1, max(-m1, Y)), min(m2, max(-m2, N))
+                t0, t1, t2 = cos_psi * X - sin_psi * Y, sin_psi * X + cos_psi * Y, N
+
+        # State update (23), implicit in the leakage terms. Anti-windup: while the
+        # command is clipped, z and the gains only leak (conditional integration).
+        if saturated:
+            drive0 = drive1 = drive2 = 0.0
+            growth = 0.0
+        else:
+            drive0, drive1, drive2 = s0, s1, s2
+            growth = s_norm if s_norm > g.dead_zone else 0.0
+        if stamp is not None:
+            self._last_stamp = stamp
+            if g.loop_delay > 0.0:
+                self._sent.append((stamp, (t0 + i0, t1 + i1, t2 + i2)))
+        if g.discretization == "implicit":
+            zk, (q0, q1, q2) = z_keep, k_keep
+            nz = ((z0 + h * drive0) * zk, (z1 + h * drive1) * zk, (z2 + h * drive2) * zk)
+            nk = ((k0 + h * growth) * q0, (k1 + h * growth * theta) * q1,
+                  (k2 + h * growth * theta * theta) * q2)
+        else:
+            b0, b1, b2 = g.beta
+            nz = (z0 + h * (drive0 - g.kappa * z0), z1 + h * (drive1 - g.kappa * z1),
+                  z2 + h * (drive2 - g.kappa * z2))
+            nk = (k0 + h * (growth - b0 * k0), k1 + h * (growth * theta - b1 * k1),
+                  k2 + h * (growth * theta * theta - b2 * k2))
+        zmax, kmax = g.z_max, g.k_hat_max
+        self._z = (min(zmax, max(-zmax, nz[0])), min(zmax, max(-zmax, nz[1])),
+                   min(zmax, max(-zmax, nz[2])))
+        self._k = (min(kmax, nk[0]), min(kmax, nk[1]), min(kmax, nk[2]))
+        return ((X, Y, N), (t0, t1, t2), (e0, e1, e2), (d0, d1, d2), (s0, s1, s2),
+                (z0, z1, z2), (k0, k1, k2), saturated)

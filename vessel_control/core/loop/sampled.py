@@ -1,0 +1,370 @@
+"""
+Closed-loop simulation of the vessel with a controller, offline (no ROS).
+
+Two modes:
+
+* :func:`simulate_sampled`: the controller runs at ``rate_hz`` and its command is
+  held between samples (zero-order hold), as in a ROS node. The plant between
+  samples is integrated with fixed-step RK4 (``integrator="rk4"``, ``substeps``
+  steps per period) or with scipy's ``solve_ivp`` (``integrator="accurate"``).
+* :func:`vessel_control.core.loop.continuous.simulate_continuous`: the continuous-time law and
+  the plant as one ODE, integrated with a stiff variable-step method (Radau by default);
+  the reference against which the sampled forms are judged.
+"""
+
+import collections
+from dataclasses import dataclass, field
+import heapq
+import math
+import time
+
+import numpy as np
+
+from vessel_control.core.disturbances import NoDisturbance
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.filters import LowPassFilter
+from vessel_control.core.validate import as_vector, NON_NEGATIVE, positive, scalar
+from vessel_control.core.vessel.integration import integrate_plant, INTEGRATORS, rk4_plant
+from vessel_control.core.vessel.model import wrap_angle
+
+__all__ = ["DIVERGENCE", "SimulationResult", "impairment_draws", "initial_state",
+           "simulate_sampled"]
+
+#: What :func:`simulate_sampled` does when the run diverges.
+DIVERGENCE = ("raise", "stop")
+
+
+@dataclass
+class SimulationResult:
+    """
+    Time histories of a closed-loop run, each row one instant of ``t``.
+
+    For sampled runs the rows are the control samples and ``tau`` is the command
+    held from that sample to the next; for continuous runs the rows are the
+    output grid. Arrays are (N, 3) unless noted.
+    """
+
+    t: np.ndarray                  # (N,) s
+    eta: np.ndarray                # Earth-frame pose
+    nu: np.ndarray                 # body-frame velocity
+    eta_d: np.ndarray
+    eta_d_dot: np.ndarray
+    e: np.ndarray                  # tracking error, yaw wrapped
+    e_dot: np.ndarray
+    s: np.ndarray
+    z: np.ndarray
+    k_hat: np.ndarray
+    tau: np.ndarray                # body-frame command
+    disturbance: np.ndarray        # body-frame d_E at the sample
+    label: str = ""
+    rate_hz: float = math.nan      # nan for continuous runs
+    wall_time: float = math.nan    # s spent computing
+    info: dict = field(default_factory=dict)
+
+    def as_dict(self):
+        """Plain lists, for JSON."""
+        out = {key: getattr(self, key).tolist() for key in
+               ("t", "eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat", "tau",
+                "disturbance")}
+        out.update(label=self.label, rate_hz=self.rate_hz)
+        return out
+
+
+def initial_state(eta0, nu0):
+    """Return ``[eta0, nu0]`` as one checked state vector (6,)."""
+    return np.concatenate([as_vector("eta0", eta0), as_vector("nu0", nu0)])
+
+
+def _impairments(delay, loss, noise, seed, on_divergence, max_error):
+    """Check the loop impairments; return them as ``(delay, loss, noise, seed, ...)``."""
+    if isinstance(delay, bool) or not float(delay).is_integer() or int(delay) < 0:
+        raise ParameterError(f"delay must be a whole number of control periods >= 0, got {delay}")
+    loss = float(loss)
+    if not (0.0 <= loss < 1.0):
+        raise ParameterError(f"loss must be a probability in [0, 1), got {loss}")
+    if noise is not None:
+        noise = as_vector("noise", noise, size=6)
+        if np.any(noise < 0.0):
+            raise ParameterError(f"noise must be >= 0 on every component, got {noise.tolist()}")
+        if not np.any(noise > 0.0):
+            noise = None
+    if on_divergence not in DIVERGENCE:
+        raise ParameterError(f"on_divergence must be one of {DIVERGENCE}, got {on_divergence!r}")
+    max_error = float(max_error)
+    if not max_error > 0.0:
+        raise ParameterError(f"max_error must be > 0, got {max_error}")
+    if isinstance(seed, bool) or int(seed) != seed or int(seed) < 0:
+        raise ParameterError(f"seed must be an integer >= 0, got {seed}")
+    return int(delay), loss, noise, int(seed), on_divergence, max_error
+
+
+def impairment_draws(seed, samples, loss, noise, jitter=0.0):
+    """
+    Draw the seeded impairments of a run: ``(lost, noise)``, with jitter a third array.
+
+    With ``jitter`` > 0 the draws are ``(lost, noise, extra latency)``. ``lost`` is a
+    bool array (samples,) or None, ``noise`` an array (samples, 6) of odometry errors or
+    None, the extra latency an array (samples,) uniform on ``[0, jitter)`` (s).
+    Independent streams of ``numpy.random.SeedSequence(seed)`` (one for losses, one for
+    noise, one for jitter), so turning one impairment on does not change the draws of
+    another.
+    """
+    loss_seq, noise_seq, jitter_seq = np.random.SeedSequence(seed).spawn(3)
+    lost = None if loss == 0.0 else np.random.default_rng(loss_seq).random(samples) < loss
+    errors = None if noise is None else (
+        np.random.default_rng(noise_seq).standard_normal((samples, 6)) * noise)
+    if jitter == 0.0:
+        return lost, errors
+    return lost, errors, np.random.default_rng(jitter_seq).random(samples) * jitter
+
+
+#: Arrival instants this close to a sample (s) count as at the sample: a latency of whole
+#: periods then splits no integration interval.
+_SAMPLE_SNAP = 1e-9
+
+
+def _check_latency(latency, jitter, delay):
+    latency = scalar("latency", latency, NON_NEGATIVE)
+    jitter = scalar("jitter", jitter, NON_NEGATIVE)
+    if (latency > 0.0 or jitter > 0.0) and delay > 0:
+        raise ParameterError(f"give the loop delay either in periods (delay = {delay}) or in "
+                             f"seconds (latency = {latency:g}, jitter = {jitter:g}), not both")
+    return latency, jitter
+
+
+def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
+                     nu0=(0, 0, 0), duration=40.0, rate_hz=100.0, integrator="rk4",
+                     substeps=10, command_filter=None, label="", progress=None, delay=0,
+                     loss=0.0, noise=None, seed=0, on_divergence="raise", max_error=math.inf,
+                     hold=1, latency=0.0, jitter=0.0, sample_jitter=0.0):
+    """
+    Run the loop with the controller sampled at ``rate_hz`` and its command held.
+
+    Parameters
+    ----------
+    controller : AdaptiveController or LinearizingController
+        Its ``dt`` is set to ``1 / rate_hz`` and its state reset.
+    trajectory : Trajectory
+        The reference, sampled at each control instant.
+    model : VesselModel or FossenModel
+        The true plant.
+    disturbance : Disturbance, optional
+        Acting on the plant (none by default); reset before the run.
+    eta0, nu0 : array_like, shape (3,)
+        Initial pose (Earth) and velocity (body).
+    duration : float
+        Simulated time (s).
+    rate_hz : float
+        Control rate (Hz).
+    integrator : {"rk4", "accurate"}
+        Plant integration between samples.
+    substeps : int
+        RK4 steps per control period.
+    command_filter : float, optional
+        Time constant T of G(s) = 1/(T s + 1) put on the command in the loop.
+    label : str
+        Label of the result.
+    progress : callable, optional
+        Called as ``progress(fraction)`` now and then.
+    delay : int
+        Loop delay d in whole control periods, >= 0: the command computed from the
+        odometry of sample k acts on the plant from sample k + d to k + d + 1. Before the
+        first command arrives (k < d) the plant gets zero.
+    loss : float
+        Probability in [0, 1) that the command due at a sample is lost; the plant then
+        holds the one it applied before. The controller does not know.
+    noise : array_like, shape (6,), optional
+        Standard deviations of white Gaussian odometry noise on
+        ``[x, y, psi, u, v, r]`` (m, m, rad, m/s, m/s, rad/s): the controller sees the
+        true state plus the noise.
+    seed : int
+        Seed of the loss and noise draws (:func:`impairment_draws`).
+    on_divergence : {"raise", "stop"}
+        When the plant state becomes non-finite, or the position error exceeds
+        ``max_error``: raise ``FloatingPointError`` (as before), or stop and return the
+        run up to the last good sample, with ``info["diverged_at"]`` (s) and
+        ``info["message"]``.
+    max_error : float
+        Position error ``||(e_x, e_y)||`` (m) taken for divergence; inf for none.
+    hold : int
+        The controller steps at every ``hold``-th sample only (missed ticks), >= 1; its
+        command is held in between. Each step is given the sample's time, so the law
+        sees how long it has been since its last step.
+    latency, jitter : float
+        The loop delay in seconds instead of whole periods (not with ``delay``): the
+        command computed at sample k arrives at ``t_k + latency + u_k jitter``, ``u_k``
+        uniform on [0, 1) and seeded, and acts from that instant (the plant's integration
+        is split there) until the next one arrives. With jitter a command can overtake
+        the one before it; the plant applies each as it arrives. ``loss`` loses commands
+        before they arrive.
+    sample_jitter : float
+        The instants at which the odometry is sampled and the controller steps deviate
+        from the grid ``k h`` by a seeded draw uniform on ``[-sample_jitter,
+        sample_jitter]`` (s, below ``h / 2``; none for the first), as a realtime plant's
+        timer does; the plant is integrated between the actual instants and the
+        controller is given them as stamps.
+
+    Returns
+    -------
+    SimulationResult
+        ``tau`` is the command the plant applied from each sample to the next. With a
+        delay or losses, ``info["tau_computed"]`` (N, 3) holds what the controller
+        computed at each sample; with noise, ``e`` and ``e_dot`` are the true errors
+        and ``info["e_measured"]``, ``info["e_dot_measured"]`` those the controller saw.
+
+    """
+    rate_hz = positive("rate_hz", rate_hz)
+    duration = positive("duration", duration)
+    if int(substeps) < 1:
+        raise ParameterError(f"substeps must be >= 1, got {substeps}")
+    if integrator not in INTEGRATORS:
+        raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+    delay, loss, noise, seed, on_divergence, max_error = _impairments(
+        delay, loss, noise, seed, on_divergence, max_error)
+    if isinstance(hold, bool) or int(hold) != hold or int(hold) < 1:
+        raise ParameterError(f"hold must be a whole number of samples >= 1, got {hold}")
+    hold = int(hold)
+    disturbance = disturbance if disturbance is not None else NoDisturbance()
+    disturbance.reset()
+    h = 1.0 / rate_hz
+    controller.dt = h
+    controller.reset()
+    lowpass = None if command_filter is None else LowPassFilter(command_filter, h)
+    steps = int(round(duration * rate_hz))
+    state = tuple(initial_state(eta0, nu0).tolist())
+    latency, jitter = _check_latency(latency, jitter, delay)
+    sample_jitter = scalar("sample_jitter", sample_jitter, NON_NEGATIVE)
+    if sample_jitter >= 0.5 * h:
+        raise ParameterError(f"sample_jitter must be below half a period ({0.5 * h:g} s), got "
+                             f"{sample_jitter:g}")
+    timed = latency > 0.0 or jitter > 0.0
+    draws = impairment_draws(seed, steps + 1, loss, noise, jitter)
+    lost, errors = draws[0], draws[1]
+    extra = draws[2] if jitter > 0.0 else None
+    impaired = delay > 0 or lost is not None or timed
+    arrivals = []                       # timed: heap of (arrival instant, sample, command)
+    # The sampling instants: the grid (k h, integrated to k h + h as always), or jittered.
+    instants = None
+    if sample_jitter > 0.0:
+        offsets_seq = np.random.SeedSequence(seed).spawn(4)[3]
+        instants = (np.arange(steps + 2) * h)
+        instants[1:] += np.random.default_rng(offsets_seq).uniform(
+            -sample_jitter, sample_jitter, steps + 1)
+        instants = instants.tolist()
+    pending = collections.deque()
+    applied = (0.0, 0.0, 0.0)
+    computed, measured = [], []
+    keys = ("eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat", "tau",
+            "disturbance")
+    records = []
+    report_every = max(1, steps // 20)
+    diverged = None
+    check_error = math.isfinite(max_error)
+    started = time.perf_counter()
+    # Plain tuples in the loop; numpy's per-call cost would dominate on 3-vectors.
+    for k in range(steps + 1):
+        if instants is None:
+            t = k * h
+            t_next = t + h
+        else:
+            t, t_next = instants[k], instants[k + 1]
+        if not all(map(math.isfinite, state)):
+            diverged = f"plant state became non-finite at t = {t:.3f} s"
+        eta, nu = state[0:3], state[3:6]
+        eta_d, eta_d_dot, eta_d_ddot = trajectory.sample(t)
+        if diverged is None and check_error and math.hypot(
+                eta[0] - eta_d[0], eta[1] - eta_d[1]) > max_error:
+            diverged = f"position error exceeded {max_error:g} m at t = {t:.3f} s"
+        if diverged is not None:
+            if on_divergence == "raise" or k == 0:
+                raise FloatingPointError(diverged)
+            break
+        if errors is None:
+            seen_eta, seen_nu = eta, nu
+        else:
+            n = errors[k].tolist()
+            seen_eta = (eta[0] + n[0], eta[1] + n[1], eta[2] + n[2])
+            seen_nu = (nu[0] + n[3], nu[1] + n[4], nu[2] + n[5])
+        if k % hold == 0:
+            tau, _, e, e_dot, s, z, k_hat, _ = controller.step_values(
+                seen_eta, seen_nu, eta_d, eta_d_dot, eta_d_ddot, stamp=t)
+            last_step = tau, s, z, k_hat
+        else:
+            # A missed tick: the command, surface and states of the last step stand.
+            tau, s, z, k_hat = last_step
+            e, e_dot = _true_errors(seen_eta, seen_nu, eta_d, eta_d_dot)
+        if lowpass is not None:
+            tau = tuple(lowpass(tau).tolist())
+        if errors is not None:
+            measured.append((e, e_dot))
+            e, e_dot = _true_errors(eta, nu, eta_d, eta_d_dot)
+        if timed:
+            computed.append(tau)
+            if lost is None or not lost[k]:
+                arrival = t + latency + (0.0 if extra is None else float(extra[k]))
+                heapq.heappush(arrivals, (arrival, k, tau))
+            while arrivals and arrivals[0][0] <= t + _SAMPLE_SNAP:
+                applied = heapq.heappop(arrivals)[2]
+            tau = applied
+        elif impaired:
+            computed.append(tau)
+            pending.append(tau)
+            due = pending.popleft() if len(pending) > delay else None
+            if due is not None and (lost is None or not lost[k]):
+                applied = due
+            tau = applied
+        records.append((eta, nu, eta_d.tolist(), eta_d_dot.tolist(), e, e_dot, s, z, k_hat, tau,
+                        disturbance.body_force_values(t, eta, nu)))
+        if k < steps:
+            start = t
+            # timed: the commands arriving inside the period split its integration
+            while timed and arrivals and arrivals[0][0] < t_next - _SAMPLE_SNAP:
+                arrival, _, command = heapq.heappop(arrivals)
+                state = _integrate_values(model, disturbance, state, applied, start, arrival,
+                                          integrator, substeps, h)
+                start, applied = arrival, command
+            if timed:
+                tau = applied
+            state = _integrate_values(model, disturbance, state, tau, start, t_next,
+                                      integrator, substeps, h)
+        if progress is not None and k % report_every == 0:
+            progress(k / steps)
+    wall = time.perf_counter() - started
+    table = np.array(records)                       # (N, 11, 3)
+    rows = {key: table[:, i, :] for i, key in enumerate(keys)}
+    info = {}
+    if impaired:
+        info["tau_computed"] = np.array(computed)
+    if errors is not None:
+        info["e_measured"] = np.array([m[0] for m in measured])
+        info["e_dot_measured"] = np.array([m[1] for m in measured])
+    if diverged is not None:
+        info.update(diverged_at=len(records) * h if instants is None else
+                    instants[len(records)], message=diverged)
+    times = np.arange(len(records)) * h if instants is None else np.array(
+        instants[:len(records)])
+    return SimulationResult(t=times, label=label, rate_hz=rate_hz,
+                            wall_time=wall, info=info, **rows)
+
+
+def _integrate_values(model, disturbance, state, tau, t0, t1, integrator, substeps, h):
+    """Advance the state tuple from ``t0`` to ``t1`` with ``tau`` held (RK4: substeps per h)."""
+    if t1 <= t0:
+        return state
+    if integrator == "rk4":
+        count = int(substeps) if t1 - t0 > h - _SAMPLE_SNAP else \
+            max(1, math.ceil(int(substeps) * (t1 - t0) / h - 1e-9))
+        return rk4_plant(model, disturbance, state, tau, t0, t1, count)
+    return tuple(integrate_plant(model, disturbance, np.array(state), tau, t0, t1,
+                                 integrator).tolist())
+
+
+def _true_errors(eta, nu, eta_d, eta_d_dot):
+    """``(e, e_dot)`` of (19) from the true state, as tuples (the law's own arithmetic)."""
+    x, y, psi = eta
+    u, v, r = nu
+    c, s = math.cos(psi), math.sin(psi)
+    xd, yd, psid = (float(a) for a in eta_d)
+    dxd, dyd, dpsid = (float(a) for a in eta_d_dot)
+    return ((x - xd, y - yd, wrap_angle(psi - psid)),
+            (c * u - s * v - dxd, s * u + c * v - dyd, r - dpsid))

@@ -1,0 +1,74 @@
+"""The plant over one interval with its command held: fixed-step RK4 or scipy's DOP853."""
+
+import numpy as np
+
+from vessel_control.core.errors import ParameterError
+
+__all__ = ["INTEGRATORS", "integrate_plant", "rk4_plant"]
+
+#: ``integrate_plant``'s methods: fixed-step RK4 on plain floats, or adaptive DOP853.
+INTEGRATORS = ("rk4", "accurate")
+
+
+def rk4_plant(model, disturbance, state, tau, t0, t1, substeps=10):
+    """
+    Classical RK4 of the plant on plain floats, ``tau`` held; returns a 6-tuple.
+
+    The same scheme as :func:`rk4_step` on :meth:`VesselModel.derivative`, written on
+    tuples because numpy's per-call overhead dominates on 6-vectors.
+    """
+    h = (t1 - t0) / substeps
+    half = 0.5 * h
+    sixth = h / 6.0
+    f = model.derivative_values
+    force = disturbance.body_force_values
+    x0, x1, x2, x3, x4, x5 = state
+    # Unrolled over the six components (the same operations, in the same order, as
+    # the vector form: bit-identical results, without building tuples per stage).
+    for k in range(substeps):
+        t = t0 + k * h
+        a0, a1, a2, a3, a4, a5 = f((x0, x1, x2, x3, x4, x5), tau,
+                                   force(t, (x0, x1, x2), (x3, x4, x5)))
+        y0, y1, y2 = x0 + half * a0, x1 + half * a1, x2 + half * a2
+        y3, y4, y5 = x3 + half * a3, x4 + half * a4, x5 + half * a5
+        b0, b1, b2, b3, b4, b5 = f((y0, y1, y2, y3, y4, y5), tau,
+                                   force(t + half, (y0, y1, y2), (y3, y4, y5)))
+        y0, y1, y2 = x0 + half * b0, x1 + half * b1, x2 + half * b2
+        y3, y4, y5 = x3 + half * b3, x4 + half * b4, x5 + half * b5
+        c0, c1, c2, c3, c4, c5 = f((y0, y1, y2, y3, y4, y5), tau,
+                                   force(t + half, (y0, y1, y2), (y3, y4, y5)))
+        y0, y1, y2 = x0 + h * c0, x1 + h * c1, x2 + h * c2
+        y3, y4, y5 = x3 + h * c3, x4 + h * c4, x5 + h * c5
+        d0, d1, d2, d3, d4, d5 = f((y0, y1, y2, y3, y4, y5), tau,
+                                   force(t + h, (y0, y1, y2), (y3, y4, y5)))
+        x0 += sixth * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+        x1 += sixth * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+        x2 += sixth * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+        x3 += sixth * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        x4 += sixth * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+        x5 += sixth * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+    return x0, x1, x2, x3, x4, x5
+
+
+def integrate_plant(model, disturbance, state, tau, t0, t1, integrator="rk4", substeps=10,
+                    rtol=1e-10, atol=1e-10):
+    """
+    Advance the plant from ``t0`` to ``t1`` with the command ``tau`` held.
+
+    Returns the state (6,) at ``t1``.
+    """
+    if integrator == "rk4":
+        return np.array(rk4_plant(model, disturbance, tuple(np.asarray(state, float).tolist()),
+                                  tuple(np.asarray(tau, float).tolist()), t0, t1, substeps))
+    tau = np.asarray(tau, dtype=float)
+
+    def rhs(t, x):
+        return model.derivative(t, x, tau, disturbance.body_force(t, x[0:3], x[3:6]))
+
+    if integrator == "accurate":
+        from scipy.integrate import solve_ivp   # scipy costs 0.3 s to import; only here
+        sol = solve_ivp(rhs, (t0, t1), state, method="DOP853", rtol=rtol, atol=atol)
+        if not sol.success:
+            raise RuntimeError(f"plant integration failed on [{t0}, {t1}]: {sol.message}")
+        return sol.y[:, -1]
+    raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")

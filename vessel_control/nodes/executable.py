@@ -1,0 +1,129 @@
+"""The ``main()`` of the package's node executables: build, spin, stop on a signal, shut down."""
+
+import signal
+import sys
+import time
+
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
+
+from vessel_control.nodes.base import RCLError
+from vessel_control.nodes.executors import DEFAULT_EXECUTOR, EXECUTORS, make_executor
+from vessel_control.nodes.parameters import STARTUP_ERRORS
+
+__all__ = ["EXECUTOR_PARAMETER", "FINALIZED_LINGER", "SHUTDOWN_POLL_PERIOD", "run"]
+
+#: Wall-clock period (s) at which an executable's executor wakes to notice a shutdown.
+SHUTDOWN_POLL_PERIOD = 0.5
+#: How long (wall-clock s) a node finalized by a ``shutdown`` service call spins on before
+#: its executable ends: the reply is written, but a process that exits at once can take it
+#: with it, and the caller (``ros2 lifecycle set``) then waits for it forever.
+FINALIZED_LINGER = 1.0
+
+
+#: The parameter of every executable that chooses its executor (see :func:`run`).
+EXECUTOR_PARAMETER = "executor"
+
+
+def _declare_executor(node):
+    """Declare the executor parameter on ``node`` (read-only) and return its value."""
+    if not node.has_parameter(EXECUTOR_PARAMETER):
+        node.declare_parameter(EXECUTOR_PARAMETER, DEFAULT_EXECUTOR, ParameterDescriptor(
+            description=f"executor this process spins on: {' or '.join(EXECUTORS)} "
+                        f"(events: rclpy's experimental EventsExecutor, single: the "
+                        f"SingleThreadedExecutor; see docs/executors.md)",
+            type=ParameterType.PARAMETER_STRING, read_only=True,
+            additional_constraints=f"one of {', '.join(EXECUTORS)}"))
+    return node.get_parameter(EXECUTOR_PARAMETER).value
+
+
+#: The signals that stop an executable.
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _keep_awake():
+    """Nothing to do: the timer only wakes the executor."""
+
+
+def run(node_class, args=None):
+    """
+    Entry point of a node executable: build, spin, shut down.
+
+    The executor is the node's read-only parameter ``executor``: ``events`` (the
+    default: rclpy's ``EventsExecutor``, or the SingleThreadedExecutor where rclpy lacks
+    it) or ``single`` (the ``SingleThreadedExecutor``), e.g.
+    ``ros2 run vessel_control plant_simulator --ros-args -p executor:=single``.
+
+    SIGINT and SIGTERM end the spin, and so does a managed node's ``shutdown`` transition
+    (its ``finished``); the node's ``before_exit()``, if it has one, then
+    runs while the context is still up (the managed controller takes its ``shutdown``
+    transition there and, if it was active, sends its zero wrench).
+
+    Returns the exit status: 0 after a normal shutdown, 1 when the node refuses its
+    parameters at start-up (the reason, naming the parameter, goes to stderr), or the
+    node's own ``exit_status`` where it has one (the bag recorder's 4 for an incomplete
+    recording).
+    """
+    # rclpy's own handlers would shut the context down at once, before the node could
+    # send anything; these only stop the spin.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    try:
+        node = node_class()
+        executor, kind = make_executor(_declare_executor(node))
+    except STARTUP_ERRORS as exc:
+        print(f"{node_class.NODE_NAME}: invalid parameters: {exc}", file=sys.stderr)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        return 1
+    stop = []
+    # The events executor supports no guard conditions ("Guard conditions not
+    # supported"); it has a wake() of its own.
+    wake = executor.wake if kind == "events" else \
+        node.create_guard_condition(_keep_awake).trigger
+
+    def on_signal(signum, frame):
+        stop.append(signum)
+        wake()
+
+    for signum in _STOP_SIGNALS:
+        signal.signal(signum, on_signal)
+    # A Python signal handler runs only when the executor's wait returns; a steady
+    # timer bounds that to a period on a node without other wall-clock work (a
+    # sim-time timer whose /clock has stopped with the simulator).
+    node.create_timer(SHUTDOWN_POLL_PERIOD, _keep_awake,
+                      clock=Clock(clock_type=ClockType.STEADY_TIME))
+    executor.add_node(node)
+    try:
+        # A managed node finalized by a `shutdown` transition ends its executable too.
+        while not stop and rclpy.ok() and not getattr(node, "finished", False):
+            executor.spin_once(timeout_sec=SHUTDOWN_POLL_PERIOD)
+        if not stop and getattr(node, "finished", False):
+            linger = time.monotonic() + FINALIZED_LINGER    # let the reply go out
+            while not stop and rclpy.ok() and time.monotonic() < linger:
+                executor.spin_once(timeout_sec=0.05)
+        if rclpy.ok() and hasattr(node, "before_exit"):
+            node.before_exit()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RCLError:
+        # The context was shut down from elsewhere while a callback or wait was running.
+        if rclpy.ok():
+            raise
+    finally:
+        # Shutting down already: a second SIGINT (a terminal's Ctrl-C reaches the whole
+        # process group, and ros2 launch forwards one more) or a SIGTERM must neither
+        # interrupt the teardown (a KeyboardInterrupt inside destroy_node()) nor kill the
+        # process on its way out, so they stay ignored until it exits.
+        for signum in _STOP_SIGNALS:
+            signal.signal(signum, signal.SIG_IGN)
+        # The executor first: an interrupted wait can leave it holding the node's entities,
+        # and destroy_node() would then wait for them forever.
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return getattr(node, "exit_status", 0)
