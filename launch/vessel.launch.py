@@ -26,6 +26,7 @@ Its arguments:
   steps only once commanded (or after its ``lockstep.timeout``).
 """
 
+import atexit
 import os
 import tempfile
 
@@ -81,7 +82,16 @@ def _parameters_file(path, namespace):
     handle, copy = tempfile.mkstemp(prefix="vessel_control_", suffix=".yaml")
     with os.fdopen(handle, "w", encoding="utf-8") as stream:
         yaml.safe_dump(any_namespace_document(raw), stream)
+    # The nodes read it as they start; the launch removes it when it ends (Ctrl-C included).
+    atexit.register(_remove_quietly, copy)
     return copy
+
+
+def _remove_quietly(path):
+    try:
+        os.remove(path)
+    except FileNotFoundError:
+        pass
 
 
 def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=False,

@@ -28,6 +28,9 @@ if CHECKOUT not in sys.path:
 _DOMAINS = itertools.cycle(range(90, 102))
 for _ in range(os.getpid() % 12):
     next(_DOMAINS)
+#: Where the domain claims of every test run on this machine meet: the system's temporary
+#: folder as this process started (a test may point TMPDIR elsewhere for its subprocesses).
+_LOCK_DIR = tempfile.gettempdir()
 #: The domains this test process holds (a lock file each), the newest last.
 _CLAIMED = collections.deque()
 _KEEP_CLAIMED = 3
@@ -43,7 +46,7 @@ def _claim_domain():
     """
     for _ in range(12):
         domain = next(_DOMAINS)
-        lock = os.path.join(tempfile.gettempdir(), f"vessel_control-test-domain-{domain}")
+        lock = os.path.join(_LOCK_DIR, f"vessel_control-test-domain-{domain}")
         try:
             handle = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
         except FileExistsError:

@@ -31,6 +31,46 @@ pytestmark = pytest.mark.skipif(
            "or run ../shared/ros2-tools/install in this environment")
 
 
+#: The ros2 verbs that look at the graph; they start a daemon unless told not to.
+_GRAPH_VERBS = {"node", "param", "lifecycle", "topic", "service"}
+
+
+@pytest.fixture(autouse=True)
+def _nothing_left_behind(tmp_path, monkeypatch):
+    """
+    Fail a test whose processes leave a file in the temporary folder or a ros2 daemon.
+
+    The test's subprocesses get a temporary folder of their own (TMPDIR), so what they leave
+    there, and a daemon started with their environment, are theirs and no other test run's.
+    """
+    scratch = tmp_path / "tmpdir"
+    scratch.mkdir()
+    monkeypatch.setenv("TMPDIR", str(scratch))
+    yield
+    left = sorted(path.name for path in scratch.iterdir())
+    daemons = _daemons_with(f"TMPDIR={scratch}")
+    for pid in daemons:
+        os.kill(pid, signal.SIGKILL)
+    assert not left, f"left in the temporary folder: {left}"
+    assert not daemons, f"left {len(daemons)} ros2 daemon(s) running"
+
+
+def _daemons_with(entry):
+    """Return the pids of ros2 daemons whose environment holds ``entry``."""
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as stream:
+                if b"_ros2_daemon" not in stream.read():
+                    continue
+            with open(f"/proc/{pid}/environ", "rb") as stream:
+                if entry.encode() in stream.read().split(b"\0"):
+                    found.append(int(pid))
+        except OSError:
+            continue                            # ended meanwhile, or not ours to read
+    return found
+
+
 def _interrupt_like_a_terminal(process, timeout=20.0, signum=signal.SIGINT):
     """Send SIGINT (Ctrl-C) or ``signum`` to the whole process group; return the output."""
     if process.returncode is not None:
@@ -149,21 +189,17 @@ def test_ros2_param_set_refuses_a_bad_value_and_the_running_value_stays():
     try:
         deadline = time.monotonic() + 60.0
         while time.monotonic() < deadline:
-            listed = subprocess.run([ROS2, "node", "list"], env=env, capture_output=True,
-                                    text=True, timeout=60)
+            listed = _ros2(env, "node", "list")
             if "/adaptive_controller" in listed.stdout:
                 break
             time.sleep(0.5)
         # The node's parameter services can show up after its name does (a busy machine).
         while True:
-            refused = subprocess.run([ROS2, "param", "set", "/adaptive_controller",
-                                      "gains.k_p", "-1.0"], env=env, capture_output=True,
-                                     text=True, timeout=60)
+            refused = _ros2(env, "param", "set", "/adaptive_controller", "gains.k_p", "-1.0")
             if "Node not found" not in refused.stderr or time.monotonic() > deadline:
                 break
             time.sleep(0.5)
-        kept = subprocess.run([ROS2, "param", "get", "/adaptive_controller", "gains.k_p"],
-                              env=env, capture_output=True, text=True, timeout=60)
+        kept = _ros2(env, "param", "get", "/adaptive_controller", "gains.k_p")
     finally:
         out = _interrupt_like_a_terminal(node)
     assert "Setting parameter failed" in refused.stdout + refused.stderr, refused
@@ -173,8 +209,15 @@ def test_ros2_param_set_refuses_a_bad_value_and_the_running_value_stays():
 
 
 def _ros2(env, *args):
-    """Run ``ros2 ARGS``; return the finished process (text output)."""
-    return subprocess.run([ROS2, *args], env=env, capture_output=True, text=True, timeout=60)
+    """
+    Run ``ros2 ARGS``; return the finished process (text output).
+
+    A graph verb runs without the ros2 daemon (``--no-daemon``): a daemon would outlive the
+    test, one per domain id.
+    """
+    daemon = ["--no-daemon"] if args[0] in _GRAPH_VERBS else []
+    return subprocess.run([ROS2, *args, *daemon], env=env, capture_output=True, text=True,
+                          timeout=60)
 
 
 def _ros2_found(env, *args, timeout=60.0):
@@ -382,3 +425,20 @@ def test_sigterm_to_a_launched_vessel_still_sends_the_zero_wrench():
     tail = values[last_active + 1:]
     assert len(tail) == 1 and not np.any(tail[0]), tail
     print(f"SIGTERM: the three nodes gone {stopped:.2f} s after the signal, one zero wrench")
+
+
+@pytest.mark.skipif(not os.path.exists(os.path.join(sys.prefix, "bin", "activate")),
+                    reason="not in a virtual environment made by tools/venv-run")
+def test_ros2_run_works_in_the_activated_environment():
+    """``. .venv/bin/activate`` alone (no tools/venv-run) gives ros2 run what it needs."""
+    env = subprocess_env()
+    env.pop("AMENT_PREFIX_PATH", None)
+    activate = os.path.join(sys.prefix, "bin", "activate")
+    done = subprocess.run(
+        ["bash", "-c", f'. "{activate}" && ros2 run vessel_control adaptive_controller '
+                       f'--ros-args -p gains.kp:=10.0; echo "status $?"; deactivate; '
+                       f'echo "after: ${{AMENT_PREFIX_PATH-unset}}"'],
+        env=env, capture_output=True, text=True, timeout=120)
+    assert "unknown parameter gains.kp (did you mean gains.k_p?)" in done.stderr, done.stderr
+    assert "status 1" in done.stdout, done.stdout
+    assert "after: unset" in done.stdout, done.stdout
