@@ -19,6 +19,7 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import Parameter
 
 from vessel_control.params.controller import START_STATES
 from vessel_control.params.files import resolve_config
@@ -51,12 +52,13 @@ def _launch(context):
     common = {"output": "screen", "namespace": value["namespace"], "emulate_tty": True}
     nodes = [Node(package="vessel_control", executable="adaptive_controller",
                   name="adaptive_controller", remappings=remaps,
-                  parameters=[path, {"mode": "realtime", "use_sim_time": False,
-                                     "start_state": value["controller_state"]}], **common)]
+                  parameters=[path, Parameter("mode", "realtime"),
+                              Parameter("use_sim_time", False),
+                              Parameter("start_state", value["controller_state"])], **common)]
     if value["generator"].lower() in ("true", "1", "yes"):
         nodes.append(Node(package="vessel_control", executable="trajectory_generator",
                           name="trajectory_generator", remappings=remaps[2:],
-                          parameters=[path, {"use_sim_time": False}], **common))
+                          parameters=[path, Parameter("use_sim_time", False)], **common))
     return nodes
 
 

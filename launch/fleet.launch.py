@@ -30,6 +30,7 @@ from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription, Opaq
 from launch.launch_description_sources import PythonLaunchDescriptionSource
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import Parameter
 
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.fleet import (DEFAULT_SPACING, fleet_offsets, frame_prefix,
@@ -94,17 +95,19 @@ def fleet_actions(vessels, config="ellipse", mode="lockstep", law="",
         document = load_parameters_file(path)
         actions.append(Node(
             package="vessel_control", executable="lockstep_clock", name="lockstep_clock",
-            parameters=[{"vessels": names, "rate_hz": float(_plant_value(document, "rate_hz")),
-                         "lockstep.timeout": float(_plant_value(document, "lockstep.timeout")),
-                         "use_sim_time": False}], **common))
+            parameters=[
+                Parameter("vessels", names),
+                Parameter("rate_hz", float(_plant_value(document, "rate_hz"))),
+                Parameter("lockstep.timeout", float(_plant_value(document, "lockstep.timeout"))),
+                Parameter("use_sim_time", False)], **common))
     if record:
         vessel_launch = _vessel_launch_module()
         topics = sorted({topic for name in names for topic in vessel_launch.recorded_topics(name)}
                         | ({"/clock"} if lockstep else set()))
         actions.append(Node(package="vessel_control", executable="bag_recorder",
-                            name="bag_recorder", parameters=[{
-                                "output": output, "topics": topics, "use_sim_time": lockstep}],
-                            **common))
+                            name="bag_recorder", parameters=[
+                                Parameter("output", output), Parameter("topics", topics),
+                                Parameter("use_sim_time", lockstep)], **common))
     return actions
 
 

@@ -26,24 +26,20 @@ Its arguments:
   steps only once commanded (or after its ``lockstep.timeout``).
 """
 
-import atexit
-import os
-import tempfile
-
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-
-import yaml
+from launch_ros.parameter_descriptions import Parameter
 
 from vessel_control.core.errors import ParameterError
 from vessel_control.params.controller import START_STATES
 from vessel_control.params.files import load_parameters_file, resolve_config
-from vessel_control.params.fleet import any_namespace_document, vessel_overrides
+from vessel_control.params.fleet import vessel_overrides
+from vessel_control.params.launch_files import any_namespace_values
 
-__all__ = ["ARGUMENTS", "RECORDED", "generate_launch_description", "parse_offset",
-           "recorded_topics", "vessel_nodes"]
+__all__ = ["ARGUMENTS", "RECORDED", "generate_launch_description", "node_parameters",
+           "parse_offset", "recorded_topics", "vessel_nodes"]
 
 #: The vessel's topics a recording takes (relative: under its namespace).
 RECORDED = ("odom", "cmd_wrench", "reference", "reference/path", "disturbance/applied",
@@ -68,30 +64,21 @@ def parse_offset(text):
     return values
 
 
-def _parameters_file(path, namespace):
+def node_parameters(path, document, node_name, namespace, values):
     """
-    Return the parameters file the vessel's nodes read.
+    Return a node's ``parameters`` for launch_ros: the file, then ``values`` as ``-p`` rules.
 
-    In a namespace, a copy whose ``plant_simulator:`` sections read ``/**/plant_simulator:``:
-    ROS matches a bare node name only outside any namespace.
+    In a namespace the file is not passed: ROS matches a bare node name (``plant_simulator:``)
+    only outside any namespace, so the values the file's sections give the node there are
+    passed as rules too. No file is written either way (see
+    :mod:`vessel_control.params.launch_files`).
     """
-    if not namespace.strip("/"):
-        return path
-    with open(path, encoding="utf-8") as stream:
-        raw = yaml.safe_load(stream)
-    handle, copy = tempfile.mkstemp(prefix="vessel_control_", suffix=".yaml")
-    with os.fdopen(handle, "w", encoding="utf-8") as stream:
-        yaml.safe_dump(any_namespace_document(raw), stream)
-    # The nodes read it as they start; the launch removes it when it ends (Ctrl-C included).
-    atexit.register(_remove_quietly, copy)
-    return copy
-
-
-def _remove_quietly(path):
-    try:
-        os.remove(path)
-    except FileNotFoundError:
-        pass
+    if namespace.strip("/"):
+        values = {**any_namespace_values(document, node_name, namespace), **values}
+        head = []
+    else:
+        head = [path]
+    return head + [Parameter(name, value) for name, value in values.items()]
 
 
 def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=False,
@@ -133,9 +120,9 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
     if controller_state not in START_STATES:
         raise ValueError(f"controller_state must be one of {', '.join(START_STATES)}, "
                          f"got {controller_state!r}")
-    source = resolve_config(config)
-    path = _parameters_file(source, namespace)
-    fleet = vessel_overrides(load_parameters_file(source), frame_prefix, offset,
+    path = resolve_config(config)
+    document = load_parameters_file(path)
+    fleet = vessel_overrides(document, frame_prefix, offset,
                              shared_clock=clock == "shared" and mode == "lockstep") \
         if frame_prefix or any(offset) or clock == "shared" else {}
     overrides = overrides or {}
@@ -149,21 +136,25 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
         controller["law"] = law
     nodes = [
         Node(package="vessel_control", executable="plant_simulator", name="plant_simulator",
-             parameters=[path, {"mode": mode, "use_sim_time": False,
-                                **overrides.get("plant_simulator", {})}], **common),
+             parameters=node_parameters(path, document, "plant_simulator", namespace, {
+                 "mode": mode, "use_sim_time": False, **overrides.get("plant_simulator", {})}),
+             **common),
         Node(package="vessel_control", executable="trajectory_generator",
              name="trajectory_generator",
-             parameters=[path, {"use_sim_time": sim_time,
-                                **overrides.get("trajectory_generator", {})}], **common),
+             parameters=node_parameters(path, document, "trajectory_generator", namespace, {
+                 "use_sim_time": sim_time, **overrides.get("trajectory_generator", {})}),
+             **common),
         Node(package="vessel_control", executable="adaptive_controller",
-             name="adaptive_controller", parameters=[path, controller], **common),
+             name="adaptive_controller",
+             parameters=node_parameters(path, document, "adaptive_controller", namespace,
+                                        controller), **common),
     ]
     if record:
         topics = recorded_topics(namespace)
         nodes.append(Node(package="vessel_control", executable="bag_recorder",
-                          name="bag_recorder", parameters=[{
-                              "output": output, "topics": topics, "use_sim_time": sim_time}],
-                          **common))
+                          name="bag_recorder", parameters=[
+                              Parameter("output", output), Parameter("topics", topics),
+                              Parameter("use_sim_time", sim_time)], **common))
     return nodes
 
 

@@ -103,16 +103,45 @@ def _wait_for(path, process, timeout=180.0, size=2e5):
                 f"{'ended' if ended else 'running'}):\n{out[-3000:]}")
 
 
+def _wait_for_sim_time(env, seconds, process, timeout=180.0):
+    """
+    Wait until the launched system's ``/clock`` reaches ``seconds``; fail with its output if not.
+
+    A lockstep run advances as fast as the machine lets it: the test waits for simulated
+    time, not wall time.
+    """
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    ros = localhost_harness(env)
+    latest = [0.0]
+    try:
+        ros.probe.create_subscription(
+            Clock, "/clock", lambda msg: latest.__setitem__(
+                0, max(latest[0], msg.clock.sec + 1e-9 * msg.clock.nanosec)),
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        reached = ros.spin_until(lambda: latest[0] >= seconds or process.poll() is not None,
+                                 timeout=timeout)
+    finally:
+        ros.close()
+    if reached and latest[0] >= seconds:
+        return
+    out = _interrupt_like_a_terminal(process)
+    pytest.fail(f"/clock reached {latest[0]:.2f} s, not {seconds:g} s, within {timeout:g} s:"
+                f"\n{out[-3000:]}")
+
+
 def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
     bag = tmp_path / "bag"
+    env = subprocess_env()
     process = subprocess.Popen(
         [ROS2, "launch", "vessel_control", "vessel.launch.py", "config:=ellipse",
          "mode:=lockstep", "record:=true", f"output:={bag}"],
-        env=subprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         start_new_session=True, cwd=tmp_path)
     try:
         assert _wait_for(bag, process)
-        time.sleep(4.0)                                 # some tens of simulated seconds
+        _wait_for_sim_time(env, 17.0, process)
     finally:
         started = time.monotonic()
         out = _interrupt_like_a_terminal(process)
@@ -136,14 +165,15 @@ def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
 def test_a_fleet_of_three_launches_each_tracking_its_own_reference_and_stops_on_ctrl_c(
         tmp_path):
     bag = tmp_path / "bag"
+    env = subprocess_env()
     process = subprocess.Popen(
         [ROS2, "launch", "vessel_control", "fleet.launch.py", "vessels:=3", "config:=ellipse",
          "mode:=lockstep", "spacing:=40.0", "record:=true", f"output:={bag}"],
-        env=subprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         start_new_session=True, cwd=tmp_path)
     try:
         assert _wait_for(bag, process, size=6e5)
-        time.sleep(6.0)                                 # some tens of simulated seconds
+        _wait_for_sim_time(env, 12.0, process)
     finally:
         out = _interrupt_like_a_terminal(process)
     assert "Traceback" not in out and "KeyboardInterrupt" not in out, out[-3000:]
