@@ -10,7 +10,8 @@ import numpy as np
 
 from benchmarks.stats import percentile
 from numpy_step import step_numpy
-from vessel_control.core.laws.adaptive import AdaptiveController, AdaptiveGains
+from vessel_control.core.laws.adaptive import AdaptiveController
+from vessel_control.core.laws.gains import AdaptiveGains
 from vessel_control.params.experiments import ellipse_experiment
 
 __all__ = ["offline_loop", "recorded_inputs", "time_control_step"]

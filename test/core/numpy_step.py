@@ -12,8 +12,8 @@ import math
 import numpy as np
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.laws.adaptive import AdaptiveState
 from vessel_control.core.laws.base import ControlOutput, signed_power, unit_saturation
+from vessel_control.core.laws.gains import AdaptiveState
 from vessel_control.core.laws.implicit import implicit_surface
 from vessel_control.core.vessel.model import rotation
 

@@ -15,8 +15,9 @@ from numpy_step import step_numpy
 from vessel_control.core.disturbances import NoDisturbance, PaperDisturbance
 from vessel_control.core.errors import ParameterError, ShapeError
 from vessel_control.core.filters import filter_signal, LowPassFilter
-from vessel_control.core.laws.adaptive import AdaptiveController, AdaptiveGains, AdaptiveState
+from vessel_control.core.laws.adaptive import AdaptiveController
 from vessel_control.core.laws.base import signed_power, tracking_errors, unit_saturation
+from vessel_control.core.laws.gains import AdaptiveGains, AdaptiveState
 from vessel_control.core.laws.implicit import implicit_surface
 from vessel_control.core.laws.linearizing import LinearizingController
 from vessel_control.core.loop.continuous import simulate_continuous

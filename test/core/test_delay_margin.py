@@ -15,7 +15,8 @@ import pytest
 
 from vessel_control.core.disturbances import PaperDisturbance
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.laws.adaptive import AdaptiveController, AdaptiveGains
+from vessel_control.core.laws.adaptive import AdaptiveController
+from vessel_control.core.laws.gains import AdaptiveGains
 from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.core.reference.trajectories import EllipseTrajectory
 from vessel_control.core.vessel.model import VesselModel

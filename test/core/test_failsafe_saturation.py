@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from vessel_control.core.disturbances import Disturbance
-from vessel_control.core.laws.adaptive import AdaptiveController, AdaptiveGains
+from vessel_control.core.laws.adaptive import AdaptiveController
+from vessel_control.core.laws.gains import AdaptiveGains
 from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.core.reference.trajectories import StationKeepingTrajectory
 from vessel_control.core.vessel.model import rotation, VesselModel

@@ -5,11 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from vessel_control.core.laws.adaptive import AdaptiveController, AdaptiveGains
+from vessel_control.core.laws.adaptive import AdaptiveController
+from vessel_control.core.laws.gains import AdaptiveGains
 from vessel_control.core.reference.grid import ReferenceGrid
 from vessel_control.core.reference.trajectories import EllipseTrajectory
-from vessel_control.core.safety.supervisor import (COMMAND, ControlSupervisor, IGNORE, RestartRule,
-                                                   WAIT)
+from vessel_control.core.safety.rules import COMMAND, IGNORE, RestartRule, WAIT
+from vessel_control.core.safety.supervisor import ControlSupervisor
 
 STEP = 10_000_000                       # 10 ms in ns
 TRAJECTORY = EllipseTrajectory()

@@ -139,7 +139,7 @@ def test_divergence_is_reported_with_its_time():
 
 def test_non_finite_state_is_a_divergence_too():
     """The literal explicit law diverges to non-finite values within 0.1 s."""
-    from vessel_control.core.laws.adaptive import AdaptiveGains
+    from vessel_control.core.laws.gains import AdaptiveGains
 
     controller = AdaptiveController(AdaptiveGains(discretization="explicit"))
     r = simulate_sampled(controller, EllipseTrajectory(), MODEL, PaperDisturbance(), eta0=ETA0,

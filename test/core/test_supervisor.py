@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.laws.adaptive import AdaptiveController, AdaptiveGains
+from vessel_control.core.laws.adaptive import AdaptiveController
+from vessel_control.core.laws.gains import AdaptiveGains
 from vessel_control.core.reference.grid import ReferenceGrid
 from vessel_control.core.reference.trajectories import EllipseTrajectory
-from vessel_control.core.safety.supervisor import (COMMAND, ControlSupervisor, IGNORE, NOTHING,
-                                                   REPEAT, WAIT, ZERO)
+from vessel_control.core.safety.rules import COMMAND, IGNORE, NOTHING, REPEAT, WAIT, ZERO
+from vessel_control.core.safety.supervisor import ControlSupervisor
 
 STEP = 10_000_000                       # 10 ms in ns
 GRID = ReferenceGrid(EllipseTrajectory(), 0, 100.0)

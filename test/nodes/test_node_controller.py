@@ -11,7 +11,8 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from vessel_control.core.laws.adaptive import AdaptiveController, AdaptiveGains
+from vessel_control.core.laws.adaptive import AdaptiveController
+from vessel_control.core.laws.gains import AdaptiveGains
 from vessel_control.core.laws.linearizing import LinearizingController
 from vessel_control.core.reference.grid import ReferenceGrid
 from vessel_control.core.reference.trajectories import EllipseTrajectory

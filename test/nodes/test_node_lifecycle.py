@@ -19,7 +19,8 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.laws.adaptive import AdaptiveController, AdaptiveGains
+from vessel_control.core.laws.adaptive import AdaptiveController
+from vessel_control.core.laws.gains import AdaptiveGains
 from vessel_control.core.reference.grid import ReferenceGrid
 from vessel_control.core.reference.trajectories import EllipseTrajectory
 from vessel_control.messages.build import reference_to_trajectory_msg, state_to_odometry

@@ -38,8 +38,8 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from vessel_control.core.laws.adaptive import AdaptiveController
-from vessel_control.core.safety.supervisor import (COMMAND, ControlSupervisor, IGNORE, REPEAT,
-                                                   WAIT, ZERO)
+from vessel_control.core.safety.rules import COMMAND, IGNORE, REPEAT, WAIT, ZERO
+from vessel_control.core.safety.supervisor import ControlSupervisor
 from vessel_control.messages.build import InternalsMessage, vector_to_wrench
 from vessel_control.messages.cdr import (JointStateSerializer, odometry_from_cdr,
                                          planar_wrench_to_cdr, trajectory_from_cdr)

@@ -4,11 +4,11 @@ from dataclasses import dataclass
 import math
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.laws.adaptive import (AdaptiveController, AdaptiveGains, GAIN_CHOICES,
-                                               GAIN_RANGES)
+from vessel_control.core.laws.adaptive import AdaptiveController
 from vessel_control.core.laws.base import LAWS
+from vessel_control.core.laws.gains import AdaptiveGains, GAIN_CHOICES, GAIN_RANGES
 from vessel_control.core.laws.linearizing import LinearizingController
-from vessel_control.core.safety.supervisor import RestartRule
+from vessel_control.core.safety.rules import RestartRule
 from vessel_control.core.validate import POSITIVE, POSITIVE_OR_INF, Range
 from vessel_control.core.vessel.model import VesselModel
 from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,

@@ -37,95 +37,18 @@ Stamps are integer nanoseconds.
 """
 
 from collections import deque
-from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
 from vessel_control.core.errors import VesselControlError
-from vessel_control.core.laws.base import ControlOutput
 from vessel_control.core.reference.grid import grid_ns, unwrap_yaw
+from vessel_control.core.safety.rules import (COMMAND, Decision, IGNORE, NOTHING, REPEAT,
+                                              RestartRule, WAIT, ZERO)
 
-__all__ = ["COMMAND", "ControlSupervisor", "Decision", "IGNORE", "NOTHING", "REFERENCES_HELD",
-           "REPEAT", "RestartRule", "WAIT", "ZERO"]
+__all__ = ["ControlSupervisor", "REFERENCES_HELD"]
 
-#: Decisions: publish a command; publish a zero wrench; publish the previous answer
-#: again; log a wait (nothing published); an input was ignored; nothing to do.
-COMMAND, ZERO, REPEAT, WAIT, IGNORE, NOTHING = ("command", "zero", "repeat", "wait", "ignore",
-                                                "nothing")
 #: Reference horizons held for looking up the sample of an odometry's stamp.
 REFERENCES_HELD = 10
-
-
-@dataclass
-class Decision:
-    """
-    What to do after an input or a tick.
-
-    ``stamp`` (ns) is the stamp of the command or zero wrench. For ``COMMAND``, ``output``
-    is the law's :class:`~vessel_control.core.laws.base.ControlOutput` and ``eta_d`` the
-    reference pose it tracked; ``resumed`` names the outage it ends, if any. For ``ZERO``,
-    ``status`` is the short reason and ``detail`` the log text, ``starts_outage`` whether
-    it is the first of an outage. ``WAIT`` and ``IGNORE`` carry the text in ``detail``;
-    ``warn`` marks a wait worth a warning rather than an info line. ``restarted``, on the
-    Decision for the odometry that revealed a restart of the vessel, says why the law was
-    reset.
-    """
-
-    action: str
-    stamp: Optional[int] = None
-    output: Optional[ControlOutput] = None
-    eta_d: Optional[np.ndarray] = None
-    status: Optional[str] = None
-    detail: Optional[str] = None
-    starts_outage: bool = False
-    resumed: Optional[str] = None
-    warn: bool = False
-    restarted: Optional[str] = None
-
-
-@dataclass(frozen=True)
-class RestartRule:
-    """
-    When an odometry means that the vessel (or its simulator) restarted.
-
-    ``backward_time`` (s): a stamp older than the newest by more than this is time going
-    backwards (a lockstep simulator starting again at t = 0); a smaller step back is only
-    out of order. ``position_jump`` (m): a position farther than this from the previous
-    one advanced by its Earth-frame velocity over the time between them is a jump of the
-    state (a realtime simulator started again from its initial pose). ``inf`` disables
-    either.
-    """
-
-    backward_time: float = 0.1
-    position_jump: float = 1.0
-
-    def check(self, previous, stamp, eta):
-        """
-        Return why ``(stamp, eta)`` follows ``previous`` only after a restart, or None.
-
-        ``previous`` is ``(stamp, eta, nu)`` of the last accepted odometry (stamps in ns,
-        ``eta`` the Earth pose, ``nu`` the body velocity), or None.
-        """
-        if previous is None:
-            return None
-        last, eta0, nu0 = previous
-        back = (last - stamp) * 1e-9
-        if back > self.backward_time:
-            return (f"the odometry's time went back by {back:.3f} s (from t = {last * 1e-9:.3f} "
-                    f"to {stamp * 1e-9:.3f} s)")
-        if stamp <= last or not np.isfinite(self.position_jump):
-            return None
-        dt = (stamp - last) * 1e-9
-        c, s = np.cos(eta0[2]), np.sin(eta0[2])
-        # eta_dot = R(psi) nu, (2): where the previous velocity would have taken the vessel.
-        expected = (eta0[0] + dt * (c * nu0[0] - s * nu0[1]),
-                    eta0[1] + dt * (s * nu0[0] + c * nu0[1]))
-        jump = float(np.hypot(eta[0] - expected[0], eta[1] - expected[1]))
-        if jump > self.position_jump:
-            return (f"the odometry's position jumped by {jump:.2f} m in {dt:.3f} s (more than "
-                    f"{self.position_jump:g} m from where its velocity led)")
-        return None
 
 
 class ControlSupervisor:
