@@ -20,7 +20,8 @@ from vessel_control.commands.sweep import same_rows
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.vessel.model import PAPER_M
 from vessel_control.study.runner import read_rows, run_sweep
-from vessel_control.study.spec import load_spec, parse_spec, scaled_matrix
+from vessel_control.study.spec import scaled_matrix
+from vessel_control.study.spec_file import load_spec, parse_spec
 from vessel_control.study.trial import bound_ratio, build_trial, run_trial
 
 pytest.importorskip("dask.distributed", reason="needs the sweep extra")

@@ -43,7 +43,7 @@ def add_arguments(parser):
 def _spec(args):
     from dataclasses import replace
 
-    from vessel_control.study.spec import load_spec
+    from vessel_control.study.spec_file import load_spec
     spec = load_spec(args.spec)
     if args.samples is not None:
         if spec.design["method"] == "grid":
