@@ -27,7 +27,7 @@ from vessel_control.messages.cdr import clock_to_cdr, wrench_from_cdr
 from vessel_control.messages.read import MessageError
 from vessel_control.nodes.base import VesselNode, WARN_THROTTLE
 from vessel_control.nodes.executable import run
-from vessel_control.nodes.plant_simulator import RESEND_PERIOD
+from vessel_control.nodes.plant_steps import RESEND_PERIOD
 from vessel_control.nodes.qos import QUIET_PUBLISHER, QUIET_SUBSCRIPTION
 from vessel_control.params.fleet import CLOCK_NODE, CLOCK_PARAMETERS, clock_settings
 

@@ -44,28 +44,20 @@ from vessel_control.core.fleet import SharedClockStep
 from vessel_control.core.link import ImpairedLink
 from vessel_control.core.reference.grid import grid_ns
 from vessel_control.core.vessel.plant import HeldCommandPlant
-from vessel_control.messages.cdr import (clock_from_cdr, clock_to_cdr, planar_wrench_to_cdr,
+from vessel_control.messages.cdr import (clock_to_cdr, planar_wrench_to_cdr,
                                          state_to_odometry_cdr, wrench_from_cdr)
 from vessel_control.messages.read import MessageError, wrench_fields_to_vector, wrench_to_vector
-from vessel_control.nodes.base import VesselNode, WARN_THROTTLE
+from vessel_control.nodes.base import VesselNode
 from vessel_control.nodes.executable import run
+from vessel_control.nodes.plant_steps import PlantSteps, RESEND_PERIOD
 from vessel_control.nodes.publisher_watch import PublisherWatch
 from vessel_control.nodes.qos import QUIET_PUBLISHER, QUIET_SUBSCRIPTION
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
 
-__all__ = ["MAX_UNANSWERED_STEPS", "PlantSimulator", "RESEND_PERIOD", "main"]
-
-#: Lockstep: how often (wall-clock s) what a step waits on is sent again while it waits,
-#: so that a node whose subscription matched late does not miss it: the plant's first
-#: odometry until a controller answers it (on a fleet's clock, until the clock moves), and
-#: a fleet clock's time.
-RESEND_PERIOD = 0.1
-#: Lockstep over an impaired link: steps taken in a row without odometry to wait for
-#: before the plant waits for its lockstep timeout instead (a link that loses nearly all).
-MAX_UNANSWERED_STEPS = 1000
+__all__ = ["PlantSimulator", "main"]
 
 
-class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
+class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
                      build=plant_settings):
     """Simulated vessel: integrates the model, publishes odometry, takes wrenches."""
 
@@ -213,23 +205,6 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
         if self._timeout_timer is not None:
             self._timeout_timer.reset()
 
-    def _deliver_odometry(self, now_ns):
-        """Publish the odometry the link delivers by ``now_ns``; lockstep waits on the newest."""
-        for stamp, odometry in self._odom_link.deliver(now_ns):
-            self._odom_pub.publish(odometry)
-            if stamp > self._newest_delivered:
-                self._newest_delivered = self._stamp_ns = stamp
-                self._last_odometry = odometry
-                self.odometry_in_order += 1
-
-    def _deliver_commands(self, now_ns):
-        """Apply the commands the link delivers by ``now_ns``, in their order of arrival."""
-        for tau in self._cmd_link.deliver(now_ns):
-            if self.settings.mode == "lockstep":
-                self._plant.command = tau
-            elif not self._apply_realtime(tau, now_ns):
-                return
-
     def _stopped(self, t0):
         """Report, once, that the state became non-finite after ``t0`` (s): no more odometry."""
         if self._stop_reported:
@@ -240,44 +215,6 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
             f"publishing odometry")
         self._diagnostics.update("error", f"state became non-finite after t = {t0:.3f} s; "
                                           f"stopped")
-
-    def _advance(self):
-        """
-        Lockstep: one period with the command held, then the next odometry.
-
-        Over an impaired link, the commands due at this step act first, and the steps whose
-        odometry the link did not deliver follow at once (nothing to wait for).
-        """
-        for _ in range(MAX_UNANSWERED_STEPS):
-            if not self.running:
-                return
-            if self._cmd_link is not None:
-                self._deliver_commands(grid_ns(self.step_index, self.settings.period_ns))
-            t0 = self.time
-            if not self._plant.integrate(t0, t0 + self.settings.dt):
-                self._stopped(t0)
-                return
-            self.step_index += 1
-            if self._shared is not None:
-                self._shared.stepped()
-            self._publish_sample()
-            if self._stamp_ns is not None:
-                return
-
-    def _answer_step(self):
-        """Lockstep: the current step is answered; step now, or when the shared clock is due."""
-        if self._shared is None:
-            self._advance()
-        elif self._shared.answer(self._next_stamp_ns()):
-            self._advance()
-
-    def _next_stamp_ns(self):
-        return grid_ns(self.step_index + 1, self.settings.period_ns)
-
-    def _on_shared_clock(self, data):
-        """Lockstep on a fleet's clock: step once /clock reaches the next step, if answered."""
-        if self._shared.tick(clock_from_cdr(data), self._next_stamp_ns()):
-            self._advance()
 
     def _on_tick(self):
         """Realtime: bring the state to now, watch the command's age, publish odometry."""
@@ -300,53 +237,6 @@ class PlantSimulator(VesselNode, name=PLANT_NODE, parameters=PLANT_PARAMETERS,
             self._diagnostics.update("warn", "command timeout: zero thrust")
         self.step_index += 1
         self._publish_sample()
-
-    def _on_link_timer(self):
-        """Realtime over an impaired link: deliver what is due, both ways."""
-        if not self._plant.started:
-            return
-        now = self.get_clock().now().nanoseconds
-        if self._odom_link is not None:
-            self._deliver_odometry(now)
-        if self._cmd_link is not None:
-            self._deliver_commands(now)
-
-    def _on_timeout(self):
-        """Lockstep: no command answered the latest odometry within lockstep.timeout."""
-        if not self._answered or not self.running:
-            return
-        if self._shared is not None and self._shared.answered:
-            return                  # answered: waiting for the fleet's clock, not for a command
-        self.lockstep_timeouts += 1
-        waited = "none delivered" if self._stamp_ns is None else \
-            f"t = {self._stamp_ns * 1e-9:.3f} s"
-        self.get_logger().warning(
-            f"no command answered the odometry of {waited} within "
-            f"{self.settings.lockstep_timeout:g} s; stepping with the last command held "
-            f"({self.lockstep_timeouts} so far)", throttle_duration_sec=WARN_THROTTLE)
-        self._answer_step()
-
-    def _on_retry(self):
-        """
-        Lockstep start-up: send the first odometry again until a command answers it.
-
-        On a fleet's clock, also until the clock has moved: the clock may have come up
-        after the answer and missed it, and the controller answers the same odometry again
-        (the same command, no second step), so the clock hears it then.
-        """
-        if self._answered:
-            if self._shared is None or self.step_index > 0:
-                self._retry_timer.cancel()
-                return
-            self.info_throttled("answered the first odometry; waiting for the fleet's /clock "
-                                "to move")
-            self._odom_pub.publish(self._last_odometry)
-            return
-        self.info_throttled("waiting for the first command on cmd_wrench")
-        if self._odom_link is None:
-            self._publish_sample()
-        elif self._last_odometry is not None:
-            self._odom_pub.publish(self._last_odometry)
 
     # --- inputs -----------------------------------------------------------------------
     def _on_command(self, data):
