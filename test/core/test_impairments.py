@@ -14,7 +14,8 @@ from vessel_control.core.disturbances import PaperDisturbance
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.laws.adaptive import AdaptiveController
 from vessel_control.core.laws.linearizing import LinearizingController
-from vessel_control.core.loop.sampled import impairment_draws, simulate_sampled
+from vessel_control.core.link import impairment_draws
+from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.core.reference.trajectories import EllipseTrajectory
 from vessel_control.core.vessel.integration import rk4_plant
 from vessel_control.core.vessel.model import VesselModel

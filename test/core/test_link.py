@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.link import ImpairedLink, IMPAIRMENTS, LinkImpairment
+from vessel_control.core.link import (ImpairedLink, impairment_draws, IMPAIRMENTS, LinkImpairment,
+                                      loop_impairments, loop_stream)
 from vessel_control.params.plant import plant_settings
 
 MS = 1_000_000          # ns
@@ -118,3 +119,55 @@ def test_the_plant_parameters_build_both_directions(direction):
     assert not link[other].active
     with pytest.raises(ParameterError, match=f"link.{direction}.loss must be in"):
         plant_settings({f"link.{direction}.loss": 1.5})
+
+
+# --- the offline loop's link ----------------------------------------------------------------
+@pytest.mark.parametrize("loop_name, link_name, value", [
+    ("loss", "loss", 1.0), ("loss", "loss", -0.1), ("loss", "loss", float("nan")),
+    ("loss", "loss", "often"), ("latency", "delay", -0.01), ("jitter", "jitter", -0.01),
+    ("jitter", "jitter", float("inf")),
+])
+def test_the_offline_loop_refuses_what_the_link_refuses_in_the_same_words(loop_name, link_name,
+                                                                          value):
+    with pytest.raises(ParameterError) as by_link:
+        LinkImpairment(**{link_name: value})
+    with pytest.raises(ParameterError) as by_loop:
+        loop_impairments(**{loop_name: value})
+    assert str(by_loop.value) == str(by_link.value).replace(link_name, loop_name, 1)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"delay": 1.5}, "delay must be a whole number of control periods >= 0, got 1.5"),
+    ({"delay": -1}, "delay must be a whole number of control periods >= 0, got -1"),
+    ({"noise": (0.1, -0.1, 0.0, 0.0, 0.0, 0.0)}, r"noise[1] must be in [0, inf), got -0.1"),
+    ({"noise": (0.1,) * 5}, "noise must have shape (6,), got shape (5,)"),
+    ({"seed": -1}, "seed must be an integer >= 0, got -1"),
+    ({"delay": 2, "jitter": 0.01}, "give the loop delay either in periods (delay = 2) or in "
+                                   "seconds (latency = 0, jitter = 0.01), not both"),
+])
+def test_the_offline_loop_refuses_its_own_forms_naming_the_argument(kwargs, message):
+    with pytest.raises(ParameterError) as caught:
+        loop_impairments(**kwargs)
+    assert str(caught.value) == message
+
+
+def test_the_offline_loop_takes_good_impairments_as_plain_values():
+    assert loop_impairments(2.0, 0, (0.0,) * 6, 3.0) == (2, 0.0, None, 3, 0.0, 0.0)
+    _, _, noise, _, latency, jitter = loop_impairments(noise=(0.1,) * 6, latency=0.02,
+                                                       jitter=0.005)
+    np.testing.assert_array_equal(noise, np.full(6, 0.1))
+    assert (latency, jitter) == (0.02, 0.005)
+
+
+def test_a_run_draws_each_impairment_from_its_own_stream_of_the_seed():
+    """The streams are SeedSequence(seed).spawn(...)[0, 1, 2] as they always were."""
+    lost, noise, extra = impairment_draws(4, 20, 0.5, np.full(6, 2.0), jitter=0.01)
+    old = np.random.SeedSequence(4).spawn(3)
+    np.testing.assert_array_equal(lost, np.random.default_rng(old[0]).random(20) < 0.5)
+    np.testing.assert_array_equal(
+        noise, np.random.default_rng(old[1]).standard_normal((20, 6)) * 2.0)
+    np.testing.assert_array_equal(extra, np.random.default_rng(old[2]).random(20) * 0.01)
+    for name, values in (("loss", lost), ("jitter", extra)):
+        draws = np.random.default_rng(loop_stream(4, name)).random(20)
+        np.testing.assert_array_equal(values, draws < 0.5 if name == "loss" else draws * 0.01)
+    assert impairment_draws(4, 20, 0.0, None) == (None, None)

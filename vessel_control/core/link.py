@@ -17,6 +17,12 @@ Every message draws the same four numbers from its own stream whatever the setti
 changing one impairment does not reshuffle the others. On a lockstep plant the delays are
 rounded to whole steps (``step_ns``), and a message is delivered at the first step at or
 after its due time.
+
+The offline loop (:func:`~vessel_control.core.loop.sampled.simulate_sampled`) impairs its
+link here too, in the form of a whole run: :func:`loop_impairments` checks its delay (in
+whole periods, or a latency and jitter in seconds), command loss and odometry noise with
+the ranges above, and :func:`impairment_draws` draws them for every sample at once, each
+from its own stream of the run's seed (:data:`LOOP_STREAMS`).
 """
 
 from dataclasses import dataclass
@@ -24,10 +30,13 @@ import heapq
 
 import numpy as np
 
-from vessel_control.core.validate import NON_NEGATIVE, Range, scalar
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.validate import NON_NEGATIVE, Range, scalar, vector_in
 
-__all__ = ["IMPAIRMENTS", "IMPAIRMENT_RANGES", "ImpairedLink", "LinkImpairment"]
+__all__ = ["IMPAIRMENTS", "IMPAIRMENT_RANGES", "ImpairedLink", "LOOP_STREAMS", "LinkImpairment",
+           "PROBABILITY", "impairment_draws", "loop_impairments", "loop_stream"]
 
+#: A probability of the link: in [0, 1) (a link that loses everything carries nothing).
 PROBABILITY = Range(0.0, 1.0, high_open=True)
 #: The impairments of a link (as the plant's parameters ``link.<direction>.<name>`` name
 #: them) and their admissible values: times in s, probabilities.
@@ -164,3 +173,83 @@ class ImpairedLink:
         return {"sent": self.sent, "lost": self.lost, "duplicated": self.duplicated,
                 "reordered": self.reordered, "delivered": self.delivered,
                 "in_flight": self.in_flight}
+
+
+# --- the offline loop's link: a whole run's draws at once ---------------------------------
+
+#: The seeded streams of an offline run, in the order they are spawned from
+#: ``numpy.random.SeedSequence(seed)``: command losses, odometry noise, the latency's
+#: jitter, and the jitter of the sampling instants (the plant's timer, not the link).
+LOOP_STREAMS = ("loss", "noise", "jitter", "sample_jitter")
+
+
+def loop_stream(seed, name):
+    """Return the ``numpy.random.SeedSequence`` of stream ``name`` (:data:`LOOP_STREAMS`)."""
+    return np.random.SeedSequence(seed).spawn(len(LOOP_STREAMS))[LOOP_STREAMS.index(name)]
+
+
+def loop_impairments(delay=0, loss=0.0, noise=None, seed=0, latency=0.0, jitter=0.0):
+    """
+    Check the link impairments of an offline run, in this module's ranges.
+
+    Parameters
+    ----------
+    delay : int
+        Loop delay in whole control periods, >= 0.
+    loss : float
+        Probability that a command is lost, in [0, 1) (:data:`PROBABILITY`).
+    noise : array_like, shape (6,), optional
+        Standard deviations of the odometry noise on ``[x, y, psi, u, v, r]`` (m, m, rad,
+        m/s, m/s, rad/s), each >= 0.
+    seed : int
+        Seed of the draws, >= 0.
+    latency, jitter : float
+        The loop delay in seconds instead (the link's ``delay`` and ``jitter``), >= 0;
+        not with ``delay``.
+
+    Returns
+    -------
+    tuple
+        ``(delay, loss, noise, seed, latency, jitter)``: int, float, an ndarray (6,) or
+        None when every element is 0, int, float (s), float (s).
+
+    Raises
+    ------
+    ParameterError
+        Naming the argument.
+
+    """
+    if isinstance(delay, bool) or not float(delay).is_integer() or int(delay) < 0:
+        raise ParameterError(f"delay must be a whole number of control periods >= 0, got {delay}")
+    loss = scalar("loss", loss, IMPAIRMENT_RANGES["loss"])
+    if noise is not None:
+        noise = vector_in("noise", noise, NON_NEGATIVE, size=6)
+        if not np.any(noise > 0.0):
+            noise = None
+    if isinstance(seed, bool) or int(seed) != seed or int(seed) < 0:
+        raise ParameterError(f"seed must be an integer >= 0, got {seed}")
+    latency = scalar("latency", latency, IMPAIRMENT_RANGES["delay"])
+    jitter = scalar("jitter", jitter, IMPAIRMENT_RANGES["jitter"])
+    if (latency > 0.0 or jitter > 0.0) and delay > 0:
+        raise ParameterError(f"give the loop delay either in periods (delay = {delay}) or in "
+                             f"seconds (latency = {latency:g}, jitter = {jitter:g}), not both")
+    return int(delay), loss, noise, int(seed), latency, jitter
+
+
+def impairment_draws(seed, samples, loss, noise, jitter=0.0):
+    """
+    Draw the seeded impairments of a run: ``(lost, noise)``, with jitter a third array.
+
+    With ``jitter`` > 0 the draws are ``(lost, noise, extra latency)``. ``lost`` is a
+    bool array (samples,) or None, ``noise`` an array (samples, 6) of odometry errors or
+    None, the extra latency an array (samples,) uniform on ``[0, jitter)`` (s). Each from
+    its own stream of :data:`LOOP_STREAMS`, so turning one impairment on does not change
+    the draws of another.
+    """
+    loss_seq, noise_seq, jitter_seq, _ = np.random.SeedSequence(seed).spawn(len(LOOP_STREAMS))
+    lost = None if loss == 0.0 else np.random.default_rng(loss_seq).random(samples) < loss
+    errors = None if noise is None else (
+        np.random.default_rng(noise_seq).standard_normal((samples, 6)) * noise)
+    if jitter == 0.0:
+        return lost, errors
+    return lost, errors, np.random.default_rng(jitter_seq).random(samples) * jitter

@@ -23,12 +23,12 @@ import numpy as np
 from vessel_control.core.disturbances import NoDisturbance
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.filters import LowPassFilter
+from vessel_control.core.link import impairment_draws, loop_impairments, loop_stream
 from vessel_control.core.validate import as_vector, NON_NEGATIVE, positive, scalar
 from vessel_control.core.vessel.integration import integrate_plant, INTEGRATORS, rk4_plant
 from vessel_control.core.vessel.model import wrap_angle
 
-__all__ = ["DIVERGENCE", "SimulationResult", "impairment_draws", "initial_state",
-           "simulate_sampled"]
+__all__ = ["DIVERGENCE", "SimulationResult", "initial_state", "simulate_sampled"]
 
 #: What :func:`simulate_sampled` does when the run diverges.
 DIVERGENCE = ("raise", "stop")
@@ -75,61 +75,19 @@ def initial_state(eta0, nu0):
     return np.concatenate([as_vector("eta0", eta0), as_vector("nu0", nu0)])
 
 
-def _impairments(delay, loss, noise, seed, on_divergence, max_error):
-    """Check the loop impairments; return them as ``(delay, loss, noise, seed, ...)``."""
-    if isinstance(delay, bool) or not float(delay).is_integer() or int(delay) < 0:
-        raise ParameterError(f"delay must be a whole number of control periods >= 0, got {delay}")
-    loss = float(loss)
-    if not (0.0 <= loss < 1.0):
-        raise ParameterError(f"loss must be a probability in [0, 1), got {loss}")
-    if noise is not None:
-        noise = as_vector("noise", noise, size=6)
-        if np.any(noise < 0.0):
-            raise ParameterError(f"noise must be >= 0 on every component, got {noise.tolist()}")
-        if not np.any(noise > 0.0):
-            noise = None
+def _run_options(on_divergence, max_error):
+    """Check what a run does on divergence; return ``(on_divergence, max_error)``."""
     if on_divergence not in DIVERGENCE:
         raise ParameterError(f"on_divergence must be one of {DIVERGENCE}, got {on_divergence!r}")
     max_error = float(max_error)
     if not max_error > 0.0:
         raise ParameterError(f"max_error must be > 0, got {max_error}")
-    if isinstance(seed, bool) or int(seed) != seed or int(seed) < 0:
-        raise ParameterError(f"seed must be an integer >= 0, got {seed}")
-    return int(delay), loss, noise, int(seed), on_divergence, max_error
-
-
-def impairment_draws(seed, samples, loss, noise, jitter=0.0):
-    """
-    Draw the seeded impairments of a run: ``(lost, noise)``, with jitter a third array.
-
-    With ``jitter`` > 0 the draws are ``(lost, noise, extra latency)``. ``lost`` is a
-    bool array (samples,) or None, ``noise`` an array (samples, 6) of odometry errors or
-    None, the extra latency an array (samples,) uniform on ``[0, jitter)`` (s).
-    Independent streams of ``numpy.random.SeedSequence(seed)`` (one for losses, one for
-    noise, one for jitter), so turning one impairment on does not change the draws of
-    another.
-    """
-    loss_seq, noise_seq, jitter_seq = np.random.SeedSequence(seed).spawn(3)
-    lost = None if loss == 0.0 else np.random.default_rng(loss_seq).random(samples) < loss
-    errors = None if noise is None else (
-        np.random.default_rng(noise_seq).standard_normal((samples, 6)) * noise)
-    if jitter == 0.0:
-        return lost, errors
-    return lost, errors, np.random.default_rng(jitter_seq).random(samples) * jitter
+    return on_divergence, max_error
 
 
 #: Arrival instants this close to a sample (s) count as at the sample: a latency of whole
 #: periods then splits no integration interval.
 _SAMPLE_SNAP = 1e-9
-
-
-def _check_latency(latency, jitter, delay):
-    latency = scalar("latency", latency, NON_NEGATIVE)
-    jitter = scalar("jitter", jitter, NON_NEGATIVE)
-    if (latency > 0.0 or jitter > 0.0) and delay > 0:
-        raise ParameterError(f"give the loop delay either in periods (delay = {delay}) or in "
-                             f"seconds (latency = {latency:g}, jitter = {jitter:g}), not both")
-    return latency, jitter
 
 
 def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
@@ -178,7 +136,8 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         ``[x, y, psi, u, v, r]`` (m, m, rad, m/s, m/s, rad/s): the controller sees the
         true state plus the noise.
     seed : int
-        Seed of the loss and noise draws (:func:`impairment_draws`).
+        Seed of the loss, noise and jitter draws
+        (:func:`~vessel_control.core.link.impairment_draws`).
     on_divergence : {"raise", "stop"}
         When the plant state becomes non-finite, or the position error exceeds
         ``max_error``: raise ``FloatingPointError`` (as before), or stop and return the
@@ -219,8 +178,10 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         raise ParameterError(f"substeps must be >= 1, got {substeps}")
     if integrator not in INTEGRATORS:
         raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
-    delay, loss, noise, seed, on_divergence, max_error = _impairments(
-        delay, loss, noise, seed, on_divergence, max_error)
+    # The link's impairments, checked by the link (core.link).
+    delay, loss, noise, seed, latency, jitter = loop_impairments(delay, loss, noise, seed,
+                                                                 latency, jitter)
+    on_divergence, max_error = _run_options(on_divergence, max_error)
     if isinstance(hold, bool) or int(hold) != hold or int(hold) < 1:
         raise ParameterError(f"hold must be a whole number of samples >= 1, got {hold}")
     hold = int(hold)
@@ -232,7 +193,6 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     lowpass = None if command_filter is None else LowPassFilter(command_filter, h)
     steps = int(round(duration * rate_hz))
     state = tuple(initial_state(eta0, nu0).tolist())
-    latency, jitter = _check_latency(latency, jitter, delay)
     sample_jitter = scalar("sample_jitter", sample_jitter, NON_NEGATIVE)
     if sample_jitter >= 0.5 * h:
         raise ParameterError(f"sample_jitter must be below half a period ({0.5 * h:g} s), got "
@@ -246,7 +206,7 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     # The sampling instants: the grid (k h, integrated to k h + h as always), or jittered.
     instants = None
     if sample_jitter > 0.0:
-        offsets_seq = np.random.SeedSequence(seed).spawn(4)[3]
+        offsets_seq = loop_stream(seed, "sample_jitter")
         instants = (np.arange(steps + 2) * h)
         instants[1:] += np.random.default_rng(offsets_seq).uniform(
             -sample_jitter, sample_jitter, steps + 1)
