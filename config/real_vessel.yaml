@@ -26,6 +26,10 @@
 #               (N), torque.z yaw (N m). Your thrust allocation turns it into actuator
 #               commands; the controller sends nothing while odometry is stale.
 #
+# To rehearse first against a simulated vessel with the dynamics the paper's model leaves
+# out, run plant_simulator with `-p model.kind:=fossen` (Coriolis and quadratic damping,
+# scaled by its model.coriolis and model.quadratic_damping).
+#
 # Doubles need a decimal point (25.0, not 25): ROS parameter types are strict.
 
 adaptive_controller:

@@ -1,10 +1,12 @@
 """The plant as the simulator node steps it (core, no ROS): split commands, watchdog, stop."""
 
 import numpy as np
+import pytest
 
 from vessel_control.core.disturbances import ConstantDisturbance, PaperDisturbance
+from vessel_control.core.errors import ParameterError
 from vessel_control.core.vessel.integration import integrate_plant
-from vessel_control.core.vessel.model import VesselModel
+from vessel_control.core.vessel.model import FossenModel, VesselModel
 from vessel_control.core.vessel.plant import HeldCommandPlant
 
 STATE = np.array([1.0, 2.0, 0.3, 0.1, 0.0, 0.05])
@@ -56,3 +58,21 @@ def test_a_non_finite_state_stops_the_plant_and_keeps_the_last_state():
     np.testing.assert_array_equal(p.state, wild)
     p.start(0)
     assert not p.catch_up(10 * MS) and not p.apply(TAU, 20 * MS)
+
+
+def test_the_fossen_model_is_stepped_as_the_offline_integration_steps_it():
+    model = FossenModel(coriolis=1.0, quadratic=2.0)
+    p = HeldCommandPlant(model, PaperDisturbance(), STATE, "rk4", 10, 0.01)
+    p.command = TAU
+    assert p.integrate(0.2, 0.21)
+    expected = integrate_plant(model, PaperDisturbance(), STATE, TAU, 0.2, 0.21, "rk4", 10)
+    np.testing.assert_allclose(p.state, expected, rtol=0, atol=1e-15)
+    linear = integrate_plant(VesselModel(), PaperDisturbance(), STATE, TAU, 0.2, 0.21, "rk4",
+                             10)
+    assert np.max(np.abs(p.state - linear)) > 1e-6       # the extra terms do act
+
+
+@pytest.mark.parametrize("model", [None, "paper", np.eye(3)])
+def test_a_plant_needs_one_of_the_core_models(model):
+    with pytest.raises(ParameterError, match="model must be a VesselModel or a FossenModel"):
+        HeldCommandPlant(model, PaperDisturbance(), STATE, "rk4", 10, 0.01)

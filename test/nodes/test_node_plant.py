@@ -13,7 +13,7 @@ from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDist
                                               GaussMarkovDisturbance, NoDisturbance,
                                               PaperDisturbance, SinusoidalDisturbance)
 from vessel_control.core.vessel.integration import integrate_plant
-from vessel_control.core.vessel.model import VesselModel, wrap_angle
+from vessel_control.core.vessel.model import FossenModel, VesselModel, wrap_angle
 from vessel_control.messages.build import vector_to_wrench
 from vessel_control.messages.read import odometry_to_state, stamp_to_ns, wrench_to_vector
 from vessel_control.nodes.plant_simulator import PlantSimulator
@@ -128,6 +128,24 @@ def test_constant_wrench_matches_the_core_integration(ros, name):
                                    disturbance.body_force(k * H, state[0:3], state[3:6]),
                                    rtol=0, atol=1e-12)
         assert msg.header.frame_id == "base_link"
+
+
+@pytest.mark.parametrize("scales", [{}, {"model.coriolis": 0.5, "model.quadratic_damping": 3.0}])
+def test_the_fossen_model_steps_as_the_core_integrates_it(ros, scales):
+    """model.kind fossen: the odometry is the core's FossenModel integrated, to 1e-9."""
+    overrides, disturbance = DISTURBANCES["paper"]
+    plant, answerer = start_plant(ros, {**overrides, "model.kind": "fossen", **scales})
+    commands = [TAU * (1.0 + 0.1 * k) for k in range(20)]
+    answerer.run(commands)
+    model = FossenModel(coriolis=scales.get("model.coriolis", 1.0),
+                        quadratic=scales.get("model.quadratic_damping", 1.0))
+    expected = offline(disturbance, commands, model=model)
+    for k, state in enumerate(expected):
+        assert_state(answerer.latest(k), state, atol=1e-9)
+    # The test can tell the two models apart: the paper's would be far off by the end.
+    linear = offline(disturbance, commands)
+    assert np.max(np.abs(linear[-1] - expected[-1])) > 1e-3
+    assert plant.lockstep_timeouts == 0
 
 
 def test_waits_for_the_first_command_then_times_out_holding_the_last(ros):

@@ -19,6 +19,10 @@ the controller); a command acts when the link delivers it. In lockstep the delay
 steps; the start-up handshake (the first odometry, sent until a command answers it) is not
 impaired, and a step whose odometry the link did not deliver is taken without waiting.
 
+The vessel is the paper's linear model (1) or, with ``model.kind: fossen``, Fossen's 3-DOF
+form with Coriolis and quadratic damping (``model.coriolis``, ``model.quadratic_damping``;
+:class:`~vessel_control.core.vessel.model.FossenModel`).
+
 The plant is the core's :class:`~vessel_control.core.vessel.plant.HeldCommandPlant`: in lockstep
 it is integrated over ``[k h, k h + h]`` with ``h = 1 / rate_hz``, exactly as
 :func:`~vessel_control.core.loop.sampled.simulate_sampled` does; in realtime over the wall
@@ -43,6 +47,7 @@ from vessel_control.core.disturbances import ConstantDisturbance
 from vessel_control.core.fleet import SharedClockStep
 from vessel_control.core.link import ImpairedLink
 from vessel_control.core.reference.grid import grid_ns
+from vessel_control.core.vessel.model import FossenModel
 from vessel_control.core.vessel.plant import HeldCommandPlant
 from vessel_control.messages.cdr import (clock_to_cdr, planar_wrench_to_cdr,
                                          state_to_odometry_cdr, wrench_from_cdr)
@@ -98,6 +103,10 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
                                                   **quiet)
         self._truth_pub = None if self._odom_link is None else self.create_publisher(
             Odometry, "odom/truth", 10, **quiet)
+        if isinstance(settings.model, FossenModel):
+            self.get_logger().info(
+                f"model: fossen (coriolis x {settings.model.coriolis:g}, quadratic damping x "
+                f"{settings.model.quadratic:g})")
         if self._links:
             self.get_logger().info("impaired link: " + "; ".join(
                 f"{direction}: {settings.link[direction].describe()}"

@@ -11,14 +11,15 @@ from vessel_control.core.errors import ParameterError
 from vessel_control.core.link import IMPAIRMENT_RANGES, LinkImpairment
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF, Range
 from vessel_control.core.vessel.integration import INTEGRATORS
-from vessel_control.core.vessel.model import VesselModel
+from vessel_control.core.vessel.model import FossenModel
 from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,
                                           model_from_values, MODEL_SPECS,
                                           MULTIPLE_PUBLISHERS_SPEC, named, spec)
 
 __all__ = ["DISTURBANCE_MODELS", "LINK_DIRECTIONS", "LINK_SPECS", "LOCKSTEP_CLOCKS",
-           "PLANT_NODE", "PLANT_PARAMETERS", "PlantSettings", "disturbance_from_parameters",
-           "link_from_parameters", "plant_settings"]
+           "MODEL_KINDS", "PLANT_MODEL_SPECS", "PLANT_NODE", "PLANT_PARAMETERS", "PlantSettings",
+           "disturbance_from_parameters", "link_from_parameters", "plant_model_from_parameters",
+           "plant_settings"]
 
 PLANT_NODE = "plant_simulator"
 DISTURBANCE_MODELS = ("none", "paper", "constant", "sinusoids", "gauss_markov")
@@ -37,6 +38,26 @@ LINK_SPECS = tuple(
          IMPAIRMENT_RANGES[name], read_only=True)
     for direction, what in LINK_DIRECTIONS.items() for name in IMPAIRMENT_RANGES)
 LOCKSTEP_CLOCKS = ("own", "shared")
+#: The plant's dynamics: the paper's linear (1) (VesselModel), or Fossen's 3-DOF form with
+#: Coriolis-centripetal terms and quadratic damping (FossenModel), as the sweep's
+#: ``coriolis`` and ``quadratic_damping`` factors make it.
+MODEL_KINDS = ("paper", "fossen")
+#: Fossen's scales, by their names in the sweep's factors; 1 is the physical model.
+_FOSSEN_SCALES = {"model.coriolis": "coriolis", "model.quadratic_damping": "quadratic"}
+PLANT_MODEL_SPECS = (
+    spec("model.kind", "paper",
+         "the plant's dynamics: paper (the linear M nu_dot + D nu = tau + d of (1)) or "
+         "fossen (adds the Coriolis-centripetal C(nu) nu and CyberShip II's quadratic "
+         "damping, bis-scaled like M and D; needs M[0, 1] = M[0, 2] = 0)",
+         choices=MODEL_KINDS, read_only=True),
+    spec("model.coriolis", 1.0,
+         "fossen: scale of C(nu) (1 = physical, 0 = none; dimensionless)", NON_NEGATIVE,
+         read_only=True),
+    spec("model.quadratic_damping", 1.0,
+         "fossen: scale of the quadratic damping, CyberShip II's coefficients in the bis "
+         "system (1 = as identified, 0 = none; dimensionless)", NON_NEGATIVE,
+         read_only=True),
+)
 
 PLANT_PARAMETERS = (
     MODE_SPEC,
@@ -47,6 +68,7 @@ PLANT_PARAMETERS = (
          choices=INTEGRATORS, read_only=True),
     spec("substeps", 10, "RK4 steps per plant step", Range(1), read_only=True),
     *MODEL_SPECS,
+    *PLANT_MODEL_SPECS,
     spec("initial.eta", [0.0, 0.0, 0.0],
          "initial pose [x (m), y (m), psi (rad)] in frame_id", length=3, read_only=True),
     spec("initial.nu", [0.0, 0.0, 0.0],
@@ -154,7 +176,7 @@ class PlantSettings:
     rate_hz: float
     integrator: str
     substeps: int
-    model: VesselModel
+    model: object           # VesselModel (model.kind paper) or FossenModel (fossen)
     disturbance: object
     eta0: np.ndarray
     nu0: np.ndarray
@@ -190,13 +212,39 @@ def plant_settings(values):
                              "vessel on its own clock, or in realtime")
     return PlantSettings(
         mode=v["mode"], rate_hz=v["rate_hz"], integrator=v["integrator"],
-        substeps=v["substeps"], model=model_from_values(v),
+        substeps=v["substeps"], model=plant_model_from_parameters(v),
         disturbance=disturbance_from_parameters(v),
         eta0=np.array(v["initial.eta"]), nu0=np.array(v["initial.nu"]),
         frame_id=v["frame_id"], child_frame_id=v["child_frame_id"],
         lockstep_timeout=v["lockstep.timeout"], command_timeout=v["command_timeout"],
         link=link, link_seed=v["link.seed"],
         link_resolution=v["link.resolution"], lockstep_clock=v["lockstep.clock"])
+
+
+def plant_model_from_parameters(values):
+    """
+    Build the plant's model named by ``model.kind`` from checked plant values.
+
+    ``paper``: :class:`~vessel_control.core.vessel.model.VesselModel` of ``model.M`` and
+    ``model.D``; ``fossen``: :class:`~vessel_control.core.vessel.model.FossenModel` of the
+    same M and D with ``model.coriolis`` and ``model.quadratic_damping``, which the paper's
+    model has no use for (a value other than their default with it is refused, not
+    ignored).
+    """
+    base = model_from_values(values)
+    kind = values["model.kind"]
+    if kind == "paper":
+        defaults = {item.name: item.default for item in PLANT_MODEL_SPECS}
+        for name in _FOSSEN_SCALES:
+            if values[name] != defaults[name]:
+                raise ParameterError(f"{name} applies to model.kind fossen only, got {name} = "
+                                     f"{values[name]:g} with model.kind paper")
+        return base
+    if kind == "fossen":
+        with named("model."):
+            return FossenModel(base.M, base.D, **{
+                keyword: values[name] for name, keyword in _FOSSEN_SCALES.items()})
+    raise ParameterError(f"model.kind must be one of {MODEL_KINDS}, got {kind!r}")
 
 
 def link_from_parameters(values):

@@ -6,6 +6,10 @@ In lockstep the node integrates one period at a time, exactly as
 a vessel: the state is integrated over the wall time actually elapsed, a command acts from
 the instant it arrives (the integration is split there), and a command that is not renewed
 within a timeout is replaced by zero thrust, as a thrust allocator's watchdog does.
+
+The vessel is the paper's :class:`~vessel_control.core.vessel.model.VesselModel` or
+:class:`~vessel_control.core.vessel.model.FossenModel` (Coriolis and quadratic damping,
+the plant parameter ``model.kind: fossen``); both are integrated alike.
 """
 
 import math
@@ -13,7 +17,9 @@ import math
 import numpy as np
 
 from vessel_control.core.disturbances import CompositeDisturbance
+from vessel_control.core.errors import ParameterError
 from vessel_control.core.vessel.integration import integrate_plant
+from vessel_control.core.vessel.model import FossenModel, VesselModel
 
 __all__ = ["HeldCommandPlant"]
 
@@ -25,7 +31,7 @@ class HeldCommandPlant:
     Parameters
     ----------
     model : VesselModel or FossenModel
-        The true plant.
+        The true plant: the paper's linear (1), or with C(nu) and quadratic damping.
     disturbance : Disturbance
         The configured disturbance d_E; ``external`` (a Disturbance or None) is added.
     state : array_like, shape (6,)
@@ -40,6 +46,9 @@ class HeldCommandPlant:
     """
 
     def __init__(self, model, disturbance, state, integrator, substeps, period):
+        if not isinstance(model, (VesselModel, FossenModel)):
+            raise ParameterError(f"model must be a VesselModel or a FossenModel, got "
+                                 f"{type(model).__name__}")
         self.model, self.disturbance, self.external = model, disturbance, None
         self.state = np.asarray(state, dtype=float).copy()
         self.integrator, self.substeps, self.period = integrator, substeps, period
