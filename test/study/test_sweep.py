@@ -115,6 +115,28 @@ def test_trial_builds_the_scenario_it_names():
     assert horizons == (40.0,)
 
 
+def test_a_base_on_the_fossen_model_keeps_it_unless_a_factor_says_otherwise(tmp_path):
+    import yaml
+
+    from vessel_control.params.files import resolve_config
+
+    with open(resolve_config("ellipse"), encoding="utf-8") as stream:
+        document = yaml.safe_load(stream)
+    document["plant_simulator"]["ros__parameters"]["model"].update(
+        kind="fossen", coriolis=0.5, quadratic_damping=2.0)
+    base = tmp_path / "fossen.yaml"
+    base.write_text(yaml.safe_dump(document))
+    as_base = build_trial(parse_spec({"base": str(base), "laws": ["O"]}).trials()[0])[0]
+    assert type(as_base["model"]).__name__ == "FossenModel"
+    assert (as_base["model"].coriolis, as_base["model"].quadratic) == (0.5, 2.0)
+    varied = build_trial(parse_spec({"base": str(base), "laws": ["O"], "factors": {
+        "coriolis": [0.0], "quadratic_damping": [0.0]}}).trials()[0])[0]
+    assert type(varied["model"]).__name__ == "VesselModel"
+    one = build_trial(parse_spec({"base": str(base), "laws": ["O"], "factors": {
+        "coriolis": [1.0]}}).trials()[0])[0]["model"]
+    assert (one.coriolis, one.quadratic) == (1.0, 2.0)
+
+
 def test_the_base_scenario_row_equals_the_plain_simulation():
     from vessel_control.core.metrics import result_metrics
     from vessel_control.core.loop.sampled import simulate_sampled

@@ -83,10 +83,11 @@ FACTORS = {f.name: f for f in (
     _scale("D_scale_y", "true D scaled on sway"),
     _scale("D_scale_psi", "true D scaled on yaw"),
     _scale("D_offdiag", "off-diagonal terms of the true D scaled"),
-    Factor("coriolis", 0.0, "Coriolis-centripetal C(nu) of the plant, scale (1 = physical)",
-           low=0.0),
+    Factor("coriolis", 0.0, "Coriolis-centripetal C(nu) of the plant, scale (1 = physical); "
+           "default the base's (model.coriolis on model.kind fossen, else 0)", low=0.0),
     Factor("quadratic_damping", 0.0,
-           "quadratic damping of the plant, scale of CyberShip II's bis coefficients", low=0.0),
+           "quadratic damping of the plant, scale of CyberShip II's bis coefficients; default "
+           "the base's (model.quadratic_damping on model.kind fossen, else 0)", low=0.0),
     Factor("disturbance", "base", "disturbance model on the plant", choices=DISTURBANCES),
     _scale("disturbance_scale", "scale of the disturbance"),
     Factor("rate_hz", None, "control (and plant step) rate (Hz); default the base's",

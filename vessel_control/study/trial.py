@@ -103,10 +103,13 @@ def bound_ratio(M, nominal_inertia):
 def build_trial(trial):
     """Return the keyword arguments of :func:`simulate_sampled` for a trial, and its horizons."""
     f = {name: factor.default for name, factor in FACTORS.items()}
-    f.update(trial["factors"])
     experiment = _experiment(trial["base"], trial["duration"])
     plant, controller = experiment.plant, experiment.controller
     base = plant.model
+    if isinstance(base, FossenModel):
+        # A base on model.kind fossen: the factors left at their defaults keep its terms.
+        f.update(coriolis=base.coriolis, quadratic_damping=base.quadratic)
+    f.update(trial["factors"])
     M = scaled_matrix(base.M, [f["M_scale"] * f[f"M_scale_{a}"] for a in AXES], f["M_offdiag"])
     D = scaled_matrix(base.D, [f["D_scale"] * f[f"D_scale_{a}"] for a in AXES], f["D_offdiag"])
     if f["coriolis"] == 0.0 and f["quadratic_damping"] == 0.0:
