@@ -14,7 +14,8 @@ from vessel_control.core.disturbances import PaperDisturbance
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.laws.adaptive import AdaptiveController
 from vessel_control.core.laws.linearizing import LinearizingController
-from vessel_control.core.loop.sampled import impairment_draws, simulate_sampled
+from vessel_control.core.link import impairment_draws
+from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.core.reference.trajectories import EllipseTrajectory
 from vessel_control.core.vessel.integration import rk4_plant
 from vessel_control.core.vessel.model import VesselModel
@@ -139,7 +140,7 @@ def test_divergence_is_reported_with_its_time():
 
 def test_non_finite_state_is_a_divergence_too():
     """The literal explicit law diverges to non-finite values within 0.1 s."""
-    from vessel_control.core.laws.adaptive import AdaptiveGains
+    from vessel_control.core.laws.gains import AdaptiveGains
 
     controller = AdaptiveController(AdaptiveGains(discretization="explicit"))
     r = simulate_sampled(controller, EllipseTrajectory(), MODEL, PaperDisturbance(), eta0=ETA0,
