@@ -23,7 +23,7 @@ vessel tracks, then SIGKILLs one node, starts it again and measures what follows
 
 "Tracking" is a position error (the controller's own ``e``) under ``TRACK_TOLERANCE``
 for ``TRACK_HOLD`` seconds of odometry stamps. Times are wall-clock seconds on this
-machine; they are figures, and the tests (``test/test_fault_nodes.py``) run the same
+machine; they are figures, and the tests (``test/system/test_fault_nodes.py``) run the same
 functions for their behaviour only.
 """
 
@@ -31,23 +31,16 @@ import argparse
 import json
 import math
 import os
-import shutil
-import signal
-import subprocess
-import sys
-import tempfile
 import time
 
 import numpy as np
 
-from benchmarks.dds import environment
+from benchmarks.processes import NodeProcesses, NODES, REALTIME
 
-__all__ = ["GATED_REFERENCE", "LoopProcesses", "NODES", "TRACK_HOLD", "TRACK_TOLERANCE",
+__all__ = ["GATED_REFERENCE", "LoopProcesses", "TRACK_HOLD", "TRACK_TOLERANCE",
            "controller_killed", "format_figures", "fresh_command", "fresh_start",
            "generator_killed", "load_k_hat0", "main", "measure", "plant_killed"]
 
-#: The node executables, each also ``vessel_control.nodes.<name>:main``.
-NODES = ("plant_simulator", "trajectory_generator", "adaptive_controller")
 #: Tracking: the position error below this (m) ...
 TRACK_TOLERANCE = 0.1
 #: ... for this long (s of odometry stamps).
@@ -56,27 +49,13 @@ _CONFIG = "ellipse"
 #: Where a controller started with ``gate=True`` takes its reference from: the probe relays
 #: it there once it hears the controller's publishers, so that it hears its first command.
 GATED_REFERENCE = "reference_gated"
-_REALTIME = {"plant_simulator": ["mode:=realtime", "use_sim_time:=false"],
-             "trajectory_generator": ["use_sim_time:=false"],
-             "adaptive_controller": ["mode:=realtime", "use_sim_time:=false",
-                                     "start_state:=active"]}
 
 
-def _node_command(executable, extra, remaps=()):
-    from vessel_control.params.files import resolve_config
-    found = shutil.which(executable, path=os.path.dirname(sys.executable)) \
-        or shutil.which(executable)
-    command = [found] if found else [
-        sys.executable, "-c", f"import sys; from vessel_control.nodes.{executable} import main; "
-                              f"sys.exit(main())"]
-    return command + ["--ros-args", "--params-file", resolve_config(_CONFIG)] + \
-        [item for pair in extra for item in ("-p", pair)] + \
-        [item for remap in remaps for item in ("-r", remap)]
-
-
-class LoopProcesses:
+class LoopProcesses(NodeProcesses):
     """
     The three nodes as processes, and a probe node in this process that records the loop.
+
+    A :class:`~benchmarks.processes.NodeProcesses` on the ellipse in realtime mode.
 
     Parameters
     ----------
@@ -98,26 +77,15 @@ class LoopProcesses:
 
     def __init__(self, domain, extra=None):
         import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
 
-        self.domain = int(domain)
-        self.extra = extra or {}
-        self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain),
-                        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
-        self.processes = {}
-        self._logs = tempfile.mkdtemp(prefix="vessel_control-faults-")
-        self._log_files = {}
+        extra = extra or {}
+        super().__init__(domain, _CONFIG, {name: (*REALTIME[name], *extra.get(name, ()))
+                                           for name in NODES})
         self.odoms, self.commands, self.errors = [], [], []
         self.states, self.internals, self.status = {}, {}, {}
-        self._rclpy = rclpy
-        self.context = Context()
-        with environment(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=self.domain):
-            rclpy.init(context=self.context, domain_id=self.domain)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.node = rclpy.create_node("fault_probe", context=self.context,
-                                      start_parameter_services=False, enable_rosout=False)
-        self.executor.add_node(self.node)
+        self.node = self.add(rclpy.create_node("fault_probe", context=self.context,
+                                               start_parameter_services=False,
+                                               enable_rosout=False))
         self._subscribe()
 
     def _subscribe(self):
@@ -160,7 +128,7 @@ class LoopProcesses:
         self._internals_sub = self.node.create_subscription(
             JointState, "adaptive_controller/internals", on_internals, qos)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, qos)
-        # The reference gate (see gate_reference): the generator's reference, relayed.
+        # The reference gate (see open_gate): the generator's reference, relayed.
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._gate = {"open": False, "latest": None}
@@ -184,82 +152,7 @@ class LoopProcesses:
         if self._gate["latest"] is not None:
             self._gate_pub.publish(self._gate["latest"])
 
-    # --- processes --------------------------------------------------------------------
-    def start(self, name, remaps=()):
-        """Start the node ``name`` (``remaps``: ``-r`` rules); return the clock (ns) before."""
-        log = open(os.path.join(self._logs, f"{name}.log"), "a", encoding="utf-8")
-        self._log_files[name] = log
-        started = time.time_ns()
-        self.processes[name] = subprocess.Popen(
-            _node_command(name, _REALTIME[name] + list(self.extra.get(name, ())), remaps),
-            env=self.env, stdout=log, stderr=subprocess.STDOUT)
-        return started
-
-    def kill(self, name):
-        """SIGKILL the node ``name``; return the system clock (ns) just before."""
-        process = self.processes.pop(name)
-        killed = time.time_ns()
-        process.send_signal(signal.SIGKILL)
-        process.wait(timeout=30)
-        return killed
-
-    def log(self, name):
-        """Return everything the node ``name`` printed, over all its starts."""
-        if name in self._log_files:
-            self._log_files[name].flush()
-        path = os.path.join(self._logs, f"{name}.log")
-        if not os.path.exists(path):
-            return ""
-        with open(path, encoding="utf-8") as stream:
-            return stream.read()
-
-    def died(self):
-        """Return the names of the nodes that exited by themselves."""
-        return [name for name, p in self.processes.items() if p.poll() is not None]
-
-    def close(self):
-        """Stop every process (SIGINT, then SIGKILL) and the probe."""
-        for process in self.processes.values():
-            if process.poll() is None:
-                process.send_signal(signal.SIGINT)
-        for process in self.processes.values():
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
-        for log in self._log_files.values():
-            log.close()
-        shutil.rmtree(self._logs, ignore_errors=True)
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self._rclpy.try_shutdown(context=self.context)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
     # --- watching ---------------------------------------------------------------------
-    def spin_until(self, predicate, timeout):
-        """Spin the probe until ``predicate()`` holds; return it (None on timeout)."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            # The predicates scan what was recorded: looked at every 50 ms, not after each
-            # message, or the probe falls behind a busy loop and its queues overflow.
-            look = time.monotonic() + 0.05
-            while time.monotonic() < look:
-                self.executor.spin_once(timeout_sec=0.01)
-            value = predicate()
-            if value:
-                return value
-            dead = self.died()
-            if dead:
-                raise RuntimeError(f"{', '.join(dead)} exited by itself:\n"
-                                   + "\n".join(self.log(name)[-2000:] for name in dead))
-        return None
-
     def first_command(self, after_ns, nonzero=True):
         """Return the first command ``(receipt, stamp, tau)`` stamped after ``after_ns``."""
         return next((c for c in self.commands if c[1] > after_ns
@@ -293,10 +186,7 @@ class LoopProcesses:
     def start_all(self, timeout):
         """Start the three nodes and wait until the vessel tracks."""
         started = min(self.start(name) for name in NODES)
-        first = self.spin_until(lambda: self.first_command(started), timeout)
-        if first is None:
-            raise RuntimeError("the loop did not close:\n" + "\n".join(
-                self.log(name)[-1500:] for name in NODES))
+        self.wait_for(lambda: self.first_command(started), timeout, "the loop did not close")
         if self.spin_until(lambda: self.tracking_since(started), timeout) is None:
             raise RuntimeError("the vessel did not track after a fresh start")
 
@@ -398,7 +288,8 @@ def controller_killed(loop, timeout=60.0, gate=False):
     last = max((c[1] for c in loop.commands), default=None)
     if gate:
         heard = loop.listeners()       # the killed controller's, until its lease runs out
-        restarted = loop.start("adaptive_controller", [f"reference:={GATED_REFERENCE}"])
+        restarted = loop.start("adaptive_controller",
+                               remaps=[f"reference:={GATED_REFERENCE}"])
         loop.spin_until(lambda: all(now > before for now, before in
                                     zip(loop.listeners(), heard)), timeout)
         loop.open_gate()

@@ -2,120 +2,12 @@
 
 import bisect
 import os
-import shutil
-import signal
-import subprocess
-import sys
-import tempfile
 import time
 
-from benchmarks.dds import CONFIG, environment
+from benchmarks.processes import NodeProcesses, NODES
 from benchmarks.stats import summary
 
-__all__ = ["NodeProcesses", "bench_domain_id", "latency_figures", "node_command",
-           "realtime_latency", "stop_processes"]
-
-#: The node executables, each also ``vessel_control.nodes.<name>:main``.
-_NODES = ("plant_simulator", "trajectory_generator", "adaptive_controller")
-
-
-def bench_domain_id():
-    """Return a ROS domain of its own: 1..9 (the tests use 10..101)."""
-    return 1 + os.getpid() % 9
-
-
-def node_command(executable, extra, config=CONFIG):
-    """Return the command line of one node on the parameters file ``config``, ``-p`` ``extra``."""
-    from vessel_control.params.files import resolve_config
-    path = resolve_config(config)
-    found = shutil.which(executable, path=os.path.dirname(sys.executable)) \
-        or shutil.which(executable)
-    if found:
-        command = [found]
-    else:
-        command = [sys.executable, "-c",
-                   f"import sys; from vessel_control.nodes.{executable} import main; "
-                   f"sys.exit(main())"]
-    return command + ["--ros-args", "--params-file", path] + \
-        [item for pair in extra for item in ("-p", pair)]
-
-
-def stop_processes(processes):
-    """Stop ``processes`` as Ctrl-C would (SIGINT); kill those still running after 5 s."""
-    for process in processes:
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-    deadline = time.monotonic() + 5.0
-    for process in processes:
-        try:
-            process.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-
-
-class NodeProcesses:
-    """
-    The nodes as processes in a ROS domain of their own, and this process's node among them.
-
-    Used as a context manager: on leaving, the processes are stopped (SIGINT, then killed),
-    the measuring nodes destroyed and the context shut down. Discovery stays on this host.
-    """
-
-    def __init__(self):
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-
-        self._rclpy = rclpy
-        self.domain = bench_domain_id()
-        self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain),
-                        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-        self.logs = tempfile.TemporaryFile(mode="w+")
-        self.processes, self.nodes = [], []
-        self.context = Context()
-        with environment(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=self.domain):
-            rclpy.init(context=self.context, domain_id=self.domain)
-        self.executor = SingleThreadedExecutor(context=self.context)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        stop_processes(self.processes)
-        self.logs.close()
-        self.executor.shutdown()
-        for node in self.nodes:
-            node.destroy_node()
-        self._rclpy.try_shutdown(context=self.context)
-
-    def add(self, node):
-        """Spin ``node`` (built with :attr:`context`) here; return it."""
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def start(self, executable, extra, config=CONFIG):
-        """Start one node's executable on ``config`` with ``-p`` ``extra``."""
-        self.processes.append(subprocess.Popen(node_command(executable, extra, config),
-                                               env=self.env, stdout=self.logs,
-                                               stderr=self.logs))
-
-    def spin_until(self, done, timeout):
-        """Spin until ``done()``; raise with the nodes' output if one exits or time is up."""
-        deadline = time.monotonic() + timeout
-        while not done():
-            self.executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() > deadline or any(p.poll() is not None for p in self.processes):
-                self.logs.seek(0)
-                raise RuntimeError("the realtime nodes did not close the loop; their output:\n"
-                                   + self.logs.read()[-2000:])
-
-    def spin_for(self, seconds):
-        """Spin for ``seconds`` of wall time."""
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.05)
+__all__ = ["latency_figures", "realtime_latency"]
 
 
 def _probe_subscriptions(node, recording, odoms, commands, errors, samples):
@@ -187,12 +79,10 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
         node = loop.add(rclpy.create_node("bench_probe", context=loop.context,
                                           start_parameter_services=False, enable_rosout=False))
         _probe_subscriptions(node, recording, odoms, commands, errors, samples)
-        realtime = ["mode:=realtime", "use_sim_time:=false"]
-        # The controller configures and activates itself, as under the launch files.
-        controller = realtime + ["start_state:=active"]
-        for executable, extra in zip(_NODES, (realtime, ["use_sim_time:=false"], controller)):
-            loop.start(executable, extra)
-        loop.spin_until(lambda: commands, startup_timeout)
+        for name in NODES:
+            loop.start(name)
+        loop.wait_for(lambda: commands, startup_timeout,
+                      "the realtime nodes did not close the loop")
         loop.spin_for(warmup)
         commands.clear()
         recording[0] = True
@@ -200,8 +90,7 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
             say(f"      loop closed; measuring for {duration:g} s")
         loop.spin_for(duration)
         recording[0] = False
-        for _ in range(20):     # internals of the last commands
-            loop.executor.spin_once(timeout_sec=0.01)
+        loop.spin_pending()     # internals of the last commands
     figures = latency_figures(odoms, commands, errors, samples)
     figures["load_before"], figures["load_after"] = load_before, list(os.getloadavg())
     return figures

@@ -31,7 +31,7 @@ import numpy as np
 import yaml
 
 from benchmarks.machine import describe, machine_info
-from benchmarks.realtime import NodeProcesses
+from benchmarks.processes import NodeProcesses
 from benchmarks.stats import summary
 from vessel_control.core.metrics import compute_metrics, format_number
 from vessel_control.params.files import resolve_config
@@ -154,7 +154,7 @@ def _three_processes(config, duration, warmup=2.0, startup_timeout=60.0):
     from vessel_control.nodes.recorder import RECORD_QOS, ScenarioRecorder
 
     receipts = []
-    with NodeProcesses() as loop:
+    with NodeProcesses(config=config) as loop:
         recorder = loop.add(ScenarioRecorder(
             INTERNAL_NAMES, "/adaptive_controller/internals", context=loop.context,
             start_parameter_services=False, enable_rosout=False))
@@ -162,20 +162,20 @@ def _three_processes(config, duration, warmup=2.0, startup_timeout=60.0):
             WrenchStamped, "cmd_wrench",
             lambda data: receipts.append((wrench_from_cdr(data)[0], time.time_ns())),
             RECORD_QOS, raw=True)
-        realtime = ["mode:=realtime", "use_sim_time:=false"]
-        loop.start("trajectory_generator", ["use_sim_time:=false"], config)
-        loop.start("adaptive_controller", realtime + ["start_state:=active"], config)
+        loop.start("trajectory_generator")
+        loop.start("adaptive_controller")
         # The plant last, once this node hears the controller and the generator: the loop
         # closes with the recorder listening, its first command recorded.
         deadline = time.monotonic() + startup_timeout
-        loop.spin_until(lambda: recorder.count_publishers("/cmd_wrench") >= 1
-                        and recorder.count_publishers("/reference") >= 1, startup_timeout)
-        loop.start("plant_simulator", realtime, config)
-        loop.spin_until(lambda: receipts, max(1.0, deadline - time.monotonic()))
+        loop.wait_for(lambda: recorder.count_publishers("/cmd_wrench") >= 1
+                      and recorder.count_publishers("/reference") >= 1, startup_timeout,
+                      "this process did not hear the controller and the generator")
+        loop.start("plant_simulator")
+        loop.wait_for(lambda: receipts, max(1.0, deadline - time.monotonic()),
+                      "the realtime nodes did not close the loop")
         # The run's origin is its first command, as for vessel_control run.
         loop.spin_for(duration + warmup)
-        for _ in range(20):
-            loop.executor.spin_once(timeout_sec=0.01)
+        loop.spin_pending()
     stamps = recorder.command_stamps()
     origin, span = stamps[0], int(round(duration * 1e9))
     # The metrics need the controller's own e, e_dot and command only: from its first
