@@ -2,24 +2,54 @@
 
 import functools
 import gc
+import importlib.util
 import math
+from pathlib import Path
 import statistics
 import time
 
 import numpy as np
 
 from benchmarks.stats import percentile
-from numpy_step import step_numpy
 from vessel_control.core.laws.adaptive import AdaptiveController, AdaptiveGains
 from vessel_control.params.experiments import ellipse_experiment
 
-__all__ = ["offline_loop", "recorded_inputs", "time_control_step"]
+__all__ = ["NUMPY_STEP", "load_numpy_step", "offline_loop", "recorded_inputs",
+           "time_control_step"]
+
+#: The plain numpy formulation of the step: the tests' reference for the package's step,
+#: kept with them, and timed here beside it.
+NUMPY_STEP = Path(__file__).resolve().parents[1] / "test" / "core" / "numpy_step.py"
 
 
 def _call_figures(samples_ns):
     """Return the median and p99 (µs) and the count of per-call times in ns."""
     return {"median_us": statistics.median(samples_ns) / 1e3,
             "p99_us": percentile(samples_ns, 99) / 1e3, "samples": len(samples_ns)}
+
+
+def load_numpy_step(path=NUMPY_STEP):
+    """
+    Return ``step_numpy`` of the checkout's ``test/core/numpy_step.py``, loaded by its path.
+
+    Loaded from the file, not imported by name, so that it needs no ``test/core`` on
+    ``sys.path`` and never stands for the module the tests import.
+
+    Raises
+    ------
+    FileNotFoundError
+        The file is not there (the benchmarks run from a checkout with its tests).
+
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"the numpy step to time beside the package's is missing: {path} (the "
+            "benchmarks run from a checkout of vessel_control with its test/ folder)")
+    spec = importlib.util.spec_from_file_location("benchmarks._numpy_step", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.step_numpy
 
 
 def recorded_inputs(rate_hz=100.0, duration=40.0):
@@ -64,7 +94,13 @@ def time_control_step(repeats=5, rate_hz=100.0):
         ``timer_cost_ns`` and, per formulation in ``variants``, ``median_us``, ``p99_us``
         and ``samples``.
 
+    Raises
+    ------
+    FileNotFoundError
+        No ``test/core/numpy_step.py`` in the checkout (:func:`load_numpy_step`).
+
     """
+    step_numpy = load_numpy_step()
     inputs = recorded_inputs(rate_hz)
     as_lists = [tuple(x.tolist() for x in row) for row in inputs]
     controller = AdaptiveController(AdaptiveGains(), dt=1.0 / rate_hz)
