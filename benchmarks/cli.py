@@ -1,7 +1,7 @@
 """
 Benchmarks: the control step, the offline closed loop and the nodes over DDS.
 
-``vessel_control bench`` measures the control step and the offline closed loop
+``python -m benchmarks bench`` measures the control step and the offline closed loop
 (:mod:`~benchmarks.step`) and, with rclpy, the nodes over DDS: the lockstep
 loop, where its time goes and what a message costs (:mod:`~benchmarks.dds`),
 the realtime latency (:mod:`~benchmarks.realtime`), the memory of a long
@@ -16,7 +16,7 @@ like with like on a shared, noisy machine. Only a full run in which every sectio
 measured something writes the published table, ``docs/benchmarks.md``: a quick run
 (``--quick``), one of some sections only (``--section``) or an incomplete one writes
 elsewhere. Timing never enters a pass/fail
-test; ``test/test_bench.py`` checks that the command runs and what its report says.
+test; ``test/bench/test_bench.py`` checks that the command runs and what its report says.
 """
 
 import importlib.util
@@ -41,7 +41,7 @@ SECTION_NAMES = tuple(key for key, heading in SECTIONS if heading is not None)
 
 
 def add_arguments(parser):
-    """Add the options of ``vessel_control bench`` to ``parser``."""
+    """Add the options of ``python -m benchmarks bench`` to ``parser``."""
     parser.add_argument("--out", default=None,
                         help=f"Markdown file for the table (default {PUBLISHED} for a full run; "
                              "a quick run or one with a section not measured never writes "

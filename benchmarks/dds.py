@@ -1,5 +1,5 @@
 """
-Benchmarks of the nodes over DDS in one process, for ``vessel_control bench`` (section 3).
+Benchmarks of the nodes over DDS in one process, for ``python -m benchmarks bench`` (section 3).
 
 * :func:`lockstep_loop`: the whole system of :func:`vessel_control.commands.run.run_scenario`
   (with its defaults: the three nodes and whatever records the run) in lockstep, steps

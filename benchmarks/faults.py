@@ -1,7 +1,7 @@
 """
 A node that dies: the three nodes as processes in realtime, one killed and started again.
 
-``python -m benchmarks.faults [--json FILE]`` runs the paper's ellipse with the
+``python -m benchmarks faults [--json FILE]`` runs the paper's ellipse with the
 plant simulator, the trajectory generator and the controller as separate processes
 (realtime mode, a ROS domain of their own, discovery on this host), waits until the
 vessel tracks, then SIGKILLs one node, starts it again and measures what follows:
@@ -27,7 +27,6 @@ machine; they are figures, and the tests (``test/system/test_fault_nodes.py``) r
 functions for their behaviour only.
 """
 
-import argparse
 import json
 import math
 import os
@@ -37,9 +36,9 @@ import numpy as np
 
 from benchmarks.processes import NodeProcesses, NODES, REALTIME
 
-__all__ = ["GATED_REFERENCE", "LoopProcesses", "TRACK_HOLD", "TRACK_TOLERANCE",
+__all__ = ["GATED_REFERENCE", "LoopProcesses", "TRACK_HOLD", "TRACK_TOLERANCE", "add_arguments",
            "controller_killed", "format_figures", "fresh_command", "fresh_start",
-           "generator_killed", "load_k_hat0", "main", "measure", "plant_killed"]
+           "generator_killed", "load_k_hat0", "measure", "plant_killed", "run_command"]
 
 #: Tracking: the position error below this (m) ...
 TRACK_TOLERANCE = 0.1
@@ -441,21 +440,19 @@ def format_figures(figures):
         f"{figures['load_after'][0]:.2f} after"])
 
 
-def main(argv=None):
-    """``python -m benchmarks.faults``: measure and print the table."""
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.faults",
-                                     description=__doc__.strip().splitlines()[0])
+def add_arguments(parser):
+    """Add the options of ``python -m benchmarks faults`` to ``parser``."""
     parser.add_argument("--json", help="also write the figures as JSON here")
     parser.add_argument("--domain", type=int, default=None,
                         help="ROS domain id (default: one of 215..232, by process id)")
-    args = parser.parse_args(argv)
+    parser.set_defaults(func=run_command)
+
+
+def run_command(args):
+    """Measure the three faults and print the table; 0."""
     figures = measure(args.domain)
     print(format_figures(figures))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as stream:
             json.dump(figures, stream, indent=2, default=float)
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,5 +1,5 @@
 """
-The real-time factor of a fleet in lockstep against its size, for ``vessel_control bench``.
+The real-time factor of a fleet in lockstep against its size, for ``python -m benchmarks bench``.
 
 :func:`fleet_rtf` runs :func:`~vessel_control.commands.fleet.run_fleet` on the ellipse
 for fleets of 1, 2, 5 and 10 vessels (every vessel in its namespace, one ``/clock`` from

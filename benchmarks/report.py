@@ -315,7 +315,7 @@ _BODIES = {"h_step": _step, "h_offline": _offline, "h_lockstep": _lockstep,
 
 def benchmark_table(results, template=None):
     """
-    Return the Markdown report of ``results`` (what ``vessel_control bench`` measured).
+    Return the Markdown report of ``results`` (what ``python -m benchmarks bench`` measured).
 
     Parameters
     ----------

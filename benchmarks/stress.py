@@ -1,5 +1,5 @@
 """
-Realtime control under stress: ``vessel_control stress``.
+Realtime control under stress: ``python -m benchmarks stress``.
 
 The paper's ellipse in realtime mode (100 Hz, 60 s by default) the ways it is deployed: the
 three nodes as three processes (``ros2 run`` each) and as one (``vessel_control run
@@ -260,7 +260,7 @@ def stress_table(results, machine, command):
 
 
 def add_arguments(parser):
-    """Add the options of ``vessel_control stress`` to ``parser``."""
+    """Add the options of ``python -m benchmarks stress`` to ``parser``."""
     parser.add_argument("--duration", type=float, default=60.0,
                         help="seconds of realtime control per case (default 60)")
     parser.add_argument("--cases", nargs="+", choices=[case.key for case in CASES],
@@ -274,7 +274,7 @@ def add_arguments(parser):
 def run_command(args):
     """Run the cases, print the table; 1 if a case could not be measured."""
     if not (math.isfinite(args.duration) and args.duration >= 20.0):
-        raise SystemExit("vessel_control stress: --duration must be at least 20 s (the "
+        raise SystemExit("python -m benchmarks stress: --duration must be at least 20 s (the "
                          f"chatter is measured after 20 s), got {args.duration:g}")
     cases = [case for case in CASES if args.cases is None or case.key in args.cases]
     results = {}
@@ -286,8 +286,8 @@ def run_command(args):
                 results[case.key] = run_case(case, args.duration, folder)
             except Exception as error:       # reported, and the other cases run
                 results[case.key] = {"not_measured": f"{type(error).__name__}: {error}"}
-    command = "vessel_control stress" + (f" --duration {args.duration:g}"
-                                         if args.duration != 60.0 else "") + \
+    command = "python -m benchmarks stress" + \
+        (f" --duration {args.duration:g}" if args.duration != 60.0 else "") + \
         ("" if args.cases is None else " --cases " + " ".join(args.cases))
     text = stress_table(results, describe(machine_info()), command)
     print(text)

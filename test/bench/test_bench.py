@@ -1,10 +1,12 @@
 """
-Tests of ``vessel_control bench``: a --quick run, its report, where the report goes.
+Tests of ``python -m benchmarks bench``: a --quick run, its report, where the report goes.
 
 No timing is checked: timings on a shared machine are no pass/fail criterion. What is
 checked is what the report says (every section, a measured machine, no ``nan``), that a
 quick or incomplete run leaves the published ``docs/benchmarks.md`` alone, and the
-arithmetic the figures rest on (the percentile helper, the realtime matching).
+arithmetic the figures rest on (the percentile helper, the realtime matching). The
+commands run in this process through :func:`benchmarks.__main__.main`, and as
+``python -m benchmarks`` from the top of the checkout, as a user runs them.
 """
 
 import contextlib
@@ -15,21 +17,25 @@ import json
 import os
 import pathlib
 import re
+import subprocess
+import sys
 import tempfile
 
 import numpy as np
 import pytest
 
 from benchmarks import cli as bench_cli
+from benchmarks.__main__ import main
 from benchmarks.realtime import latency_figures
 from benchmarks.report import benchmark_table, missing_sections
 from benchmarks.stats import percentile, summary
-from vessel_control.commands.cli import main
+from benchmarks.step import load_numpy_step
+from vessel_control.commands.cli import build_parser as installed_parser
 
 HAVE_ROS = importlib.util.find_spec("rclpy") is not None
 CHECKOUT = pathlib.Path(__file__).resolve().parents[2]
 PUBLISHED = CHECKOUT / "docs" / "benchmarks.md"
-BENCH = CHECKOUT / "vessel_control" / "bench"
+BENCH = CHECKOUT / "benchmarks"
 HEADINGS = ("## 1. The control step", "## 2. Offline closed loop")
 DDS_HEADINGS = ("## 3. Lockstep closed loop over DDS", "### Where a lockstep step's time goes",
                 "### The cost of one message in rclpy here", "## 4. Realtime mode",
@@ -307,3 +313,49 @@ def test_percentile_of_no_samples():
     assert percentile([], 50) is None
     assert summary([]) == {"p50": None, "p99": None, "max": None, "n": 0}
     assert summary([3.0, 1.0, 2.0]) == {"p50": 2.0, "p99": 3.0, "max": 3.0, "n": 3}
+
+
+def _from_the_checkout(*argv):
+    """Run ``python -m benchmarks ARGV`` at the top of the checkout, no sys.path added."""
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    return subprocess.run([sys.executable, "-m", "benchmarks", *argv], cwd=CHECKOUT, env=env,
+                          capture_output=True, text=True, timeout=240)
+
+
+@pytest.mark.parametrize("command, options", [("bench", ("--quick", "--section", "--out")),
+                                              ("stress", ("--duration", "--cases")),
+                                              ("faults", ("--json", "--domain"))])
+def test_each_command_runs_from_the_checkout_and_says_its_options(command, options):
+    listed = _from_the_checkout("--help")
+    assert listed.returncode == 0, listed.stderr
+    assert "usage: python -m benchmarks" in listed.stdout and command in listed.stdout
+    done = _from_the_checkout(command, "--help")
+    assert done.returncode == 0, done.stderr
+    assert f"usage: python -m benchmarks {command}" in done.stdout
+    for option in options:
+        assert option in done.stdout, option
+
+
+def test_a_section_run_from_the_checkout_times_the_numpy_step_of_the_tests(tmp_path):
+    raw = tmp_path / "bench.json"
+    done = _from_the_checkout("bench", "--quick", "--section", "control_step", "--out", "",
+                              "--json", str(raw))
+    assert done.returncode == 0, done.stderr
+    assert "[1/" in done.stderr and "## 1. The control step" in done.stdout
+    variants = json.loads(raw.read_text(encoding="utf-8"))["control_step"]["variants"]
+    assert variants["step_numpy (plain numpy formulation)"]["samples"] > 0
+
+
+def test_the_numpy_step_is_loaded_by_path_and_a_missing_one_is_named(tmp_path):
+    step_numpy = load_numpy_step()
+    assert step_numpy.__module__ == "benchmarks._numpy_step"
+    missing = tmp_path / "test" / "core" / "numpy_step.py"
+    with pytest.raises(FileNotFoundError, match=re.escape(str(missing))):
+        load_numpy_step(missing)
+
+
+@pytest.mark.parametrize("command", ["bench", "stress"])
+def test_the_installed_command_has_no_benchmarks(command, capsys):
+    with pytest.raises(SystemExit):
+        installed_parser().parse_args([command])
+    assert f"invalid choice: '{command}'" in capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""``vessel_control stress``: its cases, parameters files and report (no timing asserted)."""
+"""``python -m benchmarks stress``: its cases, parameters files and report (no timing asserted)."""
 
 import math
 import os
@@ -6,7 +6,7 @@ import os
 import pytest
 
 from benchmarks import stress
-from vessel_control.commands.cli import build_parser
+from benchmarks.__main__ import build_parser
 from vessel_control.params.check import check_parameters_file
 from vessel_control.params.files import load_parameters_file, resolve_config
 from vessel_control.params.plant import plant_settings
@@ -48,13 +48,13 @@ def test_the_table_has_a_row_per_case_and_says_what_was_not_measured():
            "latency_ms": {"p50": 0.9, "p99": 1.9, "max": 4.0, "n": 5999},
            "load_before": [0.5, 0.4, 0.3], "load_after": [0.7, 0.5, 0.3]}
     text = stress.stress_table({"one_quiet": row, "three_quiet": {"not_measured": "boom"}},
-                               "a machine", "vessel_control stress")
+                               "a machine", "python -m benchmarks stress")
     lines = [line for line in text.splitlines() if line.startswith("| ")]
     assert len(lines) == 3                                   # header and two rows
     assert "| 1 process, quiet | 5.33, 2.32, never | 2.474 |" in text
     assert "5999 of 6000" in text and "0.9 / 1.9 / 4" in text and "0.50, 0.70" in text
     assert "| three_quiet | not measured: boom |" in text
-    assert "Measured with `vessel_control stress` on a machine." in text
+    assert "Measured with `python -m benchmarks stress` on a machine." in text
 
 
 def test_a_lockstep_case_reports_no_latency():

@@ -1,7 +1,7 @@
 """
 A node that dies: the three nodes as processes in realtime, one SIGKILLed and started again.
 
-The same functions as ``python -m benchmarks.faults``, which measures the times;
+The same functions as ``python -m benchmarks faults``, which measures the times;
 here only the behaviour is asserted, with generous timeouts (the machine is shared): the
 plant's watchdog zeroes the thrust, the controller falls to zero wrenches, a restarted
 controller's first command is no larger than a fresh start's, a restarted plant makes the

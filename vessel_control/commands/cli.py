@@ -18,9 +18,6 @@ COMMANDS = (
      "make a readable bag of one whose recording was killed"),
     ("sweep", "vessel_control.commands.sweep",
      "robustness sweep: O against L over mismatch, disturbances, timing"),
-    ("bench", "benchmarks.cli", "benchmarks: control step, offline loop, loop over DDS"),
-    ("stress", "benchmarks.stress",
-     "realtime ellipse in 3 processes and 1: quiet, beside CPU hogs, over an impaired link"),
 )
 
 
