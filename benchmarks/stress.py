@@ -1,5 +1,5 @@
 """
-Realtime control under stress: ``vessel_control stress``.
+Realtime control under stress: ``python -m benchmarks stress``.
 
 The paper's ellipse in realtime mode (100 Hz, 60 s by default) the ways it is deployed: the
 three nodes as three processes (``ros2 run`` each) and as one (``vessel_control run
@@ -31,7 +31,7 @@ import numpy as np
 import yaml
 
 from benchmarks.machine import describe, machine_info
-from benchmarks.realtime import NodeProcesses
+from benchmarks.processes import NodeProcesses
 from benchmarks.stats import summary
 from vessel_control.core.metrics import compute_metrics, format_number
 from vessel_control.params.files import resolve_config
@@ -154,7 +154,7 @@ def _three_processes(config, duration, warmup=2.0, startup_timeout=60.0):
     from vessel_control.nodes.recorder import RECORD_QOS, ScenarioRecorder
 
     receipts = []
-    with NodeProcesses() as loop:
+    with NodeProcesses(config=config) as loop:
         recorder = loop.add(ScenarioRecorder(
             INTERNAL_NAMES, "/adaptive_controller/internals", context=loop.context,
             start_parameter_services=False, enable_rosout=False))
@@ -162,20 +162,20 @@ def _three_processes(config, duration, warmup=2.0, startup_timeout=60.0):
             WrenchStamped, "cmd_wrench",
             lambda data: receipts.append((wrench_from_cdr(data)[0], time.time_ns())),
             RECORD_QOS, raw=True)
-        realtime = ["mode:=realtime", "use_sim_time:=false"]
-        loop.start("trajectory_generator", ["use_sim_time:=false"], config)
-        loop.start("adaptive_controller", realtime + ["start_state:=active"], config)
+        loop.start("trajectory_generator")
+        loop.start("adaptive_controller")
         # The plant last, once this node hears the controller and the generator: the loop
         # closes with the recorder listening, its first command recorded.
         deadline = time.monotonic() + startup_timeout
-        loop.spin_until(lambda: recorder.count_publishers("/cmd_wrench") >= 1
-                        and recorder.count_publishers("/reference") >= 1, startup_timeout)
-        loop.start("plant_simulator", realtime, config)
-        loop.spin_until(lambda: receipts, max(1.0, deadline - time.monotonic()))
+        loop.wait_for(lambda: recorder.count_publishers("/cmd_wrench") >= 1
+                      and recorder.count_publishers("/reference") >= 1, startup_timeout,
+                      "this process did not hear the controller and the generator")
+        loop.start("plant_simulator")
+        loop.wait_for(lambda: receipts, max(1.0, deadline - time.monotonic()),
+                      "the realtime nodes did not close the loop")
         # The run's origin is its first command, as for vessel_control run.
         loop.spin_for(duration + warmup)
-        for _ in range(20):
-            loop.executor.spin_once(timeout_sec=0.01)
+        loop.spin_pending()
     stamps = recorder.command_stamps()
     origin, span = stamps[0], int(round(duration * 1e9))
     # The metrics need the controller's own e, e_dot and command only: from its first
@@ -260,7 +260,7 @@ def stress_table(results, machine, command):
 
 
 def add_arguments(parser):
-    """Add the options of ``vessel_control stress`` to ``parser``."""
+    """Add the options of ``python -m benchmarks stress`` to ``parser``."""
     parser.add_argument("--duration", type=float, default=60.0,
                         help="seconds of realtime control per case (default 60)")
     parser.add_argument("--cases", nargs="+", choices=[case.key for case in CASES],
@@ -274,7 +274,7 @@ def add_arguments(parser):
 def run_command(args):
     """Run the cases, print the table; 1 if a case could not be measured."""
     if not (math.isfinite(args.duration) and args.duration >= 20.0):
-        raise SystemExit("vessel_control stress: --duration must be at least 20 s (the "
+        raise SystemExit("python -m benchmarks stress: --duration must be at least 20 s (the "
                          f"chatter is measured after 20 s), got {args.duration:g}")
     cases = [case for case in CASES if args.cases is None or case.key in args.cases]
     results = {}
@@ -286,8 +286,8 @@ def run_command(args):
                 results[case.key] = run_case(case, args.duration, folder)
             except Exception as error:       # reported, and the other cases run
                 results[case.key] = {"not_measured": f"{type(error).__name__}: {error}"}
-    command = "vessel_control stress" + (f" --duration {args.duration:g}"
-                                         if args.duration != 60.0 else "") + \
+    command = "python -m benchmarks stress" + \
+        (f" --duration {args.duration:g}" if args.duration != 60.0 else "") + \
         ("" if args.cases is None else " --cases " + " ".join(args.cases))
     text = stress_table(results, describe(machine_info()), command)
     print(text)
