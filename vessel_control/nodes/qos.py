@@ -10,7 +10,7 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Event callbacks of the nodes' own publishers and subscriptions: none. rclpy's default
 #: ones (a warning on an incompatible QoS offer) add a waitable per entity that a
-#: SingleThreadedExecutor scans on every wait (about 10 µs per entity and message here;
-#: ``vessel_control bench``), and the topics' QoS is the package's own.
+#: SingleThreadedExecutor scans on every wait (its cost is in docs/executors.md), and the
+#: topics' QoS is the package's own.
 QUIET_PUBLISHER = PublisherEventCallbacks(use_default_callbacks=False)
 QUIET_SUBSCRIPTION = SubscriptionEventCallbacks(use_default_callbacks=False)
