@@ -66,13 +66,13 @@ def environment(**values):
 
 
 def _run_scenario(duration, **options):
-    from vessel_control.commands.scenario import run_scenario
+    from vessel_control.runner.engine import run_scenario
     with scratch_directory():
         return run_scenario(CONFIG, duration=duration, **options)
 
 
 def _supported(function, option):
-    from vessel_control.commands.scenario import run_scenario
+    from vessel_control.runner.engine import run_scenario
     return option in inspect.signature(run_scenario).parameters
 
 
@@ -141,7 +141,7 @@ def lockstep_bag(duration=30.0, executors=EXECUTORS):
         top level. None where :func:`run_scenario` records no bags.
 
     """
-    from vessel_control.commands.scenario import run_scenario
+    from vessel_control.runner.engine import run_scenario
     if "bag" not in inspect.signature(run_scenario).parameters:
         return None
     if not _supported(lockstep_bag, "executor"):

@@ -51,8 +51,7 @@ def fleet_rtf(sizes=FLEET_SIZES, duration=10.0, repeats=3, say=None):
         real-time factor over the fleet of one's).
 
     """
-    from vessel_control.commands.fleet import run_fleet
-    from vessel_control.commands.scenario import run_scenario
+    from vessel_control.runner.engine import run_fleet, run_scenario
 
     load_before = list(os.getloadavg())
     walls = {size: [] for size in sizes}

@@ -57,7 +57,7 @@ def probe(config, duration, traced=False):
     """
     import rclpy  # noqa: F401  (imported before the first measurement, as in any run)
 
-    from vessel_control.commands.scenario import run_scenario
+    from vessel_control.runner.engine import run_scenario
     if traced:
         import tracemalloc
         run_scenario(config, duration=0.5)

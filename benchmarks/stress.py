@@ -120,7 +120,7 @@ def cpu_hogs(count):
 def _one_process(config, duration, folder, mode="realtime"):
     """``vessel_control run --mode MODE`` in this process; latency from its bag (realtime)."""
     from vessel_control.bags.rosbag import read_bag
-    from vessel_control.commands.scenario import run_scenario
+    from vessel_control.runner.engine import run_scenario
     from vessel_control.messages.read import stamp_to_ns
 
     bag = Path(folder) / "bag"

@@ -1,7 +1,7 @@
 """
 The package's folders are layers: each imports only the ones below it.
 
-    core < params < messages < bags < study < nodes < commands
+    core < params < messages < bags < study < nodes < runner < commands
 
 and the core imports nothing but the standard library, numpy and scipy. Checked on every
 import statement of every module (those inside functions included), by reading the source.
@@ -15,7 +15,7 @@ import pytest
 
 ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                     "vessel_control")
-LAYERS = ("core", "params", "messages", "bags", "study", "nodes", "commands")
+LAYERS = ("core", "params", "messages", "bags", "study", "nodes", "runner", "commands")
 #: What the core may import from outside the package.
 CORE_THIRD_PARTY = {"numpy", "scipy"}
 
@@ -77,3 +77,51 @@ def test_every_folder_is_a_known_layer():
     folders = {entry.name for entry in os.scandir(ROOT)
                if entry.is_dir() and entry.name != "__pycache__"}
     assert folders == set(LAYERS)
+
+
+#: Calls that spin an executor or put a node on one: the runner's work, never a command's.
+SPIN_CALLS = {"spin", "spin_once", "spin_some", "spin_until_future_complete", "add_node",
+              "create_node"}
+COMMANDS = [(relative, path) for relative, path in MODULES
+            if relative.split(os.sep)[0] == "commands"]
+
+
+def _node_work(source, filename="<source>"):
+    """Return what in ``source`` imports ROS or the nodes, or spins: a list of sentences."""
+    tree = ast.parse(source, filename=filename)
+    found = []
+    for node in ast.walk(tree):
+        names = []
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            names = [node.module] + [f"{node.module}.{alias.name}" for alias in node.names]
+        for name in names:
+            if name.split(".")[0] == "rclpy" or name.startswith("vessel_control.nodes"):
+                found.append(f"line {node.lineno} imports {name}")
+        if isinstance(node, ast.Call):
+            called = node.func.attr if isinstance(node.func, ast.Attribute) else \
+                getattr(node.func, "id", None)
+            if called in SPIN_CALLS:
+                found.append(f"line {node.lineno} calls {called}")
+    return found
+
+
+def test_the_node_work_check_finds_imports_of_nodes_and_spinning():
+    source = ("from vessel_control.nodes.plant_simulator import PlantSimulator\n"
+              "import rclpy.executors\n"
+              "def run(executor, node):\n"
+              "    executor.add_node(node)\n"
+              "    executor.spin_once(timeout_sec=0.1)\n")
+    assert _node_work(source) == [
+        "line 1 imports vessel_control.nodes.plant_simulator",
+        "line 1 imports vessel_control.nodes.plant_simulator.PlantSimulator",
+        "line 2 imports rclpy.executors", "line 4 calls add_node", "line 5 calls spin_once"]
+    assert _node_work("from vessel_control.runner.engine import run_scenario\n") == []
+
+
+@pytest.mark.parametrize("relative, path", COMMANDS, ids=[m[0] for m in COMMANDS])
+def test_a_command_builds_no_node_and_spins_nothing(relative, path):
+    """The commands parse, call the runner and print: nodes and spin loops are below."""
+    with open(path, encoding="utf-8") as stream:
+        assert _node_work(stream.read(), path) == [], relative

@@ -143,7 +143,7 @@ def test_too_little_free_space_at_the_start_is_refused_naming_it(tmp_path):
 
 def test_a_full_disk_during_a_run_leaves_control_untouched(tmp_path, monkeypatch):
     """The rows of a lockstep run whose bag fills up equal those of a run without a bag."""
-    from vessel_control.commands.scenario import run_scenario
+    from vessel_control.runner.engine import run_scenario
 
     opened = BagWriter.open
 

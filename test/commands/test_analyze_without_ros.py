@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from vessel_control.commands.scenario import run_scenario
+from vessel_control.runner.engine import run_scenario
 
 BLOCKER = r"""
 import importlib.abc, sys

@@ -17,14 +17,13 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from vessel_control.commands.analyze import load_run
 from vessel_control.commands.cli import main
-from vessel_control.commands.fleet import run_fleet
-from vessel_control.commands.scenario import run_scenario
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.metrics import json_ready
 from vessel_control.messages.build import ns_to_stamp, vector_to_wrench
 from vessel_control.messages.read import stamp_to_ns, wrench_to_vector
 from vessel_control.nodes.lockstep_clock import LockstepClockNode
 from vessel_control.nodes.plant_simulator import PlantSimulator
+from vessel_control.runner.engine import run_fleet, run_scenario
 
 DURATION = 5.0
 #: The rows compared between the fleet's vessels and the single run.

@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 import yaml
 
-from vessel_control.commands.scenario import run_scenario
 from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.messages.build import vector_to_wrench
 from vessel_control.messages.read import stamp_to_ns
 from vessel_control.nodes.plant_simulator import PlantSimulator
 from vessel_control.params.experiments import load_experiment
 from vessel_control.params.files import resolve_config
+from vessel_control.runner.engine import run_scenario
 
 COMPARED = ("eta", "nu", "e", "e_dot", "s", "z", "k_hat", "eta_d", "disturbance")
 

@@ -10,7 +10,7 @@ import pytest
 from vessel_control.bags.rosbag import bag_summary, read_bag, typestore
 from vessel_control.commands import cli
 from vessel_control.commands.analyze import load_run, metrics_of, run_info, RUN_INFO_KEY
-from vessel_control.commands.scenario import run_scenario
+from vessel_control.runner.engine import run_scenario
 
 
 def _same(a, b):

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from vessel_control.commands.health import run_health
-from vessel_control.commands.scenario import run_scenario
 from vessel_control.params.controller import InputLimits
 from vessel_control.params.experiments import ellipse_experiment, rest_to_rest_experiment
+from vessel_control.runner.engine import run_scenario
+from vessel_control.runner.health import run_health
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 
 from conftest import localhost_harness, subprocess_env
-from vessel_control.commands.scenario import run_scenario
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.core.metrics import result_metrics
@@ -24,6 +23,7 @@ from vessel_control.core.vessel.model import wrap_angle
 from vessel_control.messages.read import odometry_to_state, stamp_to_ns
 from vessel_control.params.experiments import load_experiment
 from vessel_control.params.files import package_root, resolve_config
+from vessel_control.runner.engine import run_scenario
 
 FIELDS = ("eta", "nu", "tau", "e", "e_dot", "s", "z", "k_hat", "eta_d", "eta_d_dot",
           "disturbance")

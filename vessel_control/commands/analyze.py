@@ -30,18 +30,17 @@ import yaml
 
 from vessel_control.bags.rosbag import bag_summary, read_bag
 from vessel_control.bags.run_record import RunRecord
-from vessel_control.commands.fleet import FLEET_INFO_KEY
 from vessel_control.commands.folders import CreatedFolder, output_folder
 from vessel_control.core.metrics import format_number, json_ready, result_metrics
 from vessel_control.messages.read import (INTERNAL_NAMES, joint_state_to_internals,
                                           odometry_to_state, stamp_to_ns, vector3_to_array,
                                           wrench_to_vector)
+from vessel_control.runner.result import FLEET_INFO_KEY, RUN_INFO_KEY
 
 __all__ = ["INTERNAL_NAMES", "RUN_INFO_KEY", "add_arguments", "draw_comparison", "draw_run",
            "find_bag", "fleet_vessels", "load_run", "metrics_of", "metrics_table", "run_command",
            "run_info"]
 
-RUN_INFO_KEY = "vessel_control.run"
 _JOINT_STATE = "sensor_msgs/msg/JointState"
 
 

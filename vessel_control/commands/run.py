@@ -3,14 +3,14 @@ Run a scenario from a parameters file: the three nodes over topics, print the me
 
 ``vessel_control run CONFIG [--duration S] [--mode lockstep|realtime] [--vessels N] [--out DIR]``
 
-The nodes run in one process (:func:`~vessel_control.commands.scenario.run_scenario`;
-with ``--vessels N`` a fleet of N in namespaces, :func:`~vessel_control.commands.fleet.run_fleet`,
-its metrics per vessel);
-this command checks the file, makes the run folder (bag, ``metrics.json``, the parameter
-file used, figures) without ever writing over results or leaving a failed run behind,
-prints the metrics and exits non-zero when the run is unhealthy or its record on disk is
-incomplete (a full disk stops the bag, never the run). ``--visible`` makes the run's topics
-reachable by other processes per the usual ``ROS_*`` settings.
+The nodes run in one process (:func:`~vessel_control.runner.engine.run_scenario`; with
+``--vessels N`` a fleet of N in namespaces, :func:`~vessel_control.runner.engine.run_fleet`,
+its metrics per vessel); this command checks the file, makes the run folder (bag,
+``metrics.json``, the parameter file used, figures) without ever writing over results or
+leaving a failed run behind, prints the metrics and exits non-zero when the run is
+unhealthy or its record on disk is incomplete (a full disk stops the bag, never the run).
+``--visible`` makes the run's topics reachable by other processes per the usual ``ROS_*``
+settings.
 """
 
 import argparse
@@ -23,15 +23,15 @@ import sys
 import time
 
 from vessel_control.bags.rosbag import RECORDING_INCOMPLETE_STATUS, WRITE_ERRORS
-from vessel_control.commands.fleet import run_fleet
 from vessel_control.commands.folders import CreatedFolder, output_folder
-from vessel_control.commands.scenario import DEFAULT_DURATION, DEFAULT_EXECUTOR, run_scenario
 from vessel_control.core.errors import VesselControlError
 from vessel_control.core.fleet import DEFAULT_SPACING, vessel_count
 from vessel_control.core.laws.base import law_name, LAW_SYMBOLS, LAWS
 from vessel_control.core.metrics import format_number, json_ready
 from vessel_control.params.files import resolve_config
 from vessel_control.params.schema import MODES
+from vessel_control.runner.engine import DEFAULT_EXECUTOR, run_fleet, run_scenario
+from vessel_control.runner.files import DEFAULT_DURATION
 
 __all__ = ["RECORDING_INCOMPLETE_STATUS", "UNHEALTHY_STATUS", "add_arguments",
            "format_fleet", "format_metrics", "main"]
@@ -41,7 +41,7 @@ UNHEALTHY_STATUS = 3
 
 
 def format_metrics(run):
-    """Format a short human-readable summary of a :class:`ScenarioRun`."""
+    """Format a short human-readable summary of one vessel's run (a ScenarioRun)."""
     info, m = run.info, run.metrics
     settle = m["settling_time"]
     lines = [
@@ -75,7 +75,7 @@ def format_metrics(run):
 
 
 def format_fleet(fleet):
-    """Format a short summary of a :class:`~vessel_control.commands.fleet.FleetRun`."""
+    """Format a short summary of a :class:`~vessel_control.runner.result.FleetRun`."""
     info = fleet.info
     lines = [f"{os.path.basename(info['config'])}: a fleet of {info['fleet_size']} in "
              f"{info['mode']}, {info['duration']:g} s at {info['rate_hz']:g} Hz, "
@@ -266,7 +266,7 @@ def main(args):
         unwritten.insert(0, f"the bag: {recording['report']}")
     for problem in unwritten:
         print(f"vessel_control run: recording incomplete: {problem}", file=sys.stderr)
-    problems = run.problems if hasattr(run, "vessels") else run.info["health"]["problems"]
+    problems = run.problems
     if problems:
         print(f"vessel_control run: the run is unhealthy: {'; '.join(problems)} (metrics.json, "
               f"health)", file=sys.stderr)

@@ -1,0 +1,259 @@
+"""
+Run vessels over topics in one process: the engine behind ``vessel_control run``.
+
+Each vessel's plant simulator, trajectory generator and controller run in one ROS
+context, on one executor (rclpy's EventsExecutor by default, or the
+SingleThreadedExecutor), with the parameters of a ROS 2 parameters file (the same that
+``ros2 run ... --ros-args --params-file`` takes). A recorder node per vessel collects
+odometry, commands and the controller's internals from their topics; the core's metrics
+are computed from those records, and :func:`~vessel_control.runner.health.run_health`
+says whether they can be trusted.
+
+:func:`run_scenario` runs the single vessel: no namespace, its plant publishes ``/clock``.
+:func:`run_fleet` runs ``vessel1`` ... ``vessel<N>``, each in its namespace, its frames
+prefixed and its start pose and reference moved ``(i - 1) spacing`` metres along x
+(:mod:`vessel_control.params.fleet`); in lockstep a ``lockstep_clock`` node advances
+``/clock`` once every vessel's command answering its odometry has come, and since the
+vessels do not interact each gives the single vessel's result. Both are one fleet, of one
+or of N, through :func:`_run`.
+
+In lockstep mode (the default) the run is deterministic and faster than real time. In
+realtime mode the plants and controllers run on wall-clock timers and the run lasts the
+given duration in wall time. By default the run's topics stay inside the process
+(:class:`~vessel_control.runner.session.IsolatedDiscovery`).
+"""
+
+import json
+import math
+import time
+
+from vessel_control.core.errors import ParameterError
+from vessel_control.core.fleet import (DEFAULT_SPACING, fleet_offsets, frame_prefix,
+                                       vessel_count, vessel_names)
+from vessel_control.core.reference.grid import grid_ns
+from vessel_control.nodes.executors import DEFAULT_EXECUTOR
+from vessel_control.params.check import ALLOW_UNKNOWN
+from vessel_control.params.fleet import vessel_overrides
+from vessel_control.runner.files import checked_run_file, ParametersFile
+from vessel_control.runner.result import (bag_run_info, FLEET_INFO_KEY, FleetRun, RUN_INFO_KEY,
+                                          vessel_run)
+from vessel_control.runner.session import RunSession
+from vessel_control.runner.spin import drain, realtime_rows, spin_lockstep, spin_realtime
+from vessel_control.runner.vessel import bag_recorder, lockstep_clock, SHARED_TOPICS, Vessel
+
+__all__ = ["DEFAULT_EXECUTOR", "run_fleet", "run_scenario"]
+
+
+def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress=None,
+                 bag=None, storage="mcap", law=None, allow_unknown=False,
+                 executor=DEFAULT_EXECUTOR):
+    """
+    Run the single vessel's nodes on the parameters file ``config`` for ``duration`` s.
+
+    Parameters
+    ----------
+    config : str
+        A parameters file, or the name of one of the package's (``ellipse``,
+        ``config/rest_to_rest.yaml``; see :func:`vessel_control.params.files.resolve_config`).
+    duration : float, optional
+        Simulated time (s), > 0; by default the file's ``experiment.duration`` (40 s when
+        the file has none). In lockstep the run has ``duration * rate_hz`` steps
+        plus the initial sample, like :func:`vessel_control.core.loop.sampled.simulate_sampled`.
+    mode : {"lockstep", "realtime"}
+        Overrides the file's ``mode`` of the plant and the controller. The generator
+        uses sim time (the plant's ``/clock``) in lockstep and the system clock in
+        realtime; the plant and the controller always use the system clock (in lockstep
+        the controller answers each odometry by its stamp and needs no clock).
+    isolated : bool
+        Keep the run's topics inside this process.
+    progress : callable, optional
+        Called now and then with the fraction done.
+    bag : str, optional
+        Record every topic of the run into a new rosbag2 bag at this path (a
+        ``bag_recorder`` node in the same context); ``None`` records nothing.
+    storage : {"mcap", "sqlite3"}
+        The bag's storage.
+    law : {"adaptive", "linearizing"}, optional
+        Overrides the controller's ``law`` of the file.
+    allow_unknown : bool
+        Accept sections and parameters the nodes do not know (ignored, with a warning);
+        by default the file is refused, naming them.
+    executor : {"events", "single"}
+        The executor every node of the run spins on: rclpy's EventsExecutor (the
+        default; the SingleThreadedExecutor where rclpy lacks it) or its
+        SingleThreadedExecutor (see :mod:`vessel_control.nodes.executors`).
+
+    Returns
+    -------
+    ScenarioRun
+
+    Raises
+    ------
+    FileNotFoundError, ParameterError
+        For a missing file, or parameters a node refuses (naming the parameter).
+    RuntimeError
+        If the run stalls.
+
+    """
+    return _run(config, None, duration=duration, mode=mode, spacing=DEFAULT_SPACING,
+                isolated=isolated, progress=progress, bag=bag, storage=storage, law=law,
+                allow_unknown=allow_unknown, executor=executor)
+
+
+def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_SPACING,
+              isolated=True, progress=None, bag=None, storage="mcap", law=None,
+              allow_unknown=False, executor=DEFAULT_EXECUTOR):
+    """
+    Run ``vessels`` vessels on the parameters file ``config`` for ``duration`` seconds.
+
+    Parameters
+    ----------
+    config, duration, mode, isolated, progress, storage, law, allow_unknown, executor
+        As for :func:`run_scenario`.
+    vessels : int
+        How many, >= 1: namespaces ``vessel1`` ... ``vessel<N>``.
+    spacing : float
+        Distance (m) between neighbours' start poses and references, along x.
+    bag : str, optional
+        One rosbag2 bag of every vessel's topics (and ``/clock``).
+
+    Returns
+    -------
+    FleetRun
+
+    Raises
+    ------
+    FileNotFoundError, ParameterError
+        For a missing file, a bad count or spacing, or parameters a node refuses.
+    RuntimeError
+        If the run stalls.
+
+    """
+    return _run(config, vessels, duration=duration, mode=mode, spacing=spacing,
+                isolated=isolated, progress=progress, bag=bag, storage=storage, law=law,
+                allow_unknown=allow_unknown, executor=executor)
+
+
+def _run(config, count, duration, mode, spacing, isolated, progress, bag, storage, law,
+         allow_unknown, executor):
+    """Run the single vessel (``count`` None) or a fleet of ``count``: one code path."""
+    fleet = count is not None
+    if fleet:
+        count = vessel_count(count)
+        offsets = fleet_offsets(count, spacing)
+    path, document, duration, horizons = checked_run_file(config, mode, duration,
+                                                          allow_unknown, executor)
+    lockstep = mode == "lockstep"
+    if fleet:
+        vessels = [Vessel(name, offset, vessel_overrides(document, frame_prefix(name), offset,
+                                                         shared_clock=lockstep))
+                   for name, offset in zip(vessel_names(count), offsets)]
+    else:
+        vessels = [Vessel()]
+    with ParametersFile(path, any_namespace=fleet) as parameters_file, \
+            RunSession(parameters_file, isolated, executor) as session:
+        recorder, clock = _build(session, vessels, path, mode, bag, storage, law,
+                                 allow_unknown, fleet)
+        rate_hz = vessels[0].plant.settings.rate_hz
+        for vessel in vessels:
+            if lockstep and vessel.controller.settings.rate_hz != rate_hz:
+                raise ParameterError(
+                    f"{path}: in lockstep the controller's rate_hz "
+                    f"({vessel.controller.settings.rate_hz:g}) must equal the plant's "
+                    f"({rate_hz:g})")
+        session.spin_all()
+        # Link impairments are the single vessel's.
+        impaired = not fleet and bool(vessels[0].plant.link_counts())
+
+        started = time.perf_counter()
+        if lockstep:
+            steps = int(round(duration * rate_hz))
+            grid = [grid_ns(k, vessels[0].plant.settings.period_ns) for k in range(steps + 1)]
+            spin_lockstep(session.executor, vessels, clock, grid[-1], steps, progress,
+                          impaired=impaired)
+            for vessel in vessels:
+                vessel.stamps, vessel.origin = grid, 0
+                if impaired:
+                    # The steps the controller took on the odometry that got through.
+                    vessel.stamps = [s for s in vessel.recorder.command_stamps() if s <= grid[-1]
+                                     and vessel.recorder.has_step(s, with_state=True)]
+        else:
+            spin_realtime(session.executor, vessels, duration, progress)
+            for vessel in vessels:
+                vessel.stamps, vessel.origin = realtime_rows(vessel.recorder, duration)
+        wall = time.perf_counter() - started
+        for vessel in vessels:
+            vessel_run(vessel, path, mode, duration, horizons, wall, session.executor_name,
+                       rate_hz, impaired=impaired)
+        if fleet:
+            simulated = max(vessel.run.info["duration"] for vessel in vessels)
+            info = {
+                "config": path, "mode": mode, "fleet_size": count, "spacing": spacing,
+                "duration": simulated, "requested_duration": duration, "rate_hz": rate_hz,
+                "wall_time": wall,
+                "real_time_factor": simulated / wall if wall > 0 else math.inf,
+                "executor": session.executor_name,
+                "clock_timeouts": clock.lockstep_timeouts if clock is not None else 0,
+            }
+            outcome = FleetRun(vessels={vessel.name: vessel.run for vessel in vessels},
+                               info=info)
+        else:
+            outcome = vessels[0].run
+            info = outcome.info
+        if recorder is not None:
+            _close_bag(session, recorder, vessels, clock, info, lockstep, fleet)
+        return outcome
+
+
+def _build(session, vessels, path, mode, bag, storage, law, allow_unknown, fleet):
+    """Create the run's nodes: ``(bag recorder or None, lockstep clock or None)``."""
+    from rclpy.parameter import Parameter
+
+    from vessel_control.nodes.parameters import STARTUP_ERRORS
+
+    lockstep = mode == "lockstep"
+    common = session.common_parameters()
+    if allow_unknown:
+        common.append(Parameter(ALLOW_UNKNOWN, value=True))
+    try:
+        recorder = None
+        if bag is not None:
+            recorder = bag_recorder(session, bag, storage, lockstep)
+            if fleet:
+                for topic, msgtype, latched in SHARED_TOPICS:
+                    if topic != "/clock" or lockstep:
+                        recorder.add_topic(topic, msgtype, latched=latched)
+        for vessel in vessels:
+            vessel.build(session, common, mode, law=law, bag=recorder)
+        clock = lockstep_clock(session, common, vessels) if fleet and lockstep else None
+    except STARTUP_ERRORS as exc:
+        raise ParameterError(f"{path}: {exc}") from exc
+    return recorder, clock
+
+
+def _close_bag(session, recorder, vessels, clock, info, lockstep, fleet):
+    """
+    Stop the loop, let the bag recorder take what is in flight, describe the run, close.
+
+    The plants stop (no more steps, no more ``/clock``), and the controllers and
+    generators too, or a realtime controller would find its odometry stale and send zero
+    wrenches into the bag: the bag ends where the run did.
+    """
+    session.remove([node for vessel in vessels for node in vessel.loop_nodes])
+    if clock is not None:
+        session.remove([clock])
+    drain(session.executor, recorder)
+    info["bag"] = str(recorder.bag_path)
+    info["bag_messages"] = dict(recorder.received)
+
+    def described(vessel):
+        return bag_run_info(vessel, lockstep,
+                            recorder.resolve_topic_name(vessel.controller.internals_topic))
+    if fleet:
+        recorder.set_run_info(FLEET_INFO_KEY, json.dumps(
+            {vessel.name: described(vessel) for vessel in vessels}))
+    else:
+        recorder.set_run_info(RUN_INFO_KEY, json.dumps(described(vessels[0])))
+    recorder.close()
+    # A full disk stops the bag, never the run: what was lost is reported.
+    info["recording"] = recorder.writer.status()
