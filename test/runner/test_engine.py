@@ -4,10 +4,12 @@ The run engine: one vessel and a fleet through the same code, and what it refuse
 The single vessel (no namespace, its plant's own ``/clock``) reproduces the offline
 sampled loop; a fleet of one gives it bit for bit in namespace ``vessel1``; each vessel of
 a fleet of three gives it to 1e-9 once its offset is taken off. A bad file, duration,
-mode, executor or rate is refused before any step, with the same error either way.
+mode, executor or rate is refused before any step, with the same error either way. A
+stop ends a run where it is and keeps what ran, or, before the first step, nothing.
 """
 
 import math
+import signal
 
 import numpy as np
 import pytest
@@ -18,6 +20,7 @@ from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.params.experiments import load_experiment
 from vessel_control.params.files import resolve_config
 from vessel_control.runner.engine import run_fleet, run_scenario
+from vessel_control.runner.stop import RunInterrupted, RunStop
 
 DURATION = 3.0
 FIELDS = ("nu", "tau", "e", "e_dot", "s", "z", "k_hat", "eta_d_dot", "disturbance")
@@ -135,3 +138,34 @@ def test_a_lockstep_controller_off_the_plants_rate_is_refused(run, tmp_path):
                                              r"must equal the plant's \(100\)") as raised:
         run(config=config, duration=1.0)
     assert str(raised.value).count("edited.yaml") == 1, raised.value
+
+
+def test_a_stop_ends_a_lockstep_run_where_it_is_and_keeps_what_ran():
+    stop = RunStop()
+
+    def progress(fraction):
+        if fraction >= 0.02:                    # 600 of the 30000 steps
+            stop.request(signal.SIGINT)
+    run = run_scenario("ellipse", duration=300.0, progress=progress, stop=stop)
+    assert run.info["interrupted"] is True and run.info["signal"] == "SIGINT"
+    rows = len(run.result.t)
+    assert 601 <= rows < 30001 and run.info["steps"] == rows - 1
+    assert run.info["duration"] == pytest.approx((rows - 1) / 100.0, abs=1e-12)
+    assert run.problems == [] and run.info["health"]["expected_steps"] == rows - 1
+    reference = simulate_sampled(**load_experiment("ellipse", (rows - 1) / 100.0)
+                                 .sampled_arguments())
+    for name in ("eta",) + FIELDS:
+        np.testing.assert_allclose(getattr(run.result, name), getattr(reference, name),
+                                   rtol=0, atol=1e-9, err_msg=name)
+    # I is read only where the run got to.
+    assert "end" in run.metrics["I"] and "300" not in run.metrics["I"], run.metrics["I"]
+
+
+@pytest.mark.parametrize("run", [_single, _fleet], ids=["single", "fleet"])
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_run_stopped_before_its_first_step_keeps_nothing(run, mode):
+    stop = RunStop()
+    stop.request(signal.SIGTERM)
+    with pytest.raises(RunInterrupted, match="interrupted by SIGTERM before its first step"):
+        run(duration=5.0, mode=mode, stop=stop)
+    assert stop.exit_status == 143

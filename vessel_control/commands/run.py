@@ -11,6 +11,11 @@ leaving a failed run behind, prints the metrics and exits non-zero when the run 
 unhealthy or its record on disk is incomplete (a full disk stops the bag, never the run).
 ``--visible`` makes the run's topics reachable by other processes per the usual ``ROS_*``
 settings.
+
+SIGINT (Ctrl-C) or SIGTERM stops the run where it is
+(:class:`~vessel_control.runner.stop.StopOnSignals`): the controller sends its zero wrench,
+the bag is closed, ``metrics.json`` describes what ran with ``"interrupted": true`` and the
+signal, and the status is the shell's for that signal (130, 143).
 """
 
 import argparse
@@ -32,6 +37,7 @@ from vessel_control.params.files import resolve_config
 from vessel_control.params.schema import MODES
 from vessel_control.runner.engine import DEFAULT_EXECUTOR, run_fleet, run_scenario
 from vessel_control.runner.files import DEFAULT_DURATION
+from vessel_control.runner.stop import RunInterrupted, RunStop, StopOnSignals
 
 __all__ = ["RECORDING_INCOMPLETE_STATUS", "UNHEALTHY_STATUS", "add_arguments",
            "format_fleet", "format_metrics", "main"]
@@ -152,7 +158,9 @@ def add_arguments(parser):
                      f"{RECORDING_INCOMPLETE_STATUS} when it ran healthy but its record on "
                      "disk is incomplete: the bag lost messages (a full disk: the metrics are "
                      "printed anyway, metrics.json: recording) or metrics.json or a figure "
-                     "could not be written. 3 wins over 4.")
+                     "could not be written. 3 wins over 4. Stopped by SIGINT (Ctrl-C) or "
+                     "SIGTERM, it keeps and writes what ran (metrics.json: interrupted) "
+                     "and exits with 130 or 143.")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace the results already in --out (kept if the run fails)")
     parser.add_argument("--allow-unknown", action="store_true",
@@ -235,9 +243,12 @@ def main(args):
         return 1
     if note:
         print(f"vessel_control run: {note}", file=sys.stderr)
+    stop = RunStop()
     try:
-        # A run that fails leaves nothing behind (and an overwritten one is restored).
-        with CreatedFolder(folder, replace=args.overwrite):
+        # A signal stops the run where it is, and what ran is kept: the handlers are the
+        # run's until its results are written. A run that fails (or is stopped before its
+        # first step) leaves nothing behind, and an overwritten one is restored.
+        with StopOnSignals(stop), CreatedFolder(folder, replace=args.overwrite):
             os.makedirs(os.path.join(folder, "params"))
             shutil.copy2(config_path,
                          os.path.join(folder, "params", os.path.basename(config_path)))
@@ -247,7 +258,8 @@ def main(args):
                        "bag": None if args.no_bag else os.path.join(folder, "bag"),
                        "storage": args.storage,
                        "law": None if args.law is None else law_name(args.law),
-                       "allow_unknown": args.allow_unknown, "executor": args.executor}
+                       "allow_unknown": args.allow_unknown, "executor": args.executor,
+                       "stop": stop}
             if args.vessels > 1:
                 run = run_fleet(config_path, args.vessels, spacing=args.spacing, **options)
             else:
@@ -257,7 +269,7 @@ def main(args):
         if sys.stderr.isatty():
             print("\r", end="", file=sys.stderr)
         print(f"vessel_control run: error: {exc}", file=sys.stderr)
-        return 1
+        return stop.exit_status if isinstance(exc, RunInterrupted) else 1
     print(f"run folder: {folder} (metrics.json, params/"
           f"{', bag/' if not args.no_bag else ''}"
           f"{f', figures/ ({len(figures)} PNG)' if figures else ''})")
@@ -266,6 +278,11 @@ def main(args):
         unwritten.insert(0, f"the bag: {recording['report']}")
     for problem in unwritten:
         print(f"vessel_control run: recording incomplete: {problem}", file=sys.stderr)
+    if run.info.get("interrupted"):
+        print(f"vessel_control run: interrupted by {run.info['signal']} after "
+              f"{run.info['duration']:g} of {run.info['requested_duration']:g} s; what ran "
+              f"is kept (metrics.json: interrupted)", file=sys.stderr)
+        return stop.exit_status
     problems = run.problems
     if problems:
         print(f"vessel_control run: the run is unhealthy: {'; '.join(problems)} (metrics.json, "

@@ -21,6 +21,12 @@ In lockstep mode (the default) the run is deterministic and faster than real tim
 realtime mode the plants and controllers run on wall-clock timers and the run lasts the
 given duration in wall time. By default the run's topics stay inside the process
 (:class:`~vessel_control.runner.session.IsolatedDiscovery`).
+
+A run given a ``stop`` (:class:`~vessel_control.runner.stop.RunStop`, set by SIGINT or
+SIGTERM through :class:`~vessel_control.runner.stop.StopOnSignals`) ends early once it is
+set: its metrics are those of the steps that ran, its description says ``"interrupted":
+true`` and the signal, each controller sends its zero wrench (the lifecycle's shutdown)
+and the bag is closed as at the end of a run.
 """
 
 import json
@@ -38,7 +44,9 @@ from vessel_control.runner.files import checked_run_file, ParametersFile
 from vessel_control.runner.result import (bag_run_info, FLEET_INFO_KEY, FleetRun, RUN_INFO_KEY,
                                           vessel_run)
 from vessel_control.runner.session import RunSession
-from vessel_control.runner.spin import drain, realtime_rows, spin_lockstep, spin_realtime
+from vessel_control.runner.spin import (drain, realtime_rows, recorded_rows, spin_lockstep,
+                                        spin_realtime)
+from vessel_control.runner.stop import RunInterrupted
 from vessel_control.runner.vessel import bag_recorder, lockstep_clock, SHARED_TOPICS, Vessel
 
 __all__ = ["DEFAULT_EXECUTOR", "run_fleet", "run_scenario"]
@@ -46,7 +54,7 @@ __all__ = ["DEFAULT_EXECUTOR", "run_fleet", "run_scenario"]
 
 def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress=None,
                  bag=None, storage="mcap", law=None, allow_unknown=False,
-                 executor=DEFAULT_EXECUTOR):
+                 executor=DEFAULT_EXECUTOR, stop=None):
     """
     Run the single vessel's nodes on the parameters file ``config`` for ``duration`` s.
 
@@ -82,6 +90,8 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress
         The executor every node of the run spins on: rclpy's EventsExecutor (the
         default; the SingleThreadedExecutor where rclpy lacks it) or its
         SingleThreadedExecutor (see :mod:`vessel_control.nodes.executors`).
+    stop : RunStop, optional
+        Ends the run early once set (looked at every 0.1 s of wall time in lockstep).
 
     Returns
     -------
@@ -91,24 +101,26 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress
     ------
     FileNotFoundError, ParameterError
         For a missing file, or parameters a node refuses (naming the parameter).
+    RunInterrupted
+        If ``stop`` was set before the run had a step to keep.
     RuntimeError
         If the run stalls.
 
     """
     return _run(config, None, duration=duration, mode=mode, spacing=DEFAULT_SPACING,
                 isolated=isolated, progress=progress, bag=bag, storage=storage, law=law,
-                allow_unknown=allow_unknown, executor=executor)
+                allow_unknown=allow_unknown, executor=executor, stop=stop)
 
 
 def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_SPACING,
               isolated=True, progress=None, bag=None, storage="mcap", law=None,
-              allow_unknown=False, executor=DEFAULT_EXECUTOR):
+              allow_unknown=False, executor=DEFAULT_EXECUTOR, stop=None):
     """
     Run ``vessels`` vessels on the parameters file ``config`` for ``duration`` seconds.
 
     Parameters
     ----------
-    config, duration, mode, isolated, progress, storage, law, allow_unknown, executor
+    config, duration, mode, isolated, progress, storage, law, allow_unknown, executor, stop
         As for :func:`run_scenario`.
     vessels : int
         How many, >= 1: namespaces ``vessel1`` ... ``vessel<N>``.
@@ -125,17 +137,19 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
     ------
     FileNotFoundError, ParameterError
         For a missing file, a bad count or spacing, or parameters a node refuses.
+    RunInterrupted
+        If ``stop`` was set before the run had a step to keep.
     RuntimeError
         If the run stalls.
 
     """
     return _run(config, vessels, duration=duration, mode=mode, spacing=spacing,
                 isolated=isolated, progress=progress, bag=bag, storage=storage, law=law,
-                allow_unknown=allow_unknown, executor=executor)
+                allow_unknown=allow_unknown, executor=executor, stop=stop)
 
 
 def _run(config, count, duration, mode, spacing, isolated, progress, bag, storage, law,
-         allow_unknown, executor):
+         allow_unknown, executor, stop):
     """Run the single vessel (``count`` None) or a fleet of ``count``: one code path."""
     fleet = count is not None
     if fleet:
@@ -169,22 +183,35 @@ def _run(config, count, duration, mode, spacing, isolated, progress, bag, storag
         if lockstep:
             steps = int(round(duration * rate_hz))
             grid = [grid_ns(k, vessels[0].plant.settings.period_ns) for k in range(steps + 1)]
-            spin_lockstep(session.executor, vessels, clock, grid[-1], steps, progress,
-                          impaired=impaired)
+            finished = spin_lockstep(session.executor, vessels, clock, grid[-1], steps,
+                                     progress, impaired=impaired, stop=stop)
             for vessel in vessels:
                 vessel.stamps, vessel.origin = grid, 0
-                if impaired:
+                if not finished:
+                    vessel.stamps = recorded_rows(vessel.recorder, grid)
+                elif impaired:
                     # The steps the controller took on the odometry that got through.
                     vessel.stamps = [s for s in vessel.recorder.command_stamps() if s <= grid[-1]
                                      and vessel.recorder.has_step(s, with_state=True)]
         else:
-            spin_realtime(session.executor, vessels, duration, progress)
+            finished = spin_realtime(session.executor, vessels, duration, progress, stop=stop)
             for vessel in vessels:
-                vessel.stamps, vessel.origin = realtime_rows(vessel.recorder, duration)
+                vessel.stamps, vessel.origin = realtime_rows(
+                    vessel.recorder, duration if finished else None)
         wall = time.perf_counter() - started
-        for vessel in vessels:
-            vessel_run(vessel, path, mode, duration, horizons, wall, session.executor_name,
-                       rate_hz, impaired=impaired)
+        interrupted = not finished
+        signal_name = None if finished else stop.signal_name
+        # A row is the initial sample: a run needs a step after it to be kept.
+        kept = finished or all(len(vessel.stamps) >= 2 for vessel in vessels)
+        if kept:
+            for vessel in vessels:
+                vessel_run(vessel, path, mode, duration, horizons, wall,
+                           session.executor_name, rate_hz, impaired=impaired,
+                           interrupted=interrupted, signal_name=signal_name)
+        if interrupted:
+            _make_safe(session, vessels, clock)
+            if not kept:
+                raise RunInterrupted(signal_name)
         if fleet:
             simulated = max(vessel.run.info["duration"] for vessel in vessels)
             info = {
@@ -195,6 +222,8 @@ def _run(config, count, duration, mode, spacing, isolated, progress, bag, storag
                 "executor": session.executor_name,
                 "clock_timeouts": clock.lockstep_timeouts if clock is not None else 0,
             }
+            if interrupted:
+                info.update({"interrupted": True, "signal": signal_name})
             outcome = FleetRun(vessels={vessel.name: vessel.run for vessel in vessels},
                                info=info)
         else:
@@ -231,6 +260,18 @@ def _build(session, vessels, path, mode, bag, storage, law, allow_unknown, fleet
     return recorder, clock
 
 
+def _make_safe(session, vessels, clock):
+    """
+    End a run stopped early as a shut-down system ends: each controller's zero wrench.
+
+    The plants (and the fleet's clock) stop first, so no step answers it; the controllers
+    take the lifecycle's ``shutdown`` (one zero wrench, acknowledged within a bound).
+    """
+    session.remove([vessel.plant for vessel in vessels] + ([clock] if clock else []))
+    for vessel in vessels:
+        vessel.controller.before_exit()
+
+
 def _close_bag(session, recorder, vessels, clock, info, lockstep, fleet):
     """
     Stop the loop, let the bag recorder take what is in flight, describe the run, close.
@@ -248,7 +289,7 @@ def _close_bag(session, recorder, vessels, clock, info, lockstep, fleet):
 
     def described(vessel):
         return bag_run_info(vessel, lockstep,
-                            recorder.resolve_topic_name(vessel.controller.internals_topic))
+                            recorder.resolve_topic_name(vessel.internals_topic))
     if fleet:
         recorder.set_run_info(FLEET_INFO_KEY, json.dumps(
             {vessel.name: described(vessel) for vessel in vessels}))

@@ -79,7 +79,7 @@ def _link_section(plant):
 
 
 def vessel_run(vessel, path, mode, duration, horizons, wall, executor_name, rate_hz,
-               impaired=False):
+               impaired=False, interrupted=False, signal_name=None):
     """
     Assemble one vessel's :class:`ScenarioRun` from its recorder and its nodes.
 
@@ -105,6 +105,11 @@ def vessel_run(vessel, path, mode, duration, horizons, wall, executor_name, rate
     impaired : bool
         The plant's link is impaired (a single vessel): the run describes it, and the
         steps expected and the horizons of I are those of the odometry that got through.
+    interrupted : bool
+        The run was stopped before ``duration``: it is described as far as it went, with
+        ``"interrupted": true`` and ``"signal"``.
+    signal_name : str, optional
+        The signal that stopped it (``"SIGINT"``), if one did.
 
     Returns
     -------
@@ -122,7 +127,8 @@ def vessel_run(vessel, path, mode, duration, horizons, wall, executor_name, rate
     result.wall_time = wall
     result.info["requested_duration"] = duration
     simulated = (stamps[-1] - origin) / 1e9
-    expected_steps = int(round(duration * rate_hz))
+    # A run stopped early is judged on the steps of the time it ran.
+    expected_steps = int(round((simulated if interrupted else duration) * rate_hz))
     info = {"config": path}
     if vessel.namespace is not None:
         info.update({"vessel": vessel.name, "offset": list(vessel.offset),
@@ -134,7 +140,8 @@ def vessel_run(vessel, path, mode, duration, horizons, wall, executor_name, rate
         "mode": mode, "law": controller.settings.law, "duration": simulated,
         "requested_duration": duration, "rate_hz": controller.settings.rate_hz,
         # Lockstep: the steps asked for (over an impaired link the rows are fewer).
-        "steps": expected_steps if lockstep else len(stamps) - 1, "wall_time": wall,
+        "steps": expected_steps if lockstep and not interrupted else len(stamps) - 1,
+        "wall_time": wall,
         "real_time_factor": simulated / wall if wall > 0 else math.inf,
         "executor": executor_name, "lockstep_timeouts": plant.lockstep_timeouts,
         "dropped_messages": {named(node): node.dropped_messages
@@ -148,8 +155,12 @@ def vessel_run(vessel, path, mode, duration, horizons, wall, executor_name, rate
             # Only odometry delivered in order can be stepped on: the link sets the count.
             expected_steps = int(round(expected_steps * (
                 plant.odometry_in_order + odometry["in_flight"]) / odometry["sent"]))
-        # The last rows are those whose odometry got through: I is read where they end.
+    if impaired or interrupted:
+        # The last rows are those whose odometry got through, or those of the time the
+        # run ran: I is read where they end.
         horizons = tuple(h for h in horizons if h <= result.t[-1] + 1e-9)
+    if interrupted:
+        info.update({"interrupted": True, "signal": signal_name})
     vessel.horizons = horizons
     metrics = result_metrics(result, horizons=horizons)
     info["health"] = run_health(
@@ -182,11 +193,11 @@ def bag_run_info(vessel, lockstep, internals_topic):
         (the run's description, JSON-ready).
 
     """
-    controller, stamps = vessel.controller, vessel.stamps
+    stamps = vessel.stamps
     return {"label": vessel.run.result.label,
             "origin_ns": vessel.origin, "first_ns": stamps[0], "last_ns": stamps[-1],
             "rows": len(stamps), "same_stamp": lockstep,
-            "rate_hz": controller.settings.rate_hz, "horizons": list(vessel.horizons),
-            "internal_names": list(controller.internal_names),
+            "rate_hz": vessel.run.info["rate_hz"], "horizons": list(vessel.horizons),
+            "internal_names": list(vessel.internal_names),
             "internals_topic": internals_topic,
             "info": json_ready(vessel.run.info, infinity="null")}

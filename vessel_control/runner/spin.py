@@ -10,12 +10,17 @@ loop's step counter is the single plant's, or a fleet's lockstep clock's.
 
 In realtime it spins until every vessel's commands cover the duration, within
 :data:`REALTIME_GRACE` more.
+
+Either loop also ends, at its next look, once its ``stop``
+(:class:`~vessel_control.runner.stop.RunStop`) is set; it then returns False, and
+:func:`recorded_rows` or :func:`realtime_rows` give the rows of what ran.
 """
 
 import time
 
 __all__ = ["MAX_LOCKSTEP_TIMEOUTS", "PROGRESS_PERIOD", "REALTIME_GRACE", "STALL_TIMEOUT",
-           "drain", "realtime_rows", "settle", "spin_lockstep", "spin_realtime"]
+           "drain", "realtime_rows", "recorded_rows", "settle", "spin_lockstep",
+           "spin_realtime"]
 
 #: A lockstep run that makes no progress for this long (wall s) has stalled.
 STALL_TIMEOUT = 10.0
@@ -27,6 +32,10 @@ REALTIME_GRACE = 10.0
 PROGRESS_PERIOD = 0.1
 
 
+def _stopped(stop):
+    return stop is not None and stop.is_set()
+
+
 def settle(executor, seconds=0.2):
     """Spin for ``seconds`` of wall time: let what is in flight arrive."""
     deadline = time.monotonic() + seconds
@@ -34,7 +43,8 @@ def settle(executor, seconds=0.2):
         executor.spin_once(timeout_sec=0.01)
 
 
-def spin_lockstep(executor, vessels, clock, last_stamp, steps, progress=None, impaired=False):
+def spin_lockstep(executor, vessels, clock, last_stamp, steps, progress=None, impaired=False,
+                  stop=None):
     """
     Spin a lockstep run until every vessel's step ``last_stamp`` (ns) is recorded.
 
@@ -56,6 +66,13 @@ def spin_lockstep(executor, vessels, clock, last_stamp, steps, progress=None, im
         The single vessel's link is impaired: the last step's odometry may never reach
         the controller, so the run ends on the plant's last state, and the plant is then
         taken off the executor while the answers in flight come in.
+    stop : RunStop, optional
+        Ends the loop at its next look once set.
+
+    Returns
+    -------
+    bool
+        True when the last step was recorded, False when ``stop`` ended the run.
 
     Raises
     ------
@@ -84,8 +101,8 @@ def spin_lockstep(executor, vessels, clock, last_stamp, steps, progress=None, im
     # The executor runs every callback until the period's future is done: by a steady
     # timer, or at once when the last step is recorded. (The events executor's
     # spin_until_future_complete does not return at its timeout while callbacks keep
-    # coming; the timer ends each period on both executors.) Between periods, progress
-    # and the checks.
+    # coming; the timer ends each period on both executors.) Between periods, progress,
+    # the checks and the stop.
     for vessel in vessels:
         vessel.recorder.step_recorded(last_stamp, on_done=one_recorded, state_only=impaired)
     recorder = vessels[0].recorder
@@ -93,10 +110,14 @@ def spin_lockstep(executor, vessels, clock, last_stamp, steps, progress=None, im
                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
     stepper = clock if clock is not None else vessels[0].plant
     try:
+        if _stopped(stop):
+            return False                    # before its first step
         last_step, last_change = -1, time.perf_counter()
         while not done.done():
             executor.spin_until_future_complete(period[0], timeout_sec=2 * PROGRESS_PERIOD)
             period[0] = Future()
+            if _stopped(stop):
+                return False
             if stepper.step_index != last_step:
                 last_step, last_change = stepper.step_index, time.perf_counter()
                 if progress is not None:
@@ -111,6 +132,7 @@ def spin_lockstep(executor, vessels, clock, last_stamp, steps, progress=None, im
             # answers in flight come in.
             executor.remove_node(vessels[0].plant)
             settle(executor)
+        return True
     finally:
         recorder.destroy_timer(timer)
 
@@ -140,7 +162,7 @@ def _stall_message(stepper, single):
             f"{STALL_TIMEOUT:g} s")
 
 
-def spin_realtime(executor, vessels, duration, progress=None):
+def spin_realtime(executor, vessels, duration, progress=None, stop=None):
     """
     Spin a realtime run until every vessel's commands cover ``duration`` seconds.
 
@@ -154,6 +176,13 @@ def spin_realtime(executor, vessels, duration, progress=None):
         Simulated (here wall-clock) time (s) the commands must cover.
     progress : callable, optional
         Called with the fraction done, every 5 %.
+    stop : RunStop, optional
+        Ends the loop at its next look once set.
+
+    Returns
+    -------
+    bool
+        True when the duration was covered, False when ``stop`` ended the run.
 
     Raises
     ------
@@ -165,12 +194,16 @@ def spin_realtime(executor, vessels, duration, progress=None):
     span_ns = int(round(duration * 1e9))
     noun = "run" if len(vessels) == 1 and vessels[0].namespace is None else "fleet"
     reported = -1
+    if _stopped(stop):
+        return False                        # before its first step
 
     def covered(vessel):
         stamps = vessel.recorder.command_stamps()
         return (stamps[-1] - stamps[0]) / span_ns if stamps else 0.0
     while True:
         executor.spin_once(timeout_sec=0.05)
+        if _stopped(stop):
+            return False
         done = min(covered(vessel) for vessel in vessels)
         if progress is not None and int(done * 20) != reported:
             reported = int(done * 20)
@@ -182,19 +215,39 @@ def spin_realtime(executor, vessels, duration, progress=None):
                                f"within {duration + REALTIME_GRACE:g} s")
     # Let the internals of the last commands arrive.
     settle(executor)
+    return True
 
 
-def realtime_rows(recorder, duration):
+def recorded_rows(recorder, grid):
+    """
+    Return the stamps (ns) of ``grid`` a lockstep run recorded, state included, in order.
+
+    The steps of a run stopped early: from the first, up to the first missing.
+    """
+    rows = []
+    for stamp in grid:
+        if not recorder.has_step(stamp, with_state=True):
+            break
+        rows.append(stamp)
+    return rows
+
+
+def realtime_rows(recorder, duration=None):
     """
     Return the rows of a realtime run: ``(stamps, origin)``, in ns.
 
-    From the first command to the first at or past ``duration`` seconds after it, those
-    whose step is recorded.
+    From the first command to the first at or past ``duration`` seconds after it (to the
+    last, for a run stopped early: ``duration`` None), those whose step is recorded.
     """
     stamps = recorder.command_stamps()
+    if not stamps:
+        return [], 0
     origin = stamps[0]
-    span_ns = int(round(duration * 1e9))
-    end = next(s for s in stamps if s - origin >= span_ns)   # the first step at or past it
+    if duration is None:
+        end = stamps[-1]
+    else:
+        span_ns = int(round(duration * 1e9))
+        end = next(s for s in stamps if s - origin >= span_ns)   # the first step at or past it
     return [s for s in stamps if s <= end and recorder.has_step(s)], origin
 
 

@@ -53,6 +53,9 @@ class Vessel:
         self.offset = tuple(offset)
         self.overrides = overrides or {}
         self.controller = self.recorder = self.generator = self.plant = None
+        #: The controller's internals and their topic, kept once it is built (a controller
+        #: shut down forgets its settings).
+        self.internal_names, self.internals_topic = (), None
         #: Set by the run: the rows' stamps (ns), their origin, the horizons of I, and
         #: the :class:`~vessel_control.runner.result.ScenarioRun`.
         self.stamps, self.origin, self.horizons, self.run = None, 0, (), None
@@ -124,6 +127,8 @@ class Vessel:
                 # The managed controller configures and activates itself.
                 Parameter("start_state", value="active")]), **space))
         controller = self.controller
+        self.internal_names = tuple(controller.internal_names)
+        self.internals_topic = controller.internals_topic
         if bag is not None:
             bag.add_topic(controller.internals_topic, "sensor_msgs/msg/JointState")
         quiet = {key: value for key, value in space.items() if key != "start_parameter_services"}
