@@ -3,7 +3,9 @@ Reproduce the paper's two experiments: figures 2-7, a metrics table and its data
 
 Runs the turning ellipse (Experiment 1) and the rest-to-rest manoeuvre
 (Experiment 2) with controller O and the linearizing baseline L, in continuous
-time and sampled at each requested control rate, then writes into ``--out``:
+time and sampled at each requested control rate, then writes into ``--out``
+(a folder that already holds results is kept: the next free ``OUT.2``, ``OUT.3`` ... is
+written instead, unless ``--overwrite``):
 
 * ``figure2_pose.png`` ... ``figure7_comparison_errors.png`` (the paper's figures),
   ``ellipse_internals.png`` (gains, surface, integrator);
@@ -17,6 +19,7 @@ import sys
 import time
 
 from vessel_control.commands.arguments import positive_float, positive_int
+from vessel_control.commands.folders import CreatedFolder, output_folder
 from vessel_control.core.laws.base import LAW_SYMBOLS, LAWS
 from vessel_control.core.metrics import format_number, json_ready, result_metrics
 from vessel_control.params.experiments import ellipse_experiment, rest_to_rest_experiment
@@ -32,8 +35,13 @@ PAPER_REPORTED = {
 
 
 def add_arguments(parser):
-    parser.add_argument("--out", default="results/reproduction",
-                        help="folder for figures and metrics (created; default %(default)s)")
+    parser.add_argument("--out", default="results/reproduction", metavar="DIR",
+                        help="folder for figures and metrics (created; default %(default)s); "
+                             "if it already holds results, the next free DIR.2, DIR.3 ... "
+                             "is used")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the results already in --out (kept if the "
+                             "reproduction fails)")
     parser.add_argument("--rates", type=positive_float, nargs="+", default=[50.0, 100.0],
                         metavar="HZ", help="control rates of the sampled runs (default 50 100)")
     parser.add_argument("--ellipse-duration", type=positive_float, default=60.0, metavar="S",
@@ -185,12 +193,30 @@ def write_figures(out, runs):
 
 
 def run_command(args):
-    os.makedirs(args.out, exist_ok=True)
+    try:
+        folder, note = output_folder(args.out, overwrite=args.overwrite)
+    except NotADirectoryError as exc:
+        print(f"vessel_control reproduce: error: {exc}", file=sys.stderr)
+        return 1
+    if note:
+        print(f"vessel_control reproduce: {note}", file=sys.stderr)
+    try:
+        # A reproduction that fails leaves nothing behind (and an overwritten one is restored).
+        with CreatedFolder(folder, replace=args.overwrite):
+            return _reproduce(args, folder)
+    except OSError as exc:
+        print(f"vessel_control reproduce: error: {folder} could not be written ({exc}); "
+              f"nothing was kept of this reproduction", file=sys.stderr)
+        return 1
+
+
+def _reproduce(args, out):
+    """Run the experiments, write the figures and metrics into ``out``; the exit status."""
     started = time.perf_counter()
     experiments, runs = run_all(args.rates, args.ellipse_duration, args.rest_duration,
                                 args.integrator, args.substeps, verbose=not args.quiet)
     table = metrics_table(experiments, runs)
-    figures = write_figures(args.out, runs)
+    figures = write_figures(out, runs)
     gains = experiments[0].controller.gains
     data = {
         "setup": {
@@ -204,12 +230,12 @@ def run_command(args):
         "runs": {e.name: {f"{law} {mode}": m for (law, mode), (_, m) in runs[e.name].items()}
                  for e in experiments},
     }
-    with open(os.path.join(args.out, "metrics.md"), "w", encoding="utf-8") as handle:
+    with open(os.path.join(out, "metrics.md"), "w", encoding="utf-8") as handle:
         handle.write("# Reproduction of Aguilar-Ibanez et al. (2024), Section 4\n\n" + table)
-    with open(os.path.join(args.out, "metrics.json"), "w", encoding="utf-8") as handle:
+    with open(os.path.join(out, "metrics.json"), "w", encoding="utf-8") as handle:
         json.dump(json_ready(data), handle, indent=2)
     print(table)
-    print(f"wrote {len(figures)} figures, metrics.md and metrics.json to {args.out} "
+    print(f"wrote {len(figures)} figures, metrics.md and metrics.json to {out} "
           f"in {time.perf_counter() - started:.1f} s")
     failed = [key for e in experiments for key, (r, _) in runs[e.name].items() if r is None]
     return 1 if failed else 0
