@@ -1,9 +1,62 @@
-"""Argument types the commands share (argparse ``type=`` functions)."""
+"""Argument types the commands share (argparse ``type=`` functions) and their help's format."""
 
 import argparse
 import math
+import re
 
-__all__ = ["positive_float", "positive_int"]
+__all__ = ["PlainHelpFormatter", "plain_text", "positive_float", "positive_int"]
+
+#: A Sphinx role: ``:func:`name```, ``:class:`~module.Name```, ``:mod:`text <target>```.
+_ROLE = re.compile(r":[a-z]+:`(?:([^`<]*?)\s*<[^`>]*>|(~)?([^`]*))`")
+_LITERAL = re.compile(r"``(.+?)``")
+_INTERPRETED = re.compile(r"(?<![\w`])`([^`]+)`(?![\w`])")
+
+
+def _role(match):
+    text, short, target = match.groups()
+    if text is not None:
+        return text
+    return target.rsplit(".", 1)[-1] if short else target
+
+
+def plain_text(text):
+    """
+    Rewrite the reStructuredText of a docstring as the plain text a terminal shows.
+
+    ``literal`` becomes 'literal' (as help texts quote commands), a role such as
+    :func:`~package.module.name` its name (the last part with ``~``, the text of
+    ``text <target>``) and `interpreted` text its words.
+
+    Parameters
+    ----------
+    text : str or None
+        A help text, description or epilog; None is returned as it is.
+
+    Returns
+    -------
+    str or None
+
+    """
+    if not text:
+        return text
+    text = _ROLE.sub(_role, text)
+    text = _LITERAL.sub(r"'\1'", text)
+    return _INTERPRETED.sub(r"\1", text)
+
+
+class PlainHelpFormatter(argparse.HelpFormatter):
+    """
+    argparse's help formatter, showing docstring markup as plain text (:func:`plain_text`).
+
+    Descriptions come from module docstrings, written for Sphinx; ``--help`` prints them
+    without the double backticks and roles a terminal would show raw.
+    """
+
+    def _fill_text(self, text, width, indent):
+        return super()._fill_text(plain_text(text), width, indent)
+
+    def _split_lines(self, text, width):
+        return super()._split_lines(plain_text(text), width)
 
 
 def positive_float(text):

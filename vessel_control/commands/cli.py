@@ -4,6 +4,8 @@ import argparse
 import importlib
 import sys
 
+from vessel_control.commands.arguments import PlainHelpFormatter
+
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: Subcommands: (name, module with add_arguments(parser), one-line summary).
@@ -26,14 +28,15 @@ COMMANDS = (
 
 def build_parser():
     parser = argparse.ArgumentParser(
-        prog="vessel_control",
+        prog="vessel_control", formatter_class=PlainHelpFormatter,
         description="Adaptive trajectory tracking of a surface vessel: reproduction, "
                     "scenarios, analysis.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, module, summary in COMMANDS:
         commands = importlib.import_module(module)
         commands.add_arguments(sub.add_parser(
-            name, help=summary, description=commands.__doc__.strip().splitlines()[0]))
+            name, help=summary, description=commands.__doc__.strip().splitlines()[0],
+            formatter_class=PlainHelpFormatter))
     return parser
 
 
