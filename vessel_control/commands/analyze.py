@@ -19,6 +19,12 @@ controller (fields ``e.x`` .. ``k_hat.2``). Bags recorded before that layout hol
 ``geometry_msgs/Vector3Stamped`` topic per internal (``~/e``, ``~/e_dot``, ``~/s``,
 ``~/eta_d``, ``~/z``, ``~/k_hat``), named in their run description as
 ``internal_topics``; both are read.
+
+A bag whose first odometry comes after the reference started (a recorder that came up
+late) has metrics that miss the start of the run: analyze says so, on stderr and in the
+run's ``warnings`` in ``metrics.json`` and ``metrics.md``. The reference's start is the
+stamp of the latched ``reference/path`` when the bag holds it, else the origin of the run
+description; a bag with neither cannot tell, and gets no warning.
 """
 
 import json
@@ -26,6 +32,7 @@ import os
 from pathlib import Path
 import sys
 
+import numpy as np
 import yaml
 
 from vessel_control.bags.rosbag import bag_summary, read_bag
@@ -37,12 +44,17 @@ from vessel_control.messages.read import (INTERNAL_NAMES, joint_state_to_interna
                                           odometry_to_state, stamp_to_ns, vector3_to_array,
                                           wrench_to_vector)
 
-__all__ = ["INTERNAL_NAMES", "RUN_INFO_KEY", "add_arguments", "draw_comparison", "draw_run",
-           "find_bag", "fleet_vessels", "load_run", "metrics_of", "metrics_table", "run_command",
-           "run_info"]
+__all__ = ["INTERNAL_NAMES", "LATE_START_TOLERANCE_NS", "RUN_INFO_KEY", "add_arguments",
+           "draw_comparison", "draw_run", "find_bag", "fleet_vessels", "late_start", "load_run",
+           "metrics_of", "metrics_table", "run_command", "run_info"]
 
 RUN_INFO_KEY = "vessel_control.run"
 _JOINT_STATE = "sensor_msgs/msg/JointState"
+_PATH = "nav_msgs/msg/Path"
+#: How much later than the reference a bag's odometry may begin without a warning (ns), or
+#: two control steps if longer: a plant whose first step comes a little after the
+#: generator's first tick (a realtime run) is no news.
+LATE_START_TOLERANCE_NS = 100_000_000
 
 
 def find_bag(path):
@@ -133,6 +145,10 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
             inside + topic for topic in (odom_topic, command_topic, applied_topic))
     topics = bag_summary(bag)
     joint_topic, internals = _internals_layout(topics, info, namespace)
+    path_topic = f"/{namespace.strip('/')}/reference/path" if namespace.strip("/") \
+        else "/reference/path"
+    if topics.get(path_topic, (None,))[0] != _PATH:
+        path_topic = None
     missing = [t for t in (odom_topic, command_topic) if t not in topics]
     if missing:
         raise FileNotFoundError(f"{bag} has no {', '.join(missing)} topic; it holds "
@@ -144,6 +160,8 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
         wanted.append(truth_topic)
     if joint_topic is not None:
         wanted.append(joint_topic)
+    if path_topic is not None:
+        wanted.append(path_topic)
     messages = read_bag(bag, topics=wanted)
     joint_messages = [msg for _, msg in messages.get(joint_topic, [])]
     if joint_topic is not None:
@@ -186,13 +204,55 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
         if not stamps:
             raise ValueError(f"{bag}: no command with all its internals")
         result = record.result(stamps, stamps[0], label=Path(bag).name)
+    paths = messages.get(path_topic, [])
+    # The first path the bag holds: a backward jump of the clock restarts the reference.
+    reference_ns = stamp_to_ns(paths[0][1].header.stamp) if paths else \
+        (info or {}).get("origin_ns")
+    late = late_start(record.odometry.stamps(), stamps, reference_ns)
+    if late:
+        result.info["warnings"] = [late]
     return result, info, bag
+
+
+def late_start(odometry_ns, rows_ns, reference_ns):
+    """
+    Say whether a bag's odometry begins after its reference did, or return None.
+
+    Parameters
+    ----------
+    odometry_ns : array of int
+        The stamps of the bag's odometry (ns), sorted.
+    rows_ns : list of int
+        The stamps of the run's rows (ns), sorted.
+    reference_ns : int or None
+        When the reference started (ns); None when the bag cannot tell.
+
+    Returns
+    -------
+    str or None
+        The warning, with times counted from the reference's start, or None when the
+        odometry begins within two control steps (and at least
+        :data:`LATE_START_TOLERANCE_NS`) of the reference.
+
+    """
+    if reference_ns is None or len(odometry_ns) == 0 or not rows_ns:
+        return None
+    step = int(np.median(np.diff(rows_ns))) if len(rows_ns) > 1 else 0
+    first = int(odometry_ns[0]) - int(reference_ns)
+    if first <= max(LATE_START_TOLERANCE_NS, 2 * step):
+        return None
+    missed = int(rows_ns[0]) - int(reference_ns)
+    return (f"the bag's first odometry is at {first * 1e-9:.2f} s, after the reference starts "
+            f"(0.00 s): settling and I miss the first {missed * 1e-9:.2f} s")
 
 
 def metrics_of(result, info):
     """Compute the core's metrics of a loaded run, at the horizons the live run used."""
     horizons = tuple(info["horizons"]) if info else ()
-    return result_metrics(result, horizons=horizons)
+    metrics = result_metrics(result, horizons=horizons)
+    if result.info.get("warnings"):
+        metrics["warnings"] = list(result.info["warnings"])
+    return metrics
 
 
 def draw_run(result, folder):
@@ -295,8 +355,12 @@ def run_command(args):
                 result.label = (f"{args.labels[k]} {name}".strip() if fleet else args.labels[k]) \
                     if args.labels else _default_label(result, info)
                 loaded.append((result, info, bag))
-                print(f"read {bag}{f' ({name})' if name else ''}: {len(result.t)} control "
-                      f"steps, {result.t[-1]:.3g} s", file=sys.stderr)
+                where = f"{bag}{f' ({name})' if name else ''}"
+                print(f"read {where}: {len(result.t)} control steps, {result.t[-1]:.3g} s",
+                      file=sys.stderr)
+                for warning in result.info.get("warnings", ()):
+                    print(f"vessel_control analyze: warning: {where}: {warning}",
+                          file=sys.stderr)
         except (FileNotFoundError, ValueError) as exc:
             print(f"vessel_control analyze: {exc}", file=sys.stderr)
             return 2
@@ -325,6 +389,10 @@ def run_command(args):
         if not single:
             figures += draw_comparison([r for r, _, _ in loaded], out)
         table = metrics_table(labels, metrics)
+        warned = [f"- {label}: {warning}" for label, m in zip(labels, metrics)
+                  for warning in m.get("warnings", ())]
+        if warned:
+            table += "\n\nWarnings:\n" + "\n".join(warned)
         with open(out / "metrics.md", "w", encoding="utf-8") as handle:
             handle.write(table + "\n")
         with open(out / "metrics.json", "w", encoding="utf-8") as handle:
