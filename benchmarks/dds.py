@@ -1,7 +1,7 @@
 """
 Benchmarks of the nodes over DDS in one process, for ``python -m benchmarks bench`` (section 3).
 
-* :func:`lockstep_loop`: the whole system of :func:`vessel_control.commands.run.run_scenario`
+* :func:`lockstep_loop`: the whole system of :func:`vessel_control.runner.engine.run_scenario`
   (with its defaults: the three nodes and whatever records the run) in lockstep, steps
   per second and real-time factor, on each executor (rclpy's EventsExecutor, the
   default, and the SingleThreadedExecutor), runs interleaved; :func:`lockstep_bag`, the

@@ -1,11 +1,11 @@
 """
 The real-time factor of a fleet in lockstep against its size, for ``python -m benchmarks bench``.
 
-:func:`fleet_rtf` runs :func:`~vessel_control.commands.fleet.run_fleet` on the ellipse
+:func:`fleet_rtf` runs :func:`~vessel_control.runner.engine.run_fleet` on the ellipse
 for fleets of 1, 2, 5 and 10 vessels (every vessel in its namespace, one ``/clock`` from
 the lockstep clock node, one process and executor, no bag), the sizes interleaved over
 the repeats so that a change of the machine's load reaches each alike, and the single
-vessel of :func:`~vessel_control.commands.scenario.run_scenario` (no namespace, the plant's
+vessel of :func:`~vessel_control.runner.engine.run_scenario` (no namespace, the plant's
 own clock) beside them. Each size's figure is the median of its repeats.
 """
 

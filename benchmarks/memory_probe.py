@@ -4,7 +4,7 @@ The memory of a long lockstep run, measured in a fresh process (section 5).
 :func:`memory_run` starts ``python -m benchmarks.memory_probe CONFIG DURATION
 plain|traced`` in a scratch directory and reads the JSON line it prints last. The probe
 imports rclpy and the package, notes its resident memory, runs
-:func:`vessel_control.commands.run.run_scenario` and reports peak and growth: VmRSS
+:func:`vessel_control.runner.engine.run_scenario` and reports peak and growth: VmRSS
 and VmHWM from ``/proc/self/status``, ``ru_maxrss``, and with ``traced`` the Python heap
 from :mod:`tracemalloc`.
 """
