@@ -16,7 +16,12 @@ from vessel_control.core.loop.sampled import SimulationResult
 from vessel_control.core.reference.grid import unwrap_yaw_sequence
 from vessel_control.core.vessel.model import rotation
 
-__all__ = ["RunRecord", "StampedTable"]
+__all__ = ["LATE_START_TOLERANCE_NS", "RunRecord", "StampedTable", "late_start"]
+
+#: How much later than the reference a bag's odometry may begin without a warning (ns), or
+#: two control steps if longer: a plant whose first step comes a little after the
+#: generator's first tick (a realtime run) is no news.
+LATE_START_TOLERANCE_NS = 100_000_000
 
 
 class StampedTable:
@@ -198,3 +203,35 @@ class RunRecord:
             eta_d=eta_d, eta_d_dot=eta_dot - rows["e_dot"], e=rows["e"], e_dot=rows["e_dot"],
             s=rows["s"], z=rows["z"], k_hat=rows["k_hat"], tau=self.commands.rows(stamps),
             disturbance=disturbance, label=label, rate_hz=rate_hz)
+
+
+def late_start(odometry_ns, rows_ns, reference_ns):
+    """
+    Say whether a bag's odometry begins after its reference did, or return None.
+
+    Parameters
+    ----------
+    odometry_ns : array of int
+        The stamps of the bag's odometry (ns), sorted.
+    rows_ns : list of int
+        The stamps of the run's rows (ns), sorted.
+    reference_ns : int or None
+        When the reference started (ns); None when the bag cannot tell.
+
+    Returns
+    -------
+    str or None
+        The warning, with times counted from the reference's start, or None when the
+        odometry begins within two control steps (and at least
+        :data:`LATE_START_TOLERANCE_NS`) of the reference.
+
+    """
+    if reference_ns is None or len(odometry_ns) == 0 or not rows_ns:
+        return None
+    step = int(np.median(np.diff(rows_ns))) if len(rows_ns) > 1 else 0
+    first = int(odometry_ns[0]) - int(reference_ns)
+    if first <= max(LATE_START_TOLERANCE_NS, 2 * step):
+        return None
+    missed = int(rows_ns[0]) - int(reference_ns)
+    return (f"the bag's first odometry is at {first * 1e-9:.2f} s, after the reference starts "
+            f"(0.00 s): settling and I miss the first {missed * 1e-9:.2f} s")

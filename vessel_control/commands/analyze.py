@@ -32,11 +32,10 @@ import os
 from pathlib import Path
 import sys
 
-import numpy as np
 import yaml
 
 from vessel_control.bags.rosbag import bag_summary, read_bag
-from vessel_control.bags.run_record import RunRecord
+from vessel_control.bags.run_record import late_start, RunRecord
 from vessel_control.commands.folders import CreatedFolder, output_folder
 from vessel_control.core.metrics import format_number, json_ready, result_metrics
 from vessel_control.messages.read import (INTERNAL_NAMES, joint_state_to_internals,
@@ -44,16 +43,12 @@ from vessel_control.messages.read import (INTERNAL_NAMES, joint_state_to_interna
                                           wrench_to_vector)
 from vessel_control.runner.result import FLEET_INFO_KEY, RUN_INFO_KEY
 
-__all__ = ["INTERNAL_NAMES", "LATE_START_TOLERANCE_NS", "RUN_INFO_KEY", "add_arguments",
-           "draw_comparison", "draw_run", "find_bag", "fleet_vessels", "late_start", "load_run",
-           "metrics_of", "metrics_table", "run_command", "run_info"]
+__all__ = ["INTERNAL_NAMES", "RUN_INFO_KEY", "add_arguments", "draw_comparison", "draw_run",
+           "find_bag", "fleet_vessels", "load_run", "metrics_of", "metrics_table", "run_command",
+           "run_info"]
 
 _JOINT_STATE = "sensor_msgs/msg/JointState"
 _PATH = "nav_msgs/msg/Path"
-#: How much later than the reference a bag's odometry may begin without a warning (ns), or
-#: two control steps if longer: a plant whose first step comes a little after the
-#: generator's first tick (a realtime run) is no news.
-LATE_START_TOLERANCE_NS = 100_000_000
 
 
 def find_bag(path):
@@ -211,38 +206,6 @@ def load_run(path, odom_topic="/odom", command_topic="/cmd_wrench",
     if late:
         result.info["warnings"] = [late]
     return result, info, bag
-
-
-def late_start(odometry_ns, rows_ns, reference_ns):
-    """
-    Say whether a bag's odometry begins after its reference did, or return None.
-
-    Parameters
-    ----------
-    odometry_ns : array of int
-        The stamps of the bag's odometry (ns), sorted.
-    rows_ns : list of int
-        The stamps of the run's rows (ns), sorted.
-    reference_ns : int or None
-        When the reference started (ns); None when the bag cannot tell.
-
-    Returns
-    -------
-    str or None
-        The warning, with times counted from the reference's start, or None when the
-        odometry begins within two control steps (and at least
-        :data:`LATE_START_TOLERANCE_NS`) of the reference.
-
-    """
-    if reference_ns is None or len(odometry_ns) == 0 or not rows_ns:
-        return None
-    step = int(np.median(np.diff(rows_ns))) if len(rows_ns) > 1 else 0
-    first = int(odometry_ns[0]) - int(reference_ns)
-    if first <= max(LATE_START_TOLERANCE_NS, 2 * step):
-        return None
-    missed = int(rows_ns[0]) - int(reference_ns)
-    return (f"the bag's first odometry is at {first * 1e-9:.2f} s, after the reference starts "
-            f"(0.00 s): settling and I miss the first {missed * 1e-9:.2f} s")
 
 
 def metrics_of(result, info):
