@@ -243,9 +243,10 @@ def _ros2(env, *args):
     Run ``ros2 ARGS``; return the finished process (text output).
 
     A graph verb runs without the ros2 daemon (``--no-daemon``): a daemon would outlive the
-    test, one per domain id.
+    test, one per domain id. Each call then discovers the graph itself, for ``--spin-time``
+    seconds (0.5 by default, short for a busy machine).
     """
-    daemon = ["--no-daemon"] if args[0] in _GRAPH_VERBS else []
+    daemon = ["--no-daemon", "--spin-time", "1.5"] if args[0] in _GRAPH_VERBS else []
     return subprocess.run([ROS2, *args, *daemon], env=env, capture_output=True, text=True,
                           timeout=60)
 
