@@ -24,9 +24,11 @@ CHECKOUT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if CHECKOUT not in sys.path:
     sys.path.insert(0, CHECKOUT)
 
-# Domain ids 90..101 are left to these tests (test_bag.py draws from 10..89).
-_DOMAINS = itertools.cycle(range(90, 102))
-for _ in range(os.getpid() % 12):
+# The domain ids the tests' processes use, each claimed before use (ROS 2 on Linux takes
+# 0..101; the benchmarks use 215..232, and 0 is the default a user's own graph is on).
+_POOL = range(10, 102)
+_DOMAINS = itertools.cycle(_POOL)
+for _ in range(os.getpid() % len(_POOL)):
     next(_DOMAINS)
 #: Where the domain claims of every test run on this machine meet: the system's temporary
 #: folder as this process started (a test may point TMPDIR elsewhere for its subprocesses).
@@ -36,7 +38,7 @@ _CLAIMED = collections.deque()
 _KEEP_CLAIMED = 3
 
 
-def _claim_domain():
+def claim_domain():
     """
     Return a domain id no other test run on this machine holds, and hold it.
 
@@ -44,7 +46,7 @@ def _claim_domain():
     (created exclusively, holding the claimant's pid; a dead claimant's file is taken
     over). A process keeps its last few claims and releases the older ones.
     """
-    for _ in range(12):
+    for _ in range(len(_POOL)):
         domain = next(_DOMAINS)
         lock = os.path.join(_LOCK_DIR, f"vessel_control-test-domain-{domain}")
         try:
@@ -97,7 +99,7 @@ def _release_all():
 def subprocess_env(discovery="LOCALHOST"):
     """Environment for a ROS subprocess: its own domain id, discovery on this host only."""
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(_claim_domain())
+    env["ROS_DOMAIN_ID"] = str(claim_domain())
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery
     return env
 

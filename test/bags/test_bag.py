@@ -1,6 +1,5 @@
 """Bags: round trip through rosbags, metadata, SIGINT/SIGTERM and SIGKILL of the recorder."""
 
-import itertools
 import os
 from pathlib import Path
 import signal
@@ -13,15 +12,13 @@ import pytest
 from rosbags.highlevel import AnyReader
 from ruamel.yaml import YAML
 
+from conftest import claim_domain
 from vessel_control.bags.rosbag import (bag_summary, BagWriter, qos_profile, read_bag, recover_bag,
                                         typestore)
 from vessel_control.commands import cli
 from vessel_control.core.errors import ParameterError
 
 HERE = Path(__file__).resolve().parent
-# Subprocess tests talk over DDS on localhost: each gets a domain of its own, spread by
-# process id so that concurrent test runs on the machine do not share one.
-_DOMAINS = itertools.count(10 + (os.getpid() % 20) * 4)   # ROS-safe 10..89
 
 
 def odometry_messages(count):
@@ -154,7 +151,7 @@ def _published_so_far(publisher, at_least, timeout=60.0):
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
 def test_signal_closes_the_bag_with_every_message(tmp_path, stop):
     """SIGINT or SIGTERM: the bag is closed properly and holds every message published."""
-    domain = next(_DOMAINS)
+    domain = claim_domain()
     bag = tmp_path / "bag"
     recorder = _start_recorder(bag, "mcap", domain)
     publisher = _start_publisher(200.0, 300, domain)
@@ -185,7 +182,7 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_reads_it(tmp_path, st
     Killed while recording at 200 Hz, the bag cannot be read as it is, and ``recover``
     turns it into one that holds everything but at most the last second.
     """
-    domain = next(_DOMAINS)
+    domain = claim_domain()
     bag = tmp_path / "bag"
     rate = 200.0
     recorder = _start_recorder(bag, storage, domain)
@@ -225,7 +222,7 @@ def test_recorder_survives_a_burst_of_ten_times_the_nominal_rate(tmp_path):
     machine catches up instead of losing the oldest; how far behind the default depth
     of 1000 may fall is a matter of the machine's speed, not tested here.
     """
-    domain = next(_DOMAINS)
+    domain = claim_domain()
     bag = tmp_path / "bag"
     recorder = _start_recorder(bag, "mcap", domain, ["-p", "queue_depth:=10000"])
     publisher = _start_publisher(1000.0, 10000, domain, depth=10000)
@@ -257,7 +254,7 @@ def test_a_stopped_recorder_first_takes_what_is_still_queued(tmp_path):
     machine holds it; it is let go and stopped at once. Every message published before
     it was let go is recorded before the bag closes, gap-free.
     """
-    domain = next(_DOMAINS)
+    domain = claim_domain()
     bag = tmp_path / "bag"
     recorder = _start_recorder(bag, "mcap", domain, ["-p", "queue_depth:=10000"])
     publisher = _start_publisher(1000.0, 3000, domain, depth=10000)

@@ -141,7 +141,7 @@ def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
         start_new_session=True, cwd=tmp_path)
     try:
         assert _wait_for(bag, process)
-        _wait_for_sim_time(env, 17.0, process)
+        _wait_for_sim_time(env, 20.0, process)
     finally:
         started = time.monotonic()
         out = _interrupt_like_a_terminal(process)
@@ -154,9 +154,10 @@ def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
     assert out.count("process has finished cleanly") == 4, out[-3000:]
     assert "sent a zero wrench" in out
     print(f"all four nodes exited 0, {stopped:.2f} s after Ctrl-C")
-    # The recording tracks: the path error over the last recorded 5 s is small.
+    # The recording tracks: the path error over the last recorded 5 s (after the ellipse's
+    # settling, 5.3 s) is small. A loaded machine's recorder may trail the clock.
     result, _, _ = load_run(bag)
-    assert result.t[-1] >= 15.0, result.t[-1]
+    assert result.t[-1] >= 12.0, result.t[-1]
     late = result.t >= result.t[-1] - 5.0
     error = np.hypot(result.e[late, 0], result.e[late, 1])
     assert np.all(np.isfinite(error)) and error.max() <= 0.05, error.max()
