@@ -42,7 +42,8 @@ plant_simulator:
       paper:
         scale: 1.0
     lockstep:
-      timeout: 1.0              # s of wall time before stepping with the command held
+      on_timeout: wait          # deterministic: never step without the answer (hold: step
+      timeout: 1.0              # with the last command held after this many wall s)
     link:                       # what the link does to each message, seeded
       seed: 0
       odom:                     # odometry, vessel -> controller

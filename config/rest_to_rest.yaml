@@ -33,7 +33,8 @@ plant_simulator:
       paper:
         scale: 1.0
     lockstep:
-      timeout: 1.0              # s of wall time before stepping with the command held
+      on_timeout: wait          # deterministic: never step without the answer (hold: step
+      timeout: 1.0              # with the last command held after this many wall s)
 
 trajectory_generator:
   ros__parameters:

@@ -99,6 +99,7 @@ def fleet_actions(vessels, config="ellipse", mode="lockstep", law="",
                 Parameter("vessels", names),
                 Parameter("rate_hz", float(_plant_value(document, "rate_hz"))),
                 Parameter("lockstep.timeout", float(_plant_value(document, "lockstep.timeout"))),
+                Parameter("lockstep.on_timeout", _plant_value(document, "lockstep.on_timeout")),
                 Parameter("use_sim_time", False)], **common))
     if record:
         vessel_launch = _vessel_launch_module()

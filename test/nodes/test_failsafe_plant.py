@@ -27,7 +27,7 @@ from vessel_control.nodes.trajectory_generator import TrajectoryGenerator
                                           ("force.y", -math.inf)])
 def test_a_non_finite_command_is_dropped_and_the_last_good_one_held(ros, field, value):
     logs = ros.collect(Log, "/rosout")
-    plant, answerer = start_plant(ros, {"lockstep.timeout": 0.1})
+    plant, answerer = start_plant(ros, {"lockstep.timeout": 0.1, "lockstep.on_timeout": "hold"})
     answerer.run([TAU])                                   # step 0 answered with TAU
     bad = vector_to_wrench(-TAU, stamp_to_ns(answerer.latest(1).header.stamp), "base_link")
     part, axis = field.split(".")

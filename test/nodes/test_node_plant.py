@@ -16,6 +16,7 @@ from vessel_control.core.vessel.integration import integrate_plant
 from vessel_control.core.vessel.model import FossenModel, VesselModel, wrap_angle
 from vessel_control.messages.build import vector_to_wrench
 from vessel_control.messages.read import odometry_to_state, stamp_to_ns, wrench_to_vector
+from vessel_control.nodes import plant_steps
 from vessel_control.nodes.plant_simulator import PlantSimulator
 
 RATE = 50.0
@@ -149,7 +150,8 @@ def test_the_fossen_model_steps_as_the_core_integrates_it(ros, scales):
 
 
 def test_waits_for_the_first_command_then_times_out_holding_the_last(ros):
-    plant, answerer = start_plant(ros, {"lockstep.timeout": 0.05})
+    plant, answerer = start_plant(ros, {"lockstep.timeout": 0.05,
+                                        "lockstep.on_timeout": "hold"})
     # Before any command: no step, the first odometry is sent again.
     ros.spin_for(0.35)
     assert plant.step_index == 0
@@ -162,6 +164,50 @@ def test_waits_for_the_first_command_then_times_out_holding_the_last(ros):
     expected = offline(NoDisturbance(), [TAU] * 4)
     for k in range(5):
         assert_state(answerer.latest(k), expected[k])
+
+
+def test_by_default_waits_for_the_answer_and_says_for_what(ros, monkeypatch):
+    """lockstep.on_timeout: wait (the default): no step without its answer, however late."""
+    monkeypatch.setattr(plant_steps, "WAIT_REPORT_PERIOD", 0.5)
+    logs = ros.collect(Log, "/rosout")
+    plant, answerer = start_plant(ros, {"lockstep.timeout": 0.05})
+    assert plant.settings.lockstep_on_timeout == "wait"
+    assert ros.spin_until(lambda: any(
+        "waiting for the first command on /cmd_wrench from a controller; is "
+        "adaptive_controller running and active?" in m.msg for m in logs))
+    answerer.run([TAU])
+    ros.spin_for(1.2)                     # 24 timeouts' worth: none is taken
+    assert plant.step_index == 1 and plant.lockstep_timeouts == 0
+    assert plant.waiting_for() == "the command answering odometry t = 0.020 s on /cmd_wrench"
+    # What the step waits on goes out again: its odometry and its /clock.
+    assert len([m for m in answerer.odom if stamp_to_ns(m.header.stamp) == 20_000_000]) >= 2
+    assert len([m for m in answerer.clock if stamp_to_ns(m.clock) == 20_000_000]) >= 2
+    waits = [m.msg for m in logs if m.msg.startswith("waiting for the command answering")]
+    assert waits and all("odometry t = 0.020 s on /cmd_wrench (no answer for" in text and
+                         "lockstep.on_timeout: wait" in text for text in waits), waits
+    # The late answer steps it, with exactly that command.
+    answerer.run([-TAU], first=1)
+    assert_state(answerer.latest(2), offline(NoDisturbance(), [TAU, -TAU])[2])
+    assert plant.lockstep_timeouts == 0
+
+
+def test_hold_is_a_runtime_choice_and_counted(ros):
+    plant, answerer = start_plant(ros, {"lockstep.timeout": 0.2})
+    answerer.run([TAU])
+    ros.spin_for(0.5)
+    assert plant.step_index == 1
+    assert set_plant(plant, "lockstep.on_timeout", "hold")
+    assert ros.spin_until(lambda: plant.lockstep_timeouts >= 2, timeout=5.0)
+    assert plant._diagnostic_values()["lockstep_timeouts"] == plant.lockstep_timeouts
+    assert set_plant(plant, "lockstep.on_timeout", "wait")
+    held = plant.step_index
+    ros.spin_for(0.6)
+    assert plant.step_index == held
+
+
+def set_plant(plant, name, value):
+    from rclpy.parameter import Parameter
+    return plant.set_parameters([Parameter(name, value=value)])[0].successful
 
 
 def test_refuses_commands_in_another_frame_or_not_finite(ros):

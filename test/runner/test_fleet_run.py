@@ -13,6 +13,7 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
+from rcl_interfaces.msg import Log
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from vessel_control.commands.analyze import load_run
@@ -156,7 +157,8 @@ def _command(stamp_ns, frame="base_link"):
 
 def test_the_clock_node_advances_once_all_answered_and_leaves_a_silent_one_behind(ros):
     clock = ros.start(LockstepClockNode, {"vessels": ["a", "b"], "rate_hz": 100.0,
-                                          "lockstep.timeout": 0.3})
+                                          "lockstep.timeout": 0.3,
+                                          "lockstep.on_timeout": "hold"})
     ticks = ros.collect(ClockMsg, "/clock")
     to_a = ros.publisher(WrenchStamped, "/a/cmd_wrench")
     to_b = ros.publisher(WrenchStamped, "/b/cmd_wrench")
@@ -173,6 +175,30 @@ def test_the_clock_node_advances_once_all_answered_and_leaves_a_silent_one_behin
     to_a.publish(_command(10_000_000))
     assert ros.spin_until(lambda: stamp_to_ns(ticks[-1].clock) == 20_000_000, timeout=10.0)
     assert clock.step_index == 2 and clock.lockstep_timeouts == 1
+
+
+def test_the_clock_node_waits_by_default_and_says_for_whom(ros, monkeypatch):
+    from vessel_control.nodes import lockstep_clock
+    monkeypatch.setattr(lockstep_clock, "WAIT_REPORT_PERIOD", 0.5)
+    logs = ros.collect(Log, "/rosout")
+    clock = ros.start(LockstepClockNode, {"vessels": ["a", "b"], "rate_hz": 100.0,
+                                          "lockstep.timeout": 0.1})
+    ticks = ros.collect(ClockMsg, "/clock")
+    to_a = ros.publisher(WrenchStamped, "/a/cmd_wrench")
+    to_b = ros.publisher(WrenchStamped, "/b/cmd_wrench")
+    assert ros.spin_until(lambda: any("waiting for the first command on /a/cmd_wrench, "
+                                      "/b/cmd_wrench" in m.msg for m in logs))
+    to_a.publish(_command(0))
+    to_b.publish(_command(0))
+    assert ros.spin_until(lambda: clock.step_index == 1, timeout=10.0)
+    to_a.publish(_command(10_000_000))
+    ros.spin_for(1.5)                       # 15 timeouts' worth: the clock does not go on
+    assert clock.step_index == 1 and clock.lockstep_timeouts == 0
+    assert {stamp_to_ns(m.clock) for m in ticks[-5:]} == {10_000_000}
+    assert any("waiting for the commands answering t = 0.010 s on /b/cmd_wrench (no answer "
+               "for" in m.msg for m in logs), [m.msg for m in logs]
+    to_b.publish(_command(10_000_000))
+    assert ros.spin_until(lambda: clock.step_index == 2, timeout=10.0)
 
 
 def test_a_plant_on_the_shared_clock_steps_on_its_command_and_the_clock(ros):
@@ -237,9 +263,10 @@ def test_a_plant_on_the_shared_clock_sends_its_first_odometry_until_the_clock_mo
     clock.publish(ClockMsg(clock=ns_to_stamp(10_000_000)))
     assert ros.spin_until(lambda: plant.step_index == 1, timeout=10.0)
     ros.spin_for(0.5)
-    # Once stepped, it waits for the command of step 1 and sends nothing more.
+    # Once stepped, it waits for the command of step 1, sending that odometry again.
     stamps = [stamp_to_ns(msg.header.stamp) for msg in odometry]
-    assert stamps[-1] == 10_000_000 and stamps.count(10_000_000) == 1, stamps[-5:]
+    first = stamps.index(10_000_000)
+    assert set(stamps[first:]) == {10_000_000} and len(stamps) - first >= 2, stamps[-5:]
 
 
 def test_a_fleet_starts_when_its_clock_comes_up_after_the_first_command(ros):

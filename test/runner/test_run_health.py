@@ -51,7 +51,8 @@ def test_a_diverging_lockstep_run_stops_and_says_why(tmp_path):
     bad = tmp_path / "explicit.yaml"
     text = open(ellipse_experiment().path, encoding="utf-8").read()
     bad.write_text(text.replace("discretization: implicit", "discretization: explicit")
-                   .replace("timeout: 1.0", "timeout: 0.2"))
+                   .replace("timeout: 1.0", "timeout: 0.2")
+                   .replace("on_timeout: wait", "on_timeout: hold"))
     with pytest.raises(RuntimeError, match="unhealthy run: the controller stopped answering"):
         run_scenario(str(bad), duration=5.0)
 

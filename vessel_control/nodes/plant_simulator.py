@@ -35,8 +35,6 @@ stops: no more steps and no more odometry, an error in the log and an ERROR stat
 ``/diagnostics``.
 """
 
-import math
-
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -79,6 +77,9 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
         self._newest_delivered = -1
         self._last_odometry = None
         self._answered = False
+        # Lockstep: since when (steady, s) the step waits for its answer, and after how long
+        # of it the next line saying so is due; whether /diagnostics says it waits.
+        self._waiting_since, self._next_report, self._wait_reported = 0.0, 0.0, False
         lockstep = settings.mode == "lockstep"
         self._links = {
             direction: ImpairedLink(impairment, seed=[settings.link_seed, index],
@@ -111,16 +112,17 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
             self.get_logger().info("impaired link: " + "; ".join(
                 f"{direction}: {settings.link[direction].describe()}"
                 for direction in self._links) + f" (seed {settings.link_seed})")
-        self.create_subscription(WrenchStamped, "cmd_wrench", self._on_command, 10, raw=True,
-                                 event_callbacks=QUIET_SUBSCRIPTION)
+        sub = self.create_subscription(WrenchStamped, "cmd_wrench", self._on_command, 10,
+                                       raw=True, event_callbacks=QUIET_SUBSCRIPTION)
+        self._command_topic = sub.topic_name
         self.create_subscription(WrenchStamped, "disturbance", self._on_external, 10,
                                  event_callbacks=QUIET_SUBSCRIPTION)
-        self._diagnostics.update("ok", "stepping")
+        self._diagnostics.update("ok", "stepping" if settings.mode == "realtime" else
+                                 f"waiting for the first command on {self._command_topic}")
         # Two commanders for one vessel: seen on the graph; refused by multiple_publishers.
         self._commanders = PublisherWatch(self, ["cmd_wrench"], "zero thrust",
                                           on_change=self._on_commanders)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._timeout_timer = None
         self._shared = None
         if settings.mode == "realtime":
             self._clock_pub = None
@@ -134,11 +136,9 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
                                          raw=True, event_callbacks=QUIET_SUBSCRIPTION)
             else:
                 self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10, **quiet)
-            if math.isfinite(settings.lockstep_timeout):
-                self._timeout_timer = self.create_timer(settings.lockstep_timeout,
-                                                        self._on_timeout, clock=steady)
-            self._retry_timer = self.create_timer(RESEND_PERIOD, self._on_retry,
-                                                  clock=steady)
+            # One steady timer resends, reports a wait and, with on_timeout: hold, holds;
+            # it reads the settings at each call, so both lockstep.* may change at runtime.
+            self.create_timer(RESEND_PERIOD, self._on_lockstep_watch, clock=steady)
             self._publish_sample()
         else:
             raise ValueError(f"mode must be realtime or lockstep, got {settings.mode!r}")
@@ -187,7 +187,8 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
                 f"disturbance changed: {', '.join(self._params.values['disturbance.models'])}")
 
     # --- stepping ---------------------------------------------------------------------
-    def _publish_sample(self):
+    def _publish_sample(self, new_step=True):
+        """Publish the current step's samples; ``new_step``: its wait for an answer starts."""
         settings = self.settings
         if settings.mode == "lockstep":
             stamp = grid_ns(self.step_index, settings.period_ns)
@@ -211,8 +212,8 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
             self._stamp_ns = None
             self._odom_link.send((stamp, odometry), stamp)
             self._deliver_odometry(stamp)
-        if self._timeout_timer is not None:
-            self._timeout_timer.reset()
+        if settings.mode == "lockstep" and new_step:
+            self._started_waiting()
 
     def _stopped(self, t0):
         """Report, once, that the state became non-finite after ``t0`` (s): no more odometry."""
@@ -283,7 +284,9 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
             self._plant.command = tau
         else:
             self._cmd_link.send(tau, grid_ns(self.step_index, settings.period_ns))
-        self._answered = True
+        if not self._answered:
+            self._answered = True
+            self._diagnostics.update("ok", "stepping")
         self._answer_step()
 
     def _apply_realtime(self, tau, now):

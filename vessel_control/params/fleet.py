@@ -16,7 +16,7 @@ from vessel_control.core.validate import POSITIVE, POSITIVE_OR_INF
 from vessel_control.params.controller import CONTROLLER_NODE, CONTROLLER_PARAMETERS
 from vessel_control.params.files import node_parameters
 from vessel_control.params.generator import GENERATOR_NODE, GENERATOR_PARAMETERS
-from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS
+from vessel_control.params.plant import LOCKSTEP_ON_TIMEOUT, PLANT_NODE, PLANT_PARAMETERS
 from vessel_control.params.schema import checked_values, spec
 
 __all__ = ["CLOCK_NODE", "CLOCK_PARAMETERS", "ClockSettings", "FRAME_PARAMETERS",
@@ -32,9 +32,15 @@ CLOCK_PARAMETERS = (
          "each vessel's command topic, relative to its namespace", read_only=True),
     spec("rate_hz", 100.0, "step rate (Hz) of the clock: the plants' rate_hz", POSITIVE,
          read_only=True),
+    spec("lockstep.on_timeout", "wait",
+         "when some vessels' commands do not come: wait (the default: deterministic; says "
+         "every few seconds for whom it waits) or hold (after lockstep.timeout, advance the "
+         "clock without them, counted in lockstep_timeouts and on /diagnostics)",
+         choices=LOCKSTEP_ON_TIMEOUT),
     spec("lockstep.timeout", 1.0,
-         "wall-clock seconds to wait for every vessel's command before advancing the clock "
-         "without the missing ones (.inf: wait forever)", POSITIVE_OR_INF),
+         "with lockstep.on_timeout hold: wall-clock seconds to wait for every vessel's "
+         "command before advancing the clock without the missing ones (.inf: never); unused "
+         "with wait", POSITIVE_OR_INF),
 )
 
 
@@ -46,6 +52,7 @@ class ClockSettings:
     command_topic: str
     rate_hz: float
     lockstep_timeout: float
+    on_timeout: str = "wait"
 
     @property
     def period_ns(self):
@@ -65,7 +72,8 @@ def clock_settings(values):
         raise ParameterError(f"command_topic must be a relative topic name, got "
                              f"{v['command_topic']!r}")
     return ClockSettings(vessels=tuple(vessels), command_topic=topic, rate_hz=v["rate_hz"],
-                         lockstep_timeout=v["lockstep.timeout"])
+                         lockstep_timeout=v["lockstep.timeout"],
+                         on_timeout=v["lockstep.on_timeout"])
 
 
 #: The frame parameters of each node, prefixed in a fleet.

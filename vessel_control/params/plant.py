@@ -17,9 +17,9 @@ from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC
                                           MULTIPLE_PUBLISHERS_SPEC, named, spec)
 
 __all__ = ["DISTURBANCE_MODELS", "LINK_DIRECTIONS", "LINK_SPECS", "LOCKSTEP_CLOCKS",
-           "MODEL_KINDS", "PLANT_MODEL_SPECS", "PLANT_NODE", "PLANT_PARAMETERS", "PlantSettings",
-           "disturbance_from_parameters", "link_from_parameters", "plant_model_from_parameters",
-           "plant_settings"]
+           "LOCKSTEP_ON_TIMEOUT", "MODEL_KINDS", "PLANT_MODEL_SPECS", "PLANT_NODE",
+           "PLANT_PARAMETERS", "PlantSettings", "disturbance_from_parameters",
+           "link_from_parameters", "plant_model_from_parameters", "plant_settings"]
 
 PLANT_NODE = "plant_simulator"
 DISTURBANCE_MODELS = ("none", "paper", "constant", "sinusoids", "gauss_markov")
@@ -38,6 +38,10 @@ LINK_SPECS = tuple(
          IMPAIRMENT_RANGES[name], read_only=True)
     for direction, what in LINK_DIRECTIONS.items() for name in IMPAIRMENT_RANGES)
 LOCKSTEP_CLOCKS = ("own", "shared")
+#: Lockstep, when the answer of a step is late: wait for it (deterministic: no step is
+#: ever taken without its answer), or hold (step with the last command after
+#: lockstep.timeout, counted). Also the fleet clock's choice (params.fleet).
+LOCKSTEP_ON_TIMEOUT = ("wait", "hold")
 #: The plant's dynamics: the paper's linear (1) (VesselModel), or Fossen's 3-DOF form with
 #: Coriolis-centripetal terms and quadratic damping (FossenModel), as the sweep's
 #: ``coriolis`` and ``quadratic_damping`` factors make it.
@@ -113,10 +117,15 @@ PLANT_PARAMETERS = (
     spec("link.resolution", 0.001,
          "realtime: how often messages in flight on an impaired link are checked for "
          "delivery (s); lockstep rounds delays to whole steps", POSITIVE, read_only=True),
+    spec("lockstep.on_timeout", "wait",
+         "lockstep, when no command answers the latest odometry: wait (the default: "
+         "deterministic, never steps without the answer; says every few seconds what it "
+         "waits for) or hold (after lockstep.timeout, step with the last command held, "
+         "counted in lockstep_timeouts and on /diagnostics)", choices=LOCKSTEP_ON_TIMEOUT),
     spec("lockstep.timeout", 1.0,
-         "lockstep: wall-clock seconds to wait for the command answering the latest "
-         "odometry before stepping with the last command held (.inf: wait forever)",
-         POSITIVE_OR_INF),
+         "lockstep, with lockstep.on_timeout hold: wall-clock seconds to wait for the command "
+         "answering the latest odometry before stepping with the last command held (.inf: "
+         "never); unused with wait", POSITIVE_OR_INF),
     spec("lockstep.clock", "own",
          "lockstep: own (this plant publishes /clock and steps when the command answering "
          "its odometry arrives) or shared (a fleet's lockstep_clock publishes /clock; the "
@@ -188,6 +197,7 @@ class PlantSettings:
     link_seed: int
     link_resolution: float
     lockstep_clock: str = "own"
+    lockstep_on_timeout: str = "wait"
 
     @property
     def dt(self):
@@ -218,7 +228,8 @@ def plant_settings(values):
         frame_id=v["frame_id"], child_frame_id=v["child_frame_id"],
         lockstep_timeout=v["lockstep.timeout"], command_timeout=v["command_timeout"],
         link=link, link_seed=v["link.seed"],
-        link_resolution=v["link.resolution"], lockstep_clock=v["lockstep.clock"])
+        link_resolution=v["link.resolution"], lockstep_clock=v["lockstep.clock"],
+        lockstep_on_timeout=v["lockstep.on_timeout"])
 
 
 def plant_model_from_parameters(values):
