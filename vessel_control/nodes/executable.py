@@ -67,8 +67,20 @@ def run(node_class, args=None):
     node's own ``exit_status`` where it has one (the bag recorder's 4 for an incomplete
     recording).
     """
-    # rclpy's own handlers would shut the context down at once, before the node could
-    # send anything; these only stop the spin.
+    stop, wakes = [], []
+
+    def on_signal(signum, frame):
+        stop.append(signum)
+        for wake in wakes:
+            wake()
+
+    # Installed first: a signal while the node is being built (seconds on a loaded machine)
+    # then ends the executable cleanly, as soon as it is built, rather than killing it
+    # with the default action mid-way (exit -15, nothing torn down). rclpy's own handlers
+    # would shut the context down at once, before the node could send anything; these
+    # only stop the spin.
+    for signum in _STOP_SIGNALS:
+        signal.signal(signum, on_signal)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
@@ -80,18 +92,10 @@ def run(node_class, args=None):
             node.destroy_node()
         rclpy.try_shutdown()
         return 1
-    stop = []
     # The events executor supports no guard conditions ("Guard conditions not
     # supported"); it has a wake() of its own.
-    wake = executor.wake if kind == "events" else \
-        node.create_guard_condition(_keep_awake).trigger
-
-    def on_signal(signum, frame):
-        stop.append(signum)
-        wake()
-
-    for signum in _STOP_SIGNALS:
-        signal.signal(signum, on_signal)
+    wakes.append(executor.wake if kind == "events" else
+                 node.create_guard_condition(_keep_awake).trigger)
     # A Python signal handler runs only when the executor's wait returns; a steady
     # timer bounds that to a period on a node without other wall-clock work (a
     # sim-time timer whose /clock has stopped with the simulator).

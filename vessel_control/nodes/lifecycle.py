@@ -26,12 +26,14 @@ creates in :meth:`ManagedVesselNode.guarded`, and calls
 :meth:`ManagedVesselNode.take_start_state` at the end of its constructor.
 """
 
+from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 
 from vessel_control.core.errors import ParameterError, VesselControlError
 from vessel_control.nodes.base import VesselNode
 
-__all__ = ["ERROR", "FAILURE", "ManagedVesselNode", "PRIMARY_STATES", "START_STATE", "SUCCESS"]
+__all__ = ["ERROR", "FAILURE", "ManagedVesselNode", "PRIMARY_STATES", "START_STATE", "SUCCESS",
+           "WAITING_REPORT_PERIOD"]
 
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
@@ -40,6 +42,8 @@ ERROR = TransitionCallbackReturn.ERROR
 START_STATE = "start_state"
 #: The primary states from which a node can still be shut down.
 PRIMARY_STATES = ("unconfigured", "inactive", "active")
+#: How often (steady s) an unconfigured or inactive node says which transition it waits for.
+WAITING_REPORT_PERIOD = 5.0
 
 
 class ManagedVesselNode(LifecycleNodeMixin, VesselNode):
@@ -92,6 +96,10 @@ class ManagedVesselNode(LifecycleNodeMixin, VesselNode):
         collection, and the log lines of the next node of that name lost).
         """
         self._diagnostics.update("ok", "unconfigured: waiting for configure")
+        # A node left waiting for a transition says so, and how to give it, now and then:
+        # otherwise an unconfigured controller sends nothing and says nothing.
+        self.create_timer(WAITING_REPORT_PERIOD, self.report_waiting,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         steps = {"unconfigured": (), "inactive": ("configure",),
                  "active": ("configure", "activate")}[self.start_state]
         for step in steps:
@@ -102,6 +110,19 @@ class ManagedVesselNode(LifecycleNodeMixin, VesselNode):
                     raise ParameterError(refusal)
                 raise RuntimeError(f"{self.get_name()}: {step} failed (start_state "
                                    f"{self.start_state}); see the log above")
+        self.report_waiting()
+
+    def report_waiting(self):
+        """Say which transition an unconfigured or inactive node waits for, and how to give it."""
+        state, name = self.lifecycle_state, self.get_fully_qualified_name()
+        if state == "unconfigured":
+            self.get_logger().info(
+                f"unconfigured: waiting for `ros2 lifecycle set {name} configure` (or start "
+                f"with -p start_state:=active)")
+        elif state == "inactive":
+            self.get_logger().info(
+                f"inactive: waiting for `ros2 lifecycle set {name} activate` (or start with "
+                f"-p start_state:=active)")
 
     def before_exit(self):
         """Take the ``shutdown`` transition (SIGINT, SIGTERM): the output is made safe."""

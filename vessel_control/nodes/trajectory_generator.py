@@ -18,6 +18,7 @@ time base again from the new time, as the first tick did.
 import math
 
 from nav_msgs.msg import Path
+from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -28,6 +29,7 @@ from vessel_control.messages.cdr import reference_to_trajectory_cdr
 from vessel_control.messages.read import stamp_to_ns
 from vessel_control.nodes.base import VesselNode
 from vessel_control.nodes.executable import run
+from vessel_control.nodes.plant_steps import WAIT_REPORT_PERIOD
 from vessel_control.nodes.qos import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION
 from vessel_control.params.generator import (GENERATOR_NODE, GENERATOR_PARAMETERS,
                                              generator_settings)
@@ -59,6 +61,10 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
                 ClockMsg, "/clock", self._on_clock,
                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
                 event_callbacks=QUIET_SUBSCRIPTION)
+            # Nothing is published before the first /clock: say so, now and every 5 s.
+            self._report_clock_wait()
+            self.create_timer(WAIT_REPORT_PERIOD, self._report_clock_wait,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         else:
             self._begin(self.get_clock().now().nanoseconds)
 
@@ -93,6 +99,12 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
         self.get_logger().info(f"trajectory time 0 is t = {start_ns * 1e-9:.3f} s")
         self._publish_path()
         self._publish_horizon(now_ns)
+
+    def _report_clock_wait(self):
+        if self.grid is None:
+            self.get_logger().info(
+                "waiting for the first /clock message (use_sim_time: true); is "
+                "plant_simulator running in lockstep (or set use_sim_time:=false)?")
 
     def _on_clock(self, msg):
         if self.grid is None:
