@@ -169,3 +169,18 @@ def test_a_run_stopped_before_its_first_step_keeps_nothing(run, mode):
     with pytest.raises(RunInterrupted, match="interrupted by SIGTERM before its first step"):
         run(duration=5.0, mode=mode, stop=stop)
     assert stop.exit_status == 143
+
+
+def test_a_stalled_run_says_what_its_plant_waits_for():
+    from vessel_control.runner import spin
+
+    class WaitingPlant:
+        time, step_index = 1.23, 123
+
+        def waiting_for(self):
+            return "the command answering odometry t = 1.230 s on /cmd_wrench"
+
+    message = spin._stall_message(WaitingPlant(), single=True)
+    assert message.startswith("the lockstep run stalled at t = 1.230 s (step 123)")
+    assert message.endswith("waiting for the command answering odometry t = 1.230 s on "
+                            "/cmd_wrench")

@@ -155,8 +155,10 @@ def _check_plant(vessel, single):
 
 def _stall_message(stepper, single):
     if single:
+        waiting = stepper.waiting_for()
         return (f"the lockstep run stalled at t = {stepper.time:.3f} s "
-                f"(step {stepper.step_index}): no step for {STALL_TIMEOUT:g} s")
+                f"(step {stepper.step_index}): no step for {STALL_TIMEOUT:g} s"
+                + (f", waiting for {waiting}" if waiting else ""))
     return (f"the lockstep fleet stalled at step {stepper.step_index} (waiting for "
             f"{', '.join(stepper.clock.pending) or 'no vessel'}): no step for "
             f"{STALL_TIMEOUT:g} s")
