@@ -81,6 +81,96 @@ def test_a_full_disk_stops_the_bag_counts_what_was_lost_and_recover_reads_the_re
           f"{status['lost']} lost, {status['written']} recovered")
 
 
+def _first_chunk(tmp_path, messages):
+    """
+    Write ``messages`` to a bag with room and no timed flush; return where its first chunk is.
+
+    Returns ``(start, end, count)``: the file offsets of the first chunk record (rosbags
+    closes a chunk at 1 MiB) and the number of messages in it.
+    """
+    writer = BagWriter(tmp_path / "sizing", flush_period=1e9).open()
+    writer.add_topic("/odom", "nav_msgs/msg/Odometry")
+    storage = writer._writer.storage
+    for k, data in enumerate(messages):
+        chunk, start = storage.chunk, storage.bio.tell()
+        writer.write("/odom", k, data)
+        if storage.chunk is not chunk:
+            end = storage.bio.tell()
+            writer.close()
+            path = storage.path
+            with open(path, "rb") as stream:
+                stream.seek(start)
+                header = stream.read(9)
+            assert header[0] == 0x06                    # a chunk record, then its index
+            return start, start + 9 + int.from_bytes(header[1:], "little"), k + 1, end
+    raise AssertionError("no chunk was closed")
+
+
+@pytest.mark.parametrize("where", ["in its index", "in the chunk", "at its end"])
+def test_a_chunk_written_whole_before_the_refusal_is_counted_as_written(tmp_path, where):
+    """The count is what reached the file: exactly what ``recover`` finds there."""
+    messages = [data for _, data in odometry_messages(4000)]
+    start, end, in_chunk, index_end = _first_chunk(tmp_path, messages)
+    assert end < index_end                 # the chunk's message index follows the chunk
+    limit = {"in its index": end + 5, "in the chunk": (start + end) // 2,
+             "at its end": end}[where]
+    writer = BagWriter(tmp_path / "bag", flush_period=1e9).open()
+    writer.add_topic("/odom", "nav_msgs/msg/Odometry")
+    writer._writer.storage.bio = FullDisk(writer._writer.storage.bio, limit)
+    taken = [writer.write("/odom", k, data) for k, data in enumerate(messages)]
+    writer.close()
+    status = writer.status()
+    expected = 0 if where == "in the chunk" else in_chunk
+    assert (status["written"], status["lost"]) == (expected, 4000 - expected), status
+    assert status["written_is_exact"]
+    assert writer.counts["/odom"] == expected
+    assert sum(taken) >= expected           # taken into a chunk, and lost with it
+    _, counts = recover_bag(tmp_path / "bag", tmp_path / "fixed")
+    assert counts.get("/odom", 0) == status["written"]
+
+
+def test_a_chunk_refused_in_its_index_during_a_flush_is_counted_as_written(tmp_path):
+    messages = [data for _, data in odometry_messages(60)]
+    sizing = BagWriter(tmp_path / "sizing", flush_period=1e9).open()
+    sizing.add_topic("/odom", "nav_msgs/msg/Odometry")
+    starts = []
+    for k, data in enumerate(messages):
+        sizing.write("/odom", k, data)
+        starts.append(sizing._writer.storage.bio.tell())
+        sizing.flush()                       # one chunk per message
+    path = sizing._writer.storage.path
+    sizing.close()
+    with open(path, "rb") as stream:
+        stream.seek(starts[40])
+        header = stream.read(9)
+    limit = starts[40] + 9 + int.from_bytes(header[1:], "little") + 3    # chunk 41's index
+    writer = BagWriter(tmp_path / "bag", flush_period=1e9).open()
+    writer.add_topic("/odom", "nav_msgs/msg/Odometry")
+    writer._writer.storage.bio = FullDisk(writer._writer.storage.bio, limit)
+    for k, data in enumerate(messages):
+        writer.write("/odom", k, data)
+        writer.flush()
+    writer.close()
+    status = writer.status()
+    assert (status["written"], status["lost"]) == (41, 19), status
+    _, counts = recover_bag(tmp_path / "bag", tmp_path / "fixed")
+    assert counts == {"/odom": 41}
+
+
+def test_a_count_that_cannot_be_checked_says_it_is_a_lower_bound(tmp_path, monkeypatch):
+    import vessel_control.bags.writer as writer_module
+
+    monkeypatch.setattr(writer_module, "mcap_record_complete", lambda path, start: None)
+    writer, _, _ = _fill_until_full(tmp_path, limit=300_000)
+    status = writer.status()
+    assert not status["written_is_exact"] and status["written"] + status["lost"] == 4000
+    assert status["report"].startswith(
+        f"disk full after at least {status['written']} messages, at most {status['lost']} "
+        f"lost")
+    _, counts = recover_bag(tmp_path / "bag", tmp_path / "fixed")
+    assert counts["/odom"] >= status["written"]
+
+
 def test_a_disk_full_at_close_leaves_a_bag_that_recover_repairs(tmp_path):
     # Every message flushed to disk, then no room for the index written on close.
     writer2 = BagWriter(tmp_path / "bag2").open()
@@ -194,6 +284,7 @@ def test_run_on_a_disk_that_refuses_prints_its_metrics_and_exits_4(tmp_path):
     assert f"recording incomplete: the bag: {recording['report']}" in done.stderr
     assert metrics["health"]["problems"] == []
     _, counts = recover_bag(out / "bag", tmp_path / "fixed")
+    assert recording["written_is_exact"]
     assert sum(counts.values()) == recording["written"]
     print(f"3 MB file limit, 20 s ellipse: {recording['written']} messages written, "
           f"{recording['lost']} lost, {sum(counts.values())} recovered; exit status "
