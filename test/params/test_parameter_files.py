@@ -24,8 +24,9 @@ BAD_FILES = [
      r"gains.lam is a list of doubles: write \[1.0, 2.0, 2.0\]"),
     (_document(plant_simulator={"substeps": 4.0}), r"substeps is an integer: write 4, not 4.0"),
     (_document(plant_simulatr={"rate_hz": 100.0}),
-     r"plant_simulatr: no node of this package is called that "
-     r"\(known: plant_simulatr \(did you mean plant_simulator\?\)\)"),
+     r"plant_simulatr: no node of this package is called that \(did you mean "
+     r"plant_simulator\?\); the sections it reads are adaptive_controller, experiment, "
+     r"plant_simulator, trajectory_generator and /\*\*"),
     (_document(experiment={"horizon": [15.0]}),
      r"experiment: unknown parameter horizon \(did you mean horizons\?\)"),
     ({"/**": {"rate_hz": 100.0}}, r"trajectory_generator: unknown parameter rate_hz"),
@@ -44,7 +45,15 @@ def test_every_problem_is_listed_at_once():
     with pytest.raises(ParameterError) as error:
         check_parameters_file(document, "my.yaml")
     text = str(error.value)
-    assert text.startswith("my.yaml: ") and text.count(";") == 2, text
+    # One line per problem, below the file's name.
+    lines = text.splitlines()
+    assert [lines[0]] + sorted(lines[1:]) == [
+        "my.yaml: 3 problems:",
+        "  adaptive_controller: gains.k_i is a double: write 25.0, not 25 (ROS parameter "
+        "types are strict)",
+        "  adaptive_controller: unknown parameter gains.kp (did you mean gains.k_p?)",
+        "  plant_simulator: unknown parameter substep (did you mean substeps?)"], text
+    assert len(error.value.problems) == 3, text
 
 
 def test_unknown_keys_may_be_allowed_explicitly():

@@ -6,7 +6,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from vessel_control.nodes.diagnostics import DiagnosticsReporter
-from vessel_control.nodes.parameters import ValidatedParameters
+from vessel_control.nodes.parameters import given_parameters_files, ValidatedParameters
 
 __all__ = ["RCLError", "VesselNode", "WARN_THROTTLE"]
 
@@ -29,6 +29,11 @@ class VesselNode(Node):
     (``diagnostics=False`` for no status), and may override :meth:`_on_new_settings` and
     :meth:`_diagnostic_values`. A managed node (:mod:`vessel_control.nodes.lifecycle`)
     builds its settings at ``configure``, not here: ``settings`` is None until then.
+
+    A node given parameters files refuses one that has no section for it (it would run on
+    its defaults); a node that a program builds with all its values as overrides, in a
+    context whose file is for other nodes, opts out with ``check_parameters_files=False``
+    (or a class with ``CHECKS_PARAMETERS_FILES = False``).
     """
 
     NODE_NAME = None
@@ -36,6 +41,8 @@ class VesselNode(Node):
     DIAGNOSTICS = True
     #: Whether the settings are built at ``configure`` (a managed node) rather than here.
     DEFERRED_SETTINGS = False
+    #: Whether a parameters file with no section for the node is refused.
+    CHECKS_PARAMETERS_FILES = True
 
     def __init_subclass__(cls, name=None, parameters=(), build=None, diagnostics=True,
                           **kwargs):
@@ -43,11 +50,21 @@ class VesselNode(Node):
         cls.NODE_NAME, cls.PARAMETERS, cls.DIAGNOSTICS = name, parameters, diagnostics
         cls.build_settings = staticmethod(build)
 
-    def __init__(self, **kwargs):
+    def __init__(self, check_parameters_files=None, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        self._params = ValidatedParameters(self, self.PARAMETERS, type(self).build_settings,
-                                           self._on_new_settings,
-                                           deferred=self.DEFERRED_SETTINGS)
+        if check_parameters_files is None:
+            check_parameters_files = self.CHECKS_PARAMETERS_FILES
+        files = given_parameters_files(
+            self.context, kwargs.get("cli_args"), kwargs.get("use_global_arguments", True)) \
+            if check_parameters_files else ()
+        try:
+            self._params = ValidatedParameters(self, self.PARAMETERS, type(self).build_settings,
+                                               self._on_new_settings,
+                                               deferred=self.DEFERRED_SETTINGS, files=files)
+        except Exception:
+            # Its name would stay taken in this process until garbage collection.
+            self.destroy_node()
+            raise
         #: Messages refused (non-finite or out-of-bound values, wrong frames, malformed).
         self.dropped_messages = 0
         if self.DIAGNOSTICS:

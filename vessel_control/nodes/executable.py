@@ -10,9 +10,12 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
+from vessel_control.core.errors import VesselControlError
 from vessel_control.nodes.base import RCLError
 from vessel_control.nodes.executors import DEFAULT_EXECUTOR, EXECUTORS, make_executor
 from vessel_control.nodes.parameters import STARTUP_ERRORS
+from vessel_control.params.files import load_parameters_file
+from vessel_control.params.sections import params_files_in_args
 
 __all__ = ["EXECUTOR_PARAMETER", "FINALIZED_LINGER", "SHUTDOWN_POLL_PERIOD", "run"]
 
@@ -48,6 +51,39 @@ def _keep_awake():
     """Nothing to do: the timer only wakes the executor."""
 
 
+def _file_problems(args):
+    """
+    Say what is wrong with the ``--params-file`` arguments in ``args``, one sentence each.
+
+    Checked before rcl reads them, which would refuse a missing file or broken YAML with
+    an exception that names neither the line nor the fix.
+    """
+    problems = []
+    for path in params_files_in_args(args):
+        try:
+            load_parameters_file(path)
+        except FileNotFoundError:
+            problems.append(f"--params-file {path}: no such file; give the path of an "
+                            f"existing parameters file")
+        except OSError as exc:
+            problems.append(f"--params-file {path}: cannot be read ({exc.strerror})")
+        except VesselControlError as exc:
+            problems.append(f"--params-file {exc}")
+    return problems
+
+
+def _refuse(name, problems):
+    """Print each problem on a line of its own on stderr; return the exit status 1."""
+    for problem in problems:
+        print(f"{name}: invalid parameters: {problem}", file=sys.stderr)
+    return 1
+
+
+def _problems(exc):
+    """Return the sentences of a start-up error: those of a ParameterProblems, else one."""
+    return list(getattr(exc, "problems", None) or [str(exc)])
+
+
 def run(node_class, args=None):
     """
     Entry point of a node executable: build, spin, shut down.
@@ -63,23 +99,32 @@ def run(node_class, args=None):
     transition there and, if it was active, sends its zero wrench).
 
     Returns the exit status: 0 after a normal shutdown, 1 when the node refuses its
-    parameters at start-up (the reason, naming the parameter, goes to stderr), or the
-    node's own ``exit_status`` where it has one (the bag recorder's 4 for an incomplete
-    recording).
+    parameters at start-up (one line per problem on stderr, each naming the node, the
+    parameter or file, the value and what to write instead: a missing or unreadable
+    ``--params-file``, broken YAML with its line, a file with no section for the node,
+    every value out of range or of the wrong type), or the node's own ``exit_status``
+    where it has one (the bag recorder's 4 for an incomplete recording).
     """
+    name = node_class.NODE_NAME
+    problems = _file_problems(sys.argv if args is None else args)
+    if problems:
+        return _refuse(name, problems)
     # rclpy's own handlers would shut the context down at once, before the node could
     # send anything; these only stop the spin.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except (RCLError, ValueError, RuntimeError) as exc:
+        # rcl refusing the command line (a -p without :=, an unknown ROS argument).
+        return _refuse(name, [f"the ROS arguments were refused: {exc}"])
     node = None
     try:
         node = node_class()
         executor, kind = make_executor(_declare_executor(node))
     except STARTUP_ERRORS as exc:
-        print(f"{node_class.NODE_NAME}: invalid parameters: {exc}", file=sys.stderr)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        return 1
+        return _refuse(name, _problems(exc))
     stop = []
     # The events executor supports no guard conditions ("Guard conditions not
     # supported"); it has a wake() of its own.

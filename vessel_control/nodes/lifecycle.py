@@ -59,6 +59,7 @@ class ManagedVesselNode(LifecycleNodeMixin, VesselNode):
         LifecycleNodeMixin.__init__(self)
         #: The reason of the last refused ``configure``, or None.
         self.refusal = None
+        self._refused = None
         self._fault = None
         self._configured = False
 
@@ -96,10 +97,10 @@ class ManagedVesselNode(LifecycleNodeMixin, VesselNode):
                  "active": ("configure", "activate")}[self.start_state]
         for step in steps:
             if getattr(self, f"trigger_{step}")() != SUCCESS:
-                refusal = self.refusal
+                refused = self._refused
                 self.destroy_node()
-                if refusal is not None:
-                    raise ParameterError(refusal)
+                if refused is not None:
+                    raise refused           # each problem, as configure named them
                 raise RuntimeError(f"{self.get_name()}: {step} failed (start_state "
                                    f"{self.start_state}); see the log above")
 
@@ -149,11 +150,11 @@ class ManagedVesselNode(LifecycleNodeMixin, VesselNode):
         try:
             settings = self._params.build()
         except VesselControlError as exc:
-            self.refusal = str(exc)
+            self.refusal, self._refused = str(exc), exc
             self.get_logger().error(f"configure refused the parameters: {exc}")
             self._diagnostics.update("error", f"configure refused: {exc}")
             return FAILURE
-        self.refusal = None
+        self.refusal = self._refused = None
 
         def configure():
             self._configure(settings)

@@ -38,6 +38,10 @@ class LockstepClockNode(VesselNode, name=CLOCK_NODE, parameters=CLOCK_PARAMETERS
                         build=clock_settings):
     """Advances ``/clock`` one step once every vessel of the fleet has answered the last."""
 
+    # A fleet's program builds it with all its values as overrides, in a context whose
+    # parameters file is the vessels'; it has no section of its own there.
+    CHECKS_PARAMETERS_FILES = False
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         settings = self.settings

@@ -16,8 +16,8 @@ from vessel_control.params.generator import GENERATOR_NODE, GENERATOR_PARAMETERS
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS
 from vessel_control.params.schema import suggest
 
-__all__ = ["ALLOW_UNKNOWN", "BUILTIN_PARAMETERS", "NODE_PARAMETERS", "check_parameters_file",
-           "parameter_problems"]
+__all__ = ["ALLOW_UNKNOWN", "BUILTIN_PARAMETERS", "NODE_PARAMETERS", "ParameterProblems",
+           "check_parameters_file", "parameter_problems"]
 
 #: Parameters every rclpy node declares itself, and the executables' ``executor``.
 BUILTIN_PARAMETERS = ("use_sim_time", "start_type_description_service", "executor")
@@ -26,6 +26,27 @@ ALLOW_UNKNOWN = "allow_unknown_parameters"
 #: Each node's parameter table, by node name.
 NODE_PARAMETERS = {PLANT_NODE: PLANT_PARAMETERS, GENERATOR_NODE: GENERATOR_PARAMETERS,
                    CONTROLLER_NODE: CONTROLLER_PARAMETERS}
+
+
+class ParameterProblems(ParameterError):
+    """
+    Several refused parameters at once: one sentence per problem in ``problems``.
+
+    ``str()`` gives ``<where>: <problem>`` on one line for one problem, and for more
+    ``<where>: <n> problems:`` followed by one indented line per problem.
+    """
+
+    def __init__(self, problems, where=""):
+        self.problems = list(problems)
+        self.where = where
+        super().__init__(self._text())
+
+    def _text(self):
+        head = f"{self.where}: " if self.where else ""
+        if len(self.problems) == 1:
+            return head + self.problems[0]
+        return f"{head}{len(self.problems)} problems:" + "".join(
+            f"\n  {problem}" for problem in self.problems)
 
 
 def _type_problem(spec, value):
@@ -45,12 +66,14 @@ def _type_problem(spec, value):
     return None
 
 
-def parameter_problems(specs, values, allow_unknown=False):
+def parameter_problems(specs, values, allow_unknown=False, check_values=True):
     """
     List what ROS or the node would refuse in ``values``, as sentences.
 
-    Unknown names (with the closest known one) unless ``allow_unknown``, and values of
-    the wrong ROS type (with how to write them). The values' ranges are the builders'
+    Unknown names (with the closest known one) unless ``allow_unknown``, values of the
+    wrong ROS type (with how to write them) and values out of their own range or
+    choices (``gains.k_p must be in (0, inf), got -10.0``) unless ``check_values`` is
+    false, every one of them; what depends on several values together is the builders'
     to check.
     """
     by_name = {spec.name: spec for spec in specs}
@@ -64,6 +87,11 @@ def parameter_problems(specs, values, allow_unknown=False):
                 problems.append(f"unknown parameter {suggest(name, by_name)}")
             continue
         problem = _type_problem(spec, value)
+        if problem is None and check_values:
+            try:
+                spec.check(value)
+            except ParameterError as exc:
+                problem = str(exc)
         if problem is not None:
             problems.append(problem)
     return problems
@@ -72,6 +100,16 @@ def parameter_problems(specs, values, allow_unknown=False):
 def _section_name(key):
     """Return the node or section a key of a parameters file addresses (``/ns/n`` -> n)."""
     return key if key == "/**" else key.rstrip("/").split("/")[-1]
+
+
+def _section_problem(key, sections):
+    """Say that no node is called ``key``, with the name probably meant and the known ones."""
+    name = _section_name(key)
+    meant = suggest(name, sections)
+    hint = meant[len(name):].strip(" ()") if meant != name else ""
+    known = ", ".join(sorted(sections - {"/**"}))
+    return (f"{key}: no node of this package is called that"
+            f"{f' ({hint})' if hint else ''}; the sections it reads are {known} and /**")
 
 
 def check_parameters_file(document, path, allow_unknown=False):
@@ -91,16 +129,15 @@ def check_parameters_file(document, path, allow_unknown=False):
 
     Raises
     ------
-    ParameterError
-        Listing every problem: ``<path>: <section>: <problem>; ...``.
+    ParameterProblems
+        Listing every problem, one line each: ``<section>: <problem>``.
 
     """
     sections = set(NODE_PARAMETERS) | {EXPERIMENT_SECTION, "/**"}
     problems = []
     for key in document:
         if _section_name(key) not in sections and not allow_unknown:
-            problems.append(f"{key}: no node of this package is called that "
-                            f"(known: {suggest(_section_name(key), sections)})")
+            problems.append(f"{_section_problem(key, sections)}")
     for node, specs in NODE_PARAMETERS.items():
         values = node_parameters(document, node)
         lenient = allow_unknown or values.get(ALLOW_UNKNOWN) is True
@@ -109,4 +146,4 @@ def check_parameters_file(document, path, allow_unknown=False):
     problems += [f"{EXPERIMENT_SECTION}: {problem}" for problem in parameter_problems(
         EXPERIMENT_PARAMETERS, document.get(EXPERIMENT_SECTION, {}), allow_unknown)]
     if problems:
-        raise ParameterError(f"{path}: " + "; ".join(problems))
+        raise ParameterProblems(problems, path)

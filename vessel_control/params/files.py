@@ -25,6 +25,15 @@ def _flatten(mapping, prefix=""):
     return out
 
 
+def _yaml_problem(exc):
+    """Say where a YAML error is and what it is, on one line, with the fix."""
+    mark = getattr(exc, "problem_mark", None)
+    where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    return (f"not valid YAML{f' at {where}' if where else ''}: {problem}; fix the file's "
+            f"syntax (keys end with ':', nesting by spaces, no tabs)")
+
+
 def load_parameters_file(path):
     """
     Read a ROS 2 parameters YAML file: ``{node key: {dotted name: value}}``.
@@ -34,16 +43,23 @@ def load_parameters_file(path):
 
     Raises
     ------
+    FileNotFoundError
+        If there is no such file.
     ParameterError
-        If the file is not a mapping of node keys to ``ros__parameters`` mappings.
+        If the file is not YAML (naming the line and column) or not a mapping of node
+        keys to ``ros__parameters`` mappings.
 
     """
     import yaml
 
     with open(path, encoding="utf-8") as stream:
-        document = yaml.safe_load(stream)
+        try:
+            document = yaml.safe_load(stream)
+        except yaml.YAMLError as exc:
+            raise ParameterError(f"{path}: {_yaml_problem(exc)}") from None
     if not isinstance(document, dict):
-        raise ParameterError(f"{path}: a parameters file must be a mapping of node names")
+        raise ParameterError(f"{path}: a parameters file must be a mapping of node names, "
+                             f"each holding a 'ros__parameters' mapping")
     out = {}
     for node, body in document.items():
         if not isinstance(body, dict) or set(body) != {"ros__parameters"} or not isinstance(
