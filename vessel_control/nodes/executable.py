@@ -110,7 +110,17 @@ def run(node_class, args=None):
     if problems:
         return _refuse(name, problems)
     # rclpy's own handlers would shut the context down at once, before the node could
-    # send anything; these only stop the spin.
+    # send anything; these only stop the spin. Installed first, so that a signal while
+    # the node is being built (slow on a loaded machine) ends it cleanly once it is.
+    stop, wakers = [], []
+
+    def on_signal(signum, frame):
+        stop.append(signum)
+        for wake in wakers:
+            wake()
+
+    for signum in _STOP_SIGNALS:
+        signal.signal(signum, on_signal)
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except (RCLError, ValueError, RuntimeError) as exc:
@@ -125,18 +135,10 @@ def run(node_class, args=None):
             node.destroy_node()
         rclpy.try_shutdown()
         return _refuse(name, _problems(exc))
-    stop = []
     # The events executor supports no guard conditions ("Guard conditions not
     # supported"); it has a wake() of its own.
-    wake = executor.wake if kind == "events" else \
-        node.create_guard_condition(_keep_awake).trigger
-
-    def on_signal(signum, frame):
-        stop.append(signum)
-        wake()
-
-    for signum in _STOP_SIGNALS:
-        signal.signal(signum, on_signal)
+    wakers.append(executor.wake if kind == "events" else
+                  node.create_guard_condition(_keep_awake).trigger)
     # A Python signal handler runs only when the executor's wait returns; a steady
     # timer bounds that to a period on a node without other wall-clock work (a
     # sim-time timer whose /clock has stopped with the simulator).
