@@ -6,7 +6,8 @@ states of the ROS 2 design, *Managed nodes*):
 
 * **unconfigured**: the parameters are declared (misspelt names and numbers of the wrong
   type are refused at once, as by every node of the package) but not built; runtime
-  changes are checked by ROS alone (type, range, read-only);
+  changes are checked by ROS alone (type, range, read-only). Given a parameters file
+  with no section for it, the node says so in its log and ``configure`` refuses;
 * ``configure`` builds the settings from the parameters and what they decide
   (subscriptions, timers, the law). A refused set fails the transition, with the reason
   naming the parameter in the log and on ``/diagnostics``, and the node stays unconfigured;
