@@ -138,3 +138,17 @@ def test_the_matching_rules_are_rcl_s(make_ros, tmp_path, key, fqn, applies):
     namespace, _, name = fqn.rpartition("/")
     node = ros.add(Node(name, namespace=namespace or "/", context=ros.context))
     assert ("x" in node._parameter_overrides) is applies
+
+
+def test_the_executables_take_the_files_launch_writes(make_ros, tmp_path):
+    """launch_ros writes its parameter dictionaries with yaml.dump: tuples carry a tag."""
+    from vessel_control.nodes.executable import _file_problems
+
+    path = tmp_path / "launch_params"
+    path.write_text("/plant_simulator:\n  ros__parameters:\n    rate_hz: 20.0\n"
+                    "    topics: !!python/tuple\n    - /odom\n")
+    assert _file_problems(["--ros-args", "--params-file", str(path)]) == []
+    nested = tmp_path / "nested.yaml"
+    nested.write_text("/sim:\n  plant_simulator:\n    ros__parameters:\n      rate_hz: 20.0\n")
+    ros = make_ros(args=["--ros-args", "--params-file", str(nested)])
+    assert ros.start(PlantSimulator, namespace="sim").settings.rate_hz == 20.0

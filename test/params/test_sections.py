@@ -4,9 +4,9 @@ import pytest
 
 from vessel_control.core.errors import ParameterError
 from vessel_control.params.check import check_parameters_file
-from vessel_control.params.files import load_parameters_file
+from vessel_control.params.files import load_parameters_file, read_yaml_file
 from vessel_control.params.sections import (applying_sections, params_files_in_args,
-                                            section_applies, section_problem)
+                                            section_applies, section_keys, section_problem)
 
 # (key, node's fully qualified name, applies): as rclpy 7.1.6 applied them
 # (test/nodes/test_node_sections.py checks the table against rcl itself).
@@ -97,3 +97,14 @@ def test_every_bad_value_of_a_file_is_named_with_the_node_and_the_value():
         "  adaptive_controller: gains.k_i must be in [0, inf), got -1",
         "  adaptive_controller: rate_hz must be in (0, inf), got -1",
         "  adaptive_controller: law must be one of adaptive, linearizing, got 'pid'"]
+
+
+def test_nested_namespaces_and_tags_are_read_as_rcl_reads_them(tmp_path):
+    path = tmp_path / "launch.yaml"
+    # launch_ros writes its parameter dictionaries with yaml.dump: tuples get a tag.
+    path.write_text("/vessel1:\n  plant_simulator:\n    ros__parameters:\n      topics: "
+                    "!!python/tuple\n      - /odom\n/**:\n  ros__parameters: {a: 1}\n")
+    document = read_yaml_file(str(path))
+    assert section_keys(document) == ["/vessel1/plant_simulator", "/**"]
+    assert document["/vessel1"]["plant_simulator"]["ros__parameters"]["topics"] == ["/odom"]
+    assert section_applies(section_keys(document)[0], "/vessel1/plant_simulator")

@@ -14,7 +14,7 @@ from vessel_control.core.errors import VesselControlError
 from vessel_control.nodes.base import RCLError
 from vessel_control.nodes.executors import DEFAULT_EXECUTOR, EXECUTORS, make_executor
 from vessel_control.nodes.parameters import STARTUP_ERRORS
-from vessel_control.params.files import load_parameters_file
+from vessel_control.params.files import read_yaml_file
 from vessel_control.params.sections import params_files_in_args
 
 __all__ = ["EXECUTOR_PARAMETER", "FINALIZED_LINGER", "SHUTDOWN_POLL_PERIOD", "run"]
@@ -56,12 +56,13 @@ def _file_problems(args):
     Say what is wrong with the ``--params-file`` arguments in ``args``, one sentence each.
 
     Checked before rcl reads them, which would refuse a missing file or broken YAML with
-    an exception that names neither the line nor the fix.
+    an exception that names neither the line nor the fix. The layout is rcl's to check
+    (it takes nested namespaces, and launch_ros's tags).
     """
     problems = []
     for path in params_files_in_args(args):
         try:
-            load_parameters_file(path)
+            read_yaml_file(path)
         except FileNotFoundError:
             problems.append(f"--params-file {path}: no such file; give the path of an "
                             f"existing parameters file")

@@ -19,7 +19,8 @@ from rclpy.utilities import get_default_context
 
 from vessel_control.core.errors import VesselControlError
 from vessel_control.params.check import ALLOW_UNKNOWN, parameter_problems, ParameterProblems
-from vessel_control.params.sections import params_files_in_args, section_problem
+from vessel_control.params.files import read_yaml_file
+from vessel_control.params.sections import params_files_in_args, section_keys, section_problem
 
 __all__ = ["STARTUP_ERRORS", "ValidatedParameters", "descriptor", "given_parameters_files",
            "parameters_file_problems"]
@@ -129,14 +130,10 @@ def given_parameters_files(context, cli_args=None, use_global_arguments=True):
 
 def _section_keys(path):
     """Return the section keys of a parameters file (rcl has read it already), or None."""
-    import yaml
-
     try:
-        with open(path, encoding="utf-8") as stream:
-            document = yaml.safe_load(stream)
-    except (OSError, yaml.YAMLError):
+        return section_keys(read_yaml_file(path))
+    except (OSError, VesselControlError):
         return None
-    return list(document) if isinstance(document, dict) else []
 
 
 def parameters_file_problems(files, node_name, default_name=None):

@@ -11,7 +11,7 @@ import sys
 from vessel_control.core.errors import ParameterError
 
 __all__ = ["config_search_path", "load_parameters_file", "node_parameters", "package_root",
-           "resolve_config"]
+           "read_yaml_file", "resolve_config"]
 
 
 def _flatten(mapping, prefix=""):
@@ -34,6 +34,45 @@ def _yaml_problem(exc):
             f"syntax (keys end with ':', nesting by spaces, no tabs)")
 
 
+def _loader():
+    """Return a safe YAML loader that reads any tag as the plain value under it, as rcl does."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        """SafeLoader that ignores tags (launch_ros writes ``!!python/tuple`` lists)."""
+
+    def plain(loader, suffix, node):
+        if isinstance(node, yaml.MappingNode):
+            return loader.construct_mapping(node)
+        if isinstance(node, yaml.SequenceNode):
+            return loader.construct_sequence(node)
+        return loader.construct_scalar(node)
+
+    Loader.add_multi_constructor("", plain)
+    return Loader
+
+
+def read_yaml_file(path):
+    """
+    Return the YAML document of ``path``, tags read as the plain values under them.
+
+    Raises
+    ------
+    FileNotFoundError, OSError
+        If the file cannot be read.
+    ParameterError
+        If it is not YAML: ``<path>: not valid YAML at line L, column C: ...; fix ...``.
+
+    """
+    import yaml
+
+    with open(path, encoding="utf-8") as stream:
+        try:
+            return yaml.load(stream, Loader=_loader())  # noqa: S506 - a safe loader
+        except yaml.YAMLError as exc:
+            raise ParameterError(f"{path}: {_yaml_problem(exc)}") from None
+
+
 def load_parameters_file(path):
     """
     Read a ROS 2 parameters YAML file: ``{node key: {dotted name: value}}``.
@@ -50,13 +89,7 @@ def load_parameters_file(path):
         keys to ``ros__parameters`` mappings.
 
     """
-    import yaml
-
-    with open(path, encoding="utf-8") as stream:
-        try:
-            document = yaml.safe_load(stream)
-        except yaml.YAMLError as exc:
-            raise ParameterError(f"{path}: {_yaml_problem(exc)}") from None
+    document = read_yaml_file(path)
     if not isinstance(document, dict):
         raise ParameterError(f"{path}: a parameters file must be a mapping of node names, "
                              f"each holding a 'ros__parameters' mapping")

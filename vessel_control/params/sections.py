@@ -13,7 +13,8 @@ none of whose sections applies to it would run on its defaults without a word, s
 import difflib
 import re
 
-__all__ = ["applying_sections", "params_files_in_args", "section_applies", "section_problem"]
+__all__ = ["applying_sections", "params_files_in_args", "section_applies", "section_keys",
+           "section_problem"]
 
 
 def _pattern(key):
@@ -28,6 +29,28 @@ def _pattern(key):
         else:
             parts.append("/" + re.escape(segment).replace(r"\*", "[^/]*"))
     return re.compile("".join(parts))
+
+
+def section_keys(document):
+    """
+    Return the node keys of a parameters file's YAML document, as rcl reads them.
+
+    A key holding ``ros__parameters`` is a section; a key holding other keys is a
+    namespace (``/ns: {plant_simulator: {ros__parameters: ...}}`` is ``/ns/plant_simulator``).
+    """
+    keys = []
+
+    def walk(prefix, mapping):
+        for key, body in mapping.items():
+            name = f"{prefix.rstrip('/')}/{key}" if prefix else str(key)
+            if isinstance(body, dict) and "ros__parameters" in body:
+                keys.append(name)
+            elif isinstance(body, dict):
+                walk(name, body)
+
+    if isinstance(document, dict):
+        walk("", document)
+    return keys
 
 
 def section_applies(key, node_name):
