@@ -6,7 +6,8 @@ states of the ROS 2 design, *Managed nodes*):
 
 * **unconfigured**: the parameters are declared (misspelt names and numbers of the wrong
   type are refused at once, as by every node of the package) but not built; runtime
-  changes are checked by ROS alone (type, range, read-only);
+  changes are checked by ROS alone (type, range, read-only). Given a parameters file
+  with no section for it, the node says so in its log and ``configure`` refuses;
 * ``configure`` builds the settings from the parameters and what they decide
   (subscriptions, timers, the law). A refused set fails the transition, with the reason
   naming the parameter in the log and on ``/diagnostics``, and the node stays unconfigured;
@@ -63,6 +64,7 @@ class ManagedVesselNode(LifecycleNodeMixin, VesselNode):
         LifecycleNodeMixin.__init__(self)
         #: The reason of the last refused ``configure``, or None.
         self.refusal = None
+        self._refused = None
         self._fault = None
         self._configured = False
 
@@ -104,10 +106,10 @@ class ManagedVesselNode(LifecycleNodeMixin, VesselNode):
                  "active": ("configure", "activate")}[self.start_state]
         for step in steps:
             if getattr(self, f"trigger_{step}")() != SUCCESS:
-                refusal = self.refusal
+                refused = self._refused
                 self.destroy_node()
-                if refusal is not None:
-                    raise ParameterError(refusal)
+                if refused is not None:
+                    raise refused           # each problem, as configure named them
                 raise RuntimeError(f"{self.get_name()}: {step} failed (start_state "
                                    f"{self.start_state}); see the log above")
         self.report_waiting()
@@ -170,11 +172,11 @@ class ManagedVesselNode(LifecycleNodeMixin, VesselNode):
         try:
             settings = self._params.build()
         except VesselControlError as exc:
-            self.refusal = str(exc)
+            self.refusal, self._refused = str(exc), exc
             self.get_logger().error(f"configure refused the parameters: {exc}")
             self._diagnostics.update("error", f"configure refused: {exc}")
             return FAILURE
-        self.refusal = None
+        self.refusal = self._refused = None
 
         def configure():
             self._configure(settings)
