@@ -185,7 +185,7 @@ def lockstep_clock(session, common, vessels):
     Create the ``lockstep_clock`` node of a lockstep fleet in ``session``.
 
     It advances ``/clock`` once every vessel has answered, at the rate of the first
-    vessel's plant and with its ``lockstep.timeout``.
+    vessel's plant and with its ``lockstep.on_timeout`` and ``lockstep.timeout``.
 
     Returns
     -------
@@ -200,5 +200,6 @@ def lockstep_clock(session, common, vessels):
     return session.add(LockstepClockNode(parameter_overrides=common + [
         Parameter("vessels", value=[vessel.name for vessel in vessels]),
         Parameter("rate_hz", value=settings.rate_hz),
+        Parameter("lockstep.on_timeout", value=settings.lockstep_on_timeout),
         Parameter("lockstep.timeout", value=settings.lockstep_timeout),
         Parameter("use_sim_time", value=False)], **session.node_kwargs))
