@@ -89,7 +89,8 @@ def fleet_actions(vessels, config="ellipse", mode="lockstep", law="",
             launch_arguments={"config": path, "mode": mode, "law": law, "namespace": name,
                               "frame_prefix": frame_prefix(name), "offset": f"{dx!r},{dy!r}",
                               "clock": "shared" if lockstep else "own",
-                              "record": "false"}.items()))
+                              "record": "false",
+                              "recorded": "true" if record else "false"}.items()))
     common = {"output": "screen", "emulate_tty": True}
     if lockstep:
         document = load_parameters_file(path)

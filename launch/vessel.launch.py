@@ -19,11 +19,15 @@ Its arguments:
 - ``clock``: ``own`` (the plant publishes ``/clock``) or ``shared`` (lockstep on a fleet's
   ``lockstep_clock``; ``fleet.launch.py`` sets it);
 - ``record``: ``true`` starts ``bag_recorder`` on the vessel's topics, into ``output``;
+  in lockstep the vessel stays at rest until the recorder listens to its odometry;
+- ``recorded``: ``true`` where a recorder outside this launch records the vessel
+  (``fleet.launch.py record:=true``): in lockstep the vessel waits for it the same way;
 - ``controller_state``: the lifecycle state the managed controller takes by itself:
   ``active`` (the default: configured and activated, commanding at once), ``inactive``
   (configured, waiting for ``ros2 lifecycle set <ns>/adaptive_controller activate``) or
   ``unconfigured``, for a supervisor that drives its transitions. In lockstep the plant
-  steps only once commanded (or after its ``lockstep.timeout``).
+  steps only once commanded (``lockstep.on_timeout: hold`` steps after its
+  ``lockstep.timeout`` with the last command held).
 """
 
 from launch import LaunchDescription
@@ -83,7 +87,7 @@ def node_parameters(path, document, node_name, namespace, values):
 
 def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=False,
                  output="", frame_prefix="", offset=(0.0, 0.0), clock="own",
-                 controller_state="active"):
+                 controller_state="active", recorded=False):
     """
     Return the launch_ros Nodes of one vessel.
 
@@ -111,6 +115,12 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
         Lockstep: the plant publishes ``/clock``, or steps on a fleet's.
     controller_state : {"active", "inactive", "unconfigured"}
         The controller's ``start_state``: the lifecycle state it takes by itself.
+    recorded : bool
+        A recorder outside this launch (a fleet's) records the vessel.
+
+    In lockstep, a recorded vessel stays at rest until the recorder subscribes to its
+    odometry (the plant's ``lockstep.wait_for_subscribers``: the controller and the
+    recorder), so that the bag holds the run from its first step.
 
     """
     if mode not in ("lockstep", "realtime"):
@@ -129,6 +139,9 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
     overrides = {node: {**fleet.get(node, {}), **overrides.get(node, {})}
                  for node in {*fleet, *overrides}}
     sim_time = mode == "lockstep"
+    if sim_time and (record or recorded):
+        overrides["plant_simulator"] = {"lockstep.wait_for_subscribers": 2,
+                                        **overrides.get("plant_simulator", {})}
     common = {"output": "screen", "namespace": namespace, "emulate_tty": True}
     controller = {"mode": mode, "use_sim_time": sim_time, "start_state": controller_state,
                   **overrides.get("adaptive_controller", {})}
@@ -168,6 +181,8 @@ ARGUMENTS = (
     ("offset", "0,0", "x,y (m) added to the plant's start pose and to the reference"),
     ("clock", "own", "lockstep: own (the plant publishes /clock) or shared (a fleet's)"),
     ("record", "false", "true: record the vessel's topics to a bag"),
+    ("recorded", "false", "true: a recorder outside this launch records the vessel (a "
+                          "fleet's); in lockstep the vessel waits for it"),
     ("output", "", "bag folder of the recording (default bag_<time>)"),
     ("controller_state", "active",
      "lifecycle state the controller takes by itself: active, inactive (configured) or "
@@ -181,7 +196,8 @@ def _launch(context):
                         record=value["record"].lower() in ("true", "1", "yes"),
                         output=value["output"], frame_prefix=value["frame_prefix"],
                         offset=parse_offset(value["offset"]), clock=value["clock"],
-                        controller_state=value["controller_state"])
+                        controller_state=value["controller_state"],
+                        recorded=value["recorded"].lower() in ("true", "1", "yes"))
 
 
 def generate_launch_description():

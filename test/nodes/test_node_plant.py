@@ -166,6 +166,26 @@ def test_waits_for_the_first_command_then_times_out_holding_the_last(ros):
         assert_state(answerer.latest(k), expected[k])
 
 
+def test_stays_at_rest_until_odom_has_the_subscribers_it_waits_for(ros):
+    """lockstep.wait_for_subscribers: a recorder started beside it misses no step."""
+    plant, answerer = start_plant(ros, {"lockstep.wait_for_subscribers": 2})
+    pub = ros.publisher(WrenchStamped, "cmd_wrench")
+    first = vector_to_wrench(TAU, 0, "base_link")
+    assert ros.spin_until(lambda: answerer.latest(0) is not None)
+    pub.publish(first)                   # answered, but odom has one subscriber, not two
+    ros.spin_for(0.5)
+    assert plant.step_index == 0
+    assert len([m for m in answerer.odom if stamp_to_ns(m.header.stamp) == 0]) >= 2
+    recorder = ros.collect(Odometry, "odom")     # the second subscriber
+    assert ros.spin_until(lambda: plant._odom_pub.get_subscription_count() == 2)
+    pub.publish(first)                   # the controller answers the resent odometry
+    assert ros.spin_until(lambda: plant.step_index == 1)
+    assert ros.spin_until(lambda: any(stamp_to_ns(m.header.stamp) == round(H * 1e9)
+                                      for m in recorder))
+    assert_state(answerer.latest(1), offline(NoDisturbance(), [TAU])[1])
+    assert plant.lockstep_timeouts == 0
+
+
 def test_by_default_waits_for_the_answer_and_says_for_what(ros, monkeypatch):
     """lockstep.on_timeout: wait (the default): no step without its answer, however late."""
     monkeypatch.setattr(plant_steps, "WAIT_REPORT_PERIOD", 0.5)

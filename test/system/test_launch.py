@@ -158,6 +158,8 @@ def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
     # settling, 5.3 s) is small. A loaded machine's recorder may trail the clock.
     result, _, _ = load_run(bag)
     assert result.t[-1] >= 12.0, result.t[-1]
+    # The vessel waited for the recorder: the bag holds the run from its first step.
+    assert result.t[0] == 0.0 and "warnings" not in result.info, (result.t[0], result.info)
     late = result.t >= result.t[-1] - 5.0
     error = np.hypot(result.e[late, 0], result.e[late, 1])
     assert np.all(np.isfinite(error)) and error.max() <= 0.05, error.max()

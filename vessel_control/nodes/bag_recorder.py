@@ -30,6 +30,7 @@ import importlib
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -119,8 +120,11 @@ class BagRecorder(Node):
         for topic, msgtype in self._wanted.items():
             if msgtype is not None:
                 self._subscribe(topic, msgtype)
+        # On the steady clock: with use_sim_time the node's clock stands still until the
+        # simulation's /clock moves, and a vessel that waits for this recorder never moves it.
         self._discovery = self.create_timer(
-            float(self.get_parameter("discovery_period").value), self._discover)
+            float(self.get_parameter("discovery_period").value), self._discover,
+            clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording to {output} ({storage})")
 
     @property

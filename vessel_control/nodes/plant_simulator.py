@@ -280,6 +280,8 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
         if stamp != self._stamp_ns:
             self.stale_commands += 1
             return
+        if not self._answered and not self._subscribers_ready():
+            return           # at rest until the recorder listens; the odometry is resent
         if self._cmd_link is None:
             self._plant.command = tau
         else:
@@ -288,6 +290,16 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
             self._answered = True
             self._diagnostics.update("ok", "stepping")
         self._answer_step()
+
+    def _subscribers_ready(self):
+        """Lockstep: whether odom has the subscribers the first step waits for."""
+        wanted = self.settings.lockstep_wait_for_subscribers
+        have = self._odom_pub.get_subscription_count()
+        if have >= wanted:
+            return True
+        self.info_throttled(f"at rest until {self._odom_pub.topic_name} has {wanted} "
+                            f"subscribers (lockstep.wait_for_subscribers), {have} so far")
+        return False
 
     def _apply_realtime(self, tau, now):
         """

@@ -126,6 +126,11 @@ PLANT_PARAMETERS = (
          "lockstep, with lockstep.on_timeout hold: wall-clock seconds to wait for the command "
          "answering the latest odometry before stepping with the last command held (.inf: "
          "never); unused with wait", POSITIVE_OR_INF),
+    spec("lockstep.wait_for_subscribers", 0,
+         "lockstep: the vessel stays at rest, at t = 0, until its odom topic has at least "
+         "this many subscribers (the controller and a recorder: 2), so that a recording "
+         "taken by a node started beside it holds the run from its first step; 0: step at "
+         "the first command", Range(0), read_only=True),
     spec("lockstep.clock", "own",
          "lockstep: own (this plant publishes /clock and steps when the command answering "
          "its odometry arrives) or shared (a fleet's lockstep_clock publishes /clock; the "
@@ -198,6 +203,7 @@ class PlantSettings:
     link_resolution: float
     lockstep_clock: str = "own"
     lockstep_on_timeout: str = "wait"
+    lockstep_wait_for_subscribers: int = 0
 
     @property
     def dt(self):
@@ -229,7 +235,8 @@ def plant_settings(values):
         lockstep_timeout=v["lockstep.timeout"], command_timeout=v["command_timeout"],
         link=link, link_seed=v["link.seed"],
         link_resolution=v["link.resolution"], lockstep_clock=v["lockstep.clock"],
-        lockstep_on_timeout=v["lockstep.on_timeout"])
+        lockstep_on_timeout=v["lockstep.on_timeout"],
+        lockstep_wait_for_subscribers=v["lockstep.wait_for_subscribers"])
 
 
 def plant_model_from_parameters(values):
