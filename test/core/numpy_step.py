@@ -38,15 +38,18 @@ def step_numpy(controller, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None):
     z, k_hat = state.z, state.k_hat
     s_norm = math.sqrt(float(np.dot(s, s)))
     gain = k_hat[0] + k_hat[1] * theta + k_hat[2] * theta * theta
-    integral = g.k_i * (unit_saturation(z) if g.sigma == "saturation" else np.tanh(z))
+    # The per-axis gains as 3-vectors (a scalar gain on every axis).
+    k_p, k_i, kappa = (np.array(g.axes(name)) for name in ("k_p", "k_i", "kappa"))
+    z_max, k_hat_max = np.array(g.axes("z_max")), np.array(g.axes("k_hat_max"))
+    integral = k_i * (unit_saturation(z) if g.sigma == "saturation" else np.tanh(z))
 
     if g.discretization == "implicit":
         a = h / np.array(g.nominal_inertia)
-        s_next = implicit_surface(s, a, g.k_p, gain, g.rho, g.proportional)
+        s_next = implicit_surface(s, a, k_p, gain, g.rho, g.proportional)
         tau_n = -(s - s_next) / a - integral
     else:
-        proportional = g.k_p * (unit_saturation(s) if g.proportional == "saturated"
-                                else signed_power(s, g.rho))
+        proportional = k_p * (unit_saturation(s) if g.proportional == "saturated"
+                              else signed_power(s, g.rho))
         tau_n = -proportional - (s / (s_norm + g.sign_epsilon)) * gain - integral
 
     tau = rotation(eta[2]).T @ tau_n
@@ -67,11 +70,11 @@ def step_numpy(controller, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None):
     drive = np.zeros(3) if saturated else s
     beta = np.array(g.beta)
     if g.discretization == "implicit":
-        z_next = (z + h * drive) / (1.0 + h * g.kappa)
+        z_next = (z + h * drive) / (1.0 + h * kappa)
         k_next = (k_hat + h * growth) / (1.0 + h * beta)
     else:
-        z_next = z + h * (drive - g.kappa * z)
+        z_next = z + h * (drive - kappa * z)
         k_next = k_hat + h * (growth - beta * k_hat)
-    controller.state = AdaptiveState(np.clip(z_next, -g.z_max, g.z_max),
-                                     np.minimum(k_next, g.k_hat_max))
+    controller.state = AdaptiveState(np.clip(z_next, -z_max, z_max),
+                                     np.minimum(k_next, k_hat_max))
     return output

@@ -88,6 +88,10 @@ class AdaptiveController:
         g = self.gains
         self._lam = np.array(g.lam)
         self._beta = np.array(g.beta)
+        # Per-axis gains as three floats each (a scalar gain repeated).
+        self._k_p, self._k_i = g.axes("k_p"), g.axes("k_i")
+        self._kappa, self._z_max = g.axes("kappa"), g.axes("z_max")
+        self._k_hat_max = g.axes("k_hat_max")
         # Plain floats for the pure-Python step (numpy costs ~1 us per call on 3-vectors).
         self._power_law = g.proportional == "power" and g.rho == 1.0
         self._use_tanh = g.sigma == "tanh"
@@ -111,8 +115,8 @@ class AdaptiveController:
         """``(h, A, 1 + A k_p, z leakage, K_i leakage)`` of the implicit form for period h."""
         g = self.gains
         a = tuple(h / m for m in g.nominal_inertia)                  # A = diag(h / m_i)
-        return (h, a, tuple(1.0 + ai * g.k_p for ai in a),           # 1 + a_i k_p
-                1.0 / (1.0 + h * g.kappa),                          # implicit leakage of z
+        return (h, a, tuple(1.0 + ai * kp for ai, kp in zip(a, self._k_p)),  # 1 + a_i k_p,i
+                tuple(1.0 / (1.0 + h * kappa) for kappa in self._kappa),   # leakage of z_i
                 tuple(1.0 / (1.0 + h * b) for b in g.beta))         # implicit leakage of K_i
 
     @property
@@ -205,9 +209,10 @@ class AdaptiveController:
 
     def _proportional(self, s):
         g = self.gains
+        k_p = np.array(self._k_p)
         if g.proportional == "saturated":
-            return g.k_p * unit_saturation(s)
-        return g.k_p * (s if g.rho == 1.0 else signed_power(s, g.rho))
+            return k_p * unit_saturation(s)
+        return k_p * (s if g.rho == 1.0 else signed_power(s, g.rho))
 
     def _adaptation_rate(self, s_norm, theta):
         """``||s|| theta^i`` of (23), zero inside the dead zone (15)."""
@@ -223,8 +228,8 @@ class AdaptiveController:
         s_norm = math.sqrt(float(np.dot(s, s)))
         gain = k_hat[0] + k_hat[1] * theta + k_hat[2] * theta * theta
         tau_n = (-self._proportional(s) - (s / (s_norm + g.sign_epsilon)) * gain
-                 - g.k_i * self._sigma(z))
-        z_dot = s - g.kappa * z
+                 - np.array(self._k_i) * self._sigma(z))
+        z_dot = s - np.array(self._kappa) * z
         k_hat_dot = self._adaptation_rate(s_norm, theta) - self._beta * k_hat
         return tau_n, z_dot, k_hat_dot, s
 
@@ -299,11 +304,12 @@ class AdaptiveController:
         k0, k1, k2 = self._k
         s_norm = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
         gain = k0 + k1 * theta + k2 * theta * theta
+        ki0, ki1, ki2 = self._k_i
         if self._use_tanh:
-            i0, i1, i2 = g.k_i * math.tanh(z0), g.k_i * math.tanh(z1), g.k_i * math.tanh(z2)
+            i0, i1, i2 = ki0 * math.tanh(z0), ki1 * math.tanh(z1), ki2 * math.tanh(z2)
         else:
-            i0, i1, i2 = (g.k_i * min(1.0, max(-1.0, z0)), g.k_i * min(1.0, max(-1.0, z1)),
-                          g.k_i * min(1.0, max(-1.0, z2)))
+            i0, i1, i2 = (ki0 * min(1.0, max(-1.0, z0)), ki1 * min(1.0, max(-1.0, z1)),
+                          ki2 * min(1.0, max(-1.0, z2)))
 
         if g.discretization == "implicit":
             a0, a1, a2 = a_diag
@@ -314,7 +320,8 @@ class AdaptiveController:
                 n0, n1, n2 = implicit_surface_linear(q0, q1, q2, a_diag, c_diag, gain)
             else:
                 n0, n1, n2 = implicit_surface(np.array([q0, q1, q2]), np.array(a_diag),
-                                              g.k_p, gain, g.rho, g.proportional).tolist()
+                                              np.array(self._k_p), gain, g.rho,
+                                              g.proportional).tolist()
             t0 = -(q0 - n0) / a0 - i0
             t1 = -(q1 - n1) / a1 - i1
             t2 = -(q2 - n2) / a2 - i2
@@ -346,19 +353,19 @@ class AdaptiveController:
             if g.loop_delay > 0.0:
                 self._sent.append((stamp, (t0 + i0, t1 + i1, t2 + i2)))
         if g.discretization == "implicit":
-            zk, (q0, q1, q2) = z_keep, k_keep
-            nz = ((z0 + h * drive0) * zk, (z1 + h * drive1) * zk, (z2 + h * drive2) * zk)
+            (zk0, zk1, zk2), (q0, q1, q2) = z_keep, k_keep
+            nz = ((z0 + h * drive0) * zk0, (z1 + h * drive1) * zk1, (z2 + h * drive2) * zk2)
             nk = ((k0 + h * growth) * q0, (k1 + h * growth * theta) * q1,
                   (k2 + h * growth * theta * theta) * q2)
         else:
             b0, b1, b2 = g.beta
-            nz = (z0 + h * (drive0 - g.kappa * z0), z1 + h * (drive1 - g.kappa * z1),
-                  z2 + h * (drive2 - g.kappa * z2))
+            c0, c1, c2 = self._kappa
+            nz = (z0 + h * (drive0 - c0 * z0), z1 + h * (drive1 - c1 * z1),
+                  z2 + h * (drive2 - c2 * z2))
             nk = (k0 + h * (growth - b0 * k0), k1 + h * (growth * theta - b1 * k1),
                   k2 + h * (growth * theta * theta - b2 * k2))
-        zmax, kmax = g.z_max, g.k_hat_max
-        self._z = (min(zmax, max(-zmax, nz[0])), min(zmax, max(-zmax, nz[1])),
-                   min(zmax, max(-zmax, nz[2])))
-        self._k = (min(kmax, nk[0]), min(kmax, nk[1]), min(kmax, nk[2]))
+        (y0, y1, y2), (w0, w1, w2) = self._z_max, self._k_hat_max
+        self._z = (min(y0, max(-y0, nz[0])), min(y1, max(-y1, nz[1])), min(y2, max(-y2, nz[2])))
+        self._k = (min(w0, nk[0]), min(w1, nk[1]), min(w2, nk[2]))
         return ((X, Y, N), (t0, t1, t2), (e0, e1, e2), (d0, d1, d2), (s0, s1, s2),
                 (z0, z1, z2), (k0, k1, k2), saturated)

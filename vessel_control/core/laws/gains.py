@@ -5,6 +5,12 @@ The law itself, (22)-(23) and its discrete forms, is
 :class:`vessel_control.core.laws.adaptive.AdaptiveController`; the controller's ROS
 parameters declare their ranges and choices from :data:`GAIN_RANGES` and
 :data:`GAIN_CHOICES`. Each gain states its unit.
+
+``k_p``, ``k_i``, ``kappa`` and ``z_max`` are a scalar for all three Earth-frame axes
+(x, y, psi) or one value per axis (:data:`AXIS_GAINS`): the three axes of a surface
+vessel differ in inertia by about L^2, so one SI value cannot suit them all.
+``k_hat_max`` is a scalar or one bound per adaptive gain K_0, K_1, K_2: the K_i of (23)
+multiply theta^i and are shared by the axes, so they have no axis.
 """
 
 from dataclasses import dataclass, field, replace
@@ -12,12 +18,13 @@ import math
 
 import numpy as np
 
-from vessel_control.core.errors import ParameterError
+from vessel_control.core.errors import ParameterError, ShapeError
 from vessel_control.core.validate import (NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF, Range,
                                           scalar, vector_in)
 
-__all__ = ["AdaptiveGains", "AdaptiveState", "DISCRETIZATIONS", "GAIN_CHOICES", "GAIN_RANGES",
-           "PROPORTIONAL_KINDS", "SIGMA_KINDS", "THETA_KINDS"]
+__all__ = ["AXIS_GAINS", "AdaptiveGains", "AdaptiveState", "DISCRETIZATIONS", "GAIN_CHOICES",
+           "GAIN_RANGES", "PROPORTIONAL_KINDS", "SIGMA_KINDS", "SCALAR_OR_VECTOR_GAINS",
+           "THETA_KINDS"]
 
 SIGMA_KINDS = ("saturation", "tanh")
 PROPORTIONAL_KINDS = ("power", "saturated")
@@ -35,6 +42,10 @@ GAIN_RANGES = {
     "loop_delay": NON_NEGATIVE,
 }
 _VECTOR_GAINS = ("lam", "beta", "k_hat0", "nominal_inertia", "tau_max")
+#: The gains given as one scalar for the three Earth-frame axes (x, y, psi) or one value each.
+AXIS_GAINS = ("k_p", "k_i", "kappa", "z_max")
+#: Those and ``k_hat_max`` (one bound for K_0, K_1, K_2 or one each): a scalar or 3 values.
+SCALAR_OR_VECTOR_GAINS = AXIS_GAINS + ("k_hat_max",)
 #: The options of controller O and their choices.
 GAIN_CHOICES = {"proportional": PROPORTIONAL_KINDS, "sigma": SIGMA_KINDS,
                 "theta": THETA_KINDS, "discretization": DISCRETIZATIONS}
@@ -47,12 +58,15 @@ class AdaptiveGains:
 
     Parameters
     ----------
-    k_p : float
-        Proportional gain of (22), > 0.
-    k_i : float
-        Gain of the saturated integral term ``k_I sigma[z]``, >= 0.
-    kappa : float
-        Leakage of ``z_dot = s - kappa z``, > 0 (1/s).
+    k_p : float or array_like, shape (3,)
+        Proportional gain of (22), > 0: one for the three Earth-frame axes (x, y, psi) or
+        one per axis (force per speed: N s/m, N s/m, N m s/rad in SI; bis units under
+        :mod:`vessel_control.core.laws.scaling`).
+    k_i : float or array_like, shape (3,)
+        Gain of the saturated integral term ``k_I sigma[z]``, >= 0, one or one per axis
+        (N, N, N m).
+    kappa : float or array_like, shape (3,)
+        Leakage of ``z_dot = s - kappa z``, > 0 (1/s), one or one per axis.
     rho : float
         Exponent of ``[s]^rho``, in (0, 1].
     lam : array_like, shape (3,)
@@ -75,10 +89,10 @@ class AdaptiveGains:
         See :mod:`vessel_control.core.laws.adaptive`.
     nominal_inertia : array_like, shape (3,)
         Lower estimate m_i of the Earth-frame inertia (kg, kg, kg m^2), implicit form only.
-    k_hat_max : float
-        Upper bound of each K_i (inf for none).
-    z_max : float
-        Bound of each element of z (inf for none).
+    k_hat_max : float or array_like, shape (3,)
+        Upper bound of each K_i (inf for none), one for all or one per K_0, K_1, K_2.
+    z_max : float or array_like, shape (3,)
+        Bound of each element of z (inf for none), one or one per axis.
     tau_max : array_like, shape (3,), optional
         Body-frame actuator limits (N, N, N m); the command is clipped and the
         integrator and gains are frozen while it is (anti-windup).
@@ -112,7 +126,9 @@ class AdaptiveGains:
     def __post_init__(self):
         for name, bounds in GAIN_RANGES.items():
             value = getattr(self, name)
-            if name in _VECTOR_GAINS:
+            if name in SCALAR_OR_VECTOR_GAINS:
+                object.__setattr__(self, name, _scalar_or_vector(name, value, bounds))
+            elif name in _VECTOR_GAINS:
                 if value is not None:
                     object.__setattr__(self, name,
                                        tuple(vector_in(name, value, bounds).tolist()))
@@ -121,12 +137,48 @@ class AdaptiveGains:
         for name, kinds in GAIN_CHOICES.items():
             if getattr(self, name) not in kinds:
                 raise ParameterError(f"{name} must be one of {kinds}, got {getattr(self, name)!r}")
-        if max(self.k_hat0) > self.k_hat_max:
+        if any(k > bound for k, bound in zip(self.k_hat0, self.axes("k_hat_max"))):
             raise ParameterError("k_hat0 must not exceed k_hat_max")
 
     def with_(self, **changes):
         """Return a copy with some fields changed (validated again)."""
         return replace(self, **changes)
+
+    def axes(self, name):
+        """
+        Return a gain of :data:`SCALAR_OR_VECTOR_GAINS` as three floats.
+
+        A scalar is repeated: the x, y and psi values (K_0, K_1, K_2 for ``k_hat_max``).
+        """
+        if name not in SCALAR_OR_VECTOR_GAINS:
+            raise ParameterError(f"{name} is not one of {SCALAR_OR_VECTOR_GAINS}")
+        value = getattr(self, name)
+        return value if isinstance(value, tuple) else (value, value, value)
+
+
+def _scalar_or_vector(name, value, bounds):
+    """
+    Return a scalar as a float, three values as a tuple of floats, each within ``bounds``.
+
+    Raises
+    ------
+    ShapeError
+        For an array that is not a scalar or three values.
+    ParameterError
+        Naming ``name`` (``name[i]`` for an element) for a value outside ``bounds``.
+
+    """
+    if isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{name} must be a number, got {value!r}")
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{name} must be a number or three numbers, got {value!r}") from exc
+    if array.ndim == 0:
+        return bounds.check(name, float(array))
+    if array.shape != (3,):
+        raise ShapeError(f"{name} must be a number or have shape (3,), got shape {array.shape}")
+    return tuple(bounds.check(f"{name}[{i}]", v) for i, v in enumerate(array.tolist()))
 
 
 @dataclass

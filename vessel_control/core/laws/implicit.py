@@ -18,7 +18,8 @@ def implicit_surface_linear(s0, s1, s2, a, c, gain):
     """
     :func:`implicit_surface` for rho = 1 and the power law, on floats.
 
-    ``a`` (the diagonal of A = h / m) and ``c = 1 + a k_p`` are per-axis tuples; returns
+    ``a`` (the diagonal of A = h / m) and ``c = 1 + a k_p`` (``k_p`` one value or one per
+    axis) are per-axis tuples; returns
     ``s_+`` as three floats. Given ``r = ||s_+||`` each axis has the closed form
     ``x_i = s_i r / (c_i r + b_i)`` with ``b_i = a_i G``, so only ``r`` is solved for.
     """
@@ -77,8 +78,11 @@ def implicit_surface(s, a, k_p, gain, rho=1.0, proportional="power"):
         Sliding surface measured at this sample.
     a : ndarray, shape (3,)
         Diagonal of A = h / m (s/kg per axis).
-    k_p, gain : float
-        Proportional gain and switching gain ``G = sum K_i theta^i`` (>= 0).
+    k_p : float or ndarray, shape (3,)
+        Proportional gain, one for the three axes or one per axis.
+    gain : float
+        Switching gain ``G = sum K_i theta^i`` (>= 0), one for all axes: ``Sign`` is the
+        vector sign, so the axes are coupled through ``||s_+||``.
     rho, proportional
         ``phi(x) = k_p [x]^rho`` ("power") or ``k_p sigma[x]`` ("saturated").
 
@@ -88,6 +92,7 @@ def implicit_surface(s, a, k_p, gain, rho=1.0, proportional="power"):
         ``s_+``; the operator is maximal monotone, so the solution is unique.
 
     """
+    k_p = np.broadcast_to(np.asarray(k_p, dtype=float), (3,))
     scaled_norm = math.sqrt(float(np.sum((s / a) ** 2)))
     if scaled_norm <= gain:
         return np.zeros(3)    # s_+ = 0, Sign(0) selects A^-1 s / G, inside the unit ball
@@ -97,21 +102,21 @@ def implicit_surface(s, a, k_p, gain, rho=1.0, proportional="power"):
         return np.array(implicit_surface_linear(float(s[0]), float(s[1]), float(s[2]),
                                                 tuple(a.tolist()), tuple(c.tolist()), gain))
 
-    def component(si, ai, r):
+    def component(si, ai, kpi, r):
         # x (1 + ai G / r) + ai phi(x) = si, monotone in x, sign(x) = sign(si).
         target = abs(si)
         slope = 1.0 + ai * gain / r
         if proportional == "saturated":
-            knee = slope + ai * k_p
-            x = target / knee if target <= knee else (target - ai * k_p) / slope
+            knee = slope + ai * kpi
+            x = target / knee if target <= knee else (target - ai * kpi) / slope
         else:
             def f(x):
-                return slope * x + ai * k_p * x ** rho - target
+                return slope * x + ai * kpi * x ** rho - target
             x = _illinois(f, 0.0, target / slope, -target, f(target / slope))
         return math.copysign(x, si)
 
     def residual(r):
-        x = [component(s[i], a[i], r) for i in range(3)]
+        x = [component(s[i], a[i], k_p[i], r) for i in range(3)]
         return math.sqrt(sum(v * v for v in x)) / r - 1.0
 
     upper = float(np.linalg.norm(s))
@@ -123,4 +128,4 @@ def implicit_surface(s, a, k_p, gain, rho=1.0, proportional="power"):
         # residual -> ||A^-1 s|| / G - 1 > 0 as r -> 0+
         r_low = upper * 1e-12
         r = _illinois(residual, r_low, r_high, residual(r_low), f_high)
-    return np.array([component(s[i], a[i], r) for i in range(3)])
+    return np.array([component(s[i], a[i], k_p[i], r) for i in range(3)])

@@ -20,8 +20,9 @@ class LinearizingController:
     ----------
     model : VesselModel
         The M and D the law assumes known.
-    k_p : float
-        Gain on s, > 0 (the paper uses 10).
+    k_p : float or array_like, shape (3,)
+        Gain on s, > 0 (the paper uses 10): one for the three Earth-frame axes or one per
+        axis (x, y, psi).
     lam : array_like, shape (3,)
         Diagonal of Lambda, each > 0.
     tau_max : array_like, shape (3,), optional
@@ -31,7 +32,8 @@ class LinearizingController:
 
     def __init__(self, model=None, k_p=10.0, lam=(1.0, 2.0, 2.0), dt=None, tau_max=None):
         self.model = model if model is not None else VesselModel()
-        self.k_p = positive("k_p", k_p)
+        self.k_p = (positive("k_p", k_p) if np.ndim(k_p) == 0
+                    else positive_vector("k_p", k_p))
         self._lam = positive_vector("lam", lam)
         self.dt = None if dt is None else positive("dt", dt)
         self._tau_max = None if tau_max is None else positive_vector("tau_max", tau_max)
