@@ -14,6 +14,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from vessel_control.core.laws.adaptive import AdaptiveController
 from vessel_control.core.laws.gains import AdaptiveGains
 from vessel_control.core.laws.linearizing import LinearizingController
+from vessel_control.core.laws.scaling import BisScaling, ScaledController
 from vessel_control.core.reference.grid import ReferenceGrid
 from vessel_control.core.reference.trajectories import EllipseTrajectory
 from vessel_control.core.vessel.model import VesselModel
@@ -248,3 +249,41 @@ def test_new_gains_at_runtime_keep_the_adaptive_state(ros):
         np.testing.assert_allclose(wrench_to_vector(msg)[0],
                                    tuned.step(*walk[k], *reference.sample(stamp)).tau,
                                    rtol=1e-12, atol=1e-9)
+
+
+def test_bis_scaled_law_answers_as_the_core_scaled_law(ros):
+    """
+    With gains.scaling bis the node's commands are ScaledController's, the SI vessel's.
+
+    The paper's ellipse Froude-scaled to a vessel of L = 76.2 m, m = 6e6 kg and SI states
+    near it; the commands (up to 1e10 N m) to rtol 1e-12, the internals e, s (SI) and
+    z, K_hat (bis) likewise; then new gains at runtime keep z and K_hat.
+    """
+    scaling = BisScaling(76.2, 6.0e6)
+    length, time = scaling.length, scaling.time
+    trajectory = EllipseTrajectory(10.0 * length, 15.0 * length, 0.2 / time, 0.2 / time)
+    # the random walk scaled by L moves farther in a step than its velocity says
+    overrides = dict(LOCKSTEP, **{"gains.scaling": "bis", "gains.length": 76.2,
+                                  "gains.mass": 6.0e6, "restart.position_jump": math.inf})
+    bench = Bench(ros, overrides, trajectory=trajectory)
+    assert isinstance(bench.node.law, ScaledController)
+    reference = bench.publish_reference()
+    core = ScaledController(AdaptiveController(AdaptiveGains()), scaling, H)
+    walk = [(eta * np.array(scaling.pose), nu * np.array(scaling.velocity))
+            for eta, nu in states(6)]
+    for k in range(6):
+        stamp = k * 10_000_000
+        if k == 3:
+            result = bench.node.set_parameters([Parameter("gains.k_p", value=20.0)])
+            assert all(r.successful for r in result)
+            tuned = ScaledController(AdaptiveController(AdaptiveGains(k_p=20.0)), scaling, H)
+            tuned.state = core.state
+            core = tuned
+        msg = bench.answer(stamp, *walk[k])
+        out = core.step(*walk[k], *reference.sample(stamp), stamp=stamp * 1e-9)
+        assert np.abs(out.tau).max() > 1e6
+        np.testing.assert_allclose(wrench_to_vector(msg)[0], out.tau, rtol=1e-12, atol=1e-6)
+        for name in ("e", "s", "z", "k_hat"):
+            got, _ = bench.internal(name, stamp)
+            np.testing.assert_allclose(got, getattr(out, name), rtol=1e-12, atol=1e-12,
+                                       err_msg=name)

@@ -179,7 +179,8 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
 
     def _on_new_settings(self, settings, changed):
         law, old = settings.make_law(), self._supervisor.law
-        if isinstance(law, AdaptiveController) and isinstance(old, AdaptiveController):
+        # A bis-scaled law (core.laws.scaling) holds controller O as its .law.
+        if all(isinstance(getattr(x, "law", x), AdaptiveController) for x in (law, old)):
             law.state = old.state   # new gains, same integrator and adaptive gains
         self._supervisor.law = law
         self._supervisor.state_timeout = settings.state_timeout

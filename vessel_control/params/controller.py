@@ -6,8 +6,10 @@ import math
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.laws.adaptive import AdaptiveController
 from vessel_control.core.laws.base import LAWS
-from vessel_control.core.laws.gains import AdaptiveGains, GAIN_CHOICES, GAIN_RANGES
+from vessel_control.core.laws.gains import (AdaptiveGains, AXIS_GAINS, GAIN_CHOICES,
+                                            GAIN_RANGES)
 from vessel_control.core.laws.linearizing import LinearizingController
+from vessel_control.core.laws.scaling import BisScaling, ScaledController, SCALINGS
 from vessel_control.core.safety.rules import RestartRule
 from vessel_control.core.validate import POSITIVE, POSITIVE_OR_INF, Range
 from vessel_control.core.vessel.model import VesselModel
@@ -33,6 +35,27 @@ def _gain(name, default, description, **kwargs):
     if name in GAIN_CHOICES:
         kwargs["choices"] = GAIN_CHOICES[name]
     return spec(f"gains.{name}", default, description, GAIN_RANGES.get(name), **kwargs)
+
+
+#: The per-axis (or, for k_hat_max, per-K_i) form of a scalar gain: ``gains.<name>_axes``.
+_VECTOR_FORMS = {name: f"{name}_axes" for name in AXIS_GAINS}
+_VECTOR_FORMS["k_hat_max"] = "k_hat_max_i"
+
+
+def _per_axis(name, what, **kwargs):
+    """
+    Declare the three-value form of the double ``gains.<name>``, ``[0, 0, 0]`` when unused.
+
+    ``gains.<name>`` keeps its type, a double: a ROS parameter has one type, and every
+    parameters file writes ``k_p: 10.0``, which a double array would refuse. The array's
+    elements are checked against ``gains.<name>``'s range when it is set.
+    """
+    bounds = Range(0.0, allow_inf=GAIN_RANGES[name].allow_inf)
+    return spec(f"gains.{_VECTOR_FORMS[name]}", [0.0, 0.0, 0.0],
+                f"{what}; [0.0, 0.0, 0.0] (the default): gains.{name} on all three, else "
+                f"these replace it (each in {GAIN_RANGES[name].text()}). A separate array "
+                f"because gains.{name} stays a double, as parameters files write it",
+                bounds, length=3, **kwargs)
 
 
 _START_STATE = spec(
@@ -61,9 +84,12 @@ CONTROLLER_PARAMETERS = (
          "control rate (Hz) in realtime mode; the control period h of the discrete law in "
          "both modes (in lockstep it must equal the plant's rate_hz)", POSITIVE,
          read_only=True),
-    _gain("k_p", 10.0, "proportional gain k_p of (22) and (31)"),
-    _gain("k_i", 25.0, "gain k_I of the saturated integral term of (22)"),
-    _gain("kappa", 0.1, "leakage kappa of z_dot = s - kappa z (1/s)"),
+    _gain("k_p", 10.0, "proportional gain k_p of (22) and (31), on every axis"),
+    _per_axis("k_p", "k_p per Earth-frame axis [x, y, psi], for (22) and (31)"),
+    _gain("k_i", 25.0, "gain k_I of the saturated integral term of (22), on every axis"),
+    _per_axis("k_i", "k_I per Earth-frame axis [x, y, psi]"),
+    _gain("kappa", 0.1, "leakage kappa of z_dot = s - kappa z (1/s), on every axis"),
+    _per_axis("kappa", "kappa per Earth-frame axis [x, y, psi] (1/s)"),
     _gain("rho", 1.0, "exponent rho of [s]^rho"),
     _gain("lam", [1.0, 2.0, 2.0], "diagonal of Lambda in s = e_dot + Lambda e (1/s)", length=3),
     _gain("beta", [0.01, 0.01, 0.01], "leakage beta_i of the adaptive gains (23)", length=3),
@@ -84,11 +110,26 @@ CONTROLLER_PARAMETERS = (
           "lower estimate m_i of the Earth-frame inertia per axis (kg, kg, kg m^2), implicit "
           "form only; stable for true inertia J_i > m_i / 2", length=3),
     _gain("k_hat_max", math.inf, "upper bound of each K_i (.inf for none)"),
+    _per_axis("k_hat_max", "upper bounds of K_0, K_1, K_2 (the K_i multiply theta^i and "
+              "have no axis; .inf for none)"),
     _gain("z_max", math.inf, "bound of each element of z (.inf for none)"),
+    _per_axis("z_max", "bound of z per Earth-frame axis [x, y, psi] (.inf for none)"),
     _gain("loop_delay", 0.0,
           "known loop delay (s) from the odometry's stamp to the instant the command acts, "
           "beyond the sample hold; the law predicts its surface over the commands in "
           "flight (0: none). Measure it: a wrong estimate by a period or more destabilises"),
+    spec("gains.scaling", "none",
+         "none: the law runs in SI and gains.* are SI values; bis: it runs on the states "
+         "normalized by the vessel's length gains.length and mass gains.mass (Fossen's bis "
+         "units: length L, mass m, time sqrt(L / g)), gains.* are bis values (the paper's "
+         "carry to any vessel of its class) but for gains.loop_delay (s); tau_max, model.M "
+         "and model.D stay SI and are converted", choices=SCALINGS, read_only=True),
+    spec("gains.length", 76.2,
+         "the vessel's length L (m), the bis unit of length (gains.scaling bis; default the "
+         "paper's supply vessel)", POSITIVE, read_only=True),
+    spec("gains.mass", 6.0e6,
+         "the vessel's mass m (kg), the bis unit of mass (gains.scaling bis; default the "
+         "paper's supply vessel)", POSITIVE, read_only=True),
     spec("tau_max", [math.inf] * 3,
          "body-frame actuator limits [X (N), Y (N), N (N m)]; .inf on every axis for none",
          POSITIVE_OR_INF, length=3),
@@ -162,6 +203,9 @@ class ControllerSettings:
     state_timeout: float
     input_limits: "InputLimits"
     trigger: str = "odometry"
+    #: The vessel's bis units when the law runs scaled (``gains.scaling: bis``), else None;
+    #: ``gains`` are then bis values, but for ``tau_max`` (N, N m) and ``loop_delay`` (s).
+    scaling: BisScaling = None
     restart_rule: RestartRule = RestartRule()
     activate_from: str = "initial"
 
@@ -171,11 +215,20 @@ class ControllerSettings:
         return 1.0 / self.rate_hz
 
     def make_law(self):
-        """Make a fresh core controller (O or L) for these settings."""
+        """Make a fresh core controller (O or L) for these settings, scaled if they say so."""
+        if self.scaling is None:
+            return self._make_law(self.gains, self.model, self.tau_max, self.dt)
+        # The law in bis units: the actuator limits, the delay and the model converted.
+        u = self.scaling
+        tau_max = None if self.tau_max is None else u.force_to_bis(self.tau_max)
+        gains = self.gains.with_(tau_max=tau_max, loop_delay=self.gains.loop_delay / u.time)
+        law = self._make_law(gains, u.model_to_bis(self.model), tau_max, self.dt / u.time)
+        return ScaledController(law, u, self.dt)
+
+    def _make_law(self, gains, model, tau_max, dt):
         if self.law == "adaptive":
-            return AdaptiveController(self.gains, self.dt)
-        return LinearizingController(self.model, self.gains.k_p, self.gains.lam, self.dt,
-                                     self.tau_max)
+            return AdaptiveController(gains, dt)
+        return LinearizingController(model, gains.k_p, gains.lam, dt, tau_max)
 
 
 def controller_settings(values):
@@ -191,11 +244,14 @@ def controller_settings(values):
     else:
         tau_max = tuple(tau_max)
     with named("gains."):
-        gains = AdaptiveGains(**{name: v[f"gains.{name}"] for name in _GAIN_FIELDS},
-                              tau_max=tau_max)
+        given = {name: v[f"gains.{name}"] for name in _GAIN_FIELDS}
+        given.update(_vector_gains(v))      # the three-value forms that are set
+        gains = AdaptiveGains(**given, tau_max=tau_max)
+    scaling = (None if v["gains.scaling"] == "none" else
+               BisScaling(v["gains.length"], v["gains.mass"]))
     return ControllerSettings(
         mode=v["mode"], law=v["law"], rate_hz=v["rate_hz"], gains=gains,
-        model=model_from_values(v),
+        model=model_from_values(v), scaling=scaling,
         tau_max=tau_max, frame_id=v["frame_id"], body_frame_id=v["body_frame_id"],
         state_timeout=v["state_timeout"], trigger=v["trigger"],
         restart_rule=RestartRule(v["restart.backward_time"], v["restart.position_jump"]),
@@ -203,3 +259,14 @@ def controller_settings(values):
         input_limits=InputLimits(v["input_limits.position"], v["input_limits.velocity"],
                                  v["input_limits.acceleration"],
                                  v["input_limits.quaternion_tolerance"]))
+
+
+def _vector_gains(values):
+    """Return the gains whose three-value form is set (not all zero), as ``{name: tuple}``."""
+    out = {}
+    for name, form in _VECTOR_FORMS.items():
+        items = values[f"gains.{form}"]
+        if any(items):
+            bounds = GAIN_RANGES[name]
+            out[name] = tuple(bounds.check(f"{form}[{i}]", x) for i, x in enumerate(items))
+    return out
