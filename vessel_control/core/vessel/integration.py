@@ -10,13 +10,18 @@ __all__ = ["INTEGRATORS", "integrate_plant", "rk4_plant"]
 INTEGRATORS = ("rk4", "accurate")
 
 
-def rk4_plant(model, disturbance, state, tau, t0, t1, substeps=10):
+def rk4_plant(model, disturbance, state, tau, t0, t1, substeps=10, current=None):
     """
     Classical RK4 of the plant on plain floats, ``tau`` held; returns a 6-tuple.
 
     The same scheme as :func:`rk4_step` on :meth:`VesselModel.derivative`, written on
-    tuples because numpy's per-call overhead dominates on 6-vectors.
+    tuples because numpy's per-call overhead dominates on 6-vectors. ``current`` (a
+    :class:`~vessel_control.core.vessel.current.Current`, or None for still water) gives
+    each stage its ``nu_c`` at the stage's time and yaw; still water keeps the loop below
+    as it was, to the bit.
     """
+    if current is not None:
+        return _rk4_in_current(model, disturbance, current, state, tau, t0, t1, substeps)
     h = (t1 - t0) / substeps
     half = 0.5 * h
     sixth = h / 6.0
@@ -50,20 +55,47 @@ def rk4_plant(model, disturbance, state, tau, t0, t1, substeps=10):
     return x0, x1, x2, x3, x4, x5
 
 
+def _rk4_in_current(model, disturbance, current, state, tau, t0, t1, substeps):
+    """:func:`rk4_plant` with the current's ``nu_c`` in every stage (the same scheme)."""
+    h = (t1 - t0) / substeps
+    half = 0.5 * h
+    sixth = h / 6.0
+    f = model.derivative_values
+    force = disturbance.body_force_values
+    flow = current.body_velocity_values
+
+    def rate(t, x):
+        return f(x, tau, force(t, x[0:3], x[3:6]), flow(t, x[2]))
+
+    x = tuple(state)
+    for k in range(substeps):
+        t = t0 + k * h
+        a = rate(t, x)
+        b = rate(t + half, tuple(xi + half * ai for xi, ai in zip(x, a)))
+        c = rate(t + half, tuple(xi + half * bi for xi, bi in zip(x, b)))
+        d = rate(t + h, tuple(xi + h * ci for xi, ci in zip(x, c)))
+        x = tuple(xi + sixth * (ai + 2.0 * bi + 2.0 * ci + di)
+                  for xi, ai, bi, ci, di in zip(x, a, b, c, d))
+    return x
+
+
 def integrate_plant(model, disturbance, state, tau, t0, t1, integrator="rk4", substeps=10,
-                    rtol=1e-10, atol=1e-10):
+                    rtol=1e-10, atol=1e-10, current=None):
     """
     Advance the plant from ``t0`` to ``t1`` with the command ``tau`` held.
 
-    Returns the state (6,) at ``t1``.
+    ``current`` is a :class:`~vessel_control.core.vessel.current.Current` or None (still
+    water). Returns the state (6,) at ``t1``.
     """
     if integrator == "rk4":
         return np.array(rk4_plant(model, disturbance, tuple(np.asarray(state, float).tolist()),
-                                  tuple(np.asarray(tau, float).tolist()), t0, t1, substeps))
+                                  tuple(np.asarray(tau, float).tolist()), t0, t1, substeps,
+                                  current))
     tau = np.asarray(tau, dtype=float)
 
     def rhs(t, x):
-        return model.derivative(t, x, tau, disturbance.body_force(t, x[0:3], x[3:6]))
+        nu_c = None if current is None else current.body_velocity(t, x[2])
+        return model.derivative(t, x, tau, disturbance.body_force(t, x[0:3], x[3:6]), nu_c)
 
     if integrator == "accurate":
         from scipy.integrate import solve_ivp   # scipy costs 0.3 s to import; only here

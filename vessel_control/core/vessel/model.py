@@ -6,10 +6,14 @@ Notation follows Fossen and the paper:
 * ``eta = [x, y, psi]``: Earth-frame position (m) and yaw (rad);
 * ``nu = [u, v, r]``: body-frame surge, sway (m/s) and yaw rate (rad/s), the paper's ``v``;
 * ``tau = [X, Y, N]``: body-frame forces (N) and yaw moment (N m);
-* ``d``: body-frame disturbance ``d_E`` of (1), same units as ``tau``.
+* ``d``: body-frame disturbance ``d_E`` of (1), same units as ``tau``;
+* ``nu_c``: body-frame velocity of an irrotational current (m/s, no yaw component,
+  :class:`~vessel_control.core.vessel.current.Current`), None for still water.
 
 The state of the plant is ``x = [eta, nu]`` (6,), and :func:`VesselModel.derivative`
-is the pure function ``f(t, x, tau, d) -> x_dot`` that every integrator calls.
+is the pure function ``f(t, x, tau, d, nu_c) -> x_dot`` that every integrator calls. In a
+current the damping acts on the relative velocity ``nu_r = nu - nu_c`` (Fossen 2011,
+Section 8.3); ``eta_dot = R(psi) nu`` stays the velocity over ground.
 """
 
 from dataclasses import dataclass, field
@@ -96,9 +100,9 @@ class VesselModel:
         object.__setattr__(self, "_M_inv_rows", tuple(map(tuple, self._M_inv.tolist())))
         object.__setattr__(self, "_D_rows", tuple(map(tuple, damping.tolist())))
 
-    def derivative(self, t, state, tau, d=None):
+    def derivative(self, t, state, tau, d=None, nu_c=None):
         """
-        Right-hand side of (1)-(2): ``x_dot = f(t, x, tau, d)``.
+        Right-hand side of (1)-(2): ``x_dot = f(t, x, tau, d, nu_c)``.
 
         Parameters
         ----------
@@ -110,16 +114,22 @@ class VesselModel:
             Body-frame command [X, Y, N].
         d : array_like, shape (3,), optional
             Body-frame disturbance ``d_E`` of (1).
+        nu_c : array_like, shape (3,), optional
+            Body-frame current velocity; None (still water) is ``nu_c = 0``.
 
         Returns
         -------
         ndarray, shape (6,)
             ``[eta_dot, nu_dot]`` with ``eta_dot = R(psi) nu`` (2) and
-            ``nu_dot = M^-1 (tau + d - D nu)`` (1).
+            ``nu_dot = M^-1 (tau + d - D (nu - nu_c))`` (1) with the damping on the
+            relative velocity. The linear model has no Coriolis terms, so the current
+            enters through the damping alone, as in the supply vessel of Fossen's
+            PythonVehicleSimulator (``vehicles/supply.py``).
 
         """
         nu = state[3:6]
-        force = np.asarray(tau, dtype=float) - self.D @ nu
+        nu_r = nu if nu_c is None else np.asarray(nu, dtype=float) - nu_c
+        force = np.asarray(tau, dtype=float) - self.D @ nu_r
         if d is not None:
             force = force + d
         out = np.empty(6)
@@ -127,17 +137,21 @@ class VesselModel:
         out[3:6] = self._M_inv @ force
         return out
 
-    def derivative_values(self, state, tau, d):
+    def derivative_values(self, state, tau, d, nu_c=None):
         """
-        :meth:`derivative` on plain floats: ``state`` (6,), ``tau``, ``d`` (3,) tuples.
+        :meth:`derivative` on plain floats: ``state`` (6,), ``tau``, ``d``, ``nu_c`` (3,).
 
         Returns a tuple of six floats; the same arithmetic as :meth:`derivative`.
         """
         x, y, psi, u, v, r = state
         (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = self._D_rows
-        f0 = tau[0] + d[0] - (d00 * u + d01 * v + d02 * r)
-        f1 = tau[1] + d[1] - (d10 * u + d11 * v + d12 * r)
-        f2 = tau[2] + d[2] - (d20 * u + d21 * v + d22 * r)
+        if nu_c is None:
+            u_r, v_r, r_r = u, v, r
+        else:
+            u_r, v_r, r_r = u - nu_c[0], v - nu_c[1], r - nu_c[2]
+        f0 = tau[0] + d[0] - (d00 * u_r + d01 * v_r + d02 * r_r)
+        f1 = tau[1] + d[1] - (d10 * u_r + d11 * v_r + d12 * r_r)
+        f2 = tau[2] + d[2] - (d20 * u_r + d21 * v_r + d22 * r_r)
         (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = self._M_inv_rows
         c, s = math.cos(psi), math.sin(psi)
         return (c * u - s * v, s * u + c * v, r,
@@ -229,6 +243,23 @@ class FossenModel:
     With ``coriolis = quadratic = 0`` this is :class:`VesselModel`, to the last bit on
     the :meth:`derivative_values` path.
 
+    In an irrotational current, Earth-fixed and constant, ``nu_c`` in the body frame
+    (:mod:`~vessel_control.core.vessel.current`), the damping, quadratic damping and
+    Coriolis-centripetal terms act on ``nu_r = nu - nu_c``:
+    ``M nu_r_dot + C(nu_r) nu_r + D nu_r + D_n(nu_r) nu_r = tau + d``. This is exact for
+    the rigid body too: with ``nu_c_dot = -S(r) nu_c = [r v_c, -r u_c, 0]`` the
+    rigid-body terms satisfy ``M_RB nu_dot + C_RB(nu) nu = M_RB nu_r_dot + C_RB(nu_r) nu_r``
+    (Fossen 2011, Section 8.3, the property of an irrotational constant current; the
+    vector ``C_RB(nu) nu`` is the same for every parametrisation), so the split of M into
+    rigid body and added mass is not needed. In the frame moving with such a current the
+    vessel moves as in still water, which the tests check. Integrated in ``nu`` (the
+    state), it reads
+    ``M nu_dot = tau + d - C(nu_r) nu_r - D nu_r - D_n(nu_r) nu_r + M nu_c_dot``; the term
+    ``M nu_c_dot`` is the Coriolis of the current and is scaled by ``coriolis`` with
+    ``C``, so that ``coriolis = 0`` is :class:`VesselModel`'s current through the damping
+    alone. A current whose speed varies enters with the same ``nu_c_dot`` (its own rate of
+    change, slow by assumption, is left out).
+
     Parameters
     ----------
     M, D : array_like, shape (3, 3)
@@ -289,15 +320,22 @@ class FossenModel:
                           [0.0, yvv * v + yrv * r, yvr * v + yrr * r],
                           [0.0, nvv * v + nrv * r, nvr * v + nrr * r]])
 
-    def derivative(self, t, state, tau, d=None):
+    def derivative(self, t, state, tau, d=None, nu_c=None):
         """
-        ``x_dot = f(t, x, tau, d)`` as :meth:`VesselModel.derivative`, shape (6,).
+        ``x_dot = f(t, x, tau, d, nu_c)`` as :meth:`VesselModel.derivative`, shape (6,).
 
-        ``nu_dot = M^-1 (tau + d - C(nu) nu - D nu - D_n(nu) nu)``.
+        ``nu_dot = M^-1 (tau + d - C(nu) nu - D nu - D_n(nu) nu)`` in still water; with
+        ``nu_c`` (3,), body frame, the terms act on ``nu_r = nu - nu_c`` and
+        ``coriolis M nu_c_dot`` is added (the class's notes).
         """
         nu = np.asarray(state[3:6], dtype=float)
-        force = (np.asarray(tau, dtype=float) - self.D @ nu - self.coriolis_matrix(nu) @ nu
-                 - self.quadratic_damping(nu) @ nu)
+        nu_r = nu if nu_c is None else nu - nu_c
+        force = (np.asarray(tau, dtype=float) - self.D @ nu_r
+                 - self.coriolis_matrix(nu_r) @ nu_r - self.quadratic_damping(nu_r) @ nu_r)
+        if nu_c is not None:
+            r = nu[2]
+            force = force + self.coriolis * (self.M @ np.array([r * nu_c[1], -r * nu_c[0],
+                                                                0.0]))
         if d is not None:
             force = force + d
         out = np.empty(6)
@@ -305,8 +343,10 @@ class FossenModel:
         out[3:6] = self._base._M_inv @ force
         return out
 
-    def derivative_values(self, state, tau, d):
+    def derivative_values(self, state, tau, d, nu_c=None):
         """:meth:`derivative` on plain floats (the simulator's RK4 path), a 6-tuple."""
+        if nu_c is not None:
+            return self._current_values(state, tau, d, nu_c)
         x, y, psi, u, v, r = state
         (m00, _, _), (m10, m11, m12), _ = self._M_rows
         c = self.coriolis
@@ -319,3 +359,22 @@ class FossenModel:
                  tau[2] + d[2] - (u * p_v - v * p_u) + (nvv * av + nrv * ar) * v
                  + (nvr * av + nrr * ar) * r)
         return self._base.derivative_values(state, extra, (0.0, 0.0, 0.0))
+
+    def _current_values(self, state, tau, d, nu_c):
+        """:meth:`derivative_values` in a current: the terms on ``nu_r`` (class notes)."""
+        x, y, psi, u, v, r = state
+        u_c, v_c, r_c = nu_c
+        u_r, v_r, r_r = u - u_c, v - v_c, r - r_c
+        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = self._M_rows
+        c = self.coriolis
+        p_u, p_v = c * m00 * u_r, c * (m10 * u_r + m11 * v_r + m12 * r_r)
+        au, av, ar = abs(u_r), abs(v_r), abs(r_r)
+        xuu, yvv, yrv, yvr, yrr, nvv, nrv, nvr, nrr = self._q
+        # The current's Coriolis, c M nu_c_dot with nu_c_dot = [r v_c, -r u_c, 0].
+        a_u, a_v = c * r * v_c, -c * r * u_c
+        extra = (tau[0] + d[0] + r_r * p_v + xuu * au * u_r + (m00 * a_u + m01 * a_v),
+                 tau[1] + d[1] - r_r * p_u + (yvv * av + yrv * ar) * v_r
+                 + (yvr * av + yrr * ar) * r_r + (m10 * a_u + m11 * a_v),
+                 tau[2] + d[2] - (u_r * p_v - v_r * p_u) + (nvv * av + nrv * ar) * v_r
+                 + (nvr * av + nrr * ar) * r_r + (m20 * a_u + m21 * a_v))
+        return self._base.derivative_values(state, extra, (0.0, 0.0, 0.0), nu_c)

@@ -42,16 +42,21 @@ class HeldCommandPlant:
         RK4 steps per nominal period.
     period : float
         Nominal step period h (s).
+    current : Current, optional
+        The water's velocity (:class:`~vessel_control.core.vessel.current.Current`),
+        entering through the relative velocity; None for still water.
 
     """
 
-    def __init__(self, model, disturbance, state, integrator, substeps, period):
+    def __init__(self, model, disturbance, state, integrator, substeps, period,
+                 current=None):
         if not isinstance(model, (VesselModel, FossenModel)):
             raise ParameterError(f"model must be a VesselModel or a FossenModel, got "
                                  f"{type(model).__name__}")
         self.model, self.disturbance, self.external = model, disturbance, None
         self.state = np.asarray(state, dtype=float).copy()
         self.integrator, self.substeps, self.period = integrator, substeps, period
+        self.current = current
         self.command = np.zeros(3)
         #: False once the state became non-finite: the plant no longer moves.
         self.running = True
@@ -74,7 +79,7 @@ class HeldCommandPlant:
         substeps = max(1, math.ceil(self.substeps * (t1 - t0) / self.period - 1e-9))
         try:
             state = integrate_plant(self.model, self.applied(), self.state, self.command, t0,
-                                    t1, self.integrator, substeps)
+                                    t1, self.integrator, substeps, current=self.current)
         except (ArithmeticError, ValueError):     # math.cos(inf) raises, numpy warns
             state = np.full(6, np.nan)
         if not np.all(np.isfinite(state)):
