@@ -21,6 +21,7 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/config/sweeps", glob("config/sweeps/*.yaml")),
+        (f"share/{PACKAGE}/config/vessels", glob("config/vessels/*.yaml")),
     ],
     # Only the non-ROS Python dependencies: in a ROS 2 workspace rclpy and the message
     # packages come from the distribution (package.xml), never from pip.

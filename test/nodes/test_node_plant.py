@@ -12,6 +12,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDisturbance,
                                               GaussMarkovDisturbance, NoDisturbance,
                                               PaperDisturbance, SinusoidalDisturbance)
+from vessel_control.core.vessel.current import Current
 from vessel_control.core.vessel.integration import integrate_plant
 from vessel_control.core.vessel.model import FossenModel, VesselModel, wrap_angle
 from vessel_control.messages.build import vector_to_wrench
@@ -145,6 +146,40 @@ def test_the_fossen_model_steps_as_the_core_integrates_it(ros, scales):
     # The test can tell the two models apart: the paper's would be far off by the end.
     linear = offline(disturbance, commands)
     assert np.max(np.abs(linear[-1] - expected[-1])) > 1e-3
+    assert plant.lockstep_timeouts == 0
+
+
+SUPPLY_TAU = np.array([2.0e5, -5.0e4, 1.0e6])       # N, N, N m: the SI supply vessel's scale
+
+
+@pytest.mark.parametrize("current", [{}, {"current.speed": 0.5, "current.direction": 2.0,
+                                          "current.variation.sigma": 0.1,
+                                          "current.variation.seed": 5}],
+                         ids=["still", "current"])
+def test_a_vessel_description_steps_as_the_core_integrates_it(ros, current):
+    """vessel: supply (SI), in still water or a varying current: the core's model, to 1e-9."""
+    from vessel_control.params.vessels import load_vessel
+
+    plant, answerer = start_plant(ros, {"vessel": "supply", **current})
+    commands = [SUPPLY_TAU * (1.0 + 0.1 * k) for k in range(20)]
+    answerer.run(commands)
+    model = load_vessel("supply").model()
+    flow = None if not current else Current(0.5, 2.0, sigma=0.1, seed=5)
+    states = [np.array(ETA0 + NU0, dtype=float)]
+    for k, tau in enumerate(commands):
+        states.append(integrate_plant(model, NoDisturbance(), states[-1], tau, k * H,
+                                      k * H + H, "rk4", 10, current=flow))
+    for k, state in enumerate(states):
+        assert_state(answerer.latest(k), state, atol=1e-9)
+    # Not the paper's dimensionless vessel, and the current moved it.
+    assert np.max(np.abs(offline(NoDisturbance(), commands)[-1] - states[-1])) > 1e-3
+    if current:
+        still = [states[0]]
+        for k, tau in enumerate(commands):
+            still.append(integrate_plant(model, NoDisturbance(), still[-1], tau, k * H,
+                                         k * H + H, "rk4", 10))
+        # A 6e6 kg hull takes ~90 s (M / D) to follow the water: small, far above 1e-9.
+        assert np.max(np.abs(still[-1][0:2] - states[-1][0:2])) > 1e-4
     assert plant.lockstep_timeouts == 0
 
 

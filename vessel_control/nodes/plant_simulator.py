@@ -71,7 +71,8 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
         settings = self.settings
         self._plant = HeldCommandPlant(settings.model, settings.disturbance,
                                        np.concatenate([settings.eta0, settings.nu0]),
-                                       settings.integrator, settings.substeps, settings.dt)
+                                       settings.integrator, settings.substeps, settings.dt,
+                                       current=settings.current)
         # Lockstep: the stamp of the odometry whose answer the plant waits for (None: the
         # link delivered none this step, so it does not wait); the newest delivered; the
         # bytes of the latest one (sent again at start-up).

@@ -10,14 +10,16 @@ from vessel_control.core.disturbances import (CompositeDisturbance, ConstantDist
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.link import IMPAIRMENT_RANGES, LinkImpairment
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF, Range
+from vessel_control.core.vessel.current import Current
 from vessel_control.core.vessel.integration import INTEGRATORS
 from vessel_control.core.vessel.model import FossenModel
 from vessel_control.params.schema import (checked_values, frame_names, MODE_SPEC,
                                           model_from_values, MODEL_SPECS,
                                           MULTIPLE_PUBLISHERS_SPEC, named, spec)
 
-__all__ = ["DISTURBANCE_MODELS", "LINK_DIRECTIONS", "LINK_SPECS", "LOCKSTEP_CLOCKS",
-           "MODEL_KINDS", "PLANT_MODEL_SPECS", "PLANT_NODE", "PLANT_PARAMETERS", "PlantSettings",
+__all__ = ["CURRENT_SPECS", "DISTURBANCE_MODELS", "LINK_DIRECTIONS", "LINK_SPECS",
+           "LOCKSTEP_CLOCKS", "MODEL_KINDS", "PLANT_MODEL_SPECS", "PLANT_NODE",
+           "PLANT_PARAMETERS", "PlantSettings", "current_from_parameters",
            "disturbance_from_parameters", "link_from_parameters", "plant_model_from_parameters",
            "plant_settings"]
 
@@ -57,6 +59,30 @@ PLANT_MODEL_SPECS = (
          "fossen: scale of the quadratic damping, CyberShip II's coefficients in the bis "
          "system (1 = as identified, 0 = none; dimensionless)", NON_NEGATIVE,
          read_only=True),
+    spec("vessel", "",
+         "vessel description, a preset of config/vessels (paper, supply, cybership2) or a "
+         "file's path: sets M, D, the model kind and its quadratic damping ('' = model.*); "
+         "model.M, model.D and model.kind are then refused", read_only=True),
+)
+#: The current: Fossen's convention, flowing towards current.direction in the Earth frame.
+CURRENT_SPECS = (
+    spec("current.speed", 0.0,
+         "speed V_c of the current (m/s; 0 = still water), entering through the relative "
+         "velocity nu - nu_c in the damping", NON_NEGATIVE, read_only=True),
+    spec("current.direction", 0.0,
+         "direction beta_c the current flows towards (rad, Earth frame, from x towards y; "
+         "Fossen's convention): nu_c = R(psi)^T [V_c cos beta_c, V_c sin beta_c, 0]",
+         read_only=True),
+    spec("current.variation.sigma", 0.0,
+         "stationary standard deviation of a first-order Gauss-Markov variation of the "
+         "speed (m/s; 0 = constant)", NON_NEGATIVE, read_only=True),
+    spec("current.variation.time_constant", 60.0,
+         "correlation time of the speed's variation (s)", POSITIVE, read_only=True),
+    spec("current.variation.dt", 0.1,
+         "grid on which the speed's variation is drawn and interpolated (s)", POSITIVE,
+         read_only=True),
+    spec("current.variation.seed", 0, "seed of the speed's variation", Range(0),
+         read_only=True),
 )
 
 PLANT_PARAMETERS = (
@@ -69,6 +95,7 @@ PLANT_PARAMETERS = (
     spec("substeps", 10, "RK4 steps per plant step", Range(1), read_only=True),
     *MODEL_SPECS,
     *PLANT_MODEL_SPECS,
+    *CURRENT_SPECS,
     spec("initial.eta", [0.0, 0.0, 0.0],
          "initial pose [x (m), y (m), psi (rad)] in frame_id", length=3, read_only=True),
     spec("initial.nu", [0.0, 0.0, 0.0],
@@ -188,6 +215,7 @@ class PlantSettings:
     link_seed: int
     link_resolution: float
     lockstep_clock: str = "own"
+    current: object = None  # Current, or None for still water (current.speed 0)
 
     @property
     def dt(self):
@@ -218,7 +246,8 @@ def plant_settings(values):
         frame_id=v["frame_id"], child_frame_id=v["child_frame_id"],
         lockstep_timeout=v["lockstep.timeout"], command_timeout=v["command_timeout"],
         link=link, link_seed=v["link.seed"],
-        link_resolution=v["link.resolution"], lockstep_clock=v["lockstep.clock"])
+        link_resolution=v["link.resolution"], lockstep_clock=v["lockstep.clock"],
+        current=current_from_parameters(v))
 
 
 def plant_model_from_parameters(values):
@@ -229,8 +258,13 @@ def plant_model_from_parameters(values):
     ``model.D``; ``fossen``: :class:`~vessel_control.core.vessel.model.FossenModel` of the
     same M and D with ``model.coriolis`` and ``model.quadratic_damping``, which the paper's
     model has no use for (a value other than their default with it is refused, not
-    ignored).
+    ignored). A ``vessel`` description (:func:`~vessel_control.params.vessels.load_vessel`)
+    gives M, D and the kind instead, ``model.coriolis`` and ``model.quadratic_damping``
+    scaling its terms; ``model.M``, ``model.D`` or ``model.kind`` set to other than their
+    default beside it are refused, naming both.
     """
+    if values["vessel"]:
+        return _vessel_model(values)
     base = model_from_values(values)
     kind = values["model.kind"]
     if kind == "paper":
@@ -245,6 +279,38 @@ def plant_model_from_parameters(values):
             return FossenModel(base.M, base.D, **{
                 keyword: values[name] for name, keyword in _FOSSEN_SCALES.items()})
     raise ParameterError(f"model.kind must be one of {MODEL_KINDS}, got {kind!r}")
+
+
+def _vessel_model(values):
+    from vessel_control.params.vessels import load_vessel   # imports yaml; only here
+
+    defaults = {item.name: item.default for item in PLANT_PARAMETERS}
+    for name in ("model.M", "model.D", "model.kind"):
+        if values[name] != defaults[name]:
+            raise ParameterError(f"vessel and {name} are both set (vessel = "
+                                 f"{values['vessel']!r}): the vessel description gives M, D "
+                                 f"and the model kind; remove one of them")
+    with named("vessel: "):
+        description = load_vessel(values["vessel"])
+    if description.kind == "paper":
+        for name in _FOSSEN_SCALES:
+            if values[name] != defaults[name]:
+                raise ParameterError(f"{name} applies to model.kind fossen only, got {name} = "
+                                     f"{values[name]:g} with vessel {values['vessel']!r}, "
+                                     f"a linear model")
+    return description.model(**{keyword: values[name]
+                                for name, keyword in _FOSSEN_SCALES.items()})
+
+
+def current_from_parameters(values):
+    """Build the :class:`~vessel_control.core.vessel.current.Current`, None in still water."""
+    if values["current.speed"] == 0.0 and values["current.variation.sigma"] == 0.0:
+        return None
+    with named("current."):
+        return Current(values["current.speed"], values["current.direction"],
+                       sigma=values["current.variation.sigma"],
+                       time_constant=values["current.variation.time_constant"],
+                       dt=values["current.variation.dt"], seed=values["current.variation.seed"])
 
 
 def link_from_parameters(values):

@@ -1,0 +1,26 @@
+# The paper's vessel in SI: its bis M and D (paper.yaml) scaled back with the supply
+# vessel's m = 6.0e6 kg, L = 76.2 m and g = 9.81 m/s^2 (Fossen 2011, Handbook of Marine
+# Craft Hydrodynamics and Motion Control, Appendix D; T = diag(1, 1, L)):
+#   M = m T M_bis T            (m for the masses, m L off-diagonal, m L^2 yaw inertia)
+#   D = m sqrt(g/L) T D_bis T  (m sqrt(g/L) surge/sway, m L sqrt(g/L) mixed,
+#                               m L^2 sqrt(g/L) yaw; sqrt(g/L) = 0.358803786881235 1/s)
+# as cybergalactic/PythonVehicleSimulator's vehicles/supply.py does (M3 and D3, with
+# m = 6000e3 kg, L = 76.2 m). That file's M_bis[2][2] = 0.1278 and D_bis[2][1] = -0.0041
+# differ from the paper's 0.1274 and -0.0124 (symmetric); the paper's numbers are kept,
+# so that turned back to bis this is the paper's model.
+# tau_max: each axis alone from supply.py's thrusters, T = K n|n| with K = diag(2.4, 2.4,
+# 17.6, 17.6), n_max = (250, 250, 160, 160) RPM and the configuration [[0, 0, 1, 1],
+# [1, 1, 0, 0], [30, 22, -L/2, L/2]]: X = 2 * 17.6 * 160^2, Y = 2 * 2.4 * 250^2,
+# N = 2.4 * 250^2 * (30 + 22) + 17.6 * 160^2 * L.
+name: supply
+units: SI
+mass: 6.0e+6
+length: 76.2
+model: paper
+M: [[6764400.0, 0.0, 0.0],
+    [0.0, 11341200.0, -34015680.0],
+    [0.0, -34015680.0, 4438442736.000001]]
+D: [[77071.05342208935, 0.0, 0.0],
+    [0.0, 254678.92792830087, -2034159.1328900498],
+    [0.0, -2034159.1328900498, 385007267.6231961]]
+tau_max: [901120.0, 300000.0, 42132672.0]
