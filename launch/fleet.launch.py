@@ -17,7 +17,8 @@ of them.
 Its arguments:
 
 - ``vessels``: how many (an integer >= 1);
-- ``config``, ``mode``, ``law``: as for ``vessel.launch.py``, the same for every vessel;
+- ``config``, ``mode``, ``law``, ``vessel``: as for ``vessel.launch.py``, the same for every
+  vessel;
 - ``spacing``: the distance between neighbours along x (m);
 - ``record``, ``output``: one bag of every vessel's topics (and ``/clock``).
 """
@@ -58,7 +59,7 @@ def _plant_value(document, name):
 
 
 def fleet_actions(vessels, config="ellipse", mode="lockstep", law="",
-                  spacing=DEFAULT_SPACING, record=False, output=""):
+                  spacing=DEFAULT_SPACING, record=False, output="", vessel=""):
     """
     Return the launch actions of a fleet.
 
@@ -74,6 +75,8 @@ def fleet_actions(vessels, config="ellipse", mode="lockstep", law="",
         One ``bag_recorder`` of every vessel's topics.
     output : str
         Its bag folder.
+    vessel : str
+        Every plant's ``vessel`` (a preset name or a path), '' for the file's.
 
     """
     count = vessel_count(vessels)
@@ -89,7 +92,7 @@ def fleet_actions(vessels, config="ellipse", mode="lockstep", law="",
             launch_arguments={"config": path, "mode": mode, "law": law, "namespace": name,
                               "frame_prefix": frame_prefix(name), "offset": f"{dx!r},{dy!r}",
                               "clock": "shared" if lockstep else "own",
-                              "record": "false"}.items()))
+                              "record": "false", "vessel": vessel}.items()))
     common = {"output": "screen", "emulate_tty": True}
     if lockstep:
         document = load_parameters_file(path)
@@ -117,6 +120,8 @@ ARGUMENTS = (
     ("config", "ellipse", "packaged parameters file by name, or a path"),
     ("mode", "lockstep", "lockstep (one /clock for the fleet) or realtime"),
     ("law", "", "adaptive (O), linearizing (L), or '' for the file's"),
+    ("vessel", "", "every plant's vessel: paper, supply, cybership2 or a path; '' for the "
+     "file's"),
     ("spacing", f"{DEFAULT_SPACING:g}", "distance between neighbouring vessels along x (m)"),
     ("record", "false", "true: record every vessel's topics to one bag"),
     ("output", "", "bag folder of the recording (default bag_<time>)"),
@@ -138,7 +143,7 @@ def _launch(context):
     return fleet_actions(value["vessels"], value["config"], value["mode"], value["law"],
                          _spacing(value["spacing"]),
                          record=value["record"].lower() in ("true", "1", "yes"),
-                         output=value["output"])
+                         output=value["output"], vessel=value["vessel"])
 
 
 def generate_launch_description():

@@ -4,6 +4,7 @@ One vessel: plant simulator, trajectory generator and adaptive controller, optio
     ros2 launch vessel_control vessel.launch.py
     ros2 launch vessel_control vessel.launch.py config:=rest_to_rest mode:=realtime \
         law:=linearizing namespace:=vessel1 record:=true output:=runs/trial1
+    ros2 launch vessel_control vessel.launch.py vessel:=supply
 
 Its arguments:
 
@@ -11,6 +12,9 @@ Its arguments:
 - ``mode``: ``lockstep`` (the plant publishes /clock and steps once per command; the
   generator and controller use sim time) or ``realtime`` (wall-clock timers);
 - ``law``: ``adaptive`` (controller O), ``linearizing`` (L), or empty for the file's;
+- ``vessel``: the plant's vessel description, a preset of ``config/vessels`` (``paper``,
+  ``supply``, ``cybership2``) or a path, or empty for the file's (its ``model.*``); the
+  controller's gains stay the file's;
 - ``namespace``: the vessel's namespace (topics and node names under it; the file's
   sections by node name reach the nodes there too);
 - ``frame_prefix``: put in front of the file's frames (``vessel1/`` gives ``vessel1/odom``,
@@ -83,7 +87,7 @@ def node_parameters(path, document, node_name, namespace, values):
 
 def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=False,
                  output="", frame_prefix="", offset=(0.0, 0.0), clock="own",
-                 controller_state="active"):
+                 controller_state="active", vessel=""):
     """
     Return the launch_ros Nodes of one vessel.
 
@@ -111,6 +115,8 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
         Lockstep: the plant publishes ``/clock``, or steps on a fleet's.
     controller_state : {"active", "inactive", "unconfigured"}
         The controller's ``start_state``: the lifecycle state it takes by itself.
+    vessel : str
+        The plant's ``vessel`` (a preset name or a path), '' for the file's.
 
     """
     if mode not in ("lockstep", "realtime"):
@@ -129,6 +135,8 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
     overrides = {node: {**fleet.get(node, {}), **overrides.get(node, {})}
                  for node in {*fleet, *overrides}}
     sim_time = mode == "lockstep"
+    plant = {"mode": mode, "use_sim_time": False, **({"vessel": vessel} if vessel else {}),
+             **overrides.get("plant_simulator", {})}
     common = {"output": "screen", "namespace": namespace, "emulate_tty": True}
     controller = {"mode": mode, "use_sim_time": sim_time, "start_state": controller_state,
                   **overrides.get("adaptive_controller", {})}
@@ -136,8 +144,7 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
         controller["law"] = law
     nodes = [
         Node(package="vessel_control", executable="plant_simulator", name="plant_simulator",
-             parameters=node_parameters(path, document, "plant_simulator", namespace, {
-                 "mode": mode, "use_sim_time": False, **overrides.get("plant_simulator", {})}),
+             parameters=node_parameters(path, document, "plant_simulator", namespace, plant),
              **common),
         Node(package="vessel_control", executable="trajectory_generator",
              name="trajectory_generator",
@@ -163,6 +170,8 @@ ARGUMENTS = (
     ("config", "ellipse", "packaged parameters file by name, or a path"),
     ("mode", "lockstep", "lockstep (sim time from the plant) or realtime"),
     ("law", "", "adaptive (O), linearizing (L), or '' for the file's"),
+    ("vessel", "", "the plant's vessel: paper, supply, cybership2 (config/vessels) or a "
+     "path; '' for the file's model.*"),
     ("namespace", "", "vessel namespace"),
     ("frame_prefix", "", "prefix of the vessel's frames (vessel1/: vessel1/odom, ...)"),
     ("offset", "0,0", "x,y (m) added to the plant's start pose and to the reference"),
@@ -181,7 +190,7 @@ def _launch(context):
                         record=value["record"].lower() in ("true", "1", "yes"),
                         output=value["output"], frame_prefix=value["frame_prefix"],
                         offset=parse_offset(value["offset"]), clock=value["clock"],
-                        controller_state=value["controller_state"])
+                        controller_state=value["controller_state"], vessel=value["vessel"])
 
 
 def generate_launch_description():

@@ -197,3 +197,39 @@ def test_the_current_is_none_in_still_water_and_built_from_its_parameters():
             current.dt, current.seed) == (0.5, 1.0, 0.05, 30.0, 0.2, 4)
     # A speed of 0 that varies is a current too.
     assert plant_settings({"current.variation.sigma": 0.1}).current is not None
+
+
+def _launch_module(name):
+    import importlib.util
+    import os
+
+    pytest.importorskip("launch_ros", reason="needs launch_ros (the ros2 tools or ROS 2)")
+    path = os.path.join(os.path.dirname(__file__), "..", "..", "launch", name)
+    spec = importlib.util.spec_from_file_location(name.split(".")[0] + "_launch", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _plant_rules(node):
+    from launch_ros.parameter_descriptions import Parameter
+
+    rules = {}
+    for item in node._Node__parameters:
+        if isinstance(item, Parameter):
+            name = "".join(part.text for part in item.name)
+            rules[name] = item.value
+    return rules
+
+
+@pytest.mark.parametrize("vessel", ["", "supply"])
+def test_the_launchs_vessel_argument_reaches_the_plant_only(vessel):
+    launch = _launch_module("vessel.launch.py")
+    assert "vessel" in [name for name, _, _ in launch.ARGUMENTS]
+    nodes = launch.vessel_nodes("ellipse", "lockstep", vessel=vessel)
+    by_name = {node._Node__node_name: node for node in nodes}
+    plant = _plant_rules(by_name["plant_simulator"])
+    assert ("vessel" in plant) == bool(vessel)
+    if vessel:
+        assert plant["vessel"] == vessel
+    assert "vessel" not in _plant_rules(by_name["adaptive_controller"])
