@@ -13,6 +13,7 @@ import argparse
 import sys
 
 from benchmarks import cli, faults, stress
+from vessel_control.commands.arguments import PlainHelpFormatter
 
 __all__ = ["COMMANDS", "PROG", "build_parser", "main"]
 
@@ -30,11 +31,13 @@ COMMANDS = (
 def build_parser():
     """Return the parser of ``python -m benchmarks`` and its commands."""
     parser = argparse.ArgumentParser(
-        prog=PROG, description="Benchmarks of vessel_control, run from its checkout.")
+        prog=PROG, description="Benchmarks of vessel_control, run from its checkout.",
+        formatter_class=PlainHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, module, summary in COMMANDS:
         module.add_arguments(sub.add_parser(
-            name, help=summary, description=module.__doc__.strip().splitlines()[0]))
+            name, help=summary, description=module.__doc__.strip().splitlines()[0],
+            formatter_class=PlainHelpFormatter))
     return parser
 
 

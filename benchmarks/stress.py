@@ -262,7 +262,8 @@ def stress_table(results, machine, command):
 def add_arguments(parser):
     """Add the options of ``python -m benchmarks stress`` to ``parser``."""
     parser.add_argument("--duration", type=float, default=60.0,
-                        help="seconds of realtime control per case (default 60)")
+                        help="seconds of realtime control per case, at least 20 (the "
+                             "chatter is measured after 20 s; default 60)")
     parser.add_argument("--cases", nargs="+", choices=[case.key for case in CASES],
                         default=None, help="run only these cases (default: all)")
     parser.add_argument("--out", default=None,

@@ -332,8 +332,14 @@ def test_each_command_runs_from_the_checkout_and_says_its_options(command, optio
     done = _from_the_checkout(command, "--help")
     assert done.returncode == 0, done.stderr
     assert f"usage: python -m benchmarks {command}" in done.stdout
+    assert "``" not in listed.stdout + done.stdout          # plain text, no markup
     for option in options:
         assert option in done.stdout, option
+
+
+def test_stress_help_states_its_minimum_duration():
+    done = _from_the_checkout("stress", "--help")
+    assert "at least 20" in " ".join(done.stdout.split()), done.stdout
 
 
 def test_a_section_run_from_the_checkout_times_the_numpy_step_of_the_tests(tmp_path):
