@@ -77,3 +77,18 @@ def test_the_packaged_files_pass(name):
 
 def test_builtin_parameters_are_known():
     assert parameter_problems(CONTROLLER_PARAMETERS, {"use_sim_time": True}) == []
+
+
+def test_the_offline_loop_refuses_a_current_it_would_leave_out(tmp_path):
+    import yaml
+
+    from vessel_control.params.experiments import load_experiment
+
+    with open(resolve_config("ellipse"), encoding="utf-8") as stream:
+        raw = yaml.safe_load(stream)
+    raw["plant_simulator"]["ros__parameters"]["current"] = {"speed": 0.5}
+    path = tmp_path / "current.yaml"
+    path.write_text(yaml.safe_dump(raw), encoding="utf-8")
+    with pytest.raises(ParameterError, match="current.*the offline loop .* takes no current"):
+        load_experiment(str(path))
+    load_experiment("ellipse")                   # still water: as before

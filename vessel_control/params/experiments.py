@@ -110,6 +110,13 @@ def load_experiment(config, duration=None):
                            (CONTROLLER_NODE, controller_settings)):
         with named(f"{path}: {section}: "):
             sections[section] = build(node_parameters(document, section))
+    if sections[PLANT_NODE].current is not None:
+        # The offline loop integrates the plant without a current: refuse rather than
+        # leave it out without a word.
+        raise ParameterError(
+            f"{path}: {PLANT_NODE}: current.*: the offline loop (reproduce, sweep) takes no "
+            f"current; run the file with vessel_control run, whose plant node applies it, "
+            f"or set current.speed and current.variation.sigma to 0")
     with named(f"{path}: {EXPERIMENT_SECTION}: "):
         values = checked_values(EXPERIMENT_PARAMETERS,
                                 document.get(EXPERIMENT_SECTION, {}))
