@@ -32,9 +32,22 @@ state and the gains are updated implicitly in their leakage terms:
 
 ``discretization="explicit"`` keeps the paper's literal form (22)-(23) with the
 smooth sign and forward-Euler updates, for comparison.
+
+Bumpless start
+--------------
+A controller that takes over a vessel already being commanded (a restart after its
+predecessor died) should not jump from what the vessel gets. In (22) the integrator z
+enters the command only through the additive term ``-k_I sigma[z]``: with
+``tau_n = f(s, K_hat) - k_I sigma[z]``, where ``f`` is everything else (proportional and
+switching terms, or their implicit forms), the first command equals a given body-frame
+``tau`` when ``sigma[z] = (f(s, K_hat(0)) - R(psi) tau) / k_I`` (3). :meth:`AdaptiveController.
+start_from` solves that for z, with K_hat = K_hat(0), as far as ``sigma`` reaches
+(``|sigma| <= 1``: the integral term carries at most ``k_I`` per Earth axis); what it
+cannot carry it returns, for the caller to blend out.
 """
 
 from collections import deque
+import copy
 import math
 
 import numpy as np
@@ -47,7 +60,7 @@ from vessel_control.core.laws.implicit import implicit_surface, implicit_surface
 from vessel_control.core.validate import as_vector, positive
 from vessel_control.core.vessel.model import wrap_angle
 
-__all__ = ["AdaptiveController", "ELAPSED_BOUNDS", "PERIOD_TOLERANCE"]
+__all__ = ["AdaptiveController", "ELAPSED_BOUNDS", "PERIOD_TOLERANCE", "TANH_REACH"]
 
 #: The elapsed time between two steps that the law uses, as multiples of ``dt``: a shorter
 #: one (a burst) counts as the lower bound; a gap longer than the upper bound is an outage,
@@ -58,6 +71,10 @@ ELAPSED_BOUNDS = (0.25, 5.0)
 #: into the command (chatter after 20 s 0.016 / 0.020 / 0.005 on X / Y / N with the samples
 #: +-0.5 ms off the grid, against 0.003 / 0.005 / 0.003 on it; test_delay_margin.py).
 PERIOD_TOLERANCE = 0.25
+#: The share of ``k_I`` a bumpless start (:meth:`AdaptiveController.start_from`) may put into
+#: ``k_I tanh(z)``: tanh reaches 1 only as z -> inf, and a z that large would take many
+#: times 1 / kappa to leak away.
+TANH_REACH = 0.99
 
 
 def _floats(vector):
@@ -128,13 +145,72 @@ class AdaptiveController:
         self._k = tuple(k_hat.tolist())
 
     def reset(self):
-        """Return z to 0 and K_i to K_i(0), and forget the previous step and commands sent."""
+        """Return z to 0 and K_i to K_i(0), adapting, and forget the last step and commands."""
         self._z = (0.0, 0.0, 0.0)
         self._k = tuple(float(k) for k in self.gains.k_hat0)
         self._last_stamp = None
         self._last_elapsed = None
+        #: While False, z and K_i only leak, as while the command is clipped: the command
+        #: sent is not the law's (a bumpless start blending its offset out).
+        self.adapting = True
         #: (stamp, u) of the commands sent, u = tau_n + k_I sigma[z] in the Earth frame.
         self._sent = deque()
+
+    def start_from(self, eta, nu, eta_d, eta_d_dot, tau, stamp=None):
+        """
+        Start from K_hat(0) and the z whose next step commands ``tau``, as far as it can.
+
+        Solves the law's output equation (22) for z: the command is
+        ``tau_n = f(s, K_hat) - k_I sigma[z]`` and ``tau = R^T(psi) tau_n`` (3), so with
+        K_hat = K_hat(0) the next :meth:`step` on the same inputs commands ``tau`` when
+        ``sigma[z] = (f(s, K_hat(0)) - R(psi) tau) / k_I`` per Earth axis. Each element
+        of ``sigma[z]`` is bounded to the integral term's reach (1 for the saturation,
+        :data:`TANH_REACH` for tanh) and z to ``z_max``; the stamps and commands held for
+        the period and the delay prediction are left as they are.
+
+        Parameters
+        ----------
+        eta, nu, eta_d, eta_d_dot : array_like, shape (3,)
+            The inputs the next step will take (as for :meth:`step`).
+        tau : array_like, shape (3,)
+            Body-frame command [X (N), Y (N), N (N m)] the next step should give.
+        stamp : float, optional
+            The instant (s) the next step will be given.
+
+        Returns
+        -------
+        numpy.ndarray, shape (3,)
+            ``tau`` minus the next step's command (body frame): zero (to rounding) when the
+            integral term can carry the whole difference and no limit clips the command.
+
+        """
+        g = self.gains
+        tau = as_vector("tau", tau)
+        self._z = (0.0, 0.0, 0.0)
+        self._k = tuple(float(k) for k in g.k_hat0)
+        # f(s, K_hat(0)): the Earth-frame command with z = 0 and no clipping.
+        free = np.array(self._preview(eta, nu, eta_d, eta_d_dot, stamp, clip=False)[1])
+        psi = float(np.asarray(eta, dtype=float)[2])
+        c, s = math.cos(psi), math.sin(psi)
+        target = np.array([c * tau[0] - s * tau[1], s * tau[0] + c * tau[1], tau[2]])  # R tau
+        if g.k_i > 0.0:
+            wanted = (free - target) / g.k_i                     # sigma[z], (22)
+            if self._use_tanh:
+                reach = min(TANH_REACH, math.tanh(g.z_max))
+                z = np.arctanh(np.clip(wanted, -reach, reach))
+            else:
+                reach = min(1.0, g.z_max)
+                z = np.clip(wanted, -reach, reach)
+            self._z = tuple(float(v) for v in z)
+        return tau - np.array(self._preview(eta, nu, eta_d, eta_d_dot, stamp, clip=True)[0])
+
+    def _preview(self, eta, nu, eta_d, eta_d_dot, stamp, clip):
+        """Return the next step's values on these inputs, without advancing this law."""
+        preview = copy.copy(self)
+        preview._sent = deque(self._sent)
+        if not clip:
+            preview.gains = self.gains.with_(tau_max=None)
+        return preview.step_values(eta, nu, eta_d, eta_d_dot, stamp=stamp)
 
     def _periods(self, stamp):
         """
@@ -334,8 +410,9 @@ class AdaptiveController:
                 t0, t1, t2 = cos_psi * X - sin_psi * Y, sin_psi * X + cos_psi * Y, N
 
         # State update (23), implicit in the leakage terms. Anti-windup: while the
-        # command is clipped, z and the gains only leak (conditional integration).
-        if saturated:
+        # command is clipped, or not the law's (adapting False), z and the gains only leak
+        # (conditional integration).
+        if saturated or not self.adapting:
             drive0 = drive1 = drive2 = 0.0
             growth = 0.0
         else:

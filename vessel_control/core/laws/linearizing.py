@@ -36,6 +36,11 @@ class LinearizingController:
         self.dt = None if dt is None else positive("dt", dt)
         self._tau_max = None if tau_max is None else positive_vector("tau_max", tau_max)
 
+    @property
+    def tau_max(self):
+        """Return the body-frame actuator limits [X (N), Y (N), N (N m)], or None."""
+        return self._tau_max
+
     def reset(self):
         """Do nothing: the law has no state."""
 

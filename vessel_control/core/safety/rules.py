@@ -34,7 +34,8 @@ class Decision:
     it is the first of an outage. ``WAIT`` and ``IGNORE`` carry the text in ``detail``;
     ``warn`` marks a wait worth a warning rather than an info line. ``restarted``, on the
     Decision for the odometry that revealed a restart of the vessel, says why the law was
-    reset.
+    reset; ``started_from``, on the first command of a start that joined a running vessel,
+    says what command it continued from.
     """
 
     action: str
@@ -47,6 +48,7 @@ class Decision:
     resumed: Optional[str] = None
     warn: bool = False
     restarted: Optional[str] = None
+    started_from: Optional[str] = None
 
 
 @dataclass(frozen=True)

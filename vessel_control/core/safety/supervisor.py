@@ -42,6 +42,7 @@ import numpy as np
 
 from vessel_control.core.errors import VesselControlError
 from vessel_control.core.reference.grid import grid_ns, unwrap_yaw
+from vessel_control.core.safety.bumpless import Blend, StartRule
 from vessel_control.core.safety.rules import (COMMAND, Decision, IGNORE, NOTHING, REPEAT,
                                               RestartRule, WAIT, ZERO)
 
@@ -68,14 +69,23 @@ class ControlSupervisor:
         Step once per odometry (the default in lockstep) or on :meth:`tick`.
     restart_rule : RestartRule, optional
         When an odometry reveals a restart of the vessel (the default rule by default).
+    start_rule : StartRule, optional
+        When a start joins a running vessel, and how it continues from its command (the
+        default rule by default).
 
     """
 
-    def __init__(self, law, state_timeout, lockstep, per_odometry=None, restart_rule=None):
+    def __init__(self, law, state_timeout, lockstep, per_odometry=None, restart_rule=None,
+                 start_rule=None):
         self.law = law
         self.state_timeout = state_timeout
+        self.lockstep = lockstep
         self.per_odometry = lockstep if per_odometry is None else per_odometry
         self.restart_rule = RestartRule() if restart_rule is None else restart_rule
+        self.start_rule = StartRule() if start_rule is None else start_rule
+        # The next step is a start (bumpless if it joins a running vessel); the last
+        # command heard from another commander, (stamp, tau); the blend in progress.
+        self._start_pending, self._heard, self._blend = True, None, None
         #: Resets of the law after an odometry revealed a restart of the vessel.
         self.restarts = 0
         self._references = deque(maxlen=REFERENCES_HELD)
@@ -112,6 +122,8 @@ class ControlSupervisor:
     def reset(self, keep_references=False):
         """Reset the law to its initial state and forget every input (or the odometry only)."""
         self.law.reset()
+        self._start_pending, self._heard = False, None   # a fresh start: the law's own
+        self._end_blend()
         if keep_references:
             self._forget_odometry()
         else:
@@ -129,6 +141,28 @@ class ControlSupervisor:
         if not keep_state:
             self.law.reset()
         self.pause()
+        self._start_pending = not keep_state
+
+    def heard_command(self, stamp, tau):
+        """
+        Take a command heard on the vessel's command topic (``stamp`` ns, body ``tau``).
+
+        Only those heard before this supervisor's own first command since its start
+        count (the later ones are its own): the last of them is what the vessel is getting
+        when a start joins it.
+        """
+        if not self.commanded:
+            self._heard = (int(stamp), np.array(tau, dtype=float))
+
+    @property
+    def blending(self):
+        """Return the :class:`Blend` of a bumpless start in progress, or None."""
+        return self._blend
+
+    def _end_blend(self):
+        self._blend = None
+        if hasattr(self.law, "adapting"):
+            self.law.adapting = True
 
     def pause(self):
         """
@@ -142,6 +176,7 @@ class ControlSupervisor:
         self._previous = self._suspect = None   # the vessel moves meanwhile: no restart
         self.commanded = False
         self.holding = None
+        self._end_blend()
 
     def next_stamp(self, period_ns):
         """
@@ -326,13 +361,33 @@ class ControlSupervisor:
         self.holding = status
         return Decision(ZERO, stamp, status=status, detail=detail, starts_outage=starts)
 
+    def _start(self, stamp, eta, nu, sample):
+        """At a start: the command the vessel is getting and why, or None; z solved for it."""
+        self._start_pending = False
+        initial = self.start_rule.initial(stamp, nu, self._heard, self.lockstep)
+        start_from = getattr(self.law, "start_from", None)
+        if initial is not None and start_from is not None:
+            rest = start_from(eta, nu, sample[0], sample[1], initial[0], stamp=stamp * 1e-9)
+            if self.start_rule.blend_time > 0.0 and not np.allclose(rest, 0.0, atol=1e-9):
+                self.law.adapting = False     # the commands blended are not the law's
+        return initial
+
     def _step(self, stamp, eta, nu, sample, reference_ns):
         law = self.law
         before = getattr(law, "state", None)
         try:
+            initial = self._start(stamp, eta, nu, sample) if self._start_pending else None
             out = law.step(eta, nu, *sample, stamp=stamp * 1e-9)
         except VesselControlError as exc:
             return self._zero(stamp, "the control step failed", f"control step failed: {exc}")
+        if initial is not None:
+            # What z could not carry (22), faded out; z and K_hat only leak meanwhile.
+            self._blend = Blend(initial[0] - out.tau, stamp, self.start_rule.blend_time,
+                                _limits(law))
+        if self._blend is not None:
+            out.tau = self._blend.apply(out.tau, stamp)
+            if self._blend.done(stamp):
+                self._end_blend()
         after = getattr(law, "state", None)
         values = (out.tau, out.e, out.e_dot, out.s, out.z, out.k_hat, sample[0])
         if after is not None:
@@ -348,4 +403,11 @@ class ControlSupervisor:
         self.steps += 1
         self.commanded = True
         self._used_reference_ns = reference_ns
-        return Decision(COMMAND, stamp, output=out, eta_d=sample[0], resumed=resumed)
+        return Decision(COMMAND, stamp, output=out, eta_d=sample[0], resumed=resumed,
+                        started_from=None if initial is None else initial[1])
+
+
+def _limits(law):
+    """Return a law's body-frame actuator limits, or None."""
+    gains = getattr(law, "gains", None)
+    return getattr(law if gains is None else gains, "tau_max", None)
