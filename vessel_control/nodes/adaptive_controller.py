@@ -26,6 +26,13 @@ A managed node (:mod:`vessel_control.nodes.lifecycle`): ``configure`` builds the
 subscribes; **inactive**, it publishes nothing; ``activate`` commands from z = 0, K_hat(0)
 or, with ``activate_from: held``, from z and K_hat as held; ``deactivate``, error processing
 and a ``shutdown`` from active send one zero wrench. It starts in ``start_state``.
+
+A start that joins a running vessel is bumpless (``restart.initial_command``): in realtime
+the node also listens to ``cmd_wrench`` until its first command, and that command continues
+from the last one heard there (a previous instance's), or from zero thrust once that is
+older than ``restart.command_age`` or none was heard while the vessel moves; the core's
+supervisor solves (22) for z and fades out the rest (:mod:`vessel_control.core.safety.
+bumpless`).
 """
 
 from geometry_msgs.msg import WrenchStamped
@@ -42,9 +49,10 @@ from vessel_control.core.safety.rules import COMMAND, IGNORE, REPEAT, WAIT, ZERO
 from vessel_control.core.safety.supervisor import ControlSupervisor
 from vessel_control.messages.build import InternalsMessage, vector_to_wrench
 from vessel_control.messages.cdr import (JointStateSerializer, odometry_from_cdr,
-                                         planar_wrench_to_cdr, trajectory_from_cdr)
+                                         planar_wrench_to_cdr, trajectory_from_cdr,
+                                         wrench_from_cdr)
 from vessel_control.messages.read import (MessageError, odometry_fields_to_state,
-                                          trajectory_rows_to_reference)
+                                          trajectory_rows_to_reference, wrench_fields_to_vector)
 from vessel_control.nodes.executable import run
 from vessel_control.nodes.lifecycle import ManagedVesselNode
 from vessel_control.nodes.publisher_watch import PublisherWatch
@@ -94,7 +102,8 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
         lockstep = settings.mode == "lockstep"
         per_odometry = lockstep or settings.trigger == "odometry"
         self._supervisor = ControlSupervisor(settings.make_law(), settings.state_timeout,
-                                             lockstep, per_odometry, settings.restart_rule)
+                                             lockstep, per_odometry, settings.restart_rule,
+                                             settings.start_rule)
         names = ["e", "e_dot", "s", "eta_d"] + (["z", "k_hat"] if settings.law == "adaptive"
                                                 else [])
         self._internals = InternalsMessage(names, settings.frame_id)
@@ -111,6 +120,13 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
                                      self.guarded(self._on_reference), LATCHED, raw=True,
                                      event_callbacks=QUIET_SUBSCRIPTION)]
         if not lockstep:
+            # What the vessel is getting before this node commands: the last command on
+            # cmd_wrench (a previous instance's), for a bumpless start. Best effort and
+            # volatile match any commander. Not in lockstep, where it would take every
+            # one of the node's own commands at the loop's rate.
+            self._inputs.append(self.create_subscription(
+                WrenchStamped, "cmd_wrench", self.guarded(self._on_command_heard),
+                qos_profile_sensor_data, raw=True, event_callbacks=QUIET_SUBSCRIPTION))
             # Stepping per odometry, the timer only watches the odometry's age.
             self._inputs.append(self.create_timer(settings.dt, self.guarded(
                 self._on_watchdog if per_odometry else self._on_tick)))
@@ -184,6 +200,7 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
         self._supervisor.law = law
         self._supervisor.state_timeout = settings.state_timeout
         self._supervisor.restart_rule = settings.restart_rule
+        self._supervisor.start_rule = settings.start_rule
 
     def _diagnostic_values(self):
         values = {"lifecycle_state": self.lifecycle_state,
@@ -219,6 +236,18 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
             self.drop("reference", str(exc))
             return
         self._act(self._supervisor.add_reference(reference), "reference")
+
+    def _on_command_heard(self, data):
+        """Hold the last command on cmd_wrench until this node's first (a bumpless start)."""
+        if self._supervisor.commanded:
+            return                 # its own from now on
+        try:
+            stamp, frame_id, force, torque = wrench_from_cdr(data)
+            tau, _ = wrench_fields_to_vector(force, torque, "wrench")
+        except MessageError:
+            return                 # not a command the vessel takes: the plant drops it too
+        if frame_id == self.settings.body_frame_id:
+            self._supervisor.heard_command(stamp, tau)
 
     def _on_odometry(self, data):
         self.received["odom"] += 1
@@ -302,6 +331,14 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
 
     def _command(self, decision):
         """Return the messages of a command and its internals, ``[(publisher, message)]``."""
+        if decision.started_from is not None:
+            blend = self._supervisor.blending
+            self.get_logger().info(
+                f"joined a running vessel: the first command continues from "
+                f"{decision.started_from} (z from (22), K_hat(0)"
+                + ("" if blend is None else
+                   f"; the rest faded out over {blend.duration:g} s, z and K_hat only "
+                   f"leaking meanwhile") + ")")
         if decision.resumed is not None:
             self.get_logger().info(f"fresh data again ({decision.resumed} before); "
                                    f"commanding, with z and K_hat as held")

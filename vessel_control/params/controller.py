@@ -8,6 +8,7 @@ from vessel_control.core.laws.adaptive import AdaptiveController
 from vessel_control.core.laws.base import LAWS
 from vessel_control.core.laws.gains import AdaptiveGains, GAIN_CHOICES, GAIN_RANGES
 from vessel_control.core.laws.linearizing import LinearizingController
+from vessel_control.core.safety.bumpless import INITIAL_COMMANDS, StartRule
 from vessel_control.core.safety.rules import RestartRule
 from vessel_control.core.validate import POSITIVE, POSITIVE_OR_INF, Range
 from vessel_control.core.vessel.model import VesselModel
@@ -111,6 +112,29 @@ CONTROLLER_PARAMETERS = (
          "an odometry farther than this (m) from where the previous one's velocity led means "
          "the vessel or its simulator restarted (the state jumping): the law is reset "
          "(.inf: never)", POSITIVE_OR_INF),
+    spec("restart.initial_command", "last_command",
+         "the first command of a start (or an activate from initial) that joins a running "
+         "vessel, one that a command was heard on cmd_wrench for within "
+         "restart.command_age or, in realtime, that moves faster than restart.moving_speed: "
+         "last_command continues from what the vessel is getting (that command, else zero "
+         "thrust), bumpless: z solved from (22) so that the law's first command is that "
+         "one, K_hat = gains.k_hat0, what z cannot carry faded out over "
+         "restart.blend_time with z and K_hat only leaking meanwhile; law: the law's own "
+         "first command from z = 0, K_hat(0). A fresh start on a vessel at rest, and every "
+         "lockstep start with no command heard, is the law's own either way",
+         choices=INITIAL_COMMANDS),
+    spec("restart.blend_time", 1.0,
+         "seconds over which a bumpless start fades out the difference between the command "
+         "the vessel was getting and the law's (0: none, the first command only)",
+         Range(0.0)),
+    spec("restart.command_age", 0.5,
+         "a command heard on cmd_wrench at most this long (s) before a start is what the "
+         "vessel still gets; older, its command timeout has zeroed the thrust (the plant's "
+         "command_timeout)", Range(0.0)),
+    spec("restart.moving_speed", 0.05,
+         "in realtime a start joins a running vessel when the norm of its body velocity "
+         "[u (m/s), v (m/s), r (rad/s)] exceeds this (.inf: only a command heard counts)",
+         POSITIVE_OR_INF),
     MULTIPLE_PUBLISHERS_SPEC,
     spec("input_limits.position", 1.0e6,
          "odometry and reference positions beyond this magnitude (m) are dropped", POSITIVE),
@@ -164,6 +188,7 @@ class ControllerSettings:
     trigger: str = "odometry"
     restart_rule: RestartRule = RestartRule()
     activate_from: str = "initial"
+    start_rule: StartRule = StartRule()
 
     @property
     def dt(self):
@@ -200,6 +225,8 @@ def controller_settings(values):
         state_timeout=v["state_timeout"], trigger=v["trigger"],
         restart_rule=RestartRule(v["restart.backward_time"], v["restart.position_jump"]),
         activate_from=v["activate_from"],
+        start_rule=StartRule(v["restart.initial_command"], v["restart.blend_time"],
+                             v["restart.command_age"], v["restart.moving_speed"]),
         input_limits=InputLimits(v["input_limits.position"], v["input_limits.velocity"],
                                  v["input_limits.acceleration"],
                                  v["input_limits.quaternion_tolerance"]))
