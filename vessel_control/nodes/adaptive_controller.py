@@ -55,8 +55,9 @@ from vessel_control.messages.read import (MessageError, odometry_fields_to_state
                                           trajectory_rows_to_reference, wrench_fields_to_vector)
 from vessel_control.nodes.executable import run
 from vessel_control.nodes.lifecycle import ManagedVesselNode
-from vessel_control.nodes.publisher_watch import PublisherWatch
-from vessel_control.nodes.qos import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION
+from vessel_control.nodes.publisher_watch import LivelinessWatch, PublisherWatch
+from vessel_control.nodes.qos import (LATCHED, offering_liveliness, QUIET_PUBLISHER,
+                                      QUIET_SUBSCRIPTION)
 from vessel_control.params.controller import (CONTROLLER_NODE, CONTROLLER_PARAMETERS,
                                               controller_settings)
 
@@ -86,7 +87,10 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
         self.received = {"odom": 0, "reference": 0}
         # The outputs exist in every state, so that a zero wrench can always go out and
         # the subscribers are matched before the first command.
-        self._cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench", 10,
+        # Offering a liveliness lease: a plant that watches it learns of this node's
+        # death within the lease, not the graph's 20 s.
+        self._cmd_pub = self.create_publisher(WrenchStamped, "cmd_wrench",
+                                              offering_liveliness(10),
                                               event_callbacks=QUIET_PUBLISHER)
         self._internals_pub = self.create_publisher(JointState, "~/internals", 10,
                                                     event_callbacks=QUIET_PUBLISHER)
@@ -127,6 +131,12 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
             self._inputs.append(self.create_subscription(
                 WrenchStamped, "cmd_wrench", self.guarded(self._on_command_heard),
                 qos_profile_sensor_data, raw=True, event_callbacks=QUIET_SUBSCRIPTION))
+            # The odometry's publisher gone (its process killed): known within the
+            # liveliness lease, where the graph keeps it for the DDS lease.
+            self._inputs.append(LivelinessWatch(
+                self, "odom", Odometry, "odometry publisher",
+                "a zero wrench until fresh odometry arrives (z and K_hat held)",
+                self.guarded(self._on_source)).subscription)
             # Stepping per odometry, the timer only watches the odometry's age.
             self._inputs.append(self.create_timer(settings.dt, self.guarded(
                 self._on_watchdog if per_odometry else self._on_tick)))
@@ -248,6 +258,16 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
             return                 # not a command the vessel takes: the plant drops it too
         if frame_id == self.settings.body_frame_id:
             self._supervisor.heard_command(stamp, tau)
+
+    def _on_source(self, change, text):
+        """Answer the odometry's publisher gone with a zero wrench at once."""
+        if change == "lost":
+            self._diagnostics.update("warn", "odometry publisher gone: zero wrench")
+            if self._active:
+                decision = self._supervisor.source_lost(self.get_clock().now().nanoseconds,
+                                                        text)
+                decision.starts_outage = False     # the watch has said so
+                self._act(decision, "odom")
 
     def _on_odometry(self, data):
         self.received["odom"] += 1

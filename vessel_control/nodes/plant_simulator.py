@@ -55,8 +55,9 @@ from vessel_control.messages.read import MessageError, wrench_fields_to_vector, 
 from vessel_control.nodes.base import VesselNode
 from vessel_control.nodes.executable import run
 from vessel_control.nodes.plant_steps import PlantSteps, RESEND_PERIOD
-from vessel_control.nodes.publisher_watch import PublisherWatch
-from vessel_control.nodes.qos import QUIET_PUBLISHER, QUIET_SUBSCRIPTION
+from vessel_control.nodes.publisher_watch import LivelinessWatch, PublisherWatch
+from vessel_control.nodes.qos import (offering_liveliness, QUIET_PUBLISHER,
+                                      QUIET_SUBSCRIPTION)
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS, plant_settings
 
 __all__ = ["PlantSimulator", "main"]
@@ -98,7 +99,9 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
         self.odometry_in_order = 0
 
         quiet = {"event_callbacks": QUIET_PUBLISHER}
-        self._odom_pub = self.create_publisher(Odometry, "odom", 10, **quiet)
+        # Offering a liveliness lease: a controller learns of this node's death within it.
+        self._odom_pub = self.create_publisher(Odometry, "odom", offering_liveliness(10),
+                                               **quiet)
         self._applied_pub = self.create_publisher(WrenchStamped, "disturbance/applied", 10,
                                                   **quiet)
         self._truth_pub = None if self._odom_link is None else self.create_publisher(
@@ -125,6 +128,9 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
         if settings.mode == "realtime":
             self._clock_pub = None
             self.create_timer(settings.dt, self._on_tick, clock=steady)
+            self._commander_gone = False
+            LivelinessWatch(self, "cmd_wrench", WrenchStamped, "commander",
+                            "thrust set to zero until the next command", self._on_commander)
             if self._links:
                 self.create_timer(settings.link_resolution, self._on_link_timer, clock=steady)
         elif settings.mode == "lockstep":
@@ -300,7 +306,8 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
         if not plant.apply(tau, now):
             self._stopped(t0)
             return False
-        if self.command_timeouts and expired:
+        if (self.command_timeouts or self._commander_gone) and expired:
+            self._commander_gone = False
             self._diagnostics.update("ok", "stepping")
         return True
 
@@ -330,6 +337,18 @@ class PlantSimulator(PlantSteps, VesselNode, name=PLANT_NODE, parameters=PLANT_P
             self.warn_throttled(
                 "disturbance: force.z, torque.x and torque.y are ignored by the planar model")
         self._plant.external = ConstantDisturbance(value, frames[msg.header.frame_id])
+
+    def _on_commander(self, change, text):
+        """Realtime: answer the commander gone (liveliness lost) with zero thrust at once."""
+        if change != "lost" or not self._plant.started:
+            return
+        t0, plant = self.time, self._plant
+        if not plant.catch_up(self.get_clock().now().nanoseconds):
+            self._stopped(t0)
+            return
+        plant.command = np.zeros(3)          # as the command timeout: command_ns kept
+        self._commander_gone = True
+        self._diagnostics.update("warn", "commander gone: zero thrust")
 
 
 def main(args=None):

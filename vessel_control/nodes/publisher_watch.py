@@ -7,16 +7,25 @@ to the core's :class:`~vessel_control.core.safety.single_publisher.SinglePublish
 changed naming the nodes, and reports a ``<node>: publishers`` status on ``/diagnostics``
 (WARN, or ERROR while refusing) as long as a topic has several, and OK once when it is
 over. The node asks :attr:`PublisherWatch.blocked` before it acts.
+
+:class:`LivelinessWatch` learns sooner that a topic's publisher died: the graph keeps a
+SIGKILLed node for the DDS participant lease (20 s in Fast DDS), whereas a subscription
+that requests a liveliness lease hears within it that a publisher offering one (the
+package's odometry and command publishers, :func:`~vessel_control.nodes.qos.
+offering_liveliness`) is gone. The core's :class:`~vessel_control.core.safety.liveliness.
+PeerLiveliness` reads its events.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 
+from vessel_control.core.safety.liveliness import PeerLiveliness
 from vessel_control.core.safety.single_publisher import SinglePublisherGuard
 from vessel_control.nodes.diagnostics import DIAGNOSTIC_LEVELS
-from vessel_control.nodes.qos import QUIET_PUBLISHER
+from vessel_control.nodes.qos import LIVELINESS_LEASE, LIVELINESS_WATCH, QUIET_PUBLISHER
 
-__all__ = ["PUBLISHER_CHECK_PERIOD", "PublisherWatch"]
+__all__ = ["LivelinessWatch", "PUBLISHER_CHECK_PERIOD", "PublisherWatch"]
 
 #: Seconds (steady clock) between looks at the graph.
 PUBLISHER_CHECK_PERIOD = 0.5
@@ -102,3 +111,54 @@ class PublisherWatch:
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = node.get_clock().now().to_msg()
         self._pub.publish(msg)
+
+
+class LivelinessWatch:
+    """
+    Watch ``topic`` of ``node`` for its last live publisher going (and one coming back).
+
+    A subscription of its own (:data:`~vessel_control.nodes.qos.LIVELINESS_WATCH`, raw,
+    its messages dropped) whose liveliness events the core's :class:`PeerLiveliness`
+    reads; each change is logged (a warning when lost) and handed to ``on_change``.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node.
+    topic : str
+        The topic (as the node uses it) and its message type ``msg_type``.
+    msg_type : type
+        The topic's message type.
+    role : str
+        What the publisher is to the node (``"odometry publisher"``), for the messages.
+    then : str
+        What the node does when it is lost (``"zero thrust"``), for the warning.
+    on_change : callable
+        Called with ``("lost" | "back" | "alive", text)`` (see :meth:`PeerLiveliness.
+        update`).
+
+    """
+
+    def __init__(self, node, topic, msg_type, role, then, on_change):
+        self._node, self._then, self._on_change = node, then, on_change
+        self.peer = PeerLiveliness(node.resolve_topic_name(topic), role, LIVELINESS_LEASE)
+        events = SubscriptionEventCallbacks(liveliness=self._on_event,
+                                            use_default_callbacks=False)
+        self.subscription = node.create_subscription(msg_type, topic, _drop, LIVELINESS_WATCH,
+                                                     raw=True, event_callbacks=events)
+
+    def _on_event(self, event):
+        said = self.peer.update(event.alive_count, event.not_alive_count,
+                                event.alive_count_change, event.not_alive_count_change)
+        if said is None:
+            return
+        # Two calls: rclpy keys a log call's severity to the line it is on.
+        if said[0] == "lost":
+            self._node.get_logger().warning(f"{said[1]}: {self._then}")
+        else:
+            self._node.get_logger().info(said[1])
+        self._on_change(*said)
+
+
+def _drop(_data):
+    """Drop a message: the watch only wants the subscription's events."""

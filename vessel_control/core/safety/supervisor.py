@@ -274,6 +274,19 @@ class ControlSupervisor:
         self._latest = (stamp, eta, nu)
         return Decision(NOTHING)
 
+    def source_lost(self, now, detail):
+        """
+        Take the loss of the odometry's publisher at ``now`` (ns): a zero wrench, a Decision.
+
+        The odometry held is forgotten, so that no cycle steps the law on it again; the
+        law resumes, z and K_hat held, on the next odometry (a restarted source's, which
+        the restart rule then judges). Nothing is sent before the first command.
+        """
+        self._latest = self._pending = None
+        if not self.commanded:
+            return Decision(NOTHING)
+        return self._zero(now, "odometry publisher gone", detail)
+
     def _ignore(self, detail):
         self.out_of_order += 1
         return Decision(IGNORE, detail=detail)
