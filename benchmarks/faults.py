@@ -21,6 +21,11 @@ vessel tracks, then SIGKILLs one node, starts it again and measures what follows
   the zero wrenches sent, and the time to track again once it is back (with a new time
   base: the trajectory starts over).
 
+``--faults`` runs some of them only (``--faults controller`` for the controller's).
+``--detection N`` also kills the plant and the controller N times each, in turn, and
+measures how long the other takes to report it gone (:func:`dead_peer_detection`: the
+liveliness lease of their topics, :data:`~vessel_control.nodes.qos.LIVELINESS_LEASE`).
+
 "Tracking" is a position error (the controller's own ``e``) under ``TRACK_TOLERANCE``
 for ``TRACK_HOLD`` seconds of odometry stamps. Times are wall-clock seconds on this
 machine; they are figures, and the tests (``test/system/test_fault_nodes.py``) run the same
@@ -36,9 +41,10 @@ import numpy as np
 
 from benchmarks.processes import NodeProcesses, NODES, REALTIME
 
-__all__ = ["GATED_REFERENCE", "LoopProcesses", "TRACK_HOLD", "TRACK_TOLERANCE", "add_arguments",
-           "controller_killed", "format_figures", "fresh_command", "fresh_start",
-           "generator_killed", "load_k_hat0", "measure", "plant_killed", "run_command"]
+__all__ = ["FAULTS", "GATED_REFERENCE", "LoopProcesses", "TRACK_HOLD", "TRACK_TOLERANCE",
+           "add_arguments", "controller_killed", "dead_peer_detection", "format_detection",
+           "format_figures", "fresh_command", "fresh_start", "generator_killed", "load_k_hat0",
+           "measure", "plant_killed", "run_command"]
 
 #: Tracking: the position error below this (m) ...
 TRACK_TOLERANCE = 0.1
@@ -153,9 +159,13 @@ class LoopProcesses(NodeProcesses):
 
     # --- watching ---------------------------------------------------------------------
     def first_command(self, after_ns, nonzero=True):
-        """Return the first command ``(receipt, stamp, tau)`` stamped after ``after_ns``."""
+        """
+        Return the first command ``(receipt, stamp, tau)`` stamped after ``after_ns``.
+
+        A nonzero one (``nonzero=True``), a zero wrench (False) or either (None).
+        """
         return next((c for c in self.commands if c[1] > after_ns
-                     and (bool(np.any(c[2])) == nonzero)), None)
+                     and (nonzero is None or bool(np.any(c[2])) == nonzero)), None)
 
     def tracking_since(self, after_ns):
         """
@@ -181,6 +191,11 @@ class LoopProcesses(NodeProcesses):
         """Return the first ``/diagnostics`` status ``message`` of ``node`` after ``after_ns``."""
         return next((s for s in self.status.get(node, ()) if s[0] > after_ns
                      and s[1] == message), None)
+
+    def status_containing(self, node, after_ns, text):
+        """Return the first status of ``node`` with ``text`` after ``after_ns``."""
+        return next((s for s in self.status.get(node, ()) if s[0] > after_ns
+                     and text in s[1]), None)
 
     def start_all(self, timeout):
         """Start the three nodes and wait until the vessel tracks."""
@@ -281,8 +296,9 @@ def controller_killed(loop, timeout=60.0, gate=False):
     """
     fresh = fresh_start()
     killed = loop.kill("adaptive_controller")
-    zero = loop.spin_until(lambda: loop.status_after("plant_simulator", killed,
-                                                     "command timeout: zero thrust"), timeout)
+    # Zero thrust: the command timeout's, or the commander's liveliness lost, first.
+    zero = loop.spin_until(lambda: loop.status_containing("plant_simulator", killed,
+                                                          ": zero thrust"), timeout)
     # Every command stamped before the kill has arrived by then (0.5 s later).
     last = max((c[1] for c in loop.commands), default=None)
     if gate:
@@ -292,10 +308,14 @@ def controller_killed(loop, timeout=60.0, gate=False):
         loop.spin_until(lambda: all(now > before for now, before in
                                     zip(loop.listeners(), heard)), timeout)
         loop.open_gate()
-        first = loop.spin_until(lambda: loop.first_command(restarted), timeout)
+        first = loop.spin_until(lambda: loop.first_command(restarted, nonzero=None), timeout)
         since = loop.spin_until(lambda: loop.tracking_since(restarted), timeout)
     else:
-        restarted, first, since = _restart_and_track(loop, "adaptive_controller", timeout)
+        restarted = loop.start("adaptive_controller")
+        # The new controller's first command may be zero (a bumpless start continuing
+        # from the zero thrust the plant's command timeout holds): any command counts.
+        first = loop.spin_until(lambda: loop.first_command(restarted, nonzero=None), timeout)
+        since = loop.spin_until(lambda: loop.tracking_since(restarted), timeout)
     # The plant says when commands come again (its diagnostics, stamped by its clock):
     # unlike the probe, it cannot have joined the new controller late.
     resumed = loop.spin_until(lambda: loop.status_after("plant_simulator", restarted,
@@ -320,6 +340,8 @@ def controller_killed(loop, timeout=60.0, gate=False):
         "restart_to_first_command_s": _seconds(resumed_ns, restarted),
         "first_command_heard": first is not None and same is not None,
         "first_command_after_restart": None if same is None else first[2].tolist(),
+        # A bumpless start says what it continued from (restart.initial_command).
+        "joined_running_vessel": "joined a running vessel" in loop.log("adaptive_controller"),
         "fresh_law_on_the_same_input": same,
         "error_at_restart_m": error,
         "k_hat_at_first_command_heard": k_hat,
@@ -365,15 +387,96 @@ def generator_killed(loop, timeout=60.0):
     }
 
 
-def measure(domain=None, timeout=90.0):
+#: The faults :func:`measure` runs, by name.
+FAULTS = {"controller": controller_killed, "plant": plant_killed,
+          "generator": generator_killed}
+#: What each node says on ``/diagnostics`` once its peer is gone (LivelinessWatch).
+_GONE = {"plant_simulator": ("adaptive_controller", "odometry publisher gone"),
+         "adaptive_controller": ("plant_simulator", "commander gone")}
+#: What each is to its watcher, as the watcher's log names it.
+_ROLES = {"plant_simulator": "odometry publisher", "adaptive_controller": "commander"}
+
+
+def _commanding(loop, after_ns, timeout):
+    """Spin until a nonzero command stamped after ``after_ns`` arrives; it, or None."""
+    return loop.spin_until(lambda: loop.first_command(after_ns), timeout)
+
+
+def _watching(loop, watcher, role, since_ns):
+    """Return whether ``watcher`` logged that it watches a live ``role`` after ``since_ns``."""
+    return any(("watching the " + role) in line or (f"has a live {role} again") in line
+               for line in loop.log(watcher).splitlines()
+               if (_log_instant(line) or 0) > since_ns)
+
+
+def dead_peer_detection(loop, kills=5, timeout=60.0):
     """
-    Run the three faults, each on a fresh loop; return their figures.
+    SIGKILL the plant and the controller in turn, ``kills`` times each; the detection times.
+
+    The loop must be commanding. After each kill the other node's ``/diagnostics`` status
+    saying its peer is gone (``odometry publisher gone``, ``commander gone``) is awaited,
+    and its stamp (the node's clock) taken from the kill; the node is then started again
+    and the loop commands again before the next kill, which waits for the watcher to say
+    it watches the new peer (a watcher that has not matched it yet could not tell).
 
     Returns
     -------
     dict
-        ``controller``, ``plant``, ``generator`` (what :func:`controller_killed`,
-        :func:`plant_killed` and :func:`generator_killed` return) and ``load_average``
+        Per killed node (``plant_simulator``, ``adaptive_controller``): ``seconds``, the
+        detection time of each kill (None where it never came within ``timeout``), and
+        ``median``.
+
+    """
+    figures = {name: {"seconds": []} for name in _GONE}
+    starts = dict.fromkeys(_GONE, 0)
+    for _ in range(kills):
+        for name, (watcher, text) in _GONE.items():
+            # A watcher that has not yet matched a restarted peer could not tell its death:
+            # it says when it watches it (its log), since either of them last started.
+            role, since = _ROLES[name], max(starts[name], starts[watcher])
+            if loop.spin_until(lambda: _watching(loop, watcher, role, since), timeout) is None:
+                raise RuntimeError(f"{watcher} never watched the {role}; the nodes' output:\n"
+                                   + loop.logs())
+            killed = loop.kill(name)
+            seen = loop.spin_until(lambda: loop.status_containing(watcher, killed, text),
+                                   timeout)
+            figures[name]["seconds"].append(_seconds(seen and seen[0], killed))
+            restarted = starts[name] = loop.start(name)
+            if _commanding(loop, restarted, timeout) is None:
+                raise RuntimeError(f"the loop did not command again after {name} restarted; "
+                                   f"the nodes' output:\n" + loop.logs())
+    for entry in figures.values():
+        measured = [t for t in entry["seconds"] if t is not None]
+        entry["median"] = float(np.median(measured)) if measured else None
+    return figures
+
+
+def measure(domain=None, timeout=90.0, faults=tuple(FAULTS), detection=0, gate=False,
+            controller=()):
+    """
+    Run the faults, each on a fresh loop; return their figures.
+
+    Parameters
+    ----------
+    domain : int, optional
+        The ROS domain (one of 215..232 by default).
+    timeout : float
+        Seconds (wall clock) to wait for each event.
+    faults : sequence of str
+        Names in :data:`FAULTS`.
+    detection : int
+        Kills of each of the plant and the controller for :func:`dead_peer_detection`
+        (0: none).
+    gate : bool
+        The restarted controller's reference gated (:func:`controller_killed`).
+    controller : sequence of str
+        More ``name:=value`` parameters of the controller (each start of it).
+
+    Returns
+    -------
+    dict
+        One entry per fault run (what :func:`controller_killed`, :func:`plant_killed` and
+        :func:`generator_killed` return), ``detection`` if run, and ``load_average``
         before and after.
 
     """
@@ -381,11 +484,17 @@ def measure(domain=None, timeout=90.0):
     # realtime benchmark's (1..9) domains, which runs elsewhere on the machine may use.
     domain = 215 + os.getpid() % 18 if domain is None else domain
     figures = {"load_before": list(os.getloadavg())}
-    for key, fault in (("controller", controller_killed), ("plant", plant_killed),
-                       ("generator", generator_killed)):
-        with LoopProcesses(domain) as loop:
+    extra = {"adaptive_controller": tuple(controller)}
+    for key in faults:
+        with LoopProcesses(domain, extra) as loop:
             loop.start_all(timeout)
-            figures[key] = fault(loop, timeout)
+            figures[key] = controller_killed(loop, timeout, gate) if key == "controller" \
+                else FAULTS[key](loop, timeout)
+    if detection:
+        with LoopProcesses(domain, extra) as loop:
+            started = min(loop.start(name) for name in NODES)
+            loop.wait_for(lambda: loop.first_command(started), timeout, "the loop did not close")
+            figures["detection"] = dead_peer_detection(loop, detection, timeout)
     figures["load_after"] = list(os.getloadavg())
     return figures
 
@@ -402,8 +511,34 @@ def _triple(values):
     return "-" if values is None else f"({values[0]:.0f}, {values[1]:.0f}, {values[2]:.1f})"
 
 
+def format_detection(detection):
+    """Return :func:`dead_peer_detection`'s figures as Markdown lines."""
+    rows = ["| killed | reported by | detection (s), each kill | median |", "|---|---|---|---|"]
+    for name, (watcher, text) in _GONE.items():
+        entry = detection[name]
+        each = ", ".join(_fmt(t, "") for t in entry["seconds"])
+        rows.append(f"| {name} | {watcher} (`{text}`) | {each} | {_fmt(entry['median'])} |")
+    return "\n".join(rows)
+
+
 def format_figures(figures):
-    """Return the figures as Markdown lines."""
+    """Return the figures as Markdown lines (the faults run, then the detection)."""
+    lines = [_format_faults(figures)] if all(k in figures for k in FAULTS) else [
+        _format_some(figures, key) for key in FAULTS if key in figures]
+    if "detection" in figures:
+        lines.append("\n" + format_detection(figures["detection"]))
+    lines.append(f"\nload average {figures['load_before'][0]:.2f} before, "
+                 f"{figures['load_after'][0]:.2f} after")
+    return "\n".join(lines)
+
+
+def _format_some(figures, key):
+    """Return one fault's figures as ``name: value`` lines."""
+    return "\n".join([f"{key} SIGKILLed:"] + [f"  {name}: {value}"
+                                              for name, value in figures[key].items()])
+
+
+def _format_faults(figures):
     c, p, g = figures["controller"], figures["plant"], figures["generator"]
     return "\n".join([
         "| fault | figure | measured |", "|---|---|---|",
@@ -435,9 +570,7 @@ def format_figures(figures):
         f"| generator SIGKILLed | kill to the first zero wrench | "
         f"{_fmt(g['kill_to_zero_wrench_s'])} |",
         f"| | zero wrenches until it is back | {g['zero_wrenches']} |",
-        f"| | restart to tracking again | {_fmt(g['restart_to_tracking_s'])} |",
-        f"\nload average {figures['load_before'][0]:.2f} before, "
-        f"{figures['load_after'][0]:.2f} after"])
+        f"| | restart to tracking again | {_fmt(g['restart_to_tracking_s'])} |"])
 
 
 def add_arguments(parser):
@@ -445,12 +578,27 @@ def add_arguments(parser):
     parser.add_argument("--json", help="also write the figures as JSON here")
     parser.add_argument("--domain", type=int, default=None,
                         help="ROS domain id (default: one of 215..232, by process id)")
+    parser.add_argument("--faults", nargs="*", choices=list(FAULTS), default=list(FAULTS),
+                        help="the faults to run, each on a fresh loop (default: all three; "
+                             "--faults with no name: none)")
+    parser.add_argument("--detection", type=int, default=0, metavar="N",
+                        help="also SIGKILL the plant and the controller N times each and "
+                             "measure how long the other takes to report it gone")
+    parser.add_argument("--gate", action="store_true",
+                        help="the restarted controller's reference relayed by the probe once "
+                             "it hears the controller, so that its first command and first "
+                             "second are heard (the restart's times then include that wait)")
+    parser.add_argument("--controller-parameter", action="append", default=[],
+                        metavar="NAME:=VALUE",
+                        help="a parameter of the controller, e.g. "
+                             "restart.initial_command:=law (repeatable)")
     parser.set_defaults(func=run_command)
 
 
 def run_command(args):
-    """Measure the three faults and print the table; 0."""
-    figures = measure(args.domain)
+    """Measure the faults (and the detection) and print the tables; 0."""
+    figures = measure(args.domain, faults=args.faults, detection=args.detection,
+                      gate=args.gate, controller=args.controller_parameter)
     print(format_figures(figures))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as stream:

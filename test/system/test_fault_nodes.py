@@ -4,8 +4,9 @@ A node that dies: the three nodes as processes in realtime, one SIGKILLed and st
 The same functions as ``python -m benchmarks faults``, which measures the times;
 here only the behaviour is asserted, with generous timeouts (the machine is shared): the
 plant's watchdog zeroes the thrust, the controller falls to zero wrenches, a restarted
-controller's first command is no larger than a fresh start's, a restarted plant makes the
-controller reset, and the vessel tracks again every time.
+controller's first command continues from the zero thrust the vessel is getting (a bumpless
+start), a restarted plant makes the controller reset, and the vessel tracks again every
+time.
 """
 
 import numpy as np
@@ -30,15 +31,19 @@ def test_a_killed_controller_gives_zero_thrust_and_a_restarted_one_tracks_again(
     loop.start_all(TIMEOUT)
     figures = controller_killed(loop, TIMEOUT, gate=True)
     print(figures)
-    assert figures["zero_thrust"], "the plant's command_timeout never zeroed the thrust"
-    assert "no command for 0.5 s (command_timeout): thrust set to zero" in \
-        loop.log("plant_simulator")
+    assert figures["zero_thrust"], "the plant never zeroed the thrust"
+    # The command timeout or the commander's liveliness lost, whichever came first.
+    plant_log = loop.log("plant_simulator")
+    assert "no command for 0.5 s (command_timeout): thrust set to zero" in plant_log or \
+        "the commander on /cmd_wrench is gone" in plant_log, plant_log[-2000:]
     assert figures["odometry_unanswered"] > 0
-    # The restarted controller starts from its initial state: its first command is the
-    # first command of a fresh start (z = 0, K_hat(0)) on the same input, no larger jump.
+    # The restarted controller joins a moving vessel whose thrust the plant has zeroed
+    # (the killed controller's last command is older than restart.command_age): its
+    # first command continues from zero, where a fresh law's would not.
     assert figures["first_command_heard"], figures
-    np.testing.assert_allclose(figures["first_command_after_restart"],
-                               figures["fresh_law_on_the_same_input"], rtol=1e-9, atol=1e-9)
+    assert figures["joined_running_vessel"], loop.log("adaptive_controller")[-2000:]
+    np.testing.assert_allclose(figures["first_command_after_restart"], 0.0, atol=1e-9)
+    assert np.linalg.norm(figures["fresh_law_on_the_same_input"]) > 1.0
     assert figures["restart_to_tracking_s"] is not None, "no tracking after the restart"
 
 
