@@ -116,9 +116,11 @@ def test_the_start_rule_says_what_the_vessel_is_getting():
     tau, why = rule.initial(10**9, moving, (700_000_000, [3.0, 2.0, 1.0]), lockstep=False)
     np.testing.assert_array_equal(tau, [3.0, 2.0, 1.0])
     assert "last command on cmd_wrench, 0.300 s old" in why
-    tau, why = rule.initial(2 * 10**9, still, (700_000_000, [3.0, 2.0, 1.0]), lockstep=False)
+    tau, why = rule.initial(2 * 10**9, moving, (700_000_000, [3.0, 2.0, 1.0]), lockstep=False)
     np.testing.assert_array_equal(tau, np.zeros(3))
-    assert "1.300 s old, more than command_age 0.5 s" in why
+    assert "1.300 s old, more than command_age 0.5 s, and the vessel moving" in why
+    # At rest, its thrust zeroed by the command timeout: a fresh start, as from rest.
+    assert rule.initial(2 * 10**9, still, (700_000_000, [3.0, 2.0, 1.0]), False) is None
     tau, why = rule.initial(0, moving, None, lockstep=False)
     assert not np.any(tau) and "vessel moving" in why
     assert rule.initial(0, still, None, lockstep=False) is None           # a fresh start

@@ -65,6 +65,9 @@ class StartRule:
         None means a fresh start: the law's own first command. ``nu`` is the body
         velocity of the first odometry, ``heard`` ``(stamp, tau)`` of the last command
         heard from another commander (stamps in ns, ``tau`` body-frame [X, Y, N]) or None.
+        A start joins a running vessel when a command was heard within ``command_age``
+        (the vessel gets it still) or, in realtime, when the vessel moves (its thrust
+        zeroed by then: zero); a vessel at rest whose thrust is zero starts fresh.
         """
         if self.initial_command == "law":
             return None
@@ -74,12 +77,15 @@ class StartRule:
             if age <= self.command_age:
                 return (np.array(tau, dtype=float),
                         f"the last command on cmd_wrench, {age:.3f} s old")
-            return (np.zeros(3), f"zero thrust: the last command on cmd_wrench is {age:.3f} s "
-                                 f"old, more than command_age {self.command_age:g} s")
         speed = float(np.linalg.norm(nu))
         if not lockstep and speed > self.moving_speed:
-            return (np.zeros(3), f"zero thrust: no command heard and the vessel moving "
-                                 f"(|nu| = {speed:.3f} > {self.moving_speed:g})")
+            if heard is None:
+                return (np.zeros(3), f"zero thrust: no command heard and the vessel moving "
+                                     f"(|nu| = {speed:.3f} > {self.moving_speed:g})")
+            return (np.zeros(3), f"zero thrust: the last command on cmd_wrench is {age:.3f} s "
+                                 f"old, more than command_age {self.command_age:g} s, and the "
+                                 f"vessel moving (|nu| = {speed:.3f})")
+        # At rest with its thrust zeroed (or in lockstep): a fresh start.
         return None
 
 
