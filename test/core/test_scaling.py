@@ -172,3 +172,22 @@ def test_froude_scaled_vessel_with_the_bis_linearizing_law_is_the_paper_run():
         np.testing.assert_allclose(getattr(si, name) / np.array(unit),
                                    getattr(normalized, name), rtol=0, atol=1e-9,
                                    err_msg=name)
+
+
+@pytest.mark.parametrize("k_i_axes", [None, (25.0, 10.0, 0.0)])
+def test_a_scaled_law_starts_bumplessly_from_an_si_command(k_i_axes):
+    """start_from through the scaling: the first SI command is the one the vessel gets."""
+    units = BisScaling(76.2, 6.0e6)
+    gains = AdaptiveGains() if k_i_axes is None else AdaptiveGains(k_i=k_i_axes)
+    law = ScaledController(AdaptiveController(gains), units, dt=0.01 * units.time)
+    rng = np.random.default_rng(7)
+    eta = rng.normal(size=3) * (5.0, 5.0, 0.3)
+    nu = rng.normal(size=3) * (0.5, 0.5, 0.01)
+    eta_d, eta_d_dot = eta + (0.5, -0.3, 0.02), np.array([0.4, 0.1, 0.005])
+    tau = np.array([2.0e4, -1.5e4, 3.0e5])                 # N, N, N m
+    rest = law.start_from(eta, nu, eta_d, eta_d_dot, tau, stamp=12.0)
+    first = law.step(eta, nu, eta_d, eta_d_dot, stamp=12.0).tau
+    np.testing.assert_allclose(first + rest, tau, rtol=1e-9, atol=1e-6)
+    if k_i_axes is None:
+        np.testing.assert_allclose(rest, 0.0, atol=1e-6)     # within the integral's reach
+    assert not hasattr(ScaledController(LinearizingController(), units), "start_from")

@@ -183,6 +183,26 @@ class ScaledController:
         """Reset the wrapped law."""
         self.law.reset()
 
+    @property
+    def start_from(self):
+        """
+        The wrapped law's bumpless start, on SI inputs (AttributeError for a law without).
+
+        ``start_from(eta, nu, eta_d, eta_d_dot, tau, stamp=None)`` hands the law the bis
+        values of the inputs and of the body-frame command ``tau`` (N, N, N m) its next step
+        should give, and returns what it cannot carry, in SI.
+        """
+        inner = self.law.start_from      # a law without one (L) has none here either
+
+        def start_from(eta, nu, eta_d, eta_d_dot, tau, stamp=None):
+            u = self.scaling
+            rest = inner(_divided(eta, u.pose), _divided(nu, u.velocity),
+                         _divided(eta_d, u.pose), _divided(eta_d_dot, u.velocity),
+                         _divided(tau, u.generalized_force),
+                         stamp=None if stamp is None else stamp / u.time)
+            return np.array(_times(rest, u.generalized_force))
+        return start_from
+
     def step_values(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot=None, stamp=None):
         """
         One step of the law on the bis values of SI inputs, as tuples.
