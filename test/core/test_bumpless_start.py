@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.laws.adaptive import AdaptiveController, TANH_REACH
+from vessel_control.core.laws.adaptive import AdaptiveController
 from vessel_control.core.laws.gains import AdaptiveGains
 from vessel_control.core.laws.linearizing import LinearizingController
+from vessel_control.core.laws.start import TANH_REACH
 from vessel_control.core.reference.grid import ReferenceGrid
 from vessel_control.core.reference.trajectories import EllipseTrajectory
 from vessel_control.core.safety.bumpless import Blend, StartRule

@@ -28,11 +28,8 @@ or, with ``activate_from: held``, from z and K_hat as held; ``deactivate``, erro
 and a ``shutdown`` from active send one zero wrench. It starts in ``start_state``.
 
 A start that joins a running vessel is bumpless (``restart.initial_command``): in realtime
-the node also listens to ``cmd_wrench`` until its first command, and that command continues
-from the last one heard there (a previous instance's), or from zero thrust once that is
-older than ``restart.command_age`` or none was heard while the vessel moves; the core's
-supervisor solves (22) for z and fades out the rest (:mod:`vessel_control.core.safety.
-bumpless`).
+the node listens to ``cmd_wrench`` until its first command, which continues from the last
+one heard there, or from zero thrust (:mod:`vessel_control.core.safety.bumpless`).
 """
 
 from geometry_msgs.msg import WrenchStamped

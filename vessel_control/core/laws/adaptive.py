@@ -47,7 +47,6 @@ cannot carry it returns, for the caller to blend out.
 """
 
 from collections import deque
-import copy
 import math
 
 import numpy as np
@@ -57,10 +56,11 @@ from vessel_control.core.laws.base import (ControlOutput, signed_power, tracking
                                            unit_saturation)
 from vessel_control.core.laws.gains import AdaptiveGains, AdaptiveState
 from vessel_control.core.laws.implicit import implicit_surface, implicit_surface_linear
+from vessel_control.core.laws.start import start_law_from
 from vessel_control.core.validate import as_vector, positive
 from vessel_control.core.vessel.model import wrap_angle
 
-__all__ = ["AdaptiveController", "ELAPSED_BOUNDS", "PERIOD_TOLERANCE", "TANH_REACH"]
+__all__ = ["AdaptiveController", "ELAPSED_BOUNDS", "PERIOD_TOLERANCE"]
 
 #: The elapsed time between two steps that the law uses, as multiples of ``dt``: a shorter
 #: one (a burst) counts as the lower bound; a gap longer than the upper bound is an outage,
@@ -71,10 +71,6 @@ ELAPSED_BOUNDS = (0.25, 5.0)
 #: into the command (chatter after 20 s 0.016 / 0.020 / 0.005 on X / Y / N with the samples
 #: +-0.5 ms off the grid, against 0.003 / 0.005 / 0.003 on it; test_delay_margin.py).
 PERIOD_TOLERANCE = 0.25
-#: The share of ``k_I`` a bumpless start (:meth:`AdaptiveController.start_from`) may put into
-#: ``k_I tanh(z)``: tanh reaches 1 only as z -> inf, and a z that large would take many
-#: times 1 / kappa to leak away.
-TANH_REACH = 0.99
 
 
 def _floats(vector):
@@ -161,64 +157,8 @@ class AdaptiveController:
         self._sent = deque()
 
     def start_from(self, eta, nu, eta_d, eta_d_dot, tau, stamp=None):
-        """
-        Start from K_hat(0) and the z whose next step commands ``tau``, as far as it can.
-
-        Solves the law's output equation (22) for z: the command is
-        ``tau_n = f(s, K_hat) - k_I sigma[z]`` and ``tau = R^T(psi) tau_n`` (3), so with
-        K_hat = K_hat(0) the next :meth:`step` on the same inputs commands ``tau`` when
-        ``sigma[z] = (f(s, K_hat(0)) - R(psi) tau) / k_I`` per Earth axis. Each element
-        of ``sigma[z]`` is bounded to the integral term's reach (1 for the saturation,
-        :data:`TANH_REACH` for tanh) and z to ``z_max``; the stamps and commands held for
-        the period and the delay prediction are left as they are.
-
-        Parameters
-        ----------
-        eta, nu, eta_d, eta_d_dot : array_like, shape (3,)
-            The inputs the next step will take (as for :meth:`step`).
-        tau : array_like, shape (3,)
-            Body-frame command [X (N), Y (N), N (N m)] the next step should give.
-        stamp : float, optional
-            The instant (s) the next step will be given.
-
-        Returns
-        -------
-        numpy.ndarray, shape (3,)
-            ``tau`` minus the next step's command (body frame): zero (to rounding) when the
-            integral term can carry the whole difference and no limit clips the command.
-
-        """
-        g = self.gains
-        tau = as_vector("tau", tau)
-        self._z = (0.0, 0.0, 0.0)
-        self._k = tuple(float(k) for k in g.k_hat0)
-        # f(s, K_hat(0)): the Earth-frame command with z = 0 and no clipping.
-        free = np.array(self._preview(eta, nu, eta_d, eta_d_dot, stamp, clip=False)[1])
-        psi = float(np.asarray(eta, dtype=float)[2])
-        c, s = math.cos(psi), math.sin(psi)
-        target = np.array([c * tau[0] - s * tau[1], s * tau[0] + c * tau[1], tau[2]])  # R tau
-        # Per axis: k_I and z_max may differ between x, y and psi; an axis without an
-        # integral term (k_I = 0) starts from z = 0.
-        k_i, z_max = np.array(self._k_i), np.array(self._z_max)
-        carried = k_i > 0.0
-        if np.any(carried):
-            wanted = np.divide(free - target, k_i, out=np.zeros(3), where=carried)  # (22)
-            if self._use_tanh:
-                reach = np.minimum(TANH_REACH, np.tanh(z_max))
-                z = np.arctanh(np.clip(wanted, -reach, reach))
-            else:
-                reach = np.minimum(1.0, z_max)
-                z = np.clip(wanted, -reach, reach)
-            self._z = tuple(float(v) if c else 0.0 for v, c in zip(z, carried))
-        return tau - np.array(self._preview(eta, nu, eta_d, eta_d_dot, stamp, clip=True)[0])
-
-    def _preview(self, eta, nu, eta_d, eta_d_dot, stamp, clip):
-        """Return the next step's values on these inputs, without advancing this law."""
-        preview = copy.copy(self)
-        preview._sent = deque(self._sent)
-        if not clip:
-            preview.gains = self.gains.with_(tau_max=None)
-        return preview.step_values(eta, nu, eta_d, eta_d_dot, stamp=stamp)
+        """Solve (22) for the z whose next step commands ``tau``: :func:`start_law_from`."""
+        return start_law_from(self, eta, nu, eta_d, eta_d_dot, tau, stamp=stamp)
 
     def _periods(self, stamp):
         """

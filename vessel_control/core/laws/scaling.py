@@ -184,9 +184,18 @@ class ScaledController:
         self.law.reset()
 
     @property
+    def adapting(self):
+        """Get or set whether the wrapped law adapts (held during a bumpless start's blend)."""
+        return getattr(self.law, "adapting", True)
+
+    @adapting.setter
+    def adapting(self, value):
+        self.law.adapting = value
+
+    @property
     def start_from(self):
         """
-        The wrapped law's bumpless start, on SI inputs (AttributeError for a law without).
+        Return the wrapped law's bumpless start, on SI inputs (AttributeError for a law without).
 
         ``start_from(eta, nu, eta_d, eta_d_dot, tau, stamp=None)`` hands the law the bis
         values of the inputs and of the body-frame command ``tau`` (N, N, N m) its next step

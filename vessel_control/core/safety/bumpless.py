@@ -20,7 +20,7 @@ import numpy as np
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.validate import NON_NEGATIVE, POSITIVE_OR_INF, scalar
 
-__all__ = ["Blend", "INITIAL_COMMANDS", "StartRule"]
+__all__ = ["Blend", "INITIAL_COMMANDS", "StartRule", "actuator_limits", "start_law"]
 
 #: Where the first command of a controller that joins a running vessel starts: from the
 #: command the vessel is getting (bumpless), or the law's own (from z = 0, K_hat(0)).
@@ -135,3 +135,28 @@ class Blend:
     def __repr__(self):
         offset = ", ".join(f"{v:.3g}" for v in self.offset)
         return f"Blend([{offset}] over {self.duration:g} s from {self.start_ns * 1e-9:.3f} s)"
+
+
+def start_law(law, rule, stamp, eta, nu, sample, heard, lockstep):
+    """
+    At a law's start: the command the vessel is getting and why, or None; z solved for it.
+
+    ``rule`` (a :class:`StartRule`) says whether the start joins a running vessel, from the
+    command ``heard`` (``(stamp, tau)`` or None) and the vessel's speed ``nu``; if it does and
+    the law can (its ``start_from``), the law's z is solved so that its first command is that
+    one, and its adaptation is held while the caller blends out what z cannot carry.
+    ``sample`` is the reference ``(eta_d, eta_d_dot, ...)`` of the odometry at ``stamp`` (ns).
+    """
+    initial = rule.initial(stamp, nu, heard, lockstep)
+    start_from = getattr(law, "start_from", None)
+    if initial is not None and start_from is not None:
+        rest = start_from(eta, nu, sample[0], sample[1], initial[0], stamp=stamp * 1e-9)
+        if rule.blend_time > 0.0 and not np.allclose(rest, 0.0, atol=1e-9):
+            law.adapting = False         # the commands blended are not the law's
+    return initial
+
+
+def actuator_limits(law):
+    """Return a law's body-frame actuator limits, or None."""
+    gains = getattr(law, "gains", None)
+    return getattr(law if gains is None else gains, "tau_max", None)

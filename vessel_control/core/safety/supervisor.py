@@ -6,32 +6,18 @@ stale at times, and must decide at every cycle whether to command, to send a zer
 or to wait. :class:`ControlSupervisor` holds those rules and the law's inputs; the node
 only converts messages and publishes what :class:`Decision` says.
 
-The rules (README, *Fail-safe behaviour*):
-
-* An input whose stamp is older than, or equal to, one already used is ignored and counted.
-* Once the law has commanded, every cycle whose inputs are older than ``state_timeout``,
-  whose odometry no held reference covers, or whose step fails or gives non-finite values
-  answers with a zero wrench; z and K_hat are *held* (neither integrated nor reset) and the
-  law resumes from them when fresh data come. Before its first command it sends nothing.
-* Per odometry (``lockstep=True``, or an event-driven realtime controller): the law steps
-  once per odometry and answers it with the odometry's stamp; the same odometry again gets
-  the same answer without a second step. The age of the reference is the odometry's stamp
-  minus the newest reference's; in realtime :meth:`watchdog` also sends zero wrenches
-  while the odometry itself is older than ``state_timeout`` by the caller's clock.
-* On a timer (realtime, ``per_odometry=False``): :meth:`tick` steps with the latest
-  odometry at the caller's clock; the age is the clock minus the newest stamps.
-* A vessel (or simulator) that restarted: an odometry whose stamp is more than
-  ``RestartRule.backward_time`` older than the newest (time going backwards), or whose
-  position is more than ``RestartRule.position_jump`` from where the previous odometry's
-  velocity would have taken it (the state jumping), is ignored and counted; if the next
-  odometry agrees with it (neither going back nor jumping from it), the source did
-  restart: the law is reset to its initial state (z = 0, K_hat(0)), as for a backward jump
-  of the clock, and that odometry is taken as the first. A single stray message (a late
-  duplicate, an outlier) therefore never resets the law. Time going backwards also forgets
-  the references (their time base is gone), except those older than the one in use that
-  came meanwhile (the new time base's, which the generator may send first); a jump of the
-  state keeps them. The Decision
-  of the confirming odometry names the reason in ``restarted``.
+The rules, each measured in docs/failsafes.md: an input no newer than one already used is
+ignored and counted; once the law has commanded, a cycle whose inputs are older than
+``state_timeout``, whose odometry no held reference covers, or whose step fails or gives
+non-finite values answers with a zero wrench, z and K_hat held (neither integrated nor
+reset) until fresh data come; before its first command it sends nothing. Per odometry
+(lockstep, or an event-driven realtime controller) the law steps once per odometry and
+answers with its stamp, the same odometry again getting the same answer; on a timer,
+:meth:`ControlSupervisor.tick` steps with the latest odometry at the caller's clock. A
+vessel that restarted (time going back, or the state jumping, by
+:class:`~vessel_control.core.safety.rules.RestartRule`) resets the law once a second
+odometry confirms it, never on one stray message; a start that joins a running vessel is
+bumpless (:mod:`vessel_control.core.safety.bumpless`).
 
 Stamps are integer nanoseconds.
 """
@@ -42,7 +28,7 @@ import numpy as np
 
 from vessel_control.core.errors import VesselControlError
 from vessel_control.core.reference.grid import grid_ns, unwrap_yaw
-from vessel_control.core.safety.bumpless import Blend, StartRule
+from vessel_control.core.safety.bumpless import actuator_limits, Blend, start_law, StartRule
 from vessel_control.core.safety.rules import (COMMAND, Decision, IGNORE, NOTHING, REPEAT,
                                               RestartRule, WAIT, ZERO)
 
@@ -374,29 +360,22 @@ class ControlSupervisor:
         self.holding = status
         return Decision(ZERO, stamp, status=status, detail=detail, starts_outage=starts)
 
-    def _start(self, stamp, eta, nu, sample):
-        """At a start: the command the vessel is getting and why, or None; z solved for it."""
-        self._start_pending = False
-        initial = self.start_rule.initial(stamp, nu, self._heard, self.lockstep)
-        start_from = getattr(self.law, "start_from", None)
-        if initial is not None and start_from is not None:
-            rest = start_from(eta, nu, sample[0], sample[1], initial[0], stamp=stamp * 1e-9)
-            if self.start_rule.blend_time > 0.0 and not np.allclose(rest, 0.0, atol=1e-9):
-                self.law.adapting = False     # the commands blended are not the law's
-        return initial
-
     def _step(self, stamp, eta, nu, sample, reference_ns):
         law = self.law
         before = getattr(law, "state", None)
         try:
-            initial = self._start(stamp, eta, nu, sample) if self._start_pending else None
+            initial = None
+            if self._start_pending:
+                self._start_pending = False
+                initial = start_law(law, self.start_rule, stamp, eta, nu, sample, self._heard,
+                                    self.lockstep)
             out = law.step(eta, nu, *sample, stamp=stamp * 1e-9)
         except VesselControlError as exc:
             return self._zero(stamp, "the control step failed", f"control step failed: {exc}")
         if initial is not None:
             # What z could not carry (22), faded out; z and K_hat only leak meanwhile.
             self._blend = Blend(initial[0] - out.tau, stamp, self.start_rule.blend_time,
-                                _limits(law))
+                                actuator_limits(law))
         if self._blend is not None:
             out.tau = self._blend.apply(out.tau, stamp)
             if self._blend.done(stamp):
@@ -418,9 +397,3 @@ class ControlSupervisor:
         self._used_reference_ns = reference_ns
         return Decision(COMMAND, stamp, output=out, eta_d=sample[0], resumed=resumed,
                         started_from=None if initial is None else initial[1])
-
-
-def _limits(law):
-    """Return a law's body-frame actuator limits, or None."""
-    gains = getattr(law, "gains", None)
-    return getattr(law if gains is None else gains, "tau_max", None)
