@@ -19,7 +19,7 @@ included. Either way the executable exits with status 4 (``RECORDING_INCOMPLETE_
 when it is stopped.
 
 Stopped by SIGINT or SIGTERM, it first takes what the middleware still holds for it (a
-backlog after a burst, on a busy machine), until nothing comes for 30 ms or
+backlog after a burst, on a busy machine), until nothing comes for 100 ms or
 ``DRAIN_TIMEOUT`` (2 s) has passed, then closes the bag. Stopped alone while its
 publishers go on, it records for those 2 s more.
 
@@ -46,8 +46,10 @@ __all__ = ["BagRecorder", "DEFAULT_MIN_FREE_MB", "DRAIN_TIMEOUT", "main",
 DEFAULT_MIN_FREE_MB = 100.0
 #: At most this long (wall-clock s) the stopped recorder takes the messages still queued.
 DRAIN_TIMEOUT = 2.0
-#: Polls of 10 ms in a row without a message that end that.
-_IDLE_POLLS = 3
+#: Polls of 10 ms in a row without a message that end that: 100 ms, since a recorder held
+#: up (a busy machine, SIGSTOP) can take some tens of ms, once let go, before the middleware
+#: hands it the backlog.
+_IDLE_POLLS = 10
 
 
 def message_class(msgtype):
