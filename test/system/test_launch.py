@@ -256,15 +256,18 @@ def _ros2(env, *args):
 
 def _ros2_found(env, *args, timeout=60.0):
     """
-    Run ``ros2 ARGS`` on a node, again while it says "Node not found".
+    Run ``ros2 ARGS`` on a node, again while it says "Node not found" or nothing at all.
 
     Each call discovers the graph afresh: a node that ``ros2 lifecycle nodes`` listed can
-    be missing from the next call's first look on a busy machine.
+    be missing from the next call's first look on a busy machine, or its services not yet
+    seen (``ros2 lifecycle get`` then prints nothing). Every verb used here answers with a
+    line once it reaches the node, a refused transition or value included.
     """
     deadline = time.monotonic() + timeout
     while True:
         done = _ros2(env, *args)
-        if "Node not found" not in done.stderr or time.monotonic() > deadline:
+        unanswered = "Node not found" in done.stderr or not done.stdout.strip()
+        if not unanswered or time.monotonic() > deadline:
             return done
         time.sleep(0.5)
 
