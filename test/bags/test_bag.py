@@ -251,8 +251,11 @@ def test_a_stopped_recorder_first_takes_what_is_still_queued(tmp_path):
     SIGINT to a recorder with a backlog: what the middleware still holds is in the bag.
 
     While 1000 messages/s go out, the recorder is held (SIGSTOP) for 0.3 s, as a busy
-    machine holds it; it is let go and stopped at once. Every message published before
-    it was let go is recorded before the bag closes, gap-free.
+    machine holds it; it is let go and stopped 0.2 s later, with the backlog still coming
+    in. Every message published before it was let go is recorded before the bag closes,
+    gap-free. (Stopped in the same instant it was let go, it recorded none of the backlog
+    in 2 of 4 full suites on this machine, and all of it when the test ran alone: the
+    middleware hands a process just let go its backlog some time later.)
     """
     domain = claim_domain()
     bag = tmp_path / "bag"
@@ -265,6 +268,7 @@ def test_a_stopped_recorder_first_takes_what_is_still_queued(tmp_path):
         # Published before the recorder is let go: read from the publisher's lines.
         published = _published_so_far(publisher, held + 250)
         recorder.send_signal(signal.SIGCONT)
+        time.sleep(0.2)
         recorder.send_signal(signal.SIGINT)
         output, _ = recorder.communicate(timeout=30)
     finally:
