@@ -260,13 +260,14 @@ def _ros2_found(env, *args, timeout=60.0):
 
     Each call discovers the graph afresh: a node that ``ros2 lifecycle nodes`` listed can
     be missing from the next call's first look on a busy machine, or its services not yet
-    seen (``ros2 lifecycle get`` then prints nothing). Every verb used here answers with a
-    line once it reaches the node, a refused transition or value included.
+    seen (``ros2 lifecycle get`` then prints nothing at all). Every verb used here answers
+    with a line, on stdout or stderr, once it reaches the node: a refused transition is not
+    asked again (a second configure of a refused controller would finalize it).
     """
     deadline = time.monotonic() + timeout
     while True:
         done = _ros2(env, *args)
-        unanswered = "Node not found" in done.stderr or not done.stdout.strip()
+        unanswered = "Node not found" in done.stderr or not (done.stdout + done.stderr).strip()
         if not unanswered or time.monotonic() > deadline:
             return done
         time.sleep(0.5)
