@@ -415,6 +415,11 @@ def _watching(loop, watcher, role, since_ns):
                if (_log_instant(line) or 0) > since_ns)
 
 
+def _heard_since(loop, node, since_ns):
+    """Return whether a ``/diagnostics`` status of ``node`` stamped after ``since_ns`` came."""
+    return any(status[0] > since_ns for status in loop.status.get(node, ()))
+
+
 def dead_peer_detection(loop, kills=5, timeout=60.0):
     """
     SIGKILL the plant and the controller in turn, ``kills`` times each; the detection times.
@@ -423,7 +428,8 @@ def dead_peer_detection(loop, kills=5, timeout=60.0):
     saying its peer is gone (``odometry publisher gone``, ``commander gone``) is awaited,
     and its stamp (the node's clock) taken from the kill; the node is then started again
     and the loop commands again before the next kill, which waits for the watcher to say
-    it watches the new peer (a watcher that has not matched it yet could not tell).
+    it watches the new peer (a watcher that has not matched it yet could not tell) and for
+    this probe to hear the watcher's status (one it missed would be timed late).
 
     Returns
     -------
@@ -443,6 +449,14 @@ def dead_peer_detection(loop, kills=5, timeout=60.0):
             if loop.spin_until(lambda: _watching(loop, watcher, role, since), timeout) is None:
                 raise RuntimeError(f"{watcher} never watched the {role}; the nodes' output:\n"
                                    + loop.logs())
+            # The probe hears the watcher's status only once it has matched the watcher's
+            # /diagnostics publisher (volatile: a status sent before is lost, and the next
+            # comes a DIAGNOSTICS_PERIOD later). A kill before that times the diagnostics'
+            # discovery, not the detection: 1.2-1.8 s where the watcher's log said 0.45 s.
+            if loop.spin_until(lambda: _heard_since(loop, watcher, starts[watcher]),
+                               timeout) is None:
+                raise RuntimeError(f"no status of {watcher} heard since it started; the "
+                                   "nodes' output:\n" + loop.logs())
             killed = loop.kill(name)
             seen = loop.spin_until(lambda: loop.status_containing(watcher, killed, text),
                                    timeout)
