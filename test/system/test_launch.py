@@ -190,9 +190,16 @@ def test_one_vessel_on_thrusters_launches_allocates_and_stops_cleanly_on_ctrl_c(
     assert len(commands) >= 50 and len(messages["/thruster_states"]) >= 50
     names = ["tunnel_1", "tunnel_2", "tunnel_3", "tunnel_4", "main_starboard", "main_port"]
     assert all(list(msg.name) == names for _, msg in commands)
-    # Each command answers a cmd_wrench of the same stamp; the plant's shafts turn.
+    # Each command answers a cmd_wrench of the same stamp; the plant's shafts turn. Only
+    # from the recorder's first cmd_wrench: the plant waits for the recorder's odometry
+    # subscription, not for its cmd_wrench one to match the controller, and beside a
+    # second suite that came a few steps later (the first thruster commands were in the
+    # bag, their wrenches not).
     wrenches = {stamp_to_ns(msg.header.stamp) for _, msg in messages["/cmd_wrench"]}
-    assert all(stamp_to_ns(msg.header.stamp) in wrenches for _, msg in commands)
+    assert len(wrenches) >= 50, len(wrenches)
+    answered = [stamp_to_ns(msg.header.stamp) for _, msg in commands
+                if stamp_to_ns(msg.header.stamp) >= min(wrenches)]
+    assert len(answered) >= 50 and all(stamp in wrenches for stamp in answered)
     assert max(abs(v) for _, msg in messages["/thruster_states"] for v in msg.velocity) > 1.0
 
 
@@ -309,9 +316,14 @@ def _ros2(env, *args):
 
     A graph verb runs without the ros2 daemon (``--no-daemon``): a daemon would outlive the
     test, one per domain id. Each call then discovers the graph itself, for ``--spin-time``
-    seconds (0.5 by default, short for a busy machine).
+    seconds (0.5 by default, short for a busy machine). A ``param`` verb then waits for the
+    node for its ``--timeout`` (1 s by default): beside a second suite a fresh participant
+    took longer to discover a running node ("Node not found" from ``ros2 param get`` just
+    after ``ros2 param set`` on the same node had reached it). It returns once it sees it.
     """
     daemon = ["--no-daemon", "--spin-time", "1.5"] if args[0] in _GRAPH_VERBS else []
+    if args[0] == "param":
+        daemon += ["--timeout", "20"]
     return subprocess.run([ROS2, *args, *daemon], env=env, capture_output=True, text=True,
                           timeout=60)
 
@@ -505,7 +517,9 @@ def test_sigterm_to_a_launched_vessel_still_sends_the_zero_wrench():
     try:
         commands = ros.collect(WrenchStamped, "/cmd_wrench", 10000)
         assert ros.spin_until(lambda: sum(np.any(wrench_to_vector(m)[0]) for m in commands)
-                              >= 50, timeout=60.0), process.poll()
+                              >= 50, timeout=60.0), (
+            f"{len(commands)} commands heard, launch {process.poll()}; its output:\n"
+            + "".join(lines)[-3000:])
         assert ros.spin_until(lambda: len(re.findall(pattern, "".join(lines))) == 3,
                               timeout=10.0), lines
         pids = [int(p) for p in re.findall(pattern, "".join(lines))]
