@@ -39,10 +39,10 @@
 # Doubles need a decimal point (25.0, not 25): ROS parameter types are strict.
 
 # Controller O tuned for supply by the rule of docs/tuning.md: vessel_control tune --vessel supply --rate 10 --delay 0.1 --lag 1
-#   rate 10 Hz, loop delay 0.1 s, actuator lag 1 s, capacity [1597440.0, 800000.0, 33579520.0] (N, N, N m)
-# Predicted, per axis x, y, psi (docs/tuning.md): near the reference crossover 0.497, 0.497, 0.497 rad/s,
-#   phase margin 30.0, 30.0, 30.0 deg, delay margin 1.05, 1.05, 1.05 s beyond the 0.1 s designed for;
-#   far from it (large errors) phase margin 9.6, 9.6, 9.6 deg; integral zero 0.13 rad/s.
+#   rate 10 Hz, loop delay 0.1 s, actuator lag 1 s (compensated to 0.5 s by the law's lead), capacity [1597440.0, 800000.0, 33579520.0] (N, N, N m)
+# Predicted, per axis x, y, psi (docs/tuning.md): near the reference crossover 0.878, 0.878, 0.878 rad/s,
+#   phase margin 30.0, 30.0, 30.0 deg, delay margin 0.596, 0.596, 0.596 s beyond the 0.1 s designed for;
+#   far from it (large errors) phase margin 10.0, 10.0, 10.0 deg; integral zero 0.225 rad/s.
 # nominal_inertia / (control period) caps the law's gain per axis: it is the bandwidth
 # cap the rule sets, not the vessel's inertia (model_inertia is). Lower gains are
 # safer; raising the rate, or shortening the delay or the lag, allows higher ones.
@@ -57,24 +57,26 @@ adaptive_controller:
       scaling: bis              # the law runs in the vessel's bis units
       length: 76.2        # L (m)
       mass: 6000000.0          # m (kg)
-      k_p: 1.6330048084306574         # replaced per axis by k_p_axes
-      k_p_axes: [1.6330048084306574, 1.6330048084306574, 0.18453504753775574]
+      k_p: 2.828430950974122         # replaced per axis by k_p_axes
+      k_p_axes: [2.828430950974122, 2.828430950974122, 0.31962223093321207]
       k_i: 0.027139653414882774          # what the integral term carries
       k_i_axes: [0.027139653414882774, 0.013591573224600747, 0.007486852114943329]
-      integral_knee: 0.045895213234431305
-      integral_knee_axes: [0.045895213234431305, 0.022984381627820162, 0.11203944581425587]
-      kappa: 0.009052936005580636
+      integral_knee: 0.015298581238838684
+      integral_knee_axes: [0.015298581238838684, 0.007661549097976103, 0.037346913609237906]
+      kappa: 0.01568005450025569
       rho: 1.0
-      lam: [0.36211744022322545, 0.36211744022322545, 0.36211744022322545]
+      lam: [0.6272021800102275, 0.6272021800102275, 0.6272021800102275]
       beta: [0.01, 0.01, 0.01]
       k_hat0: [0.0007486852114943329, 0.0007486852114943329, 0.0007486852114943329]
       k_hat_max: 0.007486852114943329
-      z_max: 0.045895213234431305
-      z_max_axes: [0.045895213234431305, 0.022984381627820162, 0.11203944581425587]
+      z_max: 0.015298581238838684
+      z_max_axes: [0.015298581238838684, 0.007661549097976103, 0.037346913609237906]
       discretization: implicit
-      nominal_inertia: [0.05859283092601863, 0.05859283092601863, 0.0066211873868855554]   # bis: the bandwidth cap
+      nominal_inertia: [0.10148517361416089, 0.10148517361416089, 0.011468166683026523]   # bis: the bandwidth cap
       model_inertia: [1.1274, 1.1274, 0.12740000000000004]   # bis: the vessel's
       loop_delay: 0.1        # s (the prediction over the delay)
+      actuator_lag: 1.0      # s: T_a, compensated by the lead (0: none)
+      compensated_lag: 0.5   # s: T_r, the lag the lead leaves
     state_timeout: 0.5          # CHANGE: zero wrench while odometry/reference is older (s)
     multiple_publishers: refuse # no command while another node publishes this cmd_wrench or odom
     frame_id: odom              # CHANGE: the frame_id of your odometry (Earth-fixed)

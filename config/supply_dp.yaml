@@ -42,10 +42,10 @@ trajectory_generator:
     child_frame_id: base_link
 
 # Controller O tuned for supply by the rule of docs/tuning.md: vessel_control tune --vessel supply --rate 10 --lag 1 --mode lockstep
-#   rate 10 Hz, loop delay 0 s, actuator lag 1 s, capacity [1597440.0, 800000.0, 33579520.0] (N, N, N m)
-# Predicted, per axis x, y, psi (docs/tuning.md): near the reference crossover 0.546, 0.546, 0.546 rad/s,
-#   phase margin 30.0, 30.0, 30.0 deg, delay margin 0.959, 0.959, 0.959 s beyond the 0 s designed for;
-#   far from it (large errors) phase margin 9.2, 9.2, 9.2 deg; integral zero 0.145 rad/s.
+#   rate 10 Hz, loop delay 0 s, actuator lag 1 s (compensated to 0.5 s by the law's lead), capacity [1597440.0, 800000.0, 33579520.0] (N, N, N m)
+# Predicted, per axis x, y, psi (docs/tuning.md): near the reference crossover 1.04, 1.04, 1.04 rad/s,
+#   phase margin 30.0, 30.0, 30.0 deg, delay margin 0.503, 0.503, 0.503 s beyond the 0 s designed for;
+#   far from it (large errors) phase margin 9.4, 9.4, 9.4 deg; integral zero 0.274 rad/s.
 # nominal_inertia / (control period) caps the law's gain per axis: it is the bandwidth
 # cap the rule sets, not the vessel's inertia (model_inertia is). Lower gains are
 # safer; raising the rate, or shortening the delay or the lag, allows higher ones.
@@ -60,24 +60,26 @@ adaptive_controller:
       scaling: bis              # the law runs in the vessel's bis units
       length: 76.2        # L (m)
       mass: 6000000.0          # m (kg)
-      k_p: 1.8260637143943614         # replaced per axis by k_p_axes
-      k_p_axes: [1.8260637143943614, 1.8260637143943614, 0.20635135463353002]
+      k_p: 3.447150277941103         # replaced per axis by k_p_axes
+      k_p_axes: [3.447150277941103, 3.447150277941103, 0.38953960032791973]
       k_i: 0.027139653414882774          # what the integral term carries
       k_i_axes: [0.027139653414882774, 0.013591573224600747, 0.007486852114943329]
-      integral_knee: 0.036703752322637145
-      integral_knee_axes: [0.036703752322637145, 0.0183812862192694, 0.08960124116923993]
-      kappa: 0.010123202248505197
+      integral_knee: 0.010299636210104764
+      integral_knee_axes: [0.010299636210104764, 0.005158071018682274, 0.025143483421117597]
+      kappa: 0.0191100667350824
       rho: 1.0
-      lam: [0.4049280899402079, 0.4049280899402079, 0.4049280899402079]
+      lam: [0.7644026694032959, 0.7644026694032959, 0.7644026694032959]
       beta: [0.01, 0.01, 0.01]
       k_hat0: [0.0007486852114943329, 0.0007486852114943329, 0.0007486852114943329]
       k_hat_max: 0.007486852114943329
-      z_max: 0.036703752322637145
-      z_max_axes: [0.036703752322637145, 0.0183812862192694, 0.08960124116923993]
+      z_max: 0.010299636210104764
+      z_max_axes: [0.010299636210104764, 0.005158071018682274, 0.025143483421117597]
       discretization: implicit
-      nominal_inertia: [0.06551985758111116, 0.06551985758111116, 0.007403964747058333]   # bis: the bandwidth cap
+      nominal_inertia: [0.1236850573673971, 0.1236850573673971, 0.013976828373786053]   # bis: the bandwidth cap
       model_inertia: [1.1274, 1.1274, 0.12740000000000004]   # bis: the vessel's
       loop_delay: 0.0        # s (the prediction over the delay)
+      actuator_lag: 1.0      # s: T_a, compensated by the lead (0: none)
+      compensated_lag: 0.5   # s: T_r, the lag the lead leaves
     frame_id: odom
     body_frame_id: base_link
 

@@ -41,6 +41,8 @@ def test_the_rule_leaves_the_phase_margin_asked_for(period, delay, lag):
     tuning = tune_adaptive(PAPER_INERTIA, period, delay, lag, integral_reach=REACH)
     g = tuning.gains
     assert tuning.bandwidth < 1.0 / period
+    # The loop sees the lag the law's lead leaves (compensated_lag) when there is one.
+    lag = g["compensated_lag"] if g["actuator_lag"] > 0.0 else lag
     for axis in range(3):
         assert tuning.margins.phase_margin[axis] == pytest.approx(math.radians(30.0), abs=1e-6)
         # The same margin read off a dense frequency grid of the loop near the surface.

@@ -135,11 +135,19 @@ CONTROLLER_PARAMETERS = (
           "known loop delay (s) from the odometry's stamp to the instant the command acts, "
           "beyond the sample hold; the law predicts its surface over the commands in "
           "flight (0: none). Measure it: a wrong estimate by a period or more destabilises"),
+    _gain("actuator_lag", 0.0,
+          "the actuators' first-order time constant T_a (s): with T_a > 0 the command goes "
+          "through the lead (1 + T_a p) / (1 + T_r p) before it is clipped and sent, so the "
+          "actuators answer as a lag of gains.compensated_lag (0: none; docs/tuning.md)"),
+    _gain("compensated_lag", 0.0,
+          "T_r (s), the lag the actuators show through gains.actuator_lag's lead: in (0, "
+          "gains.actuator_lag] when that is > 0"),
     spec("gains.scaling", "none",
          "none: the law runs in SI and gains.* are SI values; bis: it runs on the states "
          "normalized by the vessel's length gains.length and mass gains.mass (Fossen's bis "
          "units: length L, mass m, time sqrt(L / g)), gains.* are bis values (the paper's "
-         "carry to any vessel of its class) but for gains.loop_delay (s); tau_max, model.M "
+         "carry to any vessel of its class) but for the times gains.loop_delay, actuator_lag "
+         "and compensated_lag (s); tau_max, model.M "
          "and model.D stay SI and are converted", choices=SCALINGS, read_only=True),
     spec("gains.length", 76.2,
          "the vessel's length L (m), the bis unit of length (gains.scaling bis; default the "
@@ -228,7 +236,8 @@ class InputLimits:
 
 _GAIN_FIELDS = ("k_p", "k_i", "kappa", "rho", "lam", "beta", "k_hat0", "proportional",
                 "sigma", "theta", "sign_epsilon", "dead_zone", "discretization",
-                "nominal_inertia", "k_hat_max", "z_max", "loop_delay", "integral_knee")
+                "nominal_inertia", "k_hat_max", "z_max", "loop_delay", "integral_knee",
+                "actuator_lag", "compensated_lag")
 #: Three-value gains whose default [0, 0, 0] means "not given" (None in AdaptiveGains).
 _UNSET_BY_ZEROS = ("model_inertia",)
 
@@ -251,7 +260,7 @@ class ControllerSettings:
     #: Whether the node takes ``achieved_wrench`` into the law (``anti_windup.*``).
     achieved_wrench: bool = False
     #: The vessel's bis units when the law runs scaled (``gains.scaling: bis``), else None;
-    #: ``gains`` are then bis values, but for ``tau_max`` (N, N m) and ``loop_delay`` (s).
+    #: ``gains`` are then bis values, but for ``tau_max`` (N, N m) and the times (s).
     scaling: BisScaling = None
     restart_rule: RestartRule = RestartRule()
     activate_from: str = "initial"
@@ -269,7 +278,10 @@ class ControllerSettings:
         # The law in bis units: the actuator limits, the delay and the model converted.
         u = self.scaling
         tau_max = None if self.tau_max is None else u.force_to_bis(self.tau_max)
-        gains = self.gains.with_(tau_max=tau_max, loop_delay=self.gains.loop_delay / u.time)
+        g = self.gains
+        gains = g.with_(tau_max=tau_max, loop_delay=g.loop_delay / u.time,
+                        actuator_lag=g.actuator_lag / u.time,
+                        compensated_lag=g.compensated_lag / u.time)
         law = self._make_law(gains, u.model_to_bis(self.model), tau_max, self.dt / u.time)
         return ScaledController(law, u, self.dt)
 

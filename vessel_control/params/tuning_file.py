@@ -123,6 +123,11 @@ def _number(value):
     return text if ("." in text or "e" in text or "n" in text) else text + ".0"
 
 
+def _seconds(result, value):
+    """Return a time of the law's units in s, to 12 digits (0.5, not 0.5000000000000001)."""
+    return float(f"{result.seconds(value):.12g}")
+
+
 def _rates(values, result):
     return ", ".join(f"{v / result.time_unit:.3g}" for v in values)
 
@@ -155,11 +160,13 @@ def tuning_document(result, mode="realtime", command=None):
     """
     t, g = result.tuning, result.tuning.gains
     unit = "bis" if result.scaling is not None else result.vessel.units
+    lead = (f" (compensated to {_seconds(result, g['compensated_lag']):g} s by the law's lead)"
+            if g["actuator_lag"] > 0.0 else "")
     lines = [
         f"# Controller O tuned for {result.vessel.name} by the rule of docs/tuning.md"
         + (f": {command}" if command else ""),
         f"#   rate {result.rate_hz:g} Hz, loop delay {result.delay:g} s, actuator lag "
-        f"{result.lag:g} s, capacity {_numbers(result.capacity)} (N, N, N m)",
+        f"{result.lag:g} s{lead}, capacity {_numbers(result.capacity)} (N, N, N m)",
         f"# Predicted, per axis x, y, psi (docs/tuning.md): near the reference crossover "
         f"{_rates(t.margins.crossover, result)} rad/s,",
         f"#   phase margin {_degrees(t.margins.phase_margin)} deg, delay margin "
@@ -203,5 +210,9 @@ def tuning_document(result, mode="realtime", command=None):
         f"      nominal_inertia: {_numbers(g['nominal_inertia'])}   # {unit}: the bandwidth cap",
         f"      model_inertia: {_numbers(g['model_inertia'])}   # {unit}: the vessel's",
         f"      loop_delay: {_number(result.delay)}        # s (the prediction over the delay)",
+        f"      actuator_lag: {_number(_seconds(result, g['actuator_lag']))}      # s: T_a, "
+        "compensated by the lead (0: none)",
+        f"      compensated_lag: {_number(_seconds(result, g['compensated_lag']))}   # s: T_r, "
+        "the lag the lead leaves",
     ]
     return "\n".join(lines) + "\n"

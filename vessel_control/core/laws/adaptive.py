@@ -56,6 +56,7 @@ from vessel_control.core.laws.base import (ControlOutput, signed_power, tracking
                                            unit_saturation)
 from vessel_control.core.laws.gains import AdaptiveGains, AdaptiveState
 from vessel_control.core.laws.implicit import implicit_surface, implicit_surface_linear
+from vessel_control.core.laws.lead import LagCompensator
 from vessel_control.core.laws.start import start_law_from
 from vessel_control.core.validate import as_vector, positive
 from vessel_control.core.vessel.model import wrap_angle
@@ -127,9 +128,12 @@ class AdaptiveController:
     @dt.setter
     def dt(self, value):
         self._dt = None if value is None else positive("dt", value)
+        g, self._lead = self.gains, None
         if self._dt is None:
             return
         self._nominal = self._period_constants(self._dt)
+        if g.actuator_lag > 0.0:
+            self._lead = LagCompensator(g.actuator_lag, g.compensated_lag, self._dt)
 
     def _period_constants(self, h):
         """``(h, A, 1 + A k_p, z leakage, K_i leakage)`` of the implicit form for period h."""
@@ -155,6 +159,8 @@ class AdaptiveController:
         """Return z to 0 and K_i to K_i(0), adapting, and forget the last step and commands."""
         self._z = (0.0, 0.0, 0.0)
         self._k = tuple(float(k) for k in self.gains.k_hat0)
+        if self._lead is not None:
+            self._lead.reset()
         self._last_stamp = None
         self._last_elapsed = None
         #: While False, z and K_i only leak, as while the command is clipped: the command
@@ -396,6 +402,12 @@ class AdaptiveController:
 
         # tau = R^T(psi) tau_n
         X, Y, N = cos_psi * t0 + sin_psi * t1, -sin_psi * t0 + cos_psi * t1, t2
+        # What the commands in flight do to s (the prediction): the law's command, which
+        # the actuators follow through the lead as a lag of compensated_lag.
+        f0, f1, f2 = t0 + i0, t1 + i1, t2 + i2
+        if self._lead is not None:          # the actuators' lag, compensated (lead.py)
+            X, Y, N = self._lead(X, Y, N)
+            t0, t1, t2 = cos_psi * X - sin_psi * Y, sin_psi * X + cos_psi * Y, N
         saturated = False
         if g.tau_max is not None:
             m0, m1, m2 = g.tau_max
@@ -403,6 +415,7 @@ class AdaptiveController:
                 saturated = True
                 X, Y, N = min(m0, max(-m0, X)), min(m1, max(-m1, Y)), min(m2, max(-m2, N))
                 t0, t1, t2 = cos_psi * X - sin_psi * Y, sin_psi * X + cos_psi * Y, N
+                f0, f1, f2 = t0 + i0, t1 + i1, t2 + i2
 
         # State update (23), implicit in the leakage terms. Anti-windup: while the
         # command is clipped, not the law's (adapting False), or the last one was not
@@ -421,7 +434,7 @@ class AdaptiveController:
         if stamp is not None:
             self._last_stamp = stamp
             if g.loop_delay > 0.0:
-                self._sent.append((stamp, (t0 + i0, t1 + i1, t2 + i2)))
+                self._sent.append((stamp, (f0, f1, f2)))
         if g.discretization == "implicit":
             (zk0, zk1, zk2), (q0, q1, q2) = z_keep, k_keep
             nz = ((z0 + h * drive0) * zk0, (z1 + h * drive1) * zk1, (z2 + h * drive2) * zk2)

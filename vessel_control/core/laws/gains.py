@@ -41,6 +41,7 @@ GAIN_RANGES = {
     "model_inertia": POSITIVE,
     "k_hat_max": POSITIVE_OR_INF, "z_max": POSITIVE_OR_INF, "tau_max": POSITIVE,
     "loop_delay": NON_NEGATIVE, "integral_knee": POSITIVE,
+    "actuator_lag": NON_NEGATIVE, "compensated_lag": NON_NEGATIVE,
 }
 _VECTOR_GAINS = ("lam", "beta", "k_hat0", "nominal_inertia", "model_inertia", "tau_max")
 #: The gains given as one scalar for the three Earth-frame axes (x, y, psi) or one value each.
@@ -113,6 +114,14 @@ class AdaptiveGains:
         (the odometry's stamp) to the instant a command computed from it acts, beyond
         the sample-and-hold. With D > 0 the implicit form predicts the surface over the
         commands already sent (see :meth:`AdaptiveController.step_values`). 0 for none.
+    actuator_lag : float
+        The actuators' first-order time constant T_a (s), >= 0: with T_a > 0 the command
+        goes through the lead ``(1 + T_a p) / (1 + T_r p)`` before it is clipped and sent,
+        so that the actuators answer as a lag of ``compensated_lag``
+        (:mod:`vessel_control.core.laws.lead`). 0 (the default) for none.
+    compensated_lag : float
+        T_r (s), the lag the actuators show through the lead: in (0, actuator_lag] when
+        ``actuator_lag`` > 0, unused (0) otherwise.
 
     """
 
@@ -136,6 +145,8 @@ class AdaptiveGains:
     tau_max: tuple = None
     loop_delay: float = 0.0
     integral_knee: float = 1.0
+    actuator_lag: float = 0.0
+    compensated_lag: float = 0.0
 
     def __post_init__(self):
         for name, bounds in GAIN_RANGES.items():
@@ -153,6 +164,10 @@ class AdaptiveGains:
                 raise ParameterError(f"{name} must be one of {kinds}, got {getattr(self, name)!r}")
         if any(k > bound for k, bound in zip(self.k_hat0, self.axes("k_hat_max"))):
             raise ParameterError("k_hat0 must not exceed k_hat_max")
+        if self.actuator_lag > 0.0 and not 0.0 < self.compensated_lag <= self.actuator_lag:
+            raise ParameterError(f"compensated_lag must be in (0, actuator_lag = "
+                                 f"{self.actuator_lag:g} s] when actuator_lag > 0, got "
+                                 f"{self.compensated_lag:g}")
 
     def with_(self, **changes):
         """Return a copy with some fields changed (validated again)."""

@@ -22,7 +22,12 @@ off the same loop; ``docs/tuning.md`` derives it. In short:
    leakage_ratio``. The rule
    takes the largest ``omega <= 1 / h`` (one sample's correction, the implicit law's own
    limit) whose loop near the surface keeps ``phase_margin``.
-3. **Bounds from the capacity.** ``z_max = z_k`` (the knee, past which z only winds up);
+3. **The actuators' lag, compensated.** A lag T_a longer than ``lead_periods`` control
+   periods goes through the law's lead (:mod:`~vessel_control.core.laws.lead`), which
+   makes it look like a lag of ``T_r = lead_periods h``: the rule designs for T_r and sets
+   ``actuator_lag = T_a``, ``compensated_lag = T_r``. A shorter lag is designed for as
+   it is; ``lead_periods = 0`` never compensates.
+4. **Bounds from the capacity.** ``z_max = z_k`` (the knee, past which z only winds up);
    ``k_hat_max`` the smallest axis capacity, in the law's units; ``tau_max`` the
    capacity, where the law clips its command and freezes z and K_hat.
 
@@ -43,7 +48,7 @@ __all__ = ["LoopMargins", "loop_margins", "Tuning", "TUNING_DEFAULTS", "tune_ada
 
 #: The rule's ratios and margin, each a ``tune_adaptive`` keyword.
 TUNING_DEFAULTS = {"phase_margin": math.radians(30.0), "lambda_ratio": 4.0,
-                   "integral_ratio": 4.0, "leakage_ratio": 40.0}
+                   "integral_ratio": 4.0, "leakage_ratio": 40.0, "lead_periods": 5.0}
 _PHASE_MARGIN = Range(0.0, math.pi / 2, low_open=True, high_open=True)
 _RATIO = Range(1.0, math.inf, high_open=True)
 
@@ -131,8 +136,8 @@ class Tuning:
     gains : dict
         Keyword arguments of :class:`~vessel_control.core.laws.gains.AdaptiveGains`
         (per-axis ``k_p``, ``k_i``, ``lam``, ``nominal_inertia``, ``model_inertia``;
-        ``kappa``, ``z_max``, ``k_hat0``, ``k_hat_max``, ``loop_delay``; ``tau_max`` when the
-        capacity is finite), in the law's units.
+        ``kappa``, ``z_max``, ``k_hat0``, ``k_hat_max``, ``loop_delay``, ``actuator_lag``,
+        ``compensated_lag``; ``tau_max`` when the capacity is finite), in the law's units.
     bandwidth : float
         omega, the loop's gain over inertia ``(m_i / h) / J_i`` near the surface (rad per
         unit time).
@@ -217,7 +222,8 @@ def tune_adaptive(inertia, period, delay=0.0, lag=0.0, capacity=(math.inf,) * 3,
         finite): the capacity by default, which must then be finite.
     **options
         ``phase_margin`` (rad, in (0, pi/2): at the gain cap), ``lambda_ratio``,
-        ``integral_ratio``, ``leakage_ratio`` (each >= 1): :data:`TUNING_DEFAULTS`.
+        ``integral_ratio``, ``leakage_ratio`` (each >= 1), ``lead_periods`` (>= 0, step
+        3): :data:`TUNING_DEFAULTS`.
 
     Returns
     -------
@@ -232,9 +238,13 @@ def tune_adaptive(inertia, period, delay=0.0, lag=0.0, capacity=(math.inf,) * 3,
     settings["phase_margin"] = scalar("phase_margin", settings["phase_margin"], _PHASE_MARGIN)
     for name in ("lambda_ratio", "integral_ratio", "leakage_ratio"):
         settings[name] = scalar(name, settings[name], _RATIO)
+    settings["lead_periods"] = scalar("lead_periods", settings["lead_periods"], NON_NEGATIVE)
     period = positive("period", period)
     delay = scalar("delay", delay, NON_NEGATIVE)
-    lag = scalar("lag", lag, NON_NEGATIVE)
+    actuator_lag = scalar("lag", lag, NON_NEGATIVE)
+    # Step 3: a lag the lead can shorten is designed for as the lag it leaves.
+    compensated = settings["lead_periods"] * period
+    lag = compensated if 0.0 < compensated < actuator_lag else actuator_lag
     inertia = as_vector("inertia", inertia, 3)
     if not all(j > 0.0 for j in inertia):
         raise ParameterError(f"inertia must be three values > 0, got {inertia.tolist()}")
@@ -286,6 +296,8 @@ def tune_adaptive(inertia, period, delay=0.0, lag=0.0, capacity=(math.inf,) * 3,
         "loop_delay": delay,
         # The prediction over the delay moves s with the vessel's inertia, not the cap.
         "model_inertia": list(inertia),
+        "actuator_lag": actuator_lag if lag < actuator_lag else 0.0,
+        "compensated_lag": lag if lag < actuator_lag else 0.0,
     })
     if all(math.isfinite(c) for c in capacity):
         gains["tau_max"] = capacity.tolist()
