@@ -46,8 +46,8 @@ trajectory_generator:
     frame_id: odom
     child_frame_id: base_link
 
-# Controller O tuned for supply by the rule of docs/tuning.md: vessel_control tune --vessel supply --rate 10 --lag 1 --mode lockstep
-#   rate 10 Hz, loop delay 0 s, actuator lag 1 s (compensated to 0.5 s by the law's lead), capacity [1597440.0, 800000.0, 33579520.0] (N, N, N m)
+# Controller O tuned for supply by the rule of docs/tuning.md: vessel_control tune --vessel supply --rate 10 --lag 3 --mode lockstep
+#   rate 10 Hz, loop delay 0 s, actuator lag 3 s (compensated to 0.5 s by the law's lead), capacity [1597440.0, 800000.0, 33579520.0] (N, N, N m)
 # Predicted, per axis x, y, psi (docs/tuning.md): near the reference crossover 1.04, 1.04, 1.04 rad/s,
 #   phase margin 30.0, 30.0, 30.0 deg, delay margin 0.503, 0.503, 0.503 s beyond the 0 s designed for;
 #   far from it (large errors) phase margin 9.4, 9.4, 9.4 deg; integral zero 0.274 rad/s.
@@ -83,7 +83,7 @@ adaptive_controller:
       nominal_inertia: [0.1236850573673971, 0.1236850573673971, 0.013976828373786053]   # bis: the bandwidth cap
       model_inertia: [1.1274, 1.1274, 0.12740000000000004]   # bis: the vessel's
       loop_delay: 0.0        # s (the prediction over the delay)
-      actuator_lag: 1.0      # s: T_a, compensated by the lead (0: none)
+      actuator_lag: 3.0      # s: T_a, compensated by the lead (0: none)
       compensated_lag: 0.5   # s: T_r, the lag the lead leaves
     frame_id: odom
     body_frame_id: base_link

@@ -89,7 +89,7 @@ def test_a_written_file_gives_the_rules_gains(tmp_path):
 @pytest.mark.parametrize("config", ["supply_dp", "supply_move"])
 def test_the_shipped_supply_files_are_the_rules_output(config, tmp_path):
     written = _controller(resolve_config(config))
-    result = tune_vessel(load_vessel("supply"), 10.0, 0.0, 1.0)
+    result = tune_vessel(load_vessel("supply"), 10.0, 0.0, 3.0)
     rule = _controller(_written(tmp_path, tuning_document(result, "lockstep")))
     assert written.gains == rule.gains and written.tau_max == rule.tau_max
     assert written.mode == "lockstep" and written.rate_hz == 10.0

@@ -11,6 +11,7 @@ single vessel's run.
 
 import numpy as np
 import pytest
+import yaml
 
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.loop.sampled import simulate_sampled
@@ -44,8 +45,10 @@ def test_the_lockstep_run_with_thrusters_is_the_offline_loop(runs):
     for name in ("eta", "nu"):
         np.testing.assert_allclose(getattr(result, name), getattr(offline, name), rtol=0,
                                    atol=1e-9, err_msg=name)
-    # The run's tau is the controller's command; the offline loop keeps it apart.
-    np.testing.assert_allclose(result.tau, offline.info["tau_commanded"], rtol=0, atol=1e-9)
+    # The run's tau is the controller's command; the offline loop keeps it apart. Up to
+    # 5e5 N, the last bits of a double differ (2.8e-9 N): 1e-12 relative.
+    np.testing.assert_allclose(result.tau, offline.info["tau_commanded"], rtol=1e-12,
+                               atol=1e-9)
     # The wrench the thrusters delivered (N, N, N m, up to 1e6): 1e-9 relative.
     np.testing.assert_allclose(result.info["tau_applied"], offline.tau, rtol=1e-9, atol=1e-6)
     np.testing.assert_allclose(result.info["thruster_speeds"],
@@ -74,9 +77,15 @@ def test_the_description_has_the_thrusters_section(runs):
     assert "thrust_allocator" in run.info["dropped_messages"]
 
 
-def test_the_saturation_fraction_is_the_offline_loops_on_a_move_that_saturates():
-    # supply_move drives the tunnel thrusters into their limits a third of the time.
-    config, duration = "config/supply_move.yaml", 30.0
+def test_the_saturation_fraction_is_the_offline_loops_on_a_move_that_saturates(tmp_path):
+    # supply_move's 20 m in 10 s instead of 60: more than the thrusters give for a while.
+    with open("config/supply_move.yaml", encoding="utf-8") as stream:
+        document = yaml.safe_load(stream)
+    document["trajectory_generator"]["ros__parameters"]["trajectory"]["rest_to_rest"][
+        "t_final"] = 10.0
+    config, duration = str(tmp_path / "fast_move.yaml"), 30.0
+    with open(config, "w", encoding="utf-8") as stream:
+        yaml.safe_dump(document, stream)
     run = run_scenario(config, duration=duration, thrusters="supply")
     layout = load_thrusters("supply")
     offline = simulate_sampled(**load_experiment(config, duration).sampled_arguments(),
