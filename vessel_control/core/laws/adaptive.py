@@ -35,15 +35,8 @@ smooth sign and forward-Euler updates, for comparison.
 
 Bumpless start
 --------------
-A controller that takes over a vessel already being commanded (a restart after its
-predecessor died) should not jump from what the vessel gets. In (22) the integrator z
-enters the command only through the additive term ``-k_I sigma[z]``: with
-``tau_n = f(s, K_hat) - k_I sigma[z]``, where ``f`` is everything else (proportional and
-switching terms, or their implicit forms), the first command equals a given body-frame
-``tau`` when ``sigma[z] = (f(s, K_hat(0)) - R(psi) tau) / k_I`` (3). :meth:`AdaptiveController.
-start_from` solves that for z, with K_hat = K_hat(0), as far as ``sigma`` reaches
-(``|sigma| <= 1``: the integral term carries at most ``k_I`` per Earth axis); what it
-cannot carry it returns, for the caller to blend out.
+:meth:`AdaptiveController.start_from` solves (22) for the z whose first command is
+the one the vessel already gets (:mod:`vessel_control.core.laws.start`).
 """
 
 from collections import deque
@@ -52,11 +45,12 @@ import math
 import numpy as np
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.laws.base import (ControlOutput, signed_power, tracking_errors,
-                                           unit_saturation)
+from vessel_control.core.laws.base import (ControlOutput, delivered, signed_power,
+                                           three_floats, tracking_errors, unit_saturation)
 from vessel_control.core.laws.gains import AdaptiveGains, AdaptiveState
 from vessel_control.core.laws.implicit import implicit_surface, implicit_surface_linear
 from vessel_control.core.laws.lead import LagCompensator
+from vessel_control.core.laws.prediction import predicted_surface
 from vessel_control.core.laws.start import start_law_from
 from vessel_control.core.validate import as_vector, positive
 from vessel_control.core.vessel.model import wrap_angle
@@ -76,14 +70,6 @@ DELIVERY_TOLERANCE = 1e-3
 #: into the command (chatter after 20 s 0.016 / 0.020 / 0.005 on X / Y / N with the samples
 #: +-0.5 ms off the grid, against 0.003 / 0.005 / 0.003 on it; test_delay_margin.py).
 PERIOD_TOLERANCE = 0.25
-
-
-def _floats(vector):
-    """Three Python floats from a sequence or an ndarray (tolist is the fast path)."""
-    if type(vector) is np.ndarray:
-        vector = vector.tolist()
-    a, b, c = vector
-    return float(a), float(b), float(c)
 
 
 class AdaptiveController:
@@ -191,13 +177,7 @@ class AdaptiveController:
             commanded = self._last_tau
         if commanded is None:
             return True
-        x, y, n = _floats(tau)
-        c0, c1, c2 = _floats(commanded)
-        floor = DELIVERY_TOLERANCE * max(abs(c0), abs(c1), abs(c2))
-        self.undelivered = not (
-            abs(x - c0) <= DELIVERY_TOLERANCE * abs(c0) + floor
-            and abs(y - c1) <= DELIVERY_TOLERANCE * abs(c1) + floor
-            and abs(n - c2) <= DELIVERY_TOLERANCE * abs(c2) + floor)
+        self.undelivered = not delivered(tau, commanded, DELIVERY_TOLERANCE)
         return not self.undelivered
 
     def start_from(self, eta, nu, eta_d, eta_d_dot, tau, stamp=None):
@@ -231,32 +211,6 @@ class AdaptiveController:
         hold = elapsed if previous is None else min(elapsed, previous)
         command = states if hold == elapsed else self._period_constants(hold)
         return command, states
-
-    def _predicted_surface(self, s, stamp):
-        """
-        Predict s at ``stamp + loop_delay``, when the command computed now starts to act.
-
-        The commands sent during the last ``loop_delay`` seconds still act before it. Each
-        moves s at the rate ``u / J_i`` (``model_inertia``, else ``nominal_inertia``;
-        ``u = tau_n + k_I sigma[z / z_k]`` is the command beyond what the integral term
-        holds against the disturbance), for the part of its action that falls in
-        ``[stamp, stamp + loop_delay)``. Command j acts from ``stamp_j + D`` until the next
-        one does.
-        """
-        delay = self.gains.loop_delay
-        sent = self._sent
-        while len(sent) > 1 and sent[1][0] + delay <= stamp:
-            sent.popleft()                      # replaced before the window opens
-        horizon = stamp + delay
-        m0, m1, m2 = self._model_inertia
-        p0, p1, p2 = s
-        for j, (sent_at, (u0, u1, u2)) in enumerate(sent):
-            start = max(sent_at + delay, stamp)
-            end = min(sent[j + 1][0] + delay if j + 1 < len(sent) else horizon, horizon)
-            if end > start:
-                span = end - start
-                p0, p1, p2 = p0 + span * u0 / m0, p1 + span * u1 / m1, p2 + span * u2 / m2
-        return p0, p1, p2
 
     # --- pieces of (22)-(23) shared by the continuous and discrete forms -------------
     def surface(self, eta, nu, eta_d, eta_d_dot):
@@ -305,26 +259,12 @@ class AdaptiveController:
         """
         One control step at period ``dt``: compute the command, advance the state.
 
-        Pure Python on floats: numpy's per-call cost would dominate on 3-vectors (the
-        plain numpy formulation, kept as a cross-check, is in the benchmarks).
-
-        Parameters
-        ----------
-        eta : array_like, shape (3,)
-            Measured Earth-frame pose [x, y, psi] (m, m, rad).
-        nu : array_like, shape (3,)
-            Measured body-frame velocity [u, v, r].
-        eta_d, eta_d_dot : array_like, shape (3,)
-            Reference pose and its Earth-frame rate at the same instant.
-        eta_d_ddot : ignored
-            Controller O does not use the reference acceleration.
-        stamp : float, optional
-            Instant (s) the state was measured; see :meth:`step_values`.
-
-        Returns
-        -------
-        ControlOutput
-
+        ``eta`` [x, y, psi] (m, m, rad) and ``nu`` [u, v, r] are measured, ``eta_d`` and
+        ``eta_d_dot`` the reference pose and its Earth-frame rate at the same instant;
+        ``eta_d_ddot`` is ignored (controller O does not use it); ``stamp`` (s) is the
+        instant the state was measured (see :meth:`step_values`). Pure Python on floats:
+        numpy's per-call cost would dominate on 3-vectors (the plain numpy formulation,
+        kept as a cross-check, is in the benchmarks). Returns a :class:`ControlOutput`.
         """
         values = self.step_values(eta, nu, eta_d, eta_d_dot, stamp=stamp)
         rows = np.array(values[:7])
@@ -350,10 +290,10 @@ class AdaptiveController:
         command, states = self._periods(stamp)
         a_diag, c_diag = command[1], command[2]
         h, z_keep, k_keep = states[0], states[3], states[4]
-        x, y, psi = _floats(eta)
-        u, v, r = _floats(nu)
-        xd, yd, psid = _floats(eta_d)
-        dxd, dyd, dpsid = _floats(eta_d_dot)
+        x, y, psi = three_floats(eta)
+        u, v, r = three_floats(nu)
+        xd, yd, psid = three_floats(eta_d)
+        dxd, dyd, dpsid = three_floats(eta_d_dot)
         cos_psi, sin_psi = math.cos(psi), math.sin(psi)
         # (19) with eta_dot = R(psi) nu (2); the yaw error wrapped to (-pi, pi].
         e0, e1, e2 = x - xd, y - yd, wrap_angle(psi - psid)
@@ -385,7 +325,8 @@ class AdaptiveController:
             a0, a1, a2 = a_diag
             # The surface the command will meet: measured, or predicted over the delay.
             q0, q1, q2 = (s0, s1, s2) if stamp is None or g.loop_delay == 0.0 else \
-                self._predicted_surface((s0, s1, s2), stamp)
+                predicted_surface(self._sent, g.loop_delay, self._model_inertia,
+                                  (s0, s1, s2), stamp)
             if self._power_law:
                 n0, n1, n2 = implicit_surface_linear(q0, q1, q2, a_diag, c_diag, gain)
             else:

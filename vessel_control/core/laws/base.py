@@ -15,8 +15,8 @@ import numpy as np
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.vessel.model import rotation, wrap_angle
 
-__all__ = ["ControlOutput", "LAWS", "LAW_SYMBOLS", "law_name",
-           "signed_power", "tracking_errors", "unit_saturation"]
+__all__ = ["ControlOutput", "delivered", "LAWS", "LAW_SYMBOLS", "law_name",
+           "signed_power", "three_floats", "tracking_errors", "unit_saturation"]
 
 #: The two laws: controller O of (22)-(23) and the linearizing baseline L of (31).
 LAWS = ("adaptive", "linearizing")
@@ -76,3 +76,26 @@ class ControlOutput:
     z: np.ndarray           # integrator state used for this command
     k_hat: np.ndarray       # adaptive gains used for this command
     saturated: bool = False
+
+
+def three_floats(vector):
+    """Return three Python floats from a sequence or an ndarray (tolist is the fast path)."""
+    if type(vector) is np.ndarray:
+        vector = vector.tolist()
+    a, b, c = vector
+    return float(a), float(b), float(c)
+
+
+def delivered(tau, commanded, tolerance):
+    """
+    Return whether the wrench ``tau`` the vessel got is the ``commanded`` one.
+
+    Within ``tolerance`` of it on every axis, plus a floor of that share of its largest
+    element (a near-zero axis of a large command).
+    """
+    x, y, n = three_floats(tau)
+    c0, c1, c2 = three_floats(commanded)
+    floor = tolerance * max(abs(c0), abs(c1), abs(c2))
+    return (abs(x - c0) <= tolerance * abs(c0) + floor
+            and abs(y - c1) <= tolerance * abs(c1) + floor
+            and abs(n - c2) <= tolerance * abs(c2) + floor)
