@@ -83,7 +83,7 @@ def test_a_trajectory_from_bytes_gives_the_same_reference():
     from vessel_control.core.reference.grid import ReferenceGrid
     from vessel_control.core.reference.trajectories import EllipseTrajectory
     from vessel_control.messages.build import reference_to_trajectory_msg
-    from vessel_control.messages.cdr import trajectory_from_cdr
+    from vessel_control.messages.horizon_cdr import trajectory_from_cdr
     from vessel_control.messages.read import (trajectory_msg_to_reference,
                                               trajectory_rows_to_reference)
     window = ReferenceGrid(EllipseTrajectory(initial_yaw=3.1), 7 * 10**9 + 3, 100.0).window(
@@ -157,7 +157,7 @@ def test_a_serialized_horizon_is_the_built_message():
     from vessel_control.core.reference.grid import ReferenceGrid
     from vessel_control.core.reference.trajectories import EllipseTrajectory
     from vessel_control.messages.build import reference_to_trajectory_msg
-    from vessel_control.messages.cdr import reference_to_trajectory_cdr
+    from vessel_control.messages.horizon_cdr import reference_to_trajectory_cdr
     grid = ReferenceGrid(EllipseTrajectory(initial_yaw=3.1), 123, 100.0)
     for first in (0, 5 * 10**9 + 7):
         window = grid.window(first, first + 3 * 10**8)

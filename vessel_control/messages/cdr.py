@@ -19,14 +19,20 @@ import struct
 
 import numpy as np
 
-from vessel_control.messages.read import check_point_entries, MessageError, NS_PER_S
+from vessel_control.messages.read import MessageError, NS_PER_S
 
 __all__ = ["clock_from_cdr", "clock_to_cdr", "joint_state_from_cdr", "JointStateSerializer",
-           "odometry_from_cdr",
-           "odometry_to_cdr", "planar_wrench_to_cdr", "reference_to_trajectory_cdr",
-           "state_to_odometry_cdr", "trajectory_from_cdr", "wrench_from_cdr", "wrench_to_cdr"]
+           "odometry_from_cdr", "odometry_to_cdr", "planar_wrench_to_cdr",
+           "state_to_odometry_cdr", "wrench_from_cdr", "wrench_to_cdr"]
 
 _ENDIAN = {b"\x00\x00": ">", b"\x00\x01": "<"}
+_LITTLE = b"\x00\x01"
+# Little-endian layouts read in one call each: the stamp and the first string's length;
+# a string's length; the doubles of the messages below.
+_STAMP = struct.Struct("<iI")
+_STAMP_LENGTH = struct.Struct("<iII")
+_LENGTH = struct.Struct("<I")
+_DOUBLES = {n: struct.Struct(f"<{n}d") for n in (6, 7)}
 
 
 class _Cursor:
@@ -73,6 +79,29 @@ class _Cursor:
         return raw[:-1].decode("utf-8")
 
 
+def _string_at(data, offset):
+    """Return ``(text, offset after it)`` of the CDR string at ``offset`` (little-endian)."""
+    length = _LENGTH.unpack_from(data, offset)[0]
+    end = offset + 4 + length
+    if length == 0 or end > len(data):
+        raise struct.error("a string runs past the end")
+    return data[offset + 4:end - 1].decode("utf-8"), end
+
+
+def _aligned(offset, size):
+    """Return ``offset`` moved on to a multiple of ``size`` counted after the header."""
+    return offset + (-(offset - 4)) % size
+
+
+def _header_and_frame(data):
+    """Little-endian bytes: ``(stamp_ns, frame_id, offset after it)``; struct.error if short."""
+    sec, nanosec, length = _STAMP_LENGTH.unpack_from(data, 4)
+    end = 16 + length
+    if length == 0 or end > len(data):
+        raise struct.error("a string runs past the end")
+    return sec * NS_PER_S + nanosec, data[16:end - 1].decode("utf-8"), end
+
+
 def odometry_from_cdr(data):
     """
     Read a serialized ``nav_msgs/Odometry``.
@@ -84,6 +113,19 @@ def odometry_from_cdr(data):
         (x, y, z, w), linear (x, y, z), angular (x, y, z))``, floats as in the message.
 
     """
+    if data[0:2] == _LITTLE:
+        # The usual case, in a few struct calls; anything short or odd is read again below,
+        # which names what is wrong.
+        try:
+            stamp, frame_id, offset = _header_and_frame(data)
+            child_frame_id, offset = _string_at(data, _aligned(offset, 4))
+            offset = _aligned(offset, 8)
+            pose = _DOUBLES[7].unpack_from(data, offset)
+            twist = _DOUBLES[6].unpack_from(data, offset + 8 * (7 + 36))
+            return (stamp, frame_id, child_frame_id, pose[0:3], pose[3:7], twist[0:3],
+                    twist[3:6])
+        except (struct.error, UnicodeDecodeError):
+            pass
     cursor = _Cursor(data)
     stamp = cursor.stamp()
     frame_id, child_frame_id = cursor.string(), cursor.string()
@@ -94,6 +136,9 @@ def odometry_from_cdr(data):
 
 def clock_from_cdr(data):
     """Read a serialized ``rosgraph_msgs/Clock``: its time (ns)."""
+    if data[0:2] == _LITTLE and len(data) >= 12:
+        sec, nanosec = _STAMP.unpack_from(data, 4)
+        return sec * NS_PER_S + nanosec
     return _Cursor(data).stamp()
 
 
@@ -107,6 +152,13 @@ def wrench_from_cdr(data):
         ``(stamp_ns, frame_id, force (x, y, z), torque (x, y, z))``.
 
     """
+    if data[0:2] == _LITTLE:
+        try:
+            stamp, frame_id, offset = _header_and_frame(data)
+            values = _DOUBLES[6].unpack_from(data, _aligned(offset, 8))
+            return stamp, frame_id, values[0:3], values[3:6]
+        except (struct.error, UnicodeDecodeError):
+            pass
     cursor = _Cursor(data)
     stamp = cursor.stamp()
     frame_id = cursor.string()
@@ -142,45 +194,9 @@ def joint_state_from_cdr(data, names_cache=None):
     return stamp, frame_id, names, position
 
 
-def trajectory_from_cdr(data):
-    """
-    Read a serialized ``trajectory_msgs/MultiDOFJointTrajectory``.
-
-    Returns
-    -------
-    tuple
-        ``(stamp_ns, frame_id, joint_names, rows)``, the rows as
-        :func:`~vessel_control.messages.read.trajectory_rows_to_reference` takes them.
-
-    Raises
-    ------
-    MessageError
-        If a point holds other than one transform, velocity and acceleration (naming
-        it), or the bytes are not such a message.
-
-    """
-    cursor = _Cursor(data)
-    stamp = cursor.stamp()
-    frame_id = cursor.string()
-    joint_names = [cursor.string() for _ in range(cursor.count("joint_names"))]
-    rows = []
-    for k in range(cursor.count("points")):
-        transforms = cursor.count(f"points[{k}].transforms")
-        values = cursor.unpack("d", 8, 7 * transforms) if transforms else ()
-        velocities = cursor.count(f"points[{k}].velocities")
-        twist = cursor.unpack("d", 8, 6 * velocities) if velocities else ()
-        accelerations = cursor.count(f"points[{k}].accelerations")
-        twist_dot = cursor.unpack("d", 8, 6 * accelerations) if accelerations else ()
-        offset = cursor.stamp()
-        check_point_entries(k, transforms, velocities, accelerations)
-        rows.append((offset, values[0], values[1], values[3:7],
-                     (twist[0], twist[1], twist[5]), (twist_dot[0], twist_dot[1], twist_dot[5])))
-    return stamp, frame_id, joint_names, rows
-
-
 # --- writing ----------------------------------------------------------------------------
 _HEADER = b"\x00\x01\x00\x00"       # plain CDR, little-endian, as rclpy serializes
-_ZERO_COVARIANCE = bytes(8 * 36)
+_CLOCK = struct.Struct("<4siI")
 
 
 class _Writer:
@@ -203,11 +219,6 @@ class _Writer:
         self.parts.append(struct.pack(f"<{len(values)}{code}", *values))
         self.size += size * len(values)
 
-    def raw(self, data, align):
-        self._align(align)
-        self.parts.append(data)
-        self.size += len(data)
-
     def stamp(self, stamp_ns):
         sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
         self.pack("i", 4, sec)
@@ -223,6 +234,31 @@ class _Writer:
         return b"".join(self.parts)
 
 
+_LAYOUTS = {}
+
+
+def _layout(kind, frames, doubles):
+    """
+    Return ``(Struct, frames' bytes)`` of a message: stamp, the strings ``frames``, doubles.
+
+    ``doubles`` is the Struct format of what follows the strings (8-aligned); the strings
+    are fixed per publisher, so each layout is built once (at most 64 kept).
+    """
+    key = (kind, frames)
+    found = _LAYOUTS.get(key)
+    if found is None:
+        out = _Writer()
+        out.stamp(0)
+        for frame in frames:
+            out.string(frame)
+        out._align(8)
+        prefix = out.value()[4 + 8:]
+        if len(_LAYOUTS) > 64:
+            _LAYOUTS.clear()
+        found = _LAYOUTS[key] = (struct.Struct(f"<4siI{len(prefix)}s{doubles}"), prefix)
+    return found
+
+
 def odometry_to_cdr(stamp_ns, frame_id, child_frame_id, position, orientation, linear,
                     angular):
     """
@@ -231,15 +267,11 @@ def odometry_to_cdr(stamp_ns, frame_id, child_frame_id, position, orientation, l
     ``position``, ``linear`` and ``angular`` are (x, y, z), ``orientation`` (x, y, z, w),
     floats. A publisher's ``publish`` takes the bytes as they are.
     """
-    out = _Writer()
-    out.stamp(stamp_ns)
-    out.string(frame_id)
-    out.string(child_frame_id)
-    out.pack("d", 8, *position, *orientation)
-    out.raw(_ZERO_COVARIANCE, 8)
-    out.pack("d", 8, *linear, *angular)
-    out.raw(_ZERO_COVARIANCE, 8)
-    return out.value()
+    # The covariances are zero bytes (the struct's padding: 36 doubles each).
+    layout, prefix = _layout("odometry", (frame_id, child_frame_id), "7d288x6d288x")
+    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+    return layout.pack(_HEADER, sec, nanosec, prefix, *position, *orientation, *linear,
+                       *angular)
 
 
 def state_to_odometry_cdr(eta, nu, stamp_ns, frame_id, child_frame_id):
@@ -268,18 +300,15 @@ def planar_wrench_to_cdr(tau, stamp_ns, frame_id):
 
 def wrench_to_cdr(stamp_ns, frame_id, force, torque):
     """Serialize a ``geometry_msgs/WrenchStamped``; ``force``, ``torque`` (x, y, z) floats."""
-    out = _Writer()
-    out.stamp(stamp_ns)
-    out.string(frame_id)
-    out.pack("d", 8, *force, *torque)
-    return out.value()
+    layout, prefix = _layout("wrench", (frame_id,), "6d")
+    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+    return layout.pack(_HEADER, sec, nanosec, prefix, *force, *torque)
 
 
 def clock_to_cdr(stamp_ns):
     """Serialize a ``rosgraph_msgs/Clock``."""
-    out = _Writer()
-    out.stamp(stamp_ns)
-    return out.value()
+    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+    return _CLOCK.pack(_HEADER, sec, nanosec)
 
 
 class JointStateSerializer:
@@ -313,38 +342,3 @@ class JointStateSerializer:
         sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
         return b"".join((_HEADER, struct.pack("<iI", sec, nanosec), self._prefix,
                          self._middle, self._format.pack(*position), self._suffix))
-
-
-def reference_to_trajectory_cdr(reference, frame_id, child_frame_id):
-    """
-    Serialize the ``MultiDOFJointTrajectory`` that ``reference_to_trajectory_msg`` builds.
-
-    The same header, joint, points and values as
-    :func:`vessel_control.messages.build.reference_to_trajectory_msg` (yaw to quaternion
-    by the same arithmetic), as bytes.
-    """
-    first = int(reference.first_ns)
-    out = _Writer()
-    out.stamp(first)
-    out.string(frame_id)
-    out.pack("I", 4, 1)
-    out.string(child_frame_id)
-    times = reference.times_ns.tolist()
-    eta, eta_dot, eta_ddot = (reference.eta.tolist(), reference.eta_dot.tolist(),
-                              reference.eta_ddot.tolist())
-    out.pack("I", 4, len(times))
-    for k, t_ns in enumerate(times):
-        x, y, psi = eta[k]
-        half = 0.5 * psi
-        out.pack("I", 4, 1)
-        out.pack("d", 8, x, y, 0.0, 0.0, 0.0, math.sin(half), math.cos(half))
-        vx, vy, vpsi = eta_dot[k]
-        out.pack("I", 4, 1)
-        out.pack("d", 8, vx, vy, 0.0, 0.0, 0.0, vpsi)
-        ax, ay, apsi = eta_ddot[k]
-        out.pack("I", 4, 1)
-        out.pack("d", 8, ax, ay, 0.0, 0.0, 0.0, apsi)
-        sec, nanosec = divmod(int(t_ns) - first, NS_PER_S)
-        out.pack("i", 4, sec)
-        out.pack("I", 4, nanosec)
-    return out.value()

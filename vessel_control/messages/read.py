@@ -20,7 +20,8 @@ from vessel_control.core.errors import VesselControlError
 from vessel_control.core.reference.grid import SampledReference
 
 __all__ = ["INTERNAL_COMPONENTS", "INTERNAL_NAMES", "MessageError", "NS_PER_S",
-           "check_point_entries", "internal_field_names", "internals_from_fields",
+           "check_point_entries", "horizon_to_reference", "internal_field_names",
+           "internals_from_fields",
            "joint_state_to_internals", "odometry_fields_to_state", "odometry_to_state",
            "quaternion_to_yaw", "stamp_to_ns", "trajectory_msg_to_reference",
            "trajectory_rows_to_reference", "vector3_to_array", "wrench_fields_to_vector",
@@ -237,20 +238,48 @@ def trajectory_rows_to_reference(start_ns, joint_names, rows, limits=None):
     psi_dot), (x_ddot, y_ddot, psi_ddot))`` per point (see
     :func:`trajectory_msg_to_reference`).
     """
+    values = np.ones((len(rows), 24))
+    for k, (_, x, y, rotation, velocity, acceleration) in enumerate(rows):
+        values[k, 1:3], values[k, 4:8] = (x, y), rotation
+        values[k, (9, 10, 14)], values[k, (16, 17, 21)] = velocity, acceleration
+    return horizon_to_reference(start_ns, joint_names, [row[0] for row in rows], values,
+                                limits)
+
+
+def horizon_to_reference(start_ns, joint_names, offsets_ns, values, limits=None):
+    """
+    Build the :class:`SampledReference` of a horizon's arrays, checked as above.
+
+    ``offsets_ns`` holds each point's ``time_from_start`` (int ns) and ``values`` its
+    fields, one row (24,) per point as
+    :func:`~vessel_control.messages.horizon_cdr.horizon_from_cdr` reads them:
+    translation x, y at columns 1, 2, the rotation's quaternion (x, y, z, w) at 4-7, the
+    velocity's linear x, y and angular z at 9, 10, 14, the acceleration's at 16, 17, 21.
+    """
     if len(joint_names) != 1:
         raise MessageError(f"joint_names must name one joint (the vessel), got {joint_names}")
-    if not rows:
+    n = len(offsets_ns)
+    if not n:
         raise MessageError("points must not be empty")
-    n = len(rows)
-    times = np.empty(n, dtype=np.int64)
-    eta, eta_dot, eta_ddot = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    times = np.array([start_ns + offset for offset in offsets_ns], dtype=np.int64)
     tolerance = None if limits is None else limits.quaternion_tolerance
-    for k, (offset, x, y, rotation, velocity, acceleration) in enumerate(rows):
-        times[k] = start_ns + offset
-        eta[k, 0], eta[k, 1] = x, y
-        eta[k, 2] = _yaw(rotation, f"points[{k}].transforms[0].rotation", tolerance)
-        eta_dot[k] = velocity
-        eta_ddot[k] = acceleration
+    q = values[:, 4:8]
+    # The checks of _yaw, on all points at once; the first point that fails is read again
+    # by _yaw, which names its problem. The norm sums in _yaw's order (bit for bit).
+    with np.errstate(invalid="ignore", over="ignore"):
+        norm = np.sqrt(q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2]
+                       + q[:, 3] * q[:, 3])
+        bad = ~np.isfinite(q).all(axis=1) | (norm == 0.0)
+        if tolerance is not None:
+            bad |= ~(np.abs(norm - 1.0) <= tolerance)
+    if bad.any():
+        k = int(np.argmax(bad))
+        _yaw(tuple(q[k].tolist()), f"points[{k}].transforms[0].rotation", tolerance)
+    eta = np.empty((n, 3))
+    eta[:, 0:2] = values[:, 1:3]
+    eta[:, 2] = [math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+                 for x, y, z, w in q.tolist()]
+    eta_dot, eta_ddot = values[:, (9, 10, 14)], values[:, (16, 17, 21)]
     for name, array in (("translation", eta), ("velocities", eta_dot),
                         ("accelerations", eta_ddot)):
         bad = np.nonzero(~np.all(np.isfinite(array), axis=1))[0]
@@ -267,4 +296,4 @@ def trajectory_rows_to_reference(start_ns, joint_names, rows, limits=None):
                                    f"{bound:g} {unit}")
     if np.any(np.diff(times) <= 0):
         raise MessageError("points[].time_from_start must be strictly increasing")
-    return SampledReference(times, eta, eta_dot, eta_ddot)
+    return SampledReference.from_checked(times, eta, eta_dot, eta_ddot)

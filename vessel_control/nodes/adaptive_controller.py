@@ -40,10 +40,10 @@ from vessel_control.core.safety.rules import COMMAND, IGNORE, REPEAT, WAIT, ZERO
 from vessel_control.core.safety.supervisor import ControlSupervisor
 from vessel_control.messages.build import InternalsMessage, vector_to_wrench
 from vessel_control.messages.cdr import (JointStateSerializer, odometry_from_cdr,
-                                         planar_wrench_to_cdr, trajectory_from_cdr,
-                                         wrench_from_cdr)
-from vessel_control.messages.read import (MessageError, odometry_fields_to_state,
-                                          trajectory_rows_to_reference, wrench_fields_to_vector)
+                                         planar_wrench_to_cdr, wrench_from_cdr)
+from vessel_control.messages.horizon_cdr import horizon_from_cdr
+from vessel_control.messages.read import (horizon_to_reference, MessageError,
+                                          odometry_fields_to_state, wrench_fields_to_vector)
 from vessel_control.nodes.achieved import AchievedWrenchInput
 from vessel_control.nodes.executable import run
 from vessel_control.nodes.lifecycle import ManagedVesselNode
@@ -229,7 +229,7 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
     def _on_reference(self, data):
         self.received["reference"] += 1
         try:
-            stamp, frame_id, joint_names, rows = trajectory_from_cdr(data)
+            stamp, frame_id, joint_names, offsets, values = horizon_from_cdr(data)
         except MessageError as exc:
             self.drop("reference", str(exc))
             return
@@ -238,8 +238,8 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
                                    f"got {frame_id!r}")
             return
         try:
-            reference = trajectory_rows_to_reference(stamp, joint_names, rows,
-                                                     self.settings.input_limits)
+            reference = horizon_to_reference(stamp, joint_names, offsets, values,
+                                             self.settings.input_limits)
         except MessageError as exc:
             self.drop("reference", str(exc))
             return

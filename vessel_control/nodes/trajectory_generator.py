@@ -25,7 +25,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from vessel_control.core.reference.grid import grid_ns, ReferenceGrid
 from vessel_control.messages.build import poses_to_path
-from vessel_control.messages.cdr import reference_to_trajectory_cdr
+from vessel_control.messages.horizon_cdr import reference_to_trajectory_cdr
 from vessel_control.messages.read import stamp_to_ns
 from vessel_control.nodes.base import VesselNode
 from vessel_control.nodes.executable import run

@@ -14,6 +14,7 @@ time derivatives. Times are integers in nanoseconds (the resolution of
 ``builtin_interfaces/Time``); durations handed to the core are in seconds.
 """
 
+import bisect
 import math
 
 import numpy as np
@@ -61,6 +62,9 @@ class ReferenceGrid:
         self.start_ns = int(start_ns)
         self.h = 1.0 / sample_rate_hz
         self.period_ns = 1e9 / sample_rate_hz
+        # The points of the last window, by index: the next window overlaps it (a horizon
+        # of 0.3 s published every 0.1 s samples each point three times otherwise).
+        self._points = {}
 
     def stamp(self, index):
         """Stamp (ns) of point ``index``."""
@@ -91,7 +95,9 @@ class ReferenceGrid:
     def window(self, first_ns, last_ns):
         """Return the points spanning ``[first_ns, last_ns]`` as a :class:`SampledReference`."""
         indices = self.indices(first_ns, last_ns)
-        samples = [self.point(j) for j in indices]
+        held = self._points
+        self._points = {j: held[j] if j in held else self.point(j) for j in indices}
+        samples = list(self._points.values())
         return SampledReference([self.stamp(j) for j in indices],
                                 [s[0] for s in samples], [s[1] for s in samples],
                                 [s[2] for s in samples])
@@ -152,19 +158,40 @@ class SampledReference:
                 raise ParameterError(f"{name} must be finite")
             arrays.append(array)
         self.eta, self.eta_dot, self.eta_ddot = arrays
+        self._unwrap()
+
+    @classmethod
+    def from_checked(cls, times_ns, eta, eta_dot, eta_ddot):
+        """
+        Build a reference from arrays already checked as the constructor checks them.
+
+        ``times_ns`` an int64 array (N,), strictly increasing, N >= 1; ``eta``,
+        ``eta_dot``, ``eta_ddot`` finite float arrays (N, 3), taken as they are (the yaw
+        column of ``eta`` is unwrapped in place). For a reader that has checked every
+        field already, naming it (:func:`vessel_control.messages.read.horizon_to_reference`).
+        """
+        reference = cls.__new__(cls)
+        reference.times_ns = times_ns
+        reference.eta, reference.eta_dot, reference.eta_ddot = eta, eta_dot, eta_ddot
+        reference._unwrap()
+        return reference
+
+    def _unwrap(self):
         self.eta[:, 2] = unwrap_yaw_sequence(self.eta[:, 2])
+        # The stamps as Python ints, for the lookups of sample() (bisect, no numpy call).
+        self._times = self.times_ns.tolist()
 
     @property
     def first_ns(self):
-        return int(self.times_ns[0])
+        return self._times[0]
 
     @property
     def last_ns(self):
-        return int(self.times_ns[-1])
+        return self._times[-1]
 
     def covers(self, t_ns):
         """Whether ``t_ns`` lies within the points."""
-        return self.first_ns <= t_ns <= self.last_ns
+        return self._times[0] <= t_ns <= self._times[-1]
 
     def sample(self, t_ns):
         """
@@ -181,11 +208,12 @@ class SampledReference:
             raise ParameterError(
                 f"t = {t_ns * 1e-9:.9f} s is outside the reference points "
                 f"[{self.first_ns * 1e-9:.9f}, {self.last_ns * 1e-9:.9f}] s")
-        k = int(np.searchsorted(self.times_ns, t_ns, side="right")) - 1
-        if self.times_ns[k] == t_ns:
+        times = self._times
+        k = bisect.bisect_right(times, t_ns) - 1
+        if times[k] == t_ns:
             return self.eta[k].copy(), self.eta_dot[k].copy(), self.eta_ddot[k].copy()
-        span_ns = int(self.times_ns[k + 1] - self.times_ns[k])
-        s = (t_ns - int(self.times_ns[k])) / span_ns
+        span_ns = times[k + 1] - times[k]
+        s = (t_ns - times[k]) / span_ns
         return quintic_hermite(s, span_ns * 1e-9, self.eta[k], self.eta_dot[k],
                                self.eta_ddot[k], self.eta[k + 1], self.eta_dot[k + 1],
                                self.eta_ddot[k + 1])
@@ -203,8 +231,8 @@ def unwrap_yaw(previous, yaw):
 
 def unwrap_yaw_sequence(yaws):
     """Unwrap a sequence of angles (rad) step by step, keeping the first as it is."""
-    yaws = np.asarray(yaws, dtype=float)
-    out = yaws.copy()
+    # On Python floats: the same arithmetic as on numpy's scalars, at a fraction of the cost.
+    out = np.asarray(yaws, dtype=float).tolist()
     for i in range(1, len(out)):
-        out[i] = unwrap_yaw(out[i - 1], yaws[i])
-    return out
+        out[i] = unwrap_yaw(out[i - 1], out[i])
+    return np.array(out, dtype=float)

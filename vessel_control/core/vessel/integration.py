@@ -1,5 +1,7 @@
 """The plant over one interval with its command held: fixed-step RK4 or scipy's DOP853."""
 
+import math
+
 import numpy as np
 
 from vessel_control.core.errors import ParameterError
@@ -22,6 +24,9 @@ def rk4_plant(model, disturbance, state, tau, t0, t1, substeps=10, current=None)
     """
     if current is not None:
         return _rk4_in_current(model, disturbance, current, state, tau, t0, t1, substeps)
+    rate = _paper_rate(model, disturbance, tau)
+    if rate is not None:
+        return _rk4_fused(rate, state, t0, t1, substeps)
     h = (t1 - t0) / substeps
     half = 0.5 * h
     sixth = h / 6.0
@@ -46,6 +51,66 @@ def rk4_plant(model, disturbance, state, tau, t0, t1, substeps=10, current=None)
         y3, y4, y5 = x3 + h * c3, x4 + h * c4, x5 + h * c5
         d0, d1, d2, d3, d4, d5 = f((y0, y1, y2, y3, y4, y5), tau,
                                    force(t + h, (y0, y1, y2), (y3, y4, y5)))
+        x0 += sixth * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+        x1 += sixth * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+        x2 += sixth * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+        x3 += sixth * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        x4 += sixth * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+        x5 += sixth * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+    return x0, x1, x2, x3, x4, x5
+
+
+def _paper_rate(model, disturbance, tau):
+    """
+    Return the plant's right-hand side in one function, or None where it does not apply.
+
+    For the linear model (1)-(2) under the paper's delta (the default plant): the
+    arithmetic of ``VesselModel.derivative_values`` on
+    ``PaperDisturbance.body_force_values``, operation for operation (bit-identical), with
+    cos and sin of the yaw taken once per stage instead of three times and no calls or
+    tuples between the two.
+    """
+    from vessel_control.core.disturbances import PaperDisturbance
+    from vessel_control.core.vessel.model import VesselModel
+    if type(model) is not VesselModel or type(disturbance) is not PaperDisturbance:
+        return None
+    (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = model._D_rows
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = model._M_inv_rows
+    k = disturbance.scale
+    tau0, tau1, tau2 = tau
+    cos, sin = math.cos, math.sin
+
+    def rate(t, psi, u, v, r):
+        c, s = cos(psi), sin(psi)
+        # The Earth-frame delta of Section 4, then d_E = R^T(psi) delta.
+        fx = k * (1.0 + 0.2 * sin(0.1 * t) + 0.5 * c)
+        fy = k * (0.25 * cos(0.2 * t) + 0.5 * s)
+        fn = k * (sin(0.1 * t) * cos(0.2 * t) + 2.0 * s)
+        f0 = tau0 + (c * fx + s * fy) - (d00 * u + d01 * v + d02 * r)
+        f1 = tau1 + (-s * fx + c * fy) - (d10 * u + d11 * v + d12 * r)
+        f2 = tau2 + fn - (d20 * u + d21 * v + d22 * r)
+        return (c * u - s * v, s * u + c * v, r,
+                m00 * f0 + m01 * f1 + m02 * f2,
+                m10 * f0 + m11 * f1 + m12 * f2,
+                m20 * f0 + m21 * f1 + m22 * f2)
+    return rate
+
+
+def _rk4_fused(rate, state, t0, t1, substeps):
+    """:func:`rk4_plant`'s loop on a fused ``rate(t, psi, u, v, r)`` (see _paper_rate)."""
+    h = (t1 - t0) / substeps
+    half = 0.5 * h
+    sixth = h / 6.0
+    x0, x1, x2, x3, x4, x5 = state
+    for k in range(substeps):
+        t = t0 + k * h
+        a0, a1, a2, a3, a4, a5 = rate(t, x2, x3, x4, x5)
+        b0, b1, b2, b3, b4, b5 = rate(t + half, x2 + half * a2, x3 + half * a3,
+                                      x4 + half * a4, x5 + half * a5)
+        c0, c1, c2, c3, c4, c5 = rate(t + half, x2 + half * b2, x3 + half * b3,
+                                      x4 + half * b4, x5 + half * b5)
+        d0, d1, d2, d3, d4, d5 = rate(t + h, x2 + h * c2, x3 + h * c3, x4 + h * c4,
+                                      x5 + h * c5)
         x0 += sixth * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
         x1 += sixth * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
         x2 += sixth * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
