@@ -165,3 +165,141 @@ def test_a_serialized_horizon_is_the_built_message():
             data = reference_to_trajectory_cdr(window, frame, "base_link")
             assert deserialize_message(data, MultiDOFJointTrajectory) == \
                 reference_to_trajectory_msg(window, frame, "base_link")
+
+
+# --- the one-call readers and writers against the field-by-field ones -------------------
+def _windows():
+    """Return horizons of a few lengths, starting on and off the grid."""
+    from vessel_control.core.reference.grid import ReferenceGrid
+    from vessel_control.core.reference.trajectories import EllipseTrajectory
+    grid = ReferenceGrid(EllipseTrajectory(initial_yaw=3.1), 7 * 10**9 + 3, 100.0)
+    return [grid.window(first, first + span) for first, span in
+            ((8 * 10**9, 3 * 10**8), (8 * 10**9 + 5, 10**6), (9 * 10**9, 10**8))]
+
+
+@pytest.mark.parametrize("frame", ["o", "od", "odo", "odom", "odom_frame"])
+def test_a_horizon_read_in_one_call_is_the_horizon_sent(frame):
+    """Every alignment of the points (the frames' lengths move them): the grid's own values."""
+    from vessel_control.messages.horizon_cdr import horizon_from_cdr, reference_to_trajectory_cdr
+    from vessel_control.messages.read import horizon_to_reference
+    for window in _windows():
+        for child in ("b", "base_link"):
+            data = reference_to_trajectory_cdr(window, frame, child)
+            stamp, got_frame, joints, offsets, values = horizon_from_cdr(data)
+            assert (stamp, got_frame, joints) == (window.first_ns, frame, [child])
+            got = horizon_to_reference(stamp, joints, offsets, values)
+            np.testing.assert_array_equal(got.times_ns, window.times_ns)
+            np.testing.assert_array_equal(got.eta[:, 0:2], window.eta[:, 0:2])
+            # The yaw through its quaternion and back: the same angles, by one whole number
+            # of turns (the first is read in (-pi, pi], the rest unwrapped from it).
+            turns = (got.eta[:, 2] - window.eta[:, 2]) / (2 * np.pi)
+            np.testing.assert_allclose(turns, np.round(turns[0]), rtol=0, atol=1e-14)
+            np.testing.assert_array_equal(got.eta_dot, window.eta_dot)
+            np.testing.assert_array_equal(got.eta_ddot, window.eta_ddot)
+
+
+def test_a_horizon_the_fast_reader_cannot_take_is_read_field_by_field():
+    from vessel_control.messages.build import reference_to_trajectory_msg
+    from vessel_control.messages.horizon_cdr import horizon_from_cdr, trajectory_from_cdr
+    from vessel_control.messages.read import horizon_to_reference, trajectory_msg_to_reference
+    msg = reference_to_trajectory_msg(_windows()[0], "odom", "base_link")
+    msg.joint_names = ["base_link", "other"]
+    stamp, _, joints, offsets, values = horizon_from_cdr(serialize_message(msg))
+    assert joints == ["base_link", "other"]
+    with pytest.raises(MessageError, match="joint_names must name one joint"):
+        horizon_to_reference(stamp, joints, offsets, values)
+    msg.joint_names = ["base_link"]
+    msg.points[3].accelerations = []
+    with pytest.raises(MessageError,
+                       match=r"points\[3\]\.accelerations must hold one entry, got 0"):
+        horizon_from_cdr(serialize_message(msg))
+    msg.points[3].accelerations = msg.points[2].accelerations * 2
+    with pytest.raises(MessageError,
+                       match=r"points\[3\]\.accelerations must hold one entry, got 2"):
+        horizon_from_cdr(serialize_message(msg))
+    msg.points = msg.points[:2]
+    data = serialize_message(msg)
+    for cut in range(4, len(data), 7):
+        with pytest.raises(MessageError):
+            horizon_from_cdr(data[:cut])
+    got = horizon_to_reference(*_without_frame(horizon_from_cdr(data)))
+    want = trajectory_msg_to_reference(msg)
+    assert trajectory_from_cdr(data)[2] == ["base_link"]
+    for name in ("times_ns", "eta", "eta_dot", "eta_ddot"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name), name)
+
+
+def _without_frame(read):
+    stamp, _, joints, offsets, values = read
+    return stamp, joints, offsets, values
+
+
+def _bad_horizon(point, field, value):
+    from vessel_control.messages.build import reference_to_trajectory_msg
+    msg = reference_to_trajectory_msg(_windows()[0], "odom", "base_link")
+    target = msg.points[point]
+    if field == "time":
+        target.time_from_start = msg.points[point - 1].time_from_start
+    elif field.startswith("rotation"):
+        for axis, v in zip("xyzw", value):
+            setattr(target.transforms[0].rotation, axis, v)
+    elif field == "translation":
+        target.transforms[0].translation.y = value
+    else:
+        getattr(target, field)[0].linear.x = value
+    return serialize_message(msg)
+
+
+@pytest.mark.parametrize("point, field, value, limited, error", [
+    (4, "rotation", (0.0, float("nan"), 0.0, 1.0), False,
+     r"points\[4\]\.transforms\[0\]\.rotation must be finite"),
+    (7, "rotation", (0.0, 0.0, 0.0, 0.0), False,
+     r"points\[7\]\.transforms\[0\]\.rotation is the zero quaternion"),
+    (9, "rotation", (0.0, 0.0, 0.0, 2.0), True,
+     r"points\[9\]\.transforms\[0\]\.rotation must be a unit quaternion"),
+    (9, "rotation", (0.0, 0.0, 0.0, 2.0), False, None),
+    (2, "translation", float("inf"), False, r"points\[2\]\.translation must be finite"),
+    (5, "velocities", float("nan"), False, r"points\[5\]\.velocities must be finite"),
+    (6, "velocities", 1e9, True, r"points\[6\]\.velocities is beyond the bound"),
+    (8, "accelerations", 1e9, True, r"points\[8\]\.accelerations is beyond the bound"),
+    (3, "time", None, False, r"time_from_start must be strictly increasing"),
+])
+def test_a_bad_horizon_is_refused_naming_the_point(point, field, value, limited, error):
+    """The array checks name the point and field, as the point-by-point ones did."""
+    from vessel_control.messages.horizon_cdr import horizon_from_cdr
+    from vessel_control.messages.read import horizon_to_reference
+    from vessel_control.params.controller import InputLimits
+    limits = InputLimits() if limited else None
+    read = _without_frame(horizon_from_cdr(_bad_horizon(point, field, value)))
+    if error is None:
+        horizon_to_reference(*read, limits)          # a non-unit quaternion, no tolerance
+        return
+    with pytest.raises(MessageError, match=error):
+        horizon_to_reference(*read, limits)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(finite, min_size=6, max_size=6), stamps, frames, frames)
+def test_the_one_call_readers_equal_the_field_by_field_ones(values, stamp, frame, child):
+    """Odometry, wrench and clock: the same fields, and every truncation refused by name."""
+    from vessel_control.messages import cdr
+    data = cdr.state_to_odometry_cdr(np.array(values[0:3]), np.array(values[3:6]), stamp,
+                                     frame, child)
+    cursor = cdr._Cursor(data)
+    want = (cursor.stamp(), cursor.string(), cursor.string(), cursor.unpack("d", 8, 43),
+            cursor.unpack("d", 8, 6))
+    got = cdr.odometry_from_cdr(data)
+    assert got[0:3] == want[0:3] and got[3] + got[4] == want[3][0:7]
+    assert got[5] + got[6] == want[4]
+    wrench = cdr.planar_wrench_to_cdr(values[0:3], stamp, frame)
+    cursor = cdr._Cursor(wrench)
+    got = cdr.wrench_from_cdr(wrench)
+    assert got[0:2] == (cursor.stamp(), cursor.string())
+    assert got[2] + got[3] == cursor.unpack("d", 8, 6)
+    assert cdr.clock_from_cdr(cdr.clock_to_cdr(stamp)) == stamp
+    # Neither reads the odometry's last covariance: a cut there is not seen, as before.
+    for message, reader, used in ((data, cdr.odometry_from_cdr, len(data) - 8 * 36),
+                                  (wrench, cdr.wrench_from_cdr, len(wrench))):
+        for cut in (0, 3, 11, 15, used // 2, used - 1):
+            with pytest.raises(MessageError):
+                reader(message[:cut])

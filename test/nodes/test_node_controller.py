@@ -109,6 +109,22 @@ def test_commands_equal_the_core_step_on_and_between_reference_points(ros):
     assert bench.node.supervisor.steps == len(stamps)
 
 
+def test_the_command_goes_out_before_the_internals(ros):
+    """Of a control step's two messages the command is published first, then the rest."""
+    bench = Bench(ros, LOCKSTEP)
+    published = []
+    for publisher in (bench.node._cmd_pub, bench.node._internals_pub):
+        def recording(message, publish=publisher.publish, topic=publisher.topic_name):
+            published.append(topic)
+            return publish(message)
+        publisher.publish = recording
+    bench.publish_reference()
+    for k, (eta, nu) in enumerate(states(3)):
+        bench.answer(k * 10_000_000, eta, nu)
+    bench.answer(2 * 10_000_000, *states(3)[-1])        # the same answer, again
+    assert published == ["/cmd_wrench", "/adaptive_controller/internals"] * 4
+
+
 def test_linearizing_law_uses_the_given_model(ros):
     m = [2.0, 0.0, 0.0, 0.0, 3.0, -0.1, 0.0, -0.1, 0.5]
     d = [0.1, 0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.05]

@@ -160,15 +160,19 @@ def odometry_fields_to_state(stamp_ns, position, orientation, twist, limits=None
     ``position`` is ``(x, y)``, ``orientation`` the quaternion ``(x, y, z, w)`` and
     ``twist`` ``(linear.x, linear.y, angular.z)``.
     """
-    eta = np.empty(3)
-    eta[0:2] = _finite(_ODOM_POSITION, position)
+    # On floats, one array each at the end: this runs on every odometry.
+    x, y = position[0], position[1]
+    isfinite = math.isfinite
+    if not (isfinite(x) and isfinite(y)):
+        _finite(_ODOM_POSITION, (x, y))          # raises, naming the field
     tolerance = None if limits is None else limits.quaternion_tolerance
-    eta[2] = _yaw(orientation, "pose.pose.orientation", tolerance)
-    nu = _finite(_ODOM_TWIST, twist)
+    yaw = _yaw(orientation, "pose.pose.orientation", tolerance)
+    if not all(isfinite(v) for v in twist):
+        _finite(_ODOM_TWIST, twist)
     if limits is not None:
-        _bounded(_ODOM_POSITION, eta[0:2], limits.position, "m")
-        _bounded(_ODOM_TWIST, nu, limits.velocity, "(m/s, rad/s)")
-    return stamp_ns, eta, nu
+        _bounded(_ODOM_POSITION, (x, y), limits.position, "m")
+        _bounded(_ODOM_TWIST, twist, limits.velocity, "(m/s, rad/s)")
+    return stamp_ns, np.array((x, y, yaw), dtype=float), np.array(twist, dtype=float)
 
 
 def wrench_to_vector(msg, field="wrench"):

@@ -29,7 +29,6 @@ that joins a running vessel is bumpless (``restart.initial_command``,
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
-from rclpy.duration import Duration
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
@@ -45,6 +44,7 @@ from vessel_control.messages.horizon_cdr import horizon_from_cdr
 from vessel_control.messages.read import (horizon_to_reference, MessageError,
                                           odometry_fields_to_state, wrench_fields_to_vector)
 from vessel_control.nodes.achieved import AchievedWrenchInput
+from vessel_control.nodes.controller_outputs import ControllerOutputs, SHUTDOWN_ACK_TIMEOUT
 from vessel_control.nodes.executable import run
 from vessel_control.nodes.lifecycle import ManagedVesselNode
 from vessel_control.nodes.publisher_watch import LivelinessWatch, PublisherWatch
@@ -57,12 +57,10 @@ __all__ = ["AdaptiveControllerNode", "LOCKSTEP_ODOM_QOS", "SHUTDOWN_ACK_TIMEOUT"
 
 #: Lockstep odometry comes from the simulator, reliable, so that no step is lost.
 LOCKSTEP_ODOM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-#: How long (s) a zero wrench waits for the subscribers to acknowledge it.
-SHUTDOWN_ACK_TIMEOUT = 1.0
 _ZERO = np.zeros(3)
 
 
-class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
+class AdaptiveControllerNode(ControllerOutputs, ManagedVesselNode, name=CONTROLLER_NODE,
                              parameters=CONTROLLER_PARAMETERS, build=controller_settings):
     """Runs the core's discrete-time law on odometry and a reference horizon."""
 
@@ -163,21 +161,6 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
         self._inputs = []
         self._supervisor, self._achieved = None, None
         self._answer = ()
-
-    def _make_safe(self, reason):
-        """Send one zero wrench, wait (bounded) for its subscribers to have it; stop commanding."""
-        self._active = False
-        self._answer = ()
-        settings, stamp = self.settings, self.get_clock().now().nanoseconds
-        if settings is not None and settings.mode == "lockstep" and self._supervisor is not None:
-            # The lockstep plant takes only the answer to the odometry it waits for; stamped
-            # with the clock, the zero wrench would be ignored and the last command held.
-            stamp = self._supervisor.next_stamp(1e9 / settings.rate_hz) or stamp
-        frame = (settings.body_frame_id if settings is not None
-                 else self.get_parameter("body_frame_id").value)
-        self._cmd_pub.publish(vector_to_wrench(_ZERO, stamp, frame))
-        self._cmd_pub.wait_for_all_acked(Duration(seconds=SHUTDOWN_ACK_TIMEOUT))
-        self.get_logger().info(f"{reason}: sent a zero wrench (t = {stamp * 1e-9:.3f} s)")
 
     # --- state --------------------------------------------------------------------------
     @property
@@ -323,8 +306,17 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
         if not self._active:
             return
         if action == COMMAND:
-            self._answer = self._command(decision)
-        elif action == ZERO:
+            # The command goes out first; the internals, the logs and the diagnostics after.
+            out, stamp = decision.output, decision.stamp
+            command = planar_wrench_to_cdr(out.tau, stamp, self.settings.body_frame_id)
+            refused = self._commanders.blocked    # several publishers, multiple_publishers
+            if not refused:
+                self._cmd_pub.publish(command)
+            self._answer = [(self._cmd_pub, command), self._internals_of(decision)]
+            if not refused:
+                self._internals_pub.publish(self._answer[1][1])
+            return
+        if action == ZERO:
             if decision.starts_outage:
                 self.get_logger().warning(
                     f"{decision.detail}: sending a zero wrench until fresh data arrives "
@@ -346,31 +338,6 @@ class AdaptiveControllerNode(ManagedVesselNode, name=CONTROLLER_NODE,
             return                 # several publishers, multiple_publishers: refuse
         for publisher, message in self._answer:
             publisher.publish(message)
-
-    def _command(self, decision):
-        """Return the messages of a command and its internals, ``[(publisher, message)]``."""
-        if decision.started_from is not None:
-            blend = self._supervisor.blending
-            self.get_logger().info(
-                f"joined a running vessel: the first command continues from "
-                f"{decision.started_from} (z from (22), K_hat(0)"
-                + ("" if blend is None else
-                   f"; the rest faded out over {blend.duration:g} s, z and K_hat only "
-                   f"leaking meanwhile") + ")")
-        if decision.resumed is not None:
-            self.get_logger().info(f"fresh data again ({decision.resumed} before); "
-                                   f"commanding, with z and K_hat as held")
-        self._diagnostics.update("ok", "commanding")
-        out, stamp, settings = decision.output, decision.stamp, self.settings
-        values = {"e": out.e, "e_dot": out.e_dot, "s": out.s, "eta_d": decision.eta_d,
-                  "z": out.z, "k_hat": out.k_hat}
-        # Published as serialized bytes (messages.cdr): the same messages as
-        # InternalsMessage.build and vector_to_wrench give, without rclpy's conversion.
-        position = [float(v) for name in self._internals.names for v in values[name]]
-        if self._achieved is not None:
-            self._achieved.sent(stamp, out.tau)
-        return [(self._internals_pub, self._internals_bytes.serialize(stamp, position)),
-                (self._cmd_pub, planar_wrench_to_cdr(out.tau, stamp, settings.body_frame_id))]
 
     # --- clock jumps -------------------------------------------------------------------
     def _on_time_jump(self, jump):

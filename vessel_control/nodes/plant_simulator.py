@@ -217,7 +217,7 @@ class PlantSimulator(PlantSteps, PlantThrusters, VesselNode, name=PLANT_NODE,
         # converting a Python message on each publish.
         odometry = state_to_odometry_cdr(eta, nu, stamp, settings.frame_id,
                                          settings.child_frame_id)
-        applied = self._plant.applied().body_force(self.time, eta, nu)
+        applied = self._plant.applied().body_force_values(self.time, eta, nu)
         self._applied_pub.publish(planar_wrench_to_cdr(applied, stamp, settings.child_frame_id))
         if self._odom_link is None or (settings.mode == "lockstep" and not self._answered):
             self._stamp_ns = stamp

@@ -78,6 +78,7 @@ class ScenarioRecorder(Node):
         def add_internals(data):
             stamp, _, fields, position = joint_state_from_cdr(data, names_cache)
             if fields == expected:     # the usual case: the split is known
+                position = position.tolist()
                 values = {name: position[3 * k:3 * k + 3]
                           for k, name in enumerate(internal_names)}
             else:

@@ -8,6 +8,7 @@ going backwards, or the position jumping). No ROS; stamps are integer nanosecond
 """
 
 from dataclasses import dataclass
+import math
 from typing import Optional
 
 import numpy as np
@@ -81,14 +82,16 @@ class RestartRule:
         if back > self.backward_time:
             return (f"the odometry's time went back by {back:.3f} s (from t = {last * 1e-9:.3f} "
                     f"to {stamp * 1e-9:.3f} s)")
-        if stamp <= last or not np.isfinite(self.position_jump):
+        if stamp <= last or not math.isfinite(self.position_jump):
             return None
         dt = (stamp - last) * 1e-9
-        c, s = np.cos(eta0[2]), np.sin(eta0[2])
+        # On floats (math): numpy's per-call cost on scalars, once per odometry, is not needed.
+        psi = float(eta0[2])
+        c, s = math.cos(psi), math.sin(psi)
         # eta_dot = R(psi) nu, (2): where the previous velocity would have taken the vessel.
         expected = (eta0[0] + dt * (c * nu0[0] - s * nu0[1]),
                     eta0[1] + dt * (s * nu0[0] + c * nu0[1]))
-        jump = float(np.hypot(eta[0] - expected[0], eta[1] - expected[1]))
+        jump = math.hypot(float(eta[0] - expected[0]), float(eta[1] - expected[1]))
         if jump > self.position_jump:
             return (f"the odometry's position jumped by {jump:.2f} m in {dt:.3f} s (more than "
                     f"{self.position_jump:g} m from where its velocity led)")

@@ -385,7 +385,7 @@ class ControlSupervisor:
         if after is not None:
             values += (after.z, after.k_hat)
         # One isfinite over all of them (a call per array costs more than the check).
-        if not np.isfinite(np.concatenate([np.ravel(v) for v in values])).all():
+        if not np.isfinite(np.concatenate(values, axis=None)).all():
             if before is not None:
                 law.state = before
             return self._zero(stamp, "the control step gave non-finite values",
