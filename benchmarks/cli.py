@@ -81,7 +81,7 @@ def measure(quick=False, say=_say, sections=None):
         Takes each progress line.
     sections : sequence of str, optional
         Run only these sections (:data:`SECTION_NAMES`; ``memory`` includes
-        ``memory_traced``); all by default.
+        ``memory_traced``, ``realtime`` the transport's ``floor``); all by default.
 
     Returns
     -------
@@ -105,6 +105,8 @@ def measure(quick=False, say=_say, sections=None):
         chosen.add("memory_traced")
     if "lockstep" in chosen:
         chosen.add("lockstep_bag")
+    if "realtime" in chosen:
+        chosen.add("floor")
 
     def step(index, text, *keys):
         if chosen & set(keys):
@@ -126,10 +128,10 @@ def measure(quick=False, say=_say, sections=None):
     section("offline", bench_step.offline_loop, duration=10.0 if quick else 60.0,
             repeats=1 if quick else 3)
     if ros:
-        from benchmarks import dds, fleet, memory_probe, realtime
+        from benchmarks import dds, fleet, floor, memory_probe, realtime
         step(3, "lockstep closed loop over DDS", "lockstep", "breakdown", "messages")
         section("lockstep", dds.lockstep_loop, duration=2.0 if quick else 30.0,
-                repeats=1 if quick else 3, say=say)
+                repeats=1 if quick else 3, say=say, floor_steps=200 if quick else 2000)
         if not quick and "lockstep_bag" in chosen:
             say("      the same, recording a bag")
             section("lockstep_bag", dds.lockstep_bag, duration=30.0)
@@ -142,6 +144,10 @@ def measure(quick=False, say=_say, sections=None):
         section("messages", dds.message_costs, count=100 if quick else 2000)
         step(4, "realtime, three processes", "realtime")
         section("realtime", realtime.realtime_latency, duration=2.0 if quick else 20.0, say=say)
+        if "floor" in chosen:
+            say("      the transport's floor: one odometry from another process, alone")
+        section("floor", floor.transport_floor, count=100 if quick else 1000,
+                repeats=1 if quick else 2, say=say)
         memory_duration = 2.0 if quick else 1800.0
         step(5, f"memory of a {memory_duration:g} s lockstep run (in a subprocess)", "memory")
         section("memory", memory_probe.memory_run, duration=memory_duration)

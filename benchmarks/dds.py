@@ -76,9 +76,13 @@ def _supported(function, option):
     return option in inspect.signature(run_scenario).parameters
 
 
-def lockstep_loop(duration=30.0, repeats=3, say=None, executors=EXECUTORS):
+def lockstep_loop(duration=30.0, repeats=3, say=None, executors=EXECUTORS, floor_steps=2000):
     """
     Measure steps per second and real-time factor of ``run_scenario`` in lockstep.
+
+    After each run, the loop's own messages alone on the same executor
+    (:func:`benchmarks.floor.loop_ping_pong`, ``floor_steps`` steps): the bound of that
+    run, and its rate as a share of it, pair by pair.
 
     Parameters
     ----------
@@ -92,15 +96,20 @@ def lockstep_loop(duration=30.0, repeats=3, say=None, executors=EXECUTORS):
     executors : sequence of str
         The executors to measure (``run_scenario(executor=...)``); the first one's
         figures are also the top-level ones.
+    floor_steps : int
+        Steps of each ping-pong of the loop's messages (0: none).
 
     Returns
     -------
     dict
         ``executors``: per executor its ``runs`` and the medians ``steps_per_s``,
-        ``real_time_factor`` and ``wall_s``; the same medians of the first executor at
-        the top level, with ``executor``, ``duration_s``, ``rate_hz``, ``steps``.
+        ``real_time_factor``, ``wall_s``, ``floor_steps_per_s`` (the messages alone) and
+        ``share_of_floor`` (the median of each run's steps/s over the ping-pong's after
+        it); the same medians of the first executor at the top level, with ``executor``,
+        ``duration_s``, ``rate_hz``, ``steps``.
 
     """
+    from benchmarks.floor import loop_ping_pong
     if not _supported(lockstep_loop, "executor"):
         executors = (None,)
     runs = {kind: [] for kind in executors}
@@ -108,28 +117,37 @@ def lockstep_loop(duration=30.0, repeats=3, say=None, executors=EXECUTORS):
         for kind in executors:
             options = {} if kind is None else {"executor": kind}
             info = _run_scenario(duration, **options).info
-            runs[kind].append({"steps": info["steps"], "wall_s": info["wall_time"],
-                               "steps_per_s": info["steps"] / info["wall_time"],
-                               "real_time_factor": info["real_time_factor"],
-                               "lockstep_timeouts": info["lockstep_timeouts"]})
+            row = {"steps": info["steps"], "wall_s": info["wall_time"],
+                   "steps_per_s": info["steps"] / info["wall_time"],
+                   "real_time_factor": info["real_time_factor"],
+                   "lockstep_timeouts": info["lockstep_timeouts"]}
+            if floor_steps:
+                row["floor_steps_per_s"] = loop_ping_pong(kind or "single", floor_steps)
+                row["share_of_floor"] = row["steps_per_s"] / row["floor_steps_per_s"]
+            runs[kind].append(row)
             if say:
                 say(f"      run {index + 1}/{repeats}, {kind or 'default'} executor: "
-                    f"{runs[kind][-1]['steps_per_s']:.0f} steps/s, "
-                    f"{runs[kind][-1]['real_time_factor']:.1f}x real time")
+                    f"{row['steps_per_s']:.0f} steps/s, {row['real_time_factor']:.1f}x real "
+                    f"time" + (f"; its messages alone {row['floor_steps_per_s']:.0f} steps/s"
+                               if floor_steps else ""))
     per_executor = {}
     for kind, rows in runs.items():
         per_executor[kind or "default"] = {
             "runs": rows, "steps": rows[0]["steps"],
             "steps_per_s": statistics.median(r["steps_per_s"] for r in rows),
             "real_time_factor": statistics.median(r["real_time_factor"] for r in rows),
-            "wall_s": statistics.median(r["wall_s"] for r in rows)}
+            "wall_s": statistics.median(r["wall_s"] for r in rows),
+            "floor_steps_per_s": statistics.median(r["floor_steps_per_s"] for r in rows)
+            if floor_steps else None,
+            "share_of_floor": statistics.median(r["share_of_floor"] for r in rows)
+            if floor_steps else None}
     first = next(iter(per_executor))
     steps = per_executor[first]["steps"]
     return dict(per_executor[first], executor=first, executors=per_executor,
                 duration_s=duration, rate_hz=steps / duration)
 
 
-def lockstep_bag(duration=30.0, executors=EXECUTORS):
+def lockstep_bag(duration=30.0, executors=EXECUTORS, floor_steps=2000):
     """
     Measure a lockstep run recording a bag, as ``vessel_control run`` does, per executor.
 
@@ -137,10 +155,13 @@ def lockstep_bag(duration=30.0, executors=EXECUTORS):
     -------
     dict or None
         Per executor (``executors``) steps, wall time of the loop and of the whole call,
-        real-time factor and the messages in the bag; the first executor's also at the
-        top level. None where :func:`run_scenario` records no bags.
+        real-time factor, the messages in the bag, and the loop's messages alone after
+        it (``floor_steps_per_s``, ``share_of_floor``: see :func:`lockstep_loop`); the
+        first executor's also at the top level. None where :func:`run_scenario` records
+        no bags.
 
     """
+    from benchmarks.floor import loop_ping_pong
     from vessel_control.runner.engine import run_scenario
     if "bag" not in inspect.signature(run_scenario).parameters:
         return None
@@ -156,12 +177,15 @@ def lockstep_bag(duration=30.0, executors=EXECUTORS):
             total = time.perf_counter() - started
         info = run.info
         messages = info.get("bag_messages", {})
+        floor = loop_ping_pong(kind or "single", floor_steps) if floor_steps else None
         per_executor[kind or "default"] = {
             "duration_s": duration, "steps": info["steps"], "wall_s": info["wall_time"],
             "steps_per_s": info["steps"] / info["wall_time"],
             "real_time_factor": info["real_time_factor"], "total_wall_s": total,
             "bag_messages": sum(messages.values()),
-            "bag_odometries": messages.get("/odom", messages.get("odom"))}
+            "bag_odometries": messages.get("/odom", messages.get("odom")),
+            "floor_steps_per_s": floor,
+            "share_of_floor": info["steps"] / info["wall_time"] / floor if floor else None}
     first = next(iter(per_executor))
     return dict(per_executor[first], executor=first, executors=per_executor)
 

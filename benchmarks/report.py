@@ -11,17 +11,18 @@ import importlib.resources
 import math
 import re
 
-__all__ = ["DDS_SECTIONS", "NOT_MEASURED", "ReportTemplate", "SECTIONS", "benchmark_table",
+__all__ = ["DDS_SECTIONS", "LOCKSTEP_BAG_TARGET", "LOCKSTEP_TARGET", "NOT_MEASURED",
+           "ReportTemplate", "SECTIONS", "benchmark_table",
            "missing_sections", "section_reason"]
 
 #: The sections of a run: (key in the results, heading block), in the report's order.
 SECTIONS = (("control_step", "h_step"), ("offline", "h_offline"),
             ("lockstep", "h_lockstep"), ("breakdown", "h_breakdown"),
-            ("messages", "h_messages"), ("realtime", "h_realtime"),
+            ("messages", "h_messages"), ("realtime", "h_realtime"), ("floor", None),
             ("memory", "h_memory"), ("memory_traced", None), ("fleet", "h_fleet"))
 #: Sections that need rclpy.
-DDS_SECTIONS = ("lockstep", "breakdown", "messages", "realtime", "memory", "memory_traced",
-                "fleet")
+DDS_SECTIONS = ("lockstep", "breakdown", "messages", "realtime", "floor", "memory",
+                "memory_traced", "fleet")
 
 _BLOCK = re.compile(r"^<!-- (\w+) -->$", re.MULTILINE)
 
@@ -105,7 +106,8 @@ def _run_sections(results):
     asked = results.get("sections")
     if asked is None:
         return [key for key, _ in SECTIONS]
-    asked = set(asked) | ({"memory_traced"} if "memory" in asked else set())
+    asked = set(asked) | ({"memory_traced"} if "memory" in asked else set()) | \
+        ({"floor"} if "realtime" in asked else set())
     return [key for key, _ in SECTIONS if key in asked]
 
 
@@ -142,27 +144,42 @@ def _per_executor(figures):
     return [(figures.get("executor", "single"), figures)]
 
 
+#: The lockstep targets (real-time factor) without a bag and recording one.
+LOCKSTEP_TARGET, LOCKSTEP_BAG_TARGET = 30.0, 25.0
+
+
+def _share(figures):
+    share = figures.get("share_of_floor")
+    return "" if _missing(share) else f"{100 * share:.0f} %"
+
+
 def _lockstep(t, results, measured):
     loop = results["lockstep"]
     rows = [t.fill("lockstep_row", repeats=len(figures["runs"]), executor=kind,
-                   duration_s=loop["duration_s"],
-                   verdict=_verdict(figures["real_time_factor"] >= 20.0), **{
+                   duration_s=loop["duration_s"], share=_share(figures),
+                   verdict=_verdict(figures["real_time_factor"] >= LOCKSTEP_TARGET), **{
                        key: value for key, value in figures.items() if key != "duration_s"})
             for kind, figures in _per_executor(loop)]
     bag = results.get("lockstep_bag")
     if isinstance(bag, dict) and "not_measured" in bag:
         rows.append(t.fill("lockstep_bag_missing_row", reason=bag["not_measured"]))
     elif bag:
-        rows += [t.fill("lockstep_bag_row", executor=kind,
-                        verdict=_verdict(figures["real_time_factor"] >= 15.0), **figures)
+        rows += [t.fill("lockstep_bag_row", executor=kind, share=_share(figures),
+                        verdict=_verdict(figures["real_time_factor"] >= LOCKSTEP_BAG_TARGET),
+                        **figures)
                  for kind, figures in _per_executor(bag)]
+    rows += [t.fill("floor_row", executor=kind, floor=figures["floor_steps_per_s"],
+                    floor_factor=figures["floor_steps_per_s"] / loop["rate_hz"])
+             for kind, figures in _per_executor(loop)
+             if not _missing(figures.get("floor_steps_per_s"))]
     if "messages" in measured:
         messages = results["messages"]
         ping = messages.get("ping_pong_by_executor") or \
             {"single": messages["ping_pong_steps_per_s"]}
         rows += [t.fill("ping_row", executor=kind, ping=value,
                         ping_factor=value / loop["rate_hz"]) for kind, value in ping.items()]
-    parts = [t.fill("lockstep", rows="\n".join(rows))]
+    parts = [t.fill("lockstep", rows="\n".join(rows), target=LOCKSTEP_TARGET,
+                    bag_target=LOCKSTEP_BAG_TARGET)]
     # (a few more than the steps: the initial sample, and its start-up repeats)
     for _, figures in (_per_executor(bag) if isinstance(bag, dict) and "not_measured" not in bag
                        else []):
@@ -233,15 +250,16 @@ def _after_messages(t, results, measured):
             kind, messages["ping_pong_steps_per_s"])
         rate = loop["rate_hz"]
         step_us = 1e6 / loop["steps_per_s"]
-        if loop["real_time_factor"] < 20.0:
-            budget = 1e6 / (20 * rate)
+        if loop["real_time_factor"] < LOCKSTEP_TARGET:
+            budget = 1e6 / (LOCKSTEP_TARGET * rate)
             parts.append(t.fill("lockstep_missed", executor=kind, step_us=step_us,
+                                target=LOCKSTEP_TARGET,
                                 factor=loop["real_time_factor"], ping=ping,
                                 ping_factor=ping / rate, budget_us=budget, ping_us=1e6 / ping,
                                 left_us=budget - 1e6 / ping))
         bag = results.get("lockstep_bag")
         if isinstance(bag, dict) and "not_measured" not in bag and \
-                bag["real_time_factor"] < 15.0:
+                bag["real_time_factor"] < LOCKSTEP_BAG_TARGET:
             bag_step_us = 1e6 / bag["steps_per_s"]
             parts.append(t.fill("lockstep_bag_missed", executor=bag.get("executor", kind),
                                 bag_factor=bag["real_time_factor"],
@@ -264,6 +282,8 @@ def _realtime(t, results, measured):
                   latency_verdict=None if lat_p99 is None else _verdict(lat_p99 <= 2.0),
                   jitter_verdict=None if jitter_p99 is None else _verdict(jitter_p99 <= 1.0))
     parts = [t.fill("realtime", **fields)]
+    if "floor" in measured:
+        parts.append(_floor(t, results["floor"], rows["transport"]))
     if lat_p99 is not None and lat_p99 > 2.0:
         parts.append(t.fill("latency_missed", wait_p50=rows["wait"]["p50"],
                             out_p50=rows["out"]["p50"], out_p99=rows["out"]["p99"]))
@@ -272,6 +292,16 @@ def _realtime(t, results, measured):
                             load_after=realtime.get("load_after", [0])[0],
                             cpus=results.get("machine_info", {}).get("logical_cpus")))
     return parts
+
+
+def _floor(t, floor, transport):
+    """Return the transport's floor: one odometry alone, per receiving executor and profile."""
+    rows = [t.fill("floor_latency_row", name=name, runs=", ".join(
+        f"{value:.3f}" for value in floor[name]["run_p50_ms"]), **floor[name]["latency_ms"])
+        for name in floor["order"]]
+    return t.fill("floor", rows="\n".join(rows), transport=transport,
+                  load_before=floor["load_before"][0], load_after=floor["load_after"][0],
+                  **{key: floor[key] for key in ("count", "rate_hz")})
 
 
 def _memory_cells(memory):

@@ -40,7 +40,8 @@ HEADINGS = ("## 1. The control step", "## 2. Offline closed loop")
 DDS_HEADINGS = ("## 3. Lockstep closed loop over DDS", "### Where a lockstep step's time goes",
                 "### The cost of one message in rclpy here", "## 4. Realtime mode",
                 "## 5. Memory")
-DDS_SECTIONS = ("lockstep", "breakdown", "messages", "realtime", "memory", "memory_traced")
+DDS_SECTIONS = ("lockstep", "breakdown", "messages", "realtime", "floor", "memory",
+                "memory_traced")
 NAN = re.compile(r"\bnan\b", re.IGNORECASE)
 
 
@@ -124,6 +125,22 @@ def test_bench_quick_writes_the_table(quick_run, figures):
     if HAVE_ROS:
         for section in DDS_SECTIONS:
             assert section in figures and "not_measured" not in figures[section], section
+        # The lockstep rate beside its messages alone on the same executor, the same run.
+        for kind, loop in figures["lockstep"]["executors"].items():
+            assert loop["floor_steps_per_s"] > 0, kind
+            # One run of each in a quick run: the share is that pair's ratio.
+            assert loop["share_of_floor"] == pytest.approx(
+                loop["steps_per_s"] / loop["floor_steps_per_s"], rel=1e-12), kind
+            assert f"| bound: the loop's messages alone, between the runs above (median) " \
+                   f"| {kind} |" in text
+        assert "share of the messages alone" in text
+        # The transport's floor beside the realtime loop's latency.
+        floor = figures["floor"]
+        assert floor["order"][0] == "single executor, defaults"
+        for name in floor["order"]:
+            assert floor[name]["latency_ms"]["n"] > 0, name
+            assert f"| {name} |" in text.split("## 4. Realtime mode")[1], name
+        assert "**The transport's floor.**" in text
     assert text in quick_run["stdout"]
     # Progress on stderr, not mixed into the table on stdout.
     assert "[1/" in quick_run["stderr"] and "[1/" not in quick_run["stdout"]
