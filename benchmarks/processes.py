@@ -82,6 +82,8 @@ class NodeProcesses:
     arguments : dict, optional
         The ``-p`` items of each executable (:data:`REALTIME` by default); :meth:`start`
         adds to them.
+    executor : {"single", "events"}
+        What this process's nodes spin on (:func:`~vessel_control.nodes.executors.make_executor`).
 
     Notes
     -----
@@ -91,10 +93,11 @@ class NodeProcesses:
 
     """
 
-    def __init__(self, domain=None, config=CONFIG, arguments=None):
+    def __init__(self, domain=None, config=CONFIG, arguments=None, executor="single"):
         import rclpy
         from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
+
+        from vessel_control.nodes.executors import make_executor
 
         self._rclpy = rclpy
         self.domain = bench_domain_id() if domain is None else int(domain)
@@ -108,7 +111,7 @@ class NodeProcesses:
         self.context = Context()
         with environment(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=self.domain):
             rclpy.init(context=self.context, domain_id=self.domain)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor, self.executor_kind = make_executor(executor, self.context)
 
     def __enter__(self):
         return self

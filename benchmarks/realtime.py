@@ -67,7 +67,7 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
     -------
     dict
         What :func:`latency_figures` returns, with ``load_before`` and ``load_after``
-        (:func:`os.getloadavg`).
+        (:func:`os.getloadavg`) and ``probe_executor``.
 
     """
     import rclpy
@@ -75,7 +75,9 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
     load_before = list(os.getloadavg())
     odoms, commands, errors, samples = [], [], {}, {}
     recording = [False]
-    with NodeProcesses() as loop:
+    # The measuring node spins as the nodes' executables do (the events executor): its
+    # receipt of a command is the plant's, not a slower executor's.
+    with NodeProcesses(executor="events") as loop:
         node = loop.add(rclpy.create_node("bench_probe", context=loop.context,
                                           start_parameter_services=False, enable_rosout=False))
         _probe_subscriptions(node, recording, odoms, commands, errors, samples)
@@ -91,8 +93,10 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
         loop.spin_for(duration)
         recording[0] = False
         loop.spin_pending()     # internals of the last commands
+        executor_kind = loop.executor_kind
     figures = latency_figures(odoms, commands, errors, samples)
     figures["load_before"], figures["load_after"] = load_before, list(os.getloadavg())
+    figures["probe_executor"] = executor_kind
     return figures
 
 

@@ -279,6 +279,7 @@ def _realtime(t, results, measured):
     skipped = (" " + t.fill("skipped_periods")
                if realtime["odometries"] < 0.98 * realtime["commands"] else "")
     fields = dict(realtime, **rows, skipped=skipped,
+                  probe_executor=realtime.get("probe_executor", "single"),
                   latency_verdict=None if lat_p99 is None else _verdict(lat_p99 <= 2.0),
                   jitter_verdict=None if jitter_p99 is None else _verdict(jitter_p99 <= 1.0))
     parts = [t.fill("realtime", **fields)]
