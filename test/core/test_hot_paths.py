@@ -1,4 +1,4 @@
-"""The lean paths of the plant's step and the reference give the plain paths' numbers, bit for bit."""
+"""The lean paths of the plant's step and of the reference give the plain paths' numbers."""
 
 import math
 

@@ -7,8 +7,8 @@ a control step goes out first, from the node's ``_act``; what follows it, the in
 the step, the log lines of a start or a resumption and the diagnostics, is built here.
 """
 
-from rclpy.duration import Duration
 import numpy as np
+from rclpy.duration import Duration
 
 from vessel_control.messages.build import vector_to_wrench
 
