@@ -199,8 +199,13 @@ rclpy.try_shutdown(context=context)
 """
 
 
-def _receive(context, executor_kind, count, timeout):
-    """Receive ``count`` odometries on ``executor_kind``; their latencies (ms)."""
+def _receive(context, executor_kind, count, timeout, publisher):
+    """
+    Receive up to ``count`` odometries on ``executor_kind``; their latencies (ms).
+
+    Best effort may lose some: receiving ends once the ``publisher`` process has ended
+    and nothing came for 0.5 s.
+    """
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.qos import qos_profile_sensor_data
@@ -223,8 +228,13 @@ def _receive(context, executor_kind, count, timeout):
     executor.add_node(node)
     try:
         deadline = time.monotonic() + timeout
+        heard, last = 0, time.monotonic()
         while len(latencies) < count and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
+            if len(latencies) > heard:
+                heard, last = len(latencies), time.monotonic()
+            elif publisher.poll() is not None and time.monotonic() - last > 0.5:
+                break
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -246,7 +256,7 @@ def _one_floor(executor_kind, profile, count, rate, domain, scratch):
                                      env=dict(os.environ, **env), stdout=subprocess.DEVNULL,
                                      stderr=subprocess.PIPE)
     try:
-        latencies = _receive(context, executor_kind, count, timeout=30.0 + count / rate)
+        latencies = _receive(context, executor_kind, count, 30.0 + count / rate, publisher)
     finally:
         try:
             publisher.wait(timeout=10)
