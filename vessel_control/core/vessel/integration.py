@@ -67,8 +67,8 @@ def _paper_rate(model, disturbance, tau):
     For the linear model (1)-(2) under the paper's delta (the default plant): the
     arithmetic of ``VesselModel.derivative_values`` on
     ``PaperDisturbance.body_force_values``, operation for operation (bit-identical), with
-    cos and sin of the yaw taken once per stage instead of three times and no calls or
-    tuples between the two.
+    cos and sin of the yaw taken once per stage instead of three times, those of the time
+    once instead of twice, and no calls or tuples between the two.
     """
     from vessel_control.core.disturbances import PaperDisturbance
     from vessel_control.core.vessel.model import VesselModel
@@ -82,10 +82,12 @@ def _paper_rate(model, disturbance, tau):
 
     def rate(t, psi, u, v, r):
         c, s = cos(psi), sin(psi)
-        # The Earth-frame delta of Section 4, then d_E = R^T(psi) delta.
-        fx = k * (1.0 + 0.2 * sin(0.1 * t) + 0.5 * c)
-        fy = k * (0.25 * cos(0.2 * t) + 0.5 * s)
-        fn = k * (sin(0.1 * t) * cos(0.2 * t) + 2.0 * s)
+        # The Earth-frame delta of Section 4, then d_E = R^T(psi) delta; sin(0.1 t) and
+        # cos(0.2 t) once each (the same values as computed twice).
+        s1, c2 = sin(0.1 * t), cos(0.2 * t)
+        fx = k * (1.0 + 0.2 * s1 + 0.5 * c)
+        fy = k * (0.25 * c2 + 0.5 * s)
+        fn = k * (s1 * c2 + 2.0 * s)
         f0 = tau0 + (c * fx + s * fy) - (d00 * u + d01 * v + d02 * r)
         f1 = tau1 + (-s * fx + c * fy) - (d10 * u + d11 * v + d12 * r)
         f2 = tau2 + fn - (d20 * u + d21 * v + d22 * r)
