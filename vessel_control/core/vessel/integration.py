@@ -4,7 +4,9 @@ import math
 
 import numpy as np
 
+from vessel_control.core.disturbances import PaperDisturbance
 from vessel_control.core.errors import ParameterError
+from vessel_control.core.vessel.model import VesselModel
 
 __all__ = ["INTEGRATORS", "integrate_plant", "rk4_plant"]
 
@@ -70,8 +72,6 @@ def _paper_rate(model, disturbance, tau):
     cos and sin of the yaw taken once per stage instead of three times, those of the time
     once instead of twice, and no calls or tuples between the two.
     """
-    from vessel_control.core.disturbances import PaperDisturbance
-    from vessel_control.core.vessel.model import VesselModel
     if type(model) is not VesselModel or type(disturbance) is not PaperDisturbance:
         return None
     (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = model._D_rows
