@@ -17,10 +17,12 @@
 # N_r = -1.900) gives a D whose symmetric part is indefinite, which a description
 # refuses. The cubic surge term X_uuu = -5.8664 is left out (the model has none).
 # tau_max: the capacity simulations of the vessel commonly take, 2 N, 2 N, 1.5 N m.
+# beam: B = 0.29 m, the model's breadth as Skjetne, Smogeli & Fossen (2004) give it.
 name: cybership2
 units: SI
 mass: 23.8
 length: 1.255
+beam: 0.29
 model: fossen
 coriolis: true
 M: [[25.8, 0.0, 0.0],

@@ -4,10 +4,12 @@
 # off-diagonal signs; the standard negative ones are our reading
 # (/docs/equations.md). No capacity is given: tau_max unbounded, as the controller's
 # default tau_max.
+# beam: the supply vessel's assumed 18 m (supply.yaml) over L = 76.2 m, in bis.
 name: paper
 units: bis
 mass: 1.0
 length: 1.0
+beam: 0.2362
 model: paper
 M: [[1.1274, 0.0, 0.0],
     [0.0, 1.8902, -0.0744],

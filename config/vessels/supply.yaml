@@ -13,10 +13,15 @@
 # K = 3.2 N/RPM^2 at n_max = 250 RPM (200 kN each) at x = 30, 22, -22, -30 m, and two
 # main propellers of K = 31.2 N/RPM^2 at n_max = 160 RPM (798.72 kN each) at y = -8, 8 m:
 # X = 2 * 798720, Y = 4 * 200000, N = 200000 * (30 + 22 + 22 + 30) + 2 * 8 * 798720.
+# beam: 18 m. PythonVehicleSimulator's supply.py gives the length only; its six-thruster
+# layout (config/thrusters/supply.yaml) puts the main propellers 8 m either side of the
+# centre line, so the beam exceeds 16 m: 18 m is our assumption (B/L = 0.236), used only to
+# draw the hull in the live view.
 name: supply
 units: SI
 mass: 6.0e+6
 length: 76.2
+beam: 18.0
 model: paper
 M: [[6764400.0, 0.0, 0.0],
     [0.0, 11341200.0, -34015680.0],

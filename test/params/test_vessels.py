@@ -99,6 +99,8 @@ def write(tmp_path, document):
 def test_a_description_file_of_ones_own_loads(tmp_path):
     vessel = load_vessel(write(tmp_path, GOOD))
     assert vessel.kind == "paper" and vessel.tau_max == (math.inf,) * 3
+    assert vessel.beam is None             # optional: only the live view's hull needs it
+    assert load_vessel(write(tmp_path, {**GOOD, "beam": 0.5})).beam == 0.5
     assert type(vessel.model()) is VesselModel
 
 
@@ -115,6 +117,9 @@ def test_a_description_file_of_ones_own_loads(tmp_path):
      r"D\[1\]\[1\] must be finite, got nan"),
     ({"mass": 0.0}, "mass must be > 0, got 0"),
     ({"length": -1.0}, "length must be > 0, got -1"),
+    ({"beam": 0.0}, "beam must be > 0, got 0"),
+    ({"beam": None}, "beam must be a number, got None"),
+    ({"beam": math.inf}, "beam must be finite, got inf"),
     ({"mass": "heavy"}, "mass must be a number, got 'heavy'"),
     ({"units": "imperial"}, "units must be one of SI, bis, got 'imperial'"),
     ({"model": "fosen"}, "model must be one of paper, fossen, got 'fosen'"),
@@ -234,3 +239,11 @@ def test_the_launchs_vessel_argument_reaches_the_plant_only(vessel):
     if vessel:
         assert plant["vessel"] == vessel
     assert "vessel" not in _plant_rules(by_name["adaptive_controller"])
+
+
+@pytest.mark.parametrize("name, length, beam", [("supply", 76.2, 18.0),
+                                                ("cybership2", 1.255, 0.29),
+                                                ("paper", 1.0, 0.2362)])
+def test_the_presets_give_the_hull_s_length_and_beam(name, length, beam):
+    vessel = load_vessel(name)
+    assert (vessel.length, vessel.beam) == (length, beam)

@@ -8,6 +8,7 @@ not a node)::
     units: SI                     # SI, or bis (Fossen's non-dimensional system)
     mass: 6.0e6                   # m (kg; 1 in bis)
     length: 76.2                  # L (m; 1 in bis)
+    beam: 18.0                    # B (m; B/L in bis), optional: the live view's hull
     M: [[...], [...], [...]]      # inertia incl. added mass, symmetric positive definite
     D: [[...], [...], [...]]      # linear damping, positive semi-definite
     model: paper                  # paper (M nu_dot + D nu = tau) or fossen (C and D_n too)
@@ -39,9 +40,9 @@ PRESETS = ("paper", "supply", "cybership2")
 UNITS = ("SI", "bis")
 VESSEL_KINDS = ("paper", "fossen")
 #: Fields of a description, required or not.
-VESSEL_FIELDS = {"name": True, "units": True, "mass": True, "length": True, "M": True,
-                 "D": True, "model": False, "coriolis": False, "quadratic_damping": False,
-                 "tau_max": False}
+VESSEL_FIELDS = {"name": True, "units": True, "mass": True, "length": True, "beam": False,
+                 "M": True, "D": True, "model": False, "coriolis": False,
+                 "quadratic_damping": False, "tau_max": False}
 #: Smallest eigenvalue of D's symmetric part that still counts as >= 0, relative to its
 #: largest (the rounding of coefficients written to a few digits).
 _PSD_TOLERANCE = 1e-12
@@ -58,6 +59,8 @@ class VesselDescription:
         Free text; ``SI`` or ``bis``.
     mass, length : float
         m (kg) and L (m), > 0 (1 and 1 in bis).
+    beam : float or None
+        B (m, B/L in bis), > 0; None where the description gives none.
     M, D : ndarray, shape (3, 3)
         Inertia (kg, kg m, kg m^2) and linear damping (kg/s, kg m/s, kg m^2/s), in
         ``units``.
@@ -85,6 +88,7 @@ class VesselDescription:
     quadratic: dict = None
     tau_max: tuple = (math.inf, math.inf, math.inf)
     source: str = ""
+    beam: float = None
 
     def model(self, coriolis=1.0, quadratic=1.0):
         """
@@ -215,6 +219,8 @@ def vessel_from_mapping(document, where="vessel"):
         name=name, units=units,
         mass=_number(where, "mass", document["mass"], positive=True),
         length=_number(where, "length", document["length"], positive=True),
+        beam=None if "beam" not in document else _number(
+            where, "beam", document["beam"], positive=True),
         M=_inertia(where, _matrix(where, "M", document["M"])),
         D=_damping(where, _matrix(where, "D", document["D"])),
         kind=kind, coriolis=coriolis, quadratic=quadratic, tau_max=tau_max, source=where)
