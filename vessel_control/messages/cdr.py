@@ -22,9 +22,9 @@ import numpy as np
 from vessel_control.messages.read import check_point_entries, MessageError, NS_PER_S
 
 __all__ = ["clock_from_cdr", "clock_to_cdr", "joint_state_from_cdr", "JointStateSerializer",
-           "odometry_from_cdr",
-           "odometry_to_cdr", "planar_wrench_to_cdr", "reference_to_trajectory_cdr",
-           "state_to_odometry_cdr", "trajectory_from_cdr", "wrench_from_cdr", "wrench_to_cdr"]
+           "odometry_from_cdr", "odometry_to_cdr", "planar_wrench_to_cdr",
+           "pose_transform_to_cdr", "reference_to_trajectory_cdr", "state_to_odometry_cdr",
+           "trajectory_from_cdr", "wrench_from_cdr", "wrench_to_cdr"]
 
 _ENDIAN = {b"\x00\x00": ">", b"\x00\x01": "<"}
 
@@ -272,6 +272,24 @@ def wrench_to_cdr(stamp_ns, frame_id, force, torque):
     out.stamp(stamp_ns)
     out.string(frame_id)
     out.pack("d", 8, *force, *torque)
+    return out.value()
+
+
+def pose_transform_to_cdr(eta, stamp_ns, frame_id, child_frame_id):
+    """
+    Serialize a ``tf2_msgs/TFMessage`` of one transform: ``child_frame_id`` at ``eta``.
+
+    The planar pose ``[x, y, psi]`` (m, rad) of the body frame in ``frame_id``, yaw to
+    quaternion as :func:`state_to_odometry_cdr` does.
+    """
+    out = _Writer()
+    out.pack("I", 4, 1)
+    out.stamp(stamp_ns)
+    out.string(frame_id)
+    out.string(child_frame_id)
+    half = 0.5 * float(eta[2])
+    out.pack("d", 8, float(eta[0]), float(eta[1]), 0.0, 0.0, 0.0, math.sin(half),
+             math.cos(half))
     return out.value()
 
 

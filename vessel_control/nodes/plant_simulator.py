@@ -57,6 +57,7 @@ from vessel_control.messages.read import MessageError, wrench_fields_to_vector, 
 from vessel_control.nodes.base import VesselNode
 from vessel_control.nodes.executable import run
 from vessel_control.nodes.plant_steps import PlantSteps, RESEND_PERIOD
+from vessel_control.nodes.plant_tf import odom_transform
 from vessel_control.nodes.plant_thrusters import COMMAND_TOPICS, make_plant, PlantThrusters
 from vessel_control.nodes.publisher_watch import LivelinessWatch, PublisherWatch
 from vessel_control.nodes.qos import (offering_liveliness, QUIET_PUBLISHER,
@@ -111,6 +112,8 @@ class PlantSimulator(PlantSteps, PlantThrusters, VesselNode, name=PLANT_NODE,
                                                   **quiet)
         self._truth_pub = None if self._odom_link is None else self.create_publisher(
             Odometry, "odom/truth", 10, **quiet)
+        # odom -> base_link on /tf (the true pose), where tf2_msgs is installed.
+        self._tf = odom_transform(self, settings.frame_id, settings.child_frame_id)
         if isinstance(settings.model, FossenModel):
             self.get_logger().info(
                 f"model: fossen (coriolis x {settings.model.coriolis:g}, quadratic damping x "
@@ -217,6 +220,8 @@ class PlantSimulator(PlantSteps, PlantThrusters, VesselNode, name=PLANT_NODE,
         # converting a Python message on each publish.
         odometry = state_to_odometry_cdr(eta, nu, stamp, settings.frame_id,
                                          settings.child_frame_id)
+        if self._tf is not None:
+            self._tf.send(eta, stamp)
         applied = self._plant.applied().body_force(self.time, eta, nu)
         self._applied_pub.publish(planar_wrench_to_cdr(applied, stamp, settings.child_frame_id))
         if self._odom_link is None or (settings.mode == "lockstep" and not self._answered):
