@@ -23,6 +23,8 @@ setup(
         (f"share/{PACKAGE}/config/sweeps", glob("config/sweeps/*.yaml")),
         (f"share/{PACKAGE}/config/vessels", glob("config/vessels/*.yaml")),
         (f"share/{PACKAGE}/config/thrusters", glob("config/thrusters/*.yaml")),
+        # The ready-made views: RViz's config and Foxglove's layout.
+        (f"share/{PACKAGE}/views", glob("views/*.rviz") + glob("views/*.json")),
     ],
     # Only the non-ROS Python dependencies: in a ROS 2 workspace rclpy and the message
     # packages come from the distribution (package.xml), never from pip.
@@ -54,6 +56,8 @@ setup(
             "bag_recorder = vessel_control.nodes.bag_recorder:main",
             "lockstep_clock = vessel_control.nodes.lockstep_clock:main",
             "thrust_allocator = vessel_control.nodes.thrust_allocator:main",
+            "vessel_markers = vessel_control.nodes.vessel_markers:main",
+            "live_bridge = vessel_control.nodes.live_bridge:main",
         ],
     },
 )

@@ -38,10 +38,14 @@ Its arguments:
   ``unconfigured``, for a supervisor that drives its transitions. In lockstep the plant
   steps only once commanded (``lockstep.on_timeout: hold`` steps after its
   ``lockstep.timeout`` with the last command held).
+- ``markers``: ``true`` starts ``vessel_markers`` (the live view's MarkerArray on
+  ``markers``; its hull from ``vessel``, its arrows from ``thrusters``);
+- ``rviz``: ``true`` starts the markers and RViz on the package's ``views/vessel.rviz``,
+  where RViz is installed (without it, a line says so and the rest runs).
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import Parameter
@@ -53,7 +57,7 @@ from vessel_control.params.fleet import vessel_overrides
 from vessel_control.params.launch_files import any_namespace_values
 
 __all__ = ["ARGUMENTS", "RECORDED", "THRUSTER_RECORDED", "generate_launch_description",
-           "node_parameters", "parse_offset", "recorded_topics", "vessel_nodes"]
+           "node_parameters", "parse_offset", "recorded_topics", "vessel_nodes", "view_nodes"]
 
 #: The vessel's topics a recording takes (relative: under its namespace).
 RECORDED = ("odom", "cmd_wrench", "reference", "reference/path", "disturbance/applied",
@@ -216,6 +220,42 @@ def _allocator_node(path, document, namespace, thrusters, controller, state, com
                 parameters=parameters, **common)
 
 
+def view_nodes(path, document, namespace="", vessel="", thrusters="", rviz=False,
+               sim_time=False):
+    """
+    Return the live view's launch entities: ``vessel_markers``, and RViz where it exists.
+
+    The marker node's hull is the ``vessel`` description's ('' for the file's
+    ``vessel_markers`` section or its defaults), its arrows ``thrusters``'. RViz opens
+    the package's ``views/vessel.rviz``; where the ``rviz2`` package is not installed (the
+    PyPI builds of ROS 2) a log line says so instead.
+    """
+    from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
+
+    from vessel_control.params.live import MARKERS_NODE
+
+    values = {"use_sim_time": sim_time, **({"vessel": vessel} if vessel else {}),
+              **({"thrusters": thrusters} if thrusters else {})}
+    common = {"output": "screen", "namespace": namespace, "emulate_tty": True}
+    entities = [Node(package="vessel_control", executable=MARKERS_NODE, name=MARKERS_NODE,
+                     parameters=node_parameters(path, document, MARKERS_NODE, namespace,
+                                                values) if MARKERS_NODE in document
+                     or namespace.strip("/") else [Parameter(n, v) for n, v in values.items()],
+                     **common)]
+    if rviz:
+        try:
+            get_package_share_directory("rviz2")
+        except PackageNotFoundError:
+            return entities + [LogInfo(msg="rviz:=true: RViz (the rviz2 package) is not "
+                                           "installed here; the markers are published on "
+                                           "'markers' for another viewer (README: Watch a run)")]
+        view = f"{get_package_share_directory('vessel_control')}/views/vessel.rviz"
+        entities.append(Node(package="rviz2", executable="rviz2", name="rviz2",
+                             arguments=["-d", view], parameters=[
+                                 Parameter("use_sim_time", sim_time)], **common))
+    return entities
+
+
 #: The launch arguments: (name, default, description).
 ARGUMENTS = (
     ("config", "ellipse", "packaged parameters file by name, or a path"),
@@ -237,18 +277,29 @@ ARGUMENTS = (
     ("controller_state", "active",
      "lifecycle state the controller takes by itself: active, inactive (configured) or "
      "unconfigured (for a supervisor to drive with ros2 lifecycle set)"),
+    ("markers", "false", "true: publish the live view's markers (vessel_markers)"),
+    ("rviz", "false", "true: the markers and RViz on views/vessel.rviz, where RViz exists"),
 )
 
 
 def _launch(context):
     value = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
-    return vessel_nodes(value["config"], value["mode"], value["law"], value["namespace"],
-                        record=value["record"].lower() in ("true", "1", "yes"),
-                        output=value["output"], frame_prefix=value["frame_prefix"],
-                        offset=parse_offset(value["offset"]), clock=value["clock"],
-                        controller_state=value["controller_state"],
-                        recorded=value["recorded"].lower() in ("true", "1", "yes"),
-                        vessel=value["vessel"], thrusters=value["thrusters"])
+
+    def true(name):
+        return value[name].lower() in ("true", "1", "yes")
+    nodes = vessel_nodes(value["config"], value["mode"], value["law"], value["namespace"],
+                         record=true("record"), output=value["output"],
+                         frame_prefix=value["frame_prefix"],
+                         offset=parse_offset(value["offset"]), clock=value["clock"],
+                         controller_state=value["controller_state"],
+                         recorded=true("recorded"), vessel=value["vessel"],
+                         thrusters=value["thrusters"])
+    if true("markers") or true("rviz"):
+        path = resolve_config(value["config"])
+        nodes += view_nodes(path, load_parameters_file(path), value["namespace"],
+                            value["vessel"], value["thrusters"], rviz=true("rviz"),
+                            sim_time=value["mode"] == "lockstep")
+    return nodes
 
 
 def generate_launch_description():

@@ -2,7 +2,7 @@
 Run a scenario from a parameters file: the three nodes over topics, print the metrics.
 
 ``vessel_control run CONFIG [--duration S] [--mode lockstep|realtime] [--vessels N]
-[--thrusters PRESET|PATH] [--out DIR]``
+[--thrusters PRESET|PATH] [--live [--port P]] [--out DIR]``
 
 The nodes run in one process (:func:`~vessel_control.runner.engine.run_scenario`; with
 ``--vessels N`` a fleet of N in namespaces, :func:`~vessel_control.runner.engine.run_fleet`,
@@ -35,6 +35,7 @@ from vessel_control.core.fleet import DEFAULT_SPACING, vessel_count
 from vessel_control.core.laws.base import law_name, LAW_SYMBOLS, LAWS
 from vessel_control.core.metrics import format_number, json_ready
 from vessel_control.params.files import resolve_config
+from vessel_control.params.live import DEFAULT_PORT
 from vessel_control.params.schema import MODES
 from vessel_control.runner.engine import DEFAULT_EXECUTOR, run_fleet, run_scenario
 from vessel_control.runner.files import DEFAULT_DURATION
@@ -134,6 +135,18 @@ def _spacing(text):
     return value
 
 
+def _port(text):
+    """Parse ``--port``: an integer in [0, 65535]."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"the port must be an integer in [0, 65535], got "
+                                         f"{text!r}")
+    return value
+
+
 def _seconds(value):
     """Format a settling time: ``5.33 s``, or ``never`` for a run that did not settle."""
     text = format_number(value, "{:.2f}")
@@ -199,6 +212,14 @@ def add_arguments(parser):
                         help="the executor the nodes spin on: events (rclpy's experimental "
                              "EventsExecutor, the default) or single (the "
                              "SingleThreadedExecutor); see docs/executors.md")
+    parser.add_argument("--live", action="store_true",
+                        help="watch the run live: markers of the vessel (vessel_markers) and "
+                             "a Foxglove WebSocket server of every topic of the run on "
+                             "ws://localhost:PORT (the live extra's foxglove-sdk), beside the "
+                             "loop on a thread of their own; see README, Watch a run")
+    parser.add_argument("--port", type=_port, default=DEFAULT_PORT,
+                        help=f"--live: the WebSocket server's port (default {DEFAULT_PORT}, "
+                             f"the Foxglove app's; 0: any free port)")
     parser.add_argument("--visible", action="store_true",
                         help="let other processes see the run's topics (by default they "
                              "stay inside this process)")
@@ -260,6 +281,10 @@ def main(args):
               "(pip install 'vessel_control[ros]') or source a ROS 2 Jazzy installation",
               file=sys.stderr)
         return 1
+    if args.live and importlib.util.find_spec("foxglove") is None:
+        print("vessel_control run: error: --live needs the Foxglove SDK; install the 'live' "
+              "extra (pip install 'vessel_control[live]')", file=sys.stderr)
+        return 1
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         print(f"vessel_control run: error: --duration must be a finite number > 0, got "
               f"{args.duration}", file=sys.stderr)
@@ -288,7 +313,8 @@ def main(args):
                        "storage": args.storage,
                        "law": None if args.law is None else law_name(args.law),
                        "allow_unknown": args.allow_unknown, "executor": args.executor,
-                       "stop": stop, "thrusters": args.thrusters}
+                       "stop": stop, "thrusters": args.thrusters,
+                       "live": args.port if args.live else None}
             if args.vessels > 1:
                 run = run_fleet(config_path, args.vessels, spacing=args.spacing, **options)
             else:

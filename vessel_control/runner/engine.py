@@ -29,6 +29,7 @@ true`` and the signal, each controller sends its zero wrench (the lifecycle's sh
 and the bag is closed as at the end of a run.
 """
 
+from contextlib import ExitStack
 import json
 import math
 import time
@@ -41,6 +42,7 @@ from vessel_control.nodes.executors import DEFAULT_EXECUTOR
 from vessel_control.params.check import ALLOW_UNKNOWN
 from vessel_control.params.fleet import vessel_overrides
 from vessel_control.runner.files import checked_run_file, ParametersFile
+from vessel_control.runner.live import LiveNodes
 from vessel_control.runner.result import (bag_run_info, FLEET_INFO_KEY, FleetRun, RUN_INFO_KEY,
                                           vessel_run)
 from vessel_control.runner.session import RunSession
@@ -56,7 +58,7 @@ __all__ = ["DEFAULT_EXECUTOR", "run_fleet", "run_scenario"]
 
 def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress=None,
                  bag=None, storage="mcap", law=None, allow_unknown=False,
-                 executor=DEFAULT_EXECUTOR, stop=None, thrusters=None):
+                 executor=DEFAULT_EXECUTOR, stop=None, thrusters=None, live=None):
     """
     Run the single vessel's nodes on the parameters file ``config`` for ``duration`` s.
 
@@ -101,6 +103,12 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress
         records ``thruster_cmd``, ``thruster_states`` and ``achieved_wrench``, and the
         run's description has a ``thrusters`` section
         (:func:`~vessel_control.runner.thrusters.thruster_section`).
+    live : int, optional
+        Watch the run live: a ``vessel_markers`` node and a ``live_bridge`` serving the
+        run's topics over the Foxglove WebSocket protocol on this port (0: any free one)
+        run beside the loop, on a thread and executor of their own
+        (:class:`~vessel_control.runner.live.LiveNodes`); the description's ``live``
+        says on which port.
 
     Returns
     -------
@@ -118,12 +126,14 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress
     """
     return _run(config, None, duration=duration, mode=mode, spacing=DEFAULT_SPACING,
                 isolated=isolated, progress=progress, bag=bag, storage=storage, law=law,
-                allow_unknown=allow_unknown, executor=executor, stop=stop, thrusters=thrusters)
+                allow_unknown=allow_unknown, executor=executor, stop=stop, thrusters=thrusters,
+                live=live)
 
 
 def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_SPACING,
               isolated=True, progress=None, bag=None, storage="mcap", law=None,
-              allow_unknown=False, executor=DEFAULT_EXECUTOR, stop=None, thrusters=None):
+              allow_unknown=False, executor=DEFAULT_EXECUTOR, stop=None, thrusters=None,
+              live=None):
     """
     Run ``vessels`` vessels on the parameters file ``config`` for ``duration`` seconds.
 
@@ -133,6 +143,8 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
         As for :func:`run_scenario`.
     thrusters : str, optional
         As for :func:`run_scenario`: each vessel gets its own ``thrust_allocator``.
+    live : int, optional
+        As for :func:`run_scenario`: a marker node per vessel, one bridge.
     vessels : int
         How many, >= 1: namespaces ``vessel1`` ... ``vessel<N>``.
     spacing : float
@@ -156,11 +168,12 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
     """
     return _run(config, vessels, duration=duration, mode=mode, spacing=spacing,
                 isolated=isolated, progress=progress, bag=bag, storage=storage, law=law,
-                allow_unknown=allow_unknown, executor=executor, stop=stop, thrusters=thrusters)
+                allow_unknown=allow_unknown, executor=executor, stop=stop, thrusters=thrusters,
+                live=live)
 
 
 def _run(config, count, duration, mode, spacing, isolated, progress, bag, storage, law,
-         allow_unknown, executor, stop, thrusters=None):
+         allow_unknown, executor, stop, thrusters=None, live=None):
     """Run the single vessel (``count`` None) or a fleet of ``count``: one code path."""
     fleet = count is not None
     if fleet:
@@ -180,7 +193,7 @@ def _run(config, count, duration, mode, spacing, isolated, progress, bag, storag
         for vessel in vessels:
             drive_by_thrusters(vessel, document, layout)
     with ParametersFile(path, any_namespace=fleet) as parameters_file, \
-            RunSession(parameters_file, isolated, executor) as session:
+            RunSession(parameters_file, isolated, executor) as session, ExitStack() as extras:
         recorder, clock = _build(session, vessels, path, mode, bag, storage, law,
                                  allow_unknown, fleet)
         rate_hz = vessels[0].plant.settings.rate_hz
@@ -191,6 +204,11 @@ def _run(config, count, duration, mode, spacing, isolated, progress, bag, storag
                     f"({vessel.controller.settings.rate_hz:g}) must equal the plant's "
                     f"({rate_hz:g})")
         session.spin_all()
+        watched = None
+        if live is not None:
+            # Closed before the session: its thread stops before the context does.
+            watched = extras.enter_context(LiveNodes(session, vessels, live))
+            watched.start()
         # Link impairments are the single vessel's.
         impaired = not fleet and bool(vessels[0].plant.link_counts())
 
@@ -249,6 +267,8 @@ def _run(config, count, duration, mode, spacing, isolated, progress, bag, storag
         else:
             outcome = vessels[0].run
             info = outcome.info
+        if watched is not None:
+            info["live"] = watched.describe()
         if recorder is not None:
             _close_bag(session, recorder, vessels, clock, info, lockstep, fleet)
         return outcome
