@@ -99,7 +99,7 @@ def measure(quick=False, say=_say, sections=None):
                "sections": None if sections is None else list(sections)}
     started = time.perf_counter()
     ros = _ros_available()
-    total = 6 if ros else 2
+    total = 7 if ros else 2
     chosen = set(SECTION_NAMES if sections is None else sections)
     if "memory" in chosen:
         chosen.add("memory_traced")
@@ -126,7 +126,7 @@ def measure(quick=False, say=_say, sections=None):
     section("offline", bench_step.offline_loop, duration=10.0 if quick else 60.0,
             repeats=1 if quick else 3)
     if ros:
-        from benchmarks import dds, fleet, memory_probe, realtime
+        from benchmarks import dds, fleet, live, memory_probe, realtime
         step(3, "lockstep closed loop over DDS", "lockstep", "breakdown", "messages")
         section("lockstep", dds.lockstep_loop, duration=2.0 if quick else 30.0,
                 repeats=1 if quick else 3, say=say)
@@ -152,6 +152,10 @@ def measure(quick=False, say=_say, sections=None):
         step(6, "a fleet in lockstep: the real-time factor against its size", "fleet")
         section("fleet", fleet.fleet_rtf, sizes=(1, 2) if quick else fleet.FLEET_SIZES,
                 duration=1.0 if quick else 10.0, repeats=1 if quick else 3, say=say)
+        step(7, "the live view's cost: lockstep rate and realtime latency without and with "
+                "it", "live")
+        section("live", live.live_cost, duration=1.0 if quick else 30.0,
+                repeats=1 if quick else 3, realtime_duration=2.0 if quick else 20.0, say=say)
     results["bench_wall_s"] = time.perf_counter() - started
     say(f"done in {results['bench_wall_s']:.0f} s")
     return results

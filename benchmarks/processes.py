@@ -47,8 +47,8 @@ def node_command(executable, extra, config=CONFIG, remaps=()):
         by this Python.
     extra : sequence of str
         ``name:=value`` items, each given with ``-p``.
-    config : str
-        The parameters file (a packaged name or a path).
+    config : str or None
+        The parameters file (a packaged name or a path); None for none.
     remaps : sequence of str
         ``from:=to`` rules, each given with ``-r``.
 
@@ -63,7 +63,8 @@ def node_command(executable, extra, config=CONFIG, remaps=()):
     command = [found] if found else [
         sys.executable, "-c", f"import sys; from vessel_control.nodes.{executable} import main; "
                               f"sys.exit(main())"]
-    return command + ["--ros-args", "--params-file", resolve_config(config)] + \
+    given = [] if config is None else ["--params-file", resolve_config(config)]
+    return command + ["--ros-args", *given] + \
         [item for pair in extra for item in ("-p", pair)] + \
         [item for remap in remaps for item in ("-r", remap)]
 
@@ -123,9 +124,12 @@ class NodeProcesses:
         return node
 
     # --- processes --------------------------------------------------------------------
-    def start(self, name, extra=(), remaps=()):
+    def start(self, name, extra=(), remaps=(), with_file=True):
         """
         Start the node ``name``, with ``-p`` ``extra`` and ``-r`` ``remaps`` items.
+
+        ``with_file=False`` gives it no parameters file (a node that the file has no
+        section for refuses it).
 
         Returns
         -------
@@ -139,7 +143,8 @@ class NodeProcesses:
                                                encoding="utf-8")
         started = time.time_ns()
         self.processes[name] = subprocess.Popen(
-            node_command(name, [*self.arguments.get(name, ()), *extra], self.config, remaps),
+            node_command(name, [*self.arguments.get(name, ()), *extra],
+                         self.config if with_file else None, remaps),
             env=self.env, stdout=log, stderr=subprocess.STDOUT)
         return started
 

@@ -43,7 +43,7 @@ def _probe_subscriptions(node, recording, odoms, commands, errors, samples):
     node.create_subscription(JointState, "adaptive_controller/internals", on_internals, qos)
 
 
-def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
+def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None, extra=None):
     """
     Measure latency odometry -> command and the control period's jitter, nodes in processes.
 
@@ -63,6 +63,10 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
     command stamp`` (the step, publishing and transport). Period jitter: ``|Δ - h|``
     between consecutive command stamps (the controller's clock at each step).
 
+    ``extra``, if given, is called with the :class:`~benchmarks.processes.NodeProcesses`
+    once the nodes are started: what it starts there runs beside them while measuring
+    (the live view, :mod:`benchmarks.live`).
+
     Returns
     -------
     dict
@@ -81,6 +85,8 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
         _probe_subscriptions(node, recording, odoms, commands, errors, samples)
         for name in NODES:
             loop.start(name)
+        if extra is not None:
+            extra(loop)
         loop.wait_for(lambda: commands, startup_timeout,
                       "the realtime nodes did not close the loop")
         loop.spin_for(warmup)

@@ -18,10 +18,11 @@ __all__ = ["DDS_SECTIONS", "NOT_MEASURED", "ReportTemplate", "SECTIONS", "benchm
 SECTIONS = (("control_step", "h_step"), ("offline", "h_offline"),
             ("lockstep", "h_lockstep"), ("breakdown", "h_breakdown"),
             ("messages", "h_messages"), ("realtime", "h_realtime"),
-            ("memory", "h_memory"), ("memory_traced", None), ("fleet", "h_fleet"))
+            ("memory", "h_memory"), ("memory_traced", None), ("fleet", "h_fleet"),
+            ("live", "h_live"))
 #: Sections that need rclpy.
 DDS_SECTIONS = ("lockstep", "breakdown", "messages", "realtime", "memory", "memory_traced",
-                "fleet")
+                "fleet", "live")
 
 _BLOCK = re.compile(r"^<!-- (\w+) -->$", re.MULTILINE)
 
@@ -307,10 +308,30 @@ def _fleet(t, results, measured):
                       if key not in ("rows", "single", "load_before", "load_after")})]
 
 
+def _live(t, results, measured):
+    live = results["live"]
+    lockstep, realtime = live["lockstep"], live["realtime"]
+    rows = [t.fill("live_row", **{"relative": 1.0, **lockstep[kind],
+                                  "kind": t.fill(f"live_{kind}").strip(),
+                                  "runs": ", ".join(f"{run['steps_per_s']:.0f}"
+                                                    for run in lockstep[kind]["runs"])})
+            for kind in ("without", "live", "live_client")]
+    without, watched = realtime["without"]["latency_ms"], realtime["live_client"]["latency_ms"]
+    worst = min(lockstep["live"]["relative"], lockstep["live_client"]["relative"])
+    p99 = None if None in (without["p99"], watched["p99"]) else watched["p99"] - without["p99"]
+    return [t.fill("live", rows="\n".join(rows), without=without, watched=watched,
+                   p99_change=p99, lockstep_verdict=_verdict(worst >= 0.9),
+                   realtime_verdict=None if p99 is None else _verdict(p99 <= 0.5),
+                   load_before=live["load_before"][0], load_after=live["load_after"][0],
+                   client_messages=realtime["client_messages"],
+                   **{key: value for key, value in live.items()
+                      if key in ("duration_s", "repeats", "realtime_duration_s")})]
+
+
 #: Heading block -> what renders the section's body, given the measured sections.
 _BODIES = {"h_step": _step, "h_offline": _offline, "h_lockstep": _lockstep,
            "h_breakdown": _breakdown, "h_messages": _messages, "h_realtime": _realtime,
-           "h_memory": _memory, "h_fleet": _fleet}
+           "h_memory": _memory, "h_fleet": _fleet, "h_live": _live}
 
 
 def benchmark_table(results, template=None):

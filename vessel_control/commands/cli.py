@@ -22,6 +22,8 @@ COMMANDS = (
      "per-axis gains of controller O for a vessel, rate, delay and actuator lag"),
     ("sweep", "vessel_control.commands.sweep",
      "robustness sweep: O against L over mismatch, disturbances, timing"),
+    ("view", "vessel_control.commands.view",
+     "draw a frame of the live view (the markers) from a recorded run"),
 )
 
 

@@ -25,7 +25,7 @@ from vessel_control.messages.build import ns_to_stamp
 from vessel_control.messages.cdr import odometry_from_cdr, trajectory_from_cdr, wrench_from_cdr
 from vessel_control.messages.markers import shapes_to_markers
 from vessel_control.messages.read import (MessageError, odometry_fields_to_state,
-                                          trajectory_rows_to_reference)
+                                          trajectory_rows_to_reference, wrench_fields_to_vector)
 from vessel_control.messages.thrusters import thrusters_from_joint_state
 from vessel_control.nodes.base import VesselNode
 from vessel_control.nodes.executable import run
@@ -95,7 +95,7 @@ class VesselMarkers(VesselNode, name=MARKERS_NODE, parameters=MARKER_PARAMETERS,
 
     def _read_wrench(self, data):
         _, _, force, torque = wrench_from_cdr(data)
-        self.tau = (force[0], force[1], torque[2])
+        self.tau = wrench_fields_to_vector(force, torque, "cmd_wrench")[0]
 
     def _read_thrusters(self, msg):
         message = thrusters_from_joint_state(msg, self.settings.layout.names, "thruster_cmd",
