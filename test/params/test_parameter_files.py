@@ -26,7 +26,8 @@ BAD_FILES = [
     (_document(plant_simulatr={"rate_hz": 100.0}),
      r"plant_simulatr: no node of this package is called that \(did you mean "
      r"plant_simulator\?\); the sections it reads are adaptive_controller, experiment, "
-     r"plant_simulator, thrust_allocator, trajectory_generator and /\*\*"),
+     r"live_bridge, plant_simulator, thrust_allocator, trajectory_generator, vessel_markers "
+     r"and /\*\*"),
     (_document(experiment={"horizon": [15.0]}),
      r"experiment: unknown parameter horizon \(did you mean horizons\?\)"),
     ({"/**": {"rate_hz": 100.0}}, r"trajectory_generator: unknown parameter rate_hz"),

@@ -100,8 +100,9 @@ RUNS = [
                    *(f"  adaptive_controller: {line}" for line in FOUR)]),
     ("typo.yaml", ["vessel_control run: error: {d}/typo.yaml: adaptive_contoller: no node of "
                    "this package is called that (did you mean adaptive_controller?); the "
-                   "sections it reads are adaptive_controller, experiment, plant_simulator, "
-                   "thrust_allocator, trajectory_generator and /**"]),
+                   "sections it reads are adaptive_controller, experiment, live_bridge, "
+                   "plant_simulator, thrust_allocator, trajectory_generator, vessel_markers "
+                   "and /**"]),
 ]
 
 

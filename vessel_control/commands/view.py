@@ -58,23 +58,28 @@ def frame_at(bag, t, view):
     Raises
     ------
     VesselControlError
-        If the bag has no odometry at or before ``t``.
+        If the bag has no odometry, or none as late as ``t``.
 
     """
     messages = read_bag(bag, _TOPICS)
     odometry = messages.get("/odom", [])
     if not odometry:
         raise VesselControlError(f"{bag}: no /odom messages: is it a vessel_control run's bag?")
-    t_ns = stamp_to_ns(odometry[0][1].header.stamp) + int(round(t * 1e9))
+    first = stamp_to_ns(odometry[0][1].header.stamp)
+    t_ns = first + int(round(t * 1e9))
+    last = stamp_to_ns(odometry[-1][1].header.stamp)
+    if t_ns > last:
+        raise VesselControlError(f"{bag}: t = {t:g} s is after the run's last odometry, "
+                                 f"{(last - first) * 1e-9:g} s")
     state = None
     for _, msg in odometry:
         stamp = stamp_to_ns(msg.header.stamp)
         if stamp > t_ns:
             break
+        if state is not None and stamp <= state[0]:
+            continue                # a lockstep plant's resend of a step's odometry
         state = odometry_to_state(msg)
         view.record(state[1])
-    if state is None:
-        raise VesselControlError(f"{bag}: no odometry at or before t = {t:g} s")
     stamp, eta, _ = state
     reference = _last_before(messages.get("/reference", []), stamp)
     command = _last_before(messages.get("/cmd_wrench", []), stamp)

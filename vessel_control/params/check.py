@@ -14,6 +14,8 @@ from vessel_control.params.controller import CONTROLLER_NODE, CONTROLLER_PARAMET
 from vessel_control.params.experiments import EXPERIMENT_PARAMETERS, EXPERIMENT_SECTION
 from vessel_control.params.files import node_parameters
 from vessel_control.params.generator import GENERATOR_NODE, GENERATOR_PARAMETERS
+from vessel_control.params.live import (BRIDGE_NODE, BRIDGE_PARAMETERS, MARKER_PARAMETERS,
+                                        MARKERS_NODE)
 from vessel_control.params.plant import PLANT_NODE, PLANT_PARAMETERS
 from vessel_control.params.schema import suggest
 
@@ -27,7 +29,8 @@ ALLOW_UNKNOWN = "allow_unknown_parameters"
 #: Each node's parameter table, by node name.
 NODE_PARAMETERS = {PLANT_NODE: PLANT_PARAMETERS, GENERATOR_NODE: GENERATOR_PARAMETERS,
                    CONTROLLER_NODE: CONTROLLER_PARAMETERS,
-                   ALLOCATOR_NODE: ALLOCATOR_PARAMETERS}
+                   ALLOCATOR_NODE: ALLOCATOR_PARAMETERS, MARKERS_NODE: MARKER_PARAMETERS,
+                   BRIDGE_NODE: BRIDGE_PARAMETERS}
 
 
 class ParameterProblems(ParameterError):

@@ -22,6 +22,7 @@ from vessel_control.params.controller import CONTROLLER_NODE
 from vessel_control.params.experiments import EXPERIMENT_PARAMETERS, EXPERIMENT_SECTION
 from vessel_control.params.fleet import CLOCK_NODE, CLOCK_PARAMETERS
 from vessel_control.params.generator import GENERATOR_NODE
+from vessel_control.params.live import BRIDGE_NODE, MARKERS_NODE
 from vessel_control.params.plant import PLANT_NODE
 
 __all__ = ["REGENERATE", "SECTIONS", "format_default", "main", "parameter_row",
@@ -40,6 +41,10 @@ SECTIONS = (
      NODE_PARAMETERS[CONTROLLER_NODE], "vessel_control/params/controller.py"),
     (ALLOCATOR_NODE, "the managed thrust allocator: cmd_wrench to per-thruster commands",
      NODE_PARAMETERS[ALLOCATOR_NODE], "vessel_control/params/allocator.py"),
+    (MARKERS_NODE, "the live view's markers of the vessel (RViz, Foxglove)",
+     NODE_PARAMETERS[MARKERS_NODE], "vessel_control/params/live.py"),
+    (BRIDGE_NODE, "the live view's Foxglove WebSocket server (pip installs)",
+     NODE_PARAMETERS[BRIDGE_NODE], "vessel_control/params/live.py"),
     (CLOCK_NODE, "a fleet's one simulated clock in lockstep",
      CLOCK_PARAMETERS, "vessel_control/params/fleet.py"),
     (EXPERIMENT_SECTION, "a section of a parameters file that no node reads: the length of "
