@@ -6,7 +6,7 @@ import re
 
 import yaml
 
-from vessel_control.messages.read import INTERNAL_NAMES, internal_field_names
+from vessel_control.messages.read import internal_field_names, INTERNAL_NAMES
 from vessel_control.nodes.vessel_markers import ERROR_NAMES
 
 VIEWS = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(

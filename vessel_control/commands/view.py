@@ -134,8 +134,8 @@ def draw_frame(shapes, path=None, title="", margin=0.3):
             framed.append(points)
         if shape.kind == "arrow":
             start, end = points
-            ax.annotate("", xy=end, xytext=start, arrowprops=dict(
-                arrowstyle="-|>", color=shape.colour, lw=2.0, mutation_scale=14))
+            ax.annotate("", xy=end, xytext=start, arrowprops={
+                "arrowstyle": "-|>", "color": shape.colour, "lw": 2.0, "mutation_scale": 14})
             ax.plot([], [], color=shape.colour, lw=2.0, label=label)
             continue
         if shape.kind == "loop":
