@@ -5,7 +5,8 @@ Lockstep: :func:`~vessel_control.runner.engine.run_scenario` on the ellipse with
 live view, with it (``vessel_control run --live``: the marker node and the bridge on
 their own thread) and with it and a Foxglove client subscribed to every channel the
 bridge advertises (the markers, ``/odom``, every topic of the run), the three
-interleaved over the repeats; steps per wall second, median of the repeats.
+interleaved over the repeats; steps per wall second, median of the repeats. The client
+is a process of its own, as the Foxglove app is.
 
 Realtime: the latency of :func:`~benchmarks.realtime.realtime_latency` (the three nodes
 as processes), without and with the live view's two executables as processes beside them
@@ -17,6 +18,8 @@ import json
 import os
 import socket
 import statistics
+import subprocess
+import sys
 import threading
 import time
 
@@ -39,62 +42,84 @@ def free_port():
 
 class FoxgloveClient:
     """
-    A Foxglove app stand-in on a thread: subscribes to every channel, counts the messages.
+    A Foxglove app stand-in in a process of its own: subscribes to every channel, counts.
 
     It connects to ``ws://127.0.0.1:port`` as soon as the server listens (trying every
-    50 ms), until :meth:`close` or ``seconds`` have passed.
+    50 ms) and keeps every channel advertised subscribed, until :meth:`close` or
+    ``seconds`` have passed. A process, as the app is: its own decoding of the frames
+    takes nothing from the measured process.
     """
 
     def __init__(self, port, seconds=600.0):
         self.port, self.seconds = port, seconds
         self.messages, self.channels, self.errors = 0, {}, []
-        self._done = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="foxglove client", daemon=True)
-        self._thread.start()
-
-    def _run(self):
-        try:
-            asyncio.run(self._session())
-        except Exception as exc:                   # reported with the figures
-            self.errors.append(f"{type(exc).__name__}: {exc}")
-
-    async def _session(self):
-        import websockets
-
-        deadline = time.monotonic() + self.seconds
-        while not self._done.is_set() and time.monotonic() < deadline:
-            try:
-                ws = await websockets.connect(f"ws://127.0.0.1:{self.port}",
-                                              subprotocols=_SUBPROTOCOLS)
-                break
-            except OSError:
-                await asyncio.sleep(0.05)
-        else:
-            return
-        async with ws:
-            while not self._done.is_set() and time.monotonic() < deadline:
-                try:
-                    frame = await asyncio.wait_for(ws.recv(), timeout=0.2)
-                except asyncio.TimeoutError:
-                    continue
-                except websockets.ConnectionClosed:
-                    return                         # the run ended: its server stopped
-                if isinstance(frame, bytes):
-                    self.messages += 1
-                    continue
-                message = json.loads(frame)
-                if message["op"] == "advertise":
-                    new = [c for c in message["channels"] if c["id"] not in self.channels]
-                    self.channels.update({c["id"]: c["topic"] for c in new})
-                    if new:
-                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                            {"id": c["id"], "channelId": c["id"]} for c in new]}))
+        self._process = subprocess.Popen(
+            [sys.executable, "-c", f"from benchmarks.live import _client_main; "
+                                   f"_client_main({int(port)}, {float(seconds)})"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+            cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
     def close(self):
-        """Stop the client; return the messages it received."""
-        self._done.set()
-        self._thread.join(timeout=5.0)
+        """Stop the client; return the messages it received (and keep its channels)."""
+        try:
+            out, _ = self._process.communicate("stop\n", timeout=30.0)
+            report = json.loads(out.strip().splitlines()[-1])
+        except (subprocess.TimeoutExpired, ValueError, IndexError) as exc:
+            self._process.kill()
+            self.errors.append(f"the client gave no report: {exc}")
+            return self.messages
+        self.messages, self.errors = report["messages"], report["errors"]
+        self.channels = {int(key): topic for key, topic in report["channels"].items()}
         return self.messages
+
+
+async def _session(port, seconds, state, done):
+    import websockets
+
+    deadline = time.monotonic() + seconds
+    while not done.is_set() and time.monotonic() < deadline:
+        try:
+            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=_SUBPROTOCOLS)
+            break
+        except OSError:
+            await asyncio.sleep(0.05)
+    else:
+        return
+    async with ws:
+        while not done.is_set() and time.monotonic() < deadline:
+            try:
+                frame = await asyncio.wait_for(ws.recv(), timeout=0.2)
+            except asyncio.TimeoutError:
+                continue
+            except websockets.ConnectionClosed:
+                return                         # the run ended: its server stopped
+            if isinstance(frame, bytes):
+                state["messages"] += 1
+                continue
+            message = json.loads(frame)
+            if message["op"] == "advertise":
+                new = [c for c in message["channels"] if c["id"] not in state["channels"]]
+                state["channels"].update({c["id"]: c["topic"] for c in new})
+                if new:
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                        {"id": c["id"], "channelId": c["id"]} for c in new]}))
+
+
+def _client_main(port, seconds):
+    """Run the client until a line on stdin; print its report as JSON."""
+    state = {"messages": 0, "channels": {}, "errors": []}
+    done = threading.Event()
+
+    def wait_for_stop():
+        sys.stdin.readline()
+        done.set()
+    threading.Thread(target=wait_for_stop, daemon=True).start()
+    try:
+        asyncio.run(_session(port, seconds, state, done))
+    except Exception as exc:                   # reported with the figures
+        state["errors"].append(f"{type(exc).__name__}: {exc}")
+    done.wait(timeout=seconds)
+    print(json.dumps(state), flush=True)
 
 
 def _lockstep(duration, repeats, say):
@@ -108,13 +133,14 @@ def _lockstep(duration, repeats, say):
             client = FoxgloveClient(port) if kind == "live_client" else None
             info = run_scenario(CONFIG, duration=duration, live=port).info
             row = {"steps_per_s": info["steps"] / info["wall_time"],
-                   "real_time_factor": info["real_time_factor"]}
+                   "real_time_factor": info["real_time_factor"], "wall_s": info["wall_time"]}
             if client is not None:
                 row["client_messages"] = client.close()
                 row["client_channels"] = len(client.channels)
                 clients += client.errors
             if port is not None:
                 row.update(info["live"])
+                row["busy_share"] = row["busy_s"] / info["wall_time"]
             runs[kind].append(row)
             if say:
                 say(f"      {kind}: {row['steps_per_s']:.0f} steps/s (repeat {repeat + 1} of "

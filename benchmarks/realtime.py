@@ -97,6 +97,8 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None, 
         loop.spin_for(duration)
         recording[0] = False
         loop.spin_pending()     # internals of the last commands
+    # The mark that the loop ran (a None) comes back if nothing was recorded after it.
+    commands = [command for command in commands if command is not None]
     figures = latency_figures(odoms, commands, errors, samples)
     figures["load_before"], figures["load_after"] = load_before, list(os.getloadavg())
     return figures

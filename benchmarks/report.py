@@ -10,6 +10,7 @@ prints ``not measured``: never ``nan``.
 import importlib.resources
 import math
 import re
+import statistics
 
 __all__ = ["DDS_SECTIONS", "NOT_MEASURED", "ReportTemplate", "SECTIONS", "benchmark_table",
            "missing_sections", "section_reason"]
@@ -308,13 +309,19 @@ def _fleet(t, results, measured):
                       if key not in ("rows", "single", "load_before", "load_after")})]
 
 
+def _busy(runs):
+    shares = [run["busy_share"] for run in runs if "busy_share" in run]
+    return f"{100 * statistics.median(shares):.1f} %" if shares else "-"
+
+
 def _live(t, results, measured):
     live = results["live"]
     lockstep, realtime = live["lockstep"], live["realtime"]
     rows = [t.fill("live_row", **{"relative": 1.0, **lockstep[kind],
                                   "kind": t.fill(f"live_{kind}").strip(),
                                   "runs": ", ".join(f"{run['steps_per_s']:.0f}"
-                                                    for run in lockstep[kind]["runs"])})
+                                                    for run in lockstep[kind]["runs"]),
+                                  "busy": _busy(lockstep[kind]["runs"])})
             for kind in ("without", "live", "live_client")]
     without, watched = realtime["without"]["latency_ms"], realtime["live_client"]["latency_ms"]
     worst = min(lockstep["live"]["relative"], lockstep["live_client"]["relative"])

@@ -83,6 +83,8 @@ class LiveBridge(VesselNode, name=BRIDGE_NODE, parameters=BRIDGE_PARAMETERS,
         self.channels = {}
         #: Messages sent to the server, and topics it could not serve (unknown types).
         self.forwarded, self.unserved = 0, set()
+        #: Wall-clock time (s) spent taking and forwarding messages.
+        self.busy_s = 0.0
         self._wanted = {self.resolve_topic_name(name): msgtype
                         for name, msgtype in settings.topics}
         for name, msgtype in self._wanted.items():
@@ -129,6 +131,13 @@ class LiveBridge(VesselNode, name=BRIDGE_NODE, parameters=BRIDGE_PARAMETERS,
 
     def _poll(self):
         """Forward what the subscribed channels' topics hold; follow the clients' choice."""
+        started = time.perf_counter()
+        try:
+            self._forward()
+        finally:
+            self.busy_s += time.perf_counter() - started
+
+    def _forward(self):
         tap, depth = self._tap, self.settings.queue_depth
         for name, (channel, message, latched) in self.channels.items():
             if not channel.has_sinks():

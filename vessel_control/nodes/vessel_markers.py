@@ -12,6 +12,8 @@ the node costs the loop nothing per message, only its own frames, and none of th
 while nobody subscribes to what it publishes.
 """
 
+import time
+
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -60,8 +62,8 @@ class VesselMarkers(VesselNode, name=MARKERS_NODE, parameters=MARKER_PARAMETERS,
         #: The latest of each input: pose (stamp ns, frame, eta), the last two references
         #: (the newest may start after the pose), wrench, thrusters.
         self.pose, self.references, self.tau, self.thrusters = None, [], None, None
-        #: Frames published.
-        self.frames = 0
+        #: Frames published; wall-clock time (s) spent in the node's ticks.
+        self.frames, self.busy_s = 0, 0.0
         self.create_timer(1.0 / settings.rate_hz, self._on_tick,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -103,6 +105,13 @@ class VesselMarkers(VesselNode, name=MARKERS_NODE, parameters=MARKER_PARAMETERS,
         self.thrusters = (message.angles, message.thrusts)
 
     def _on_tick(self):
+        started = time.perf_counter()
+        try:
+            self._draw()
+        finally:
+            self.busy_s += time.perf_counter() - started
+
+    def _draw(self):
         self._take_inputs()
         if self.pose is None:
             return

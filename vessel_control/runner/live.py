@@ -76,9 +76,15 @@ class LiveNodes:
         self.port = self.bridge.port
 
     def describe(self):
-        """Return what the view did: its port, frames drawn and messages sent to clients."""
+        """
+        Return what the view did: its port, frames drawn, messages sent to clients.
+
+        And ``busy_s``, the wall-clock time its nodes' callbacks took (s): what the loop's
+        thread may have waited for them (Python runs one thread at a time).
+        """
         return {"port": self.port, "marker_frames": sum(node.frames for node in self.markers),
-                "bridge_messages": self.bridge.forwarded}
+                "bridge_messages": self.bridge.forwarded,
+                "busy_s": self.bridge.busy_s + sum(node.busy_s for node in self.markers)}
 
     def _add(self, node):
         self.nodes.append(node)
