@@ -79,7 +79,7 @@ def frame_at(bag, t, view):
         if state is not None and stamp <= state[0]:
             continue                # a lockstep plant's resend of a step's odometry
         state = odometry_to_state(msg)
-        view.record(state[1])
+        view.record(state[1], state[0])
     stamp, eta, _ = state
     reference = _last_before(messages.get("/reference", []), stamp)
     command = _last_before(messages.get("/cmd_wrench", []), stamp)

@@ -20,7 +20,8 @@ from the latest pose, reference, command and thrusters:
 - ``thruster/<name>``: each thruster's thrust as an arrow from its position along the
   direction it pushes the hull, ``thruster_length`` at its largest thrust, grey at its
   limit;
-- ``errors``: text with the tracking errors ``e = eta - eta_d`` of (19) (m, m, deg).
+- ``errors``: text with the tracking errors ``e = eta - eta_d`` of (19) (m, m, deg) and
+  the time since the first pose recorded.
 """
 
 from collections import deque
@@ -200,12 +201,20 @@ class LiveView:
                                       if thruster_length is None else thruster_length, POSITIVE)
         self.outline = hull_outline(self.length, self.beam)
         self.trail = deque(maxlen=int(trail_points))
+        #: The first stamp recorded (ns): the errors' text counts time from it.
+        self.origin_ns = None
         # The largest magnitudes seen: the reference where no capacity is known.
         self._largest = {"force": 0.0, "moment": 0.0}
         self._largest_thrust = None if layout is None else np.zeros(len(layout))
 
-    def record(self, eta):
-        """Add the position of ``eta`` to the path travelled, if far enough from the last."""
+    def record(self, eta, t_ns=None):
+        """
+        Add the position of ``eta`` to the path travelled, if far enough from the last.
+
+        The first stamp ``t_ns`` (ns) recorded is the time origin of the errors' text.
+        """
+        if self.origin_ns is None and t_ns is not None:
+            self.origin_ns = int(t_ns)
         point = (float(eta[0]), float(eta[1]))
         if not (math.isfinite(point[0]) and math.isfinite(point[1])):
             return
@@ -255,7 +264,7 @@ class LiveView:
             e = tracking_error(eta, reference, t_ns)
             shapes.append(Shape("errors", "text", eta[None, 0:2] + [[0.0, 0.9 * length]],
                                 COLOURS["errors"], 0.12 * length,
-                                error_text(e, t_ns * 1e-9)))
+                                error_text(e, (t_ns - (self.origin_ns or 0)) * 1e-9)))
         if tau is not None:
             shapes += self._wrench(eta, np.asarray(tau, dtype=float))
         if thrusters is not None and self.layout is not None:

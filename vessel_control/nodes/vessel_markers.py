@@ -88,7 +88,7 @@ class VesselMarkers(VesselNode, name=MARKERS_NODE, parameters=MARKER_PARAMETERS,
         _, eta, _ = odometry_fields_to_state(stamp, position[0:2], orientation,
                                              (linear[0], linear[1], angular[2]))
         self.pose = (stamp, frame_id, eta)
-        self.view.record(eta)
+        self.view.record(eta, stamp)
 
     def _read_reference(self, data):
         stamp, _, joints, rows = trajectory_from_cdr(data)
