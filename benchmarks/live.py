@@ -5,8 +5,9 @@ Lockstep: :func:`~vessel_control.runner.engine.run_scenario` on the ellipse with
 live view, with it (``vessel_control run --live``: the marker node and the bridge on
 their own thread) and with it and a Foxglove client subscribed to every channel the
 bridge advertises (the markers, ``/odom``, every topic of the run), the three
-interleaved over the repeats; steps per wall second, median of the repeats. The client
-is a process of its own, as the Foxglove app is.
+interleaved over the repeats; steps per wall second and the process's CPU time per step
+(set-up included, less sensitive to other processes' load), medians of the repeats. The
+client is a process of its own, as the Foxglove app is.
 
 Realtime: the latency of :func:`~benchmarks.realtime.realtime_latency` (the three nodes
 as processes), without and with the live view's two executables as processes beside them
@@ -131,8 +132,10 @@ def _lockstep(duration, repeats, say):
         for kind in KINDS:
             port = None if kind == "without" else free_port()
             client = FoxgloveClient(port) if kind == "live_client" else None
+            cpu = time.process_time()
             info = run_scenario(CONFIG, duration=duration, live=port).info
-            row = {"steps_per_s": info["steps"] / info["wall_time"],
+            cpu = time.process_time() - cpu
+            row = {"cpu_per_step_ms": 1e3 * cpu / info["steps"],"steps_per_s": info["steps"] / info["wall_time"],
                    "real_time_factor": info["real_time_factor"], "wall_s": info["wall_time"]}
             if client is not None:
                 row["client_messages"] = client.close()
@@ -147,12 +150,17 @@ def _lockstep(duration, repeats, say):
                     f"{repeats})")
     figures = {kind: {"runs": rows,
                       "steps_per_s": statistics.median(r["steps_per_s"] for r in rows),
+                      "cpu_per_step_ms": statistics.median(r["cpu_per_step_ms"] for r in rows),
                       "real_time_factor": statistics.median(r["real_time_factor"]
                                                             for r in rows)}
                for kind, rows in runs.items()}
     for kind in KINDS[1:]:
         figures[kind]["relative"] = figures[kind]["steps_per_s"] / \
             figures["without"]["steps_per_s"]
+        # The process's CPU time per step (set-up included): what the rate would be
+        # where the loop had a core to itself, and the live view's work took turns with it.
+        figures[kind]["cpu_relative"] = figures["without"]["cpu_per_step_ms"] / \
+            figures[kind]["cpu_per_step_ms"]
     figures["client_errors"] = clients
     return figures
 

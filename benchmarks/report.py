@@ -317,7 +317,7 @@ def _busy(runs):
 def _live(t, results, measured):
     live = results["live"]
     lockstep, realtime = live["lockstep"], live["realtime"]
-    rows = [t.fill("live_row", **{"relative": 1.0, **lockstep[kind],
+    rows = [t.fill("live_row", **{"relative": 1.0, "cpu_relative": 1.0, **lockstep[kind],
                                   "kind": t.fill(f"live_{kind}").strip(),
                                   "runs": ", ".join(f"{run['steps_per_s']:.0f}"
                                                     for run in lockstep[kind]["runs"]),

@@ -69,7 +69,7 @@ BRIDGE_PARAMETERS = (
          "how often (wall-clock Hz) the bridge takes what its subscriptions hold: between "
          "two polls at most queue_depth messages a topic are kept, older ones dropped",
          POSITIVE, read_only=True),
-    spec("queue_depth", 10, "messages a topic's subscription holds between two polls",
+    spec("queue_depth", 5, "messages a topic's subscription holds between two polls",
          Range(1), read_only=True),
     spec("discovery_period", 1.0, "seconds between looks at the graph for new topics",
          POSITIVE, read_only=True),
