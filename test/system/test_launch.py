@@ -165,6 +165,34 @@ def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
     assert np.all(np.isfinite(error)) and error.max() <= 0.05, error.max()
 
 
+def test_rviz_true_publishes_the_markers_and_says_where_rviz_is_missing(tmp_path):
+    from visualization_msgs.msg import MarkerArray
+
+    env = subprocess_env()
+    process = subprocess.Popen(
+        [ROS2, "launch", "vessel_control", "vessel.launch.py", "config:=supply_move",
+         "vessel:=supply", "thrusters:=supply", "rviz:=true"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        start_new_session=True, cwd=tmp_path)
+    ros = localhost_harness(env)
+    try:
+        arrays = ros.collect(MarkerArray, "/markers", 10)
+
+        def drawn():
+            return any(sum(m.ns.startswith("thruster/") for m in array.markers) == 6
+                       for array in arrays) or process.poll() is not None
+        assert ros.spin_until(drawn, timeout=120.0) and process.poll() is None
+    finally:
+        ros.close()
+        out = _interrupt_like_a_terminal(process)
+    assert "Traceback" not in out and "process has died" not in out, out[-3000:]
+    assert "[vessel_markers-" in out
+    if shutil.which("rviz2") is None:
+        assert "RViz (the rviz2 package) is not installed here" in out, out[-3000:]
+    hull = next(m for m in arrays[-1].markers if m.ns == "hull")
+    assert hull.header.frame_id == "odom" and len(hull.points) > 4
+
+
 def test_one_vessel_on_thrusters_launches_allocates_and_stops_cleanly_on_ctrl_c(tmp_path):
     bag = tmp_path / "bag"
     env = subprocess_env()
@@ -261,7 +289,8 @@ def test_a_fleet_of_two_on_thrusters_launches_an_allocator_each_and_stops_on_ctr
 
 @pytest.mark.parametrize("executable", ["plant_simulator", "trajectory_generator",
                                         "adaptive_controller", "bag_recorder",
-                                        "lockstep_clock", "thrust_allocator"])
+                                        "lockstep_clock", "thrust_allocator",
+                                        "vessel_markers", "live_bridge"])
 def test_ros2_run_finds_every_executable(executable):
     done = subprocess.run([ROS2, "pkg", "executables", "vessel_control"], env=subprocess_env(),
                           capture_output=True, text=True, timeout=60)
