@@ -135,7 +135,8 @@ def _lockstep(duration, repeats, say):
             cpu = time.process_time()
             info = run_scenario(CONFIG, duration=duration, live=port).info
             cpu = time.process_time() - cpu
-            row = {"cpu_per_step_ms": 1e3 * cpu / info["steps"],"steps_per_s": info["steps"] / info["wall_time"],
+            row = {"cpu_per_step_ms": 1e3 * cpu / info["steps"],
+                   "steps_per_s": info["steps"] / info["wall_time"],
                    "real_time_factor": info["real_time_factor"], "wall_s": info["wall_time"]}
             if client is not None:
                 row["client_messages"] = client.close()
