@@ -4,14 +4,15 @@ What the live view costs the loop, for ``python -m benchmarks bench --section li
 Lockstep: :func:`~vessel_control.runner.engine.run_scenario` on the ellipse without the
 live view, with it (``vessel_control run --live``: the marker node and the bridge on
 their own thread) and with it and a Foxglove client subscribed to every channel the
-bridge advertises (the markers, ``/odom``, every topic of the run), the three
-interleaved over the repeats; steps per wall second and the process's CPU time per step
-(set-up included, less sensitive to other processes' load), medians of the repeats. The
-client is a process of its own, as the Foxglove app is.
+bridge advertises (the markers, ``/odom``, every topic of the run) or to those the
+package's Foxglove layout shows, the four interleaved over the repeats; steps per wall
+second and the process's CPU time per step (set-up included, less sensitive to other
+processes' load), medians of the repeats. The client is a process of its own, as the
+Foxglove app is.
 
 Realtime: the latency of :func:`~benchmarks.realtime.realtime_latency` (the three nodes
 as processes), without and with the live view's two executables as processes beside them
-and the same client connected.
+and a client of the layout's topics connected.
 """
 
 import asyncio
@@ -26,12 +27,29 @@ import time
 
 from benchmarks.dds import CONFIG, scratch_directory
 
-__all__ = ["FoxgloveClient", "free_port", "live_cost"]
+__all__ = ["FoxgloveClient", "KINDS", "LAYOUT", "free_port", "layout_topics", "live_cost"]
 
 #: The Foxglove WebSocket protocol's subprotocols.
 _SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
-#: The kinds of lockstep run, in the order they are interleaved.
-KINDS = ("without", "live", "live_client")
+#: The kinds of lockstep run, in the order they are interleaved: without the live view,
+#: with it and no client, a client of the package's Foxglove layout, a client of every topic.
+KINDS = ("without", "live", "live_layout", "live_client")
+#: The package's Foxglove layout (views/).
+LAYOUT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "views",
+                      "foxglove_layout.json")
+
+
+def layout_topics(path=LAYOUT):
+    """Return the topics the Foxglove layout at ``path`` shows: its panels' and plots'."""
+    with open(path, encoding="utf-8") as stream:
+        panels = json.load(stream)["configById"].values()
+    topics = set()
+    for panel in panels:
+        topics |= set(panel.get("topics", {}))
+        topics |= {path["value"].split(".")[0] for path in panel.get("paths", ())}
+        if "topicToRender" in panel:
+            topics.add(panel["topicToRender"])
+    return sorted(topics)
 
 
 def free_port():
@@ -43,20 +61,21 @@ def free_port():
 
 class FoxgloveClient:
     """
-    A Foxglove app stand-in in a process of its own: subscribes to every channel, counts.
+    A Foxglove app stand-in in a process of its own: subscribes to channels, counts.
 
     It connects to ``ws://127.0.0.1:port`` as soon as the server listens (trying every
-    50 ms) and keeps every channel advertised subscribed, until :meth:`close` or
-    ``seconds`` have passed. A process, as the app is: its own decoding of the frames
-    takes nothing from the measured process.
+    50 ms) and keeps every channel advertised of ``topics`` (all by default) subscribed,
+    until :meth:`close` or ``seconds`` have passed. A process, as the app is: its own
+    decoding of the frames takes nothing from the measured process.
     """
 
-    def __init__(self, port, seconds=600.0):
+    def __init__(self, port, seconds=600.0, topics=None):
         self.port, self.seconds = port, seconds
         self.messages, self.channels, self.errors = 0, {}, []
         self._process = subprocess.Popen(
             [sys.executable, "-c", f"from benchmarks.live import _client_main; "
-                                   f"_client_main({int(port)}, {float(seconds)})"],
+                                   f"_client_main({int(port)}, {float(seconds)}, "
+                                   f"{None if topics is None else list(topics)!r})"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
             cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -74,7 +93,7 @@ class FoxgloveClient:
         return self.messages
 
 
-async def _session(port, seconds, state, done):
+async def _session(port, seconds, state, done, topics):
     import websockets
 
     deadline = time.monotonic() + seconds
@@ -99,14 +118,15 @@ async def _session(port, seconds, state, done):
                 continue
             message = json.loads(frame)
             if message["op"] == "advertise":
-                new = [c for c in message["channels"] if c["id"] not in state["channels"]]
+                new = [c for c in message["channels"] if c["id"] not in state["channels"]
+                       and (topics is None or c["topic"] in topics)]
                 state["channels"].update({c["id"]: c["topic"] for c in new})
                 if new:
                     await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                         {"id": c["id"], "channelId": c["id"]} for c in new]}))
 
 
-def _client_main(port, seconds):
+def _client_main(port, seconds, topics=None):
     """Run the client until a line on stdin; print its report as JSON."""
     state = {"messages": 0, "channels": {}, "errors": []}
     done = threading.Event()
@@ -116,7 +136,7 @@ def _client_main(port, seconds):
         done.set()
     threading.Thread(target=wait_for_stop, daemon=True).start()
     try:
-        asyncio.run(_session(port, seconds, state, done))
+        asyncio.run(_session(port, seconds, state, done, topics))
     except Exception as exc:                   # reported with the figures
         state["errors"].append(f"{type(exc).__name__}: {exc}")
     done.wait(timeout=seconds)
@@ -131,7 +151,8 @@ def _lockstep(duration, repeats, say):
     for repeat in range(repeats):
         for kind in KINDS:
             port = None if kind == "without" else free_port()
-            client = FoxgloveClient(port) if kind == "live_client" else None
+            client = FoxgloveClient(port) if kind == "live_client" else \
+                FoxgloveClient(port, topics=layout_topics()) if kind == "live_layout" else None
             cpu = time.process_time()
             info = run_scenario(CONFIG, duration=duration, live=port).info
             cpu = time.process_time() - cpu
@@ -167,10 +188,10 @@ def _lockstep(duration, repeats, say):
 
 
 def _start_live(loop, port):
-    """Start the live view's executables beside the loop's processes, and a client."""
+    """Start the live view's executables beside the loop's processes, and a layout's client."""
     loop.start("vessel_markers", with_file=False)
     loop.start("live_bridge", extra=(f"port:={port}",), with_file=False)
-    return FoxgloveClient(port)
+    return FoxgloveClient(port, topics=layout_topics())
 
 
 def _realtime(duration, say):
@@ -195,10 +216,11 @@ def live_cost(duration=30.0, repeats=3, realtime_duration=20.0, say=None):
     Returns
     -------
     dict
-        ``lockstep``: per kind (``without``, ``live``, ``live_client``) the runs and the
+        ``lockstep``: per kind (:data:`KINDS`) the runs and the
         medians ``steps_per_s``, ``real_time_factor`` and, for the live kinds,
         ``relative`` (steps per second over those without); ``realtime``: the figures of
-        :func:`~benchmarks.realtime.realtime_latency` ``without`` and ``live_client``;
+        :func:`~benchmarks.realtime.realtime_latency` ``without`` and ``live_client`` (with
+        the live view and a client of the layout's topics);
         the load average before and after; ``duration_s``, ``repeats``.
 
     """

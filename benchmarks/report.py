@@ -322,9 +322,10 @@ def _live(t, results, measured):
                                   "runs": ", ".join(f"{run['steps_per_s']:.0f}"
                                                     for run in lockstep[kind]["runs"]),
                                   "busy": _busy(lockstep[kind]["runs"])})
-            for kind in ("without", "live", "live_client")]
+            for kind in ("without", "live", "live_layout", "live_client") if kind in lockstep]
     without, watched = realtime["without"]["latency_ms"], realtime["live_client"]["latency_ms"]
-    worst = min(lockstep["live"]["relative"], lockstep["live_client"]["relative"])
+    worst = min(lockstep[kind]["relative"] for kind in ("live", "live_layout", "live_client")
+                if kind in lockstep)
     p99 = None if None in (without["p99"], watched["p99"]) else watched["p99"] - without["p99"]
     return [t.fill("live", rows="\n".join(rows), without=without, watched=watched,
                    p99_change=p99, lockstep_verdict=_verdict(worst >= 0.9),
