@@ -71,7 +71,7 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None, 
     -------
     dict
         What :func:`latency_figures` returns, with ``load_before`` and ``load_after``
-        (:func:`os.getloadavg`).
+        (:func:`os.getloadavg`) and ``probe_executor``.
 
     """
     import rclpy
@@ -79,7 +79,9 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None, 
     load_before = list(os.getloadavg())
     odoms, commands, errors, samples = [], [], {}, {}
     recording = [False]
-    with NodeProcesses() as loop:
+    # The measuring node spins as the nodes' executables do (the events executor): its
+    # receipt of a command is the plant's, not a slower executor's.
+    with NodeProcesses(executor="events") as loop:
         node = loop.add(rclpy.create_node("bench_probe", context=loop.context,
                                           start_parameter_services=False, enable_rosout=False))
         _probe_subscriptions(node, recording, odoms, commands, errors, samples)
@@ -97,10 +99,12 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None, 
         loop.spin_for(duration)
         recording[0] = False
         loop.spin_pending()     # internals of the last commands
+        executor_kind = loop.executor_kind
     # The mark that the loop ran (a None) comes back if nothing was recorded after it.
     commands = [command for command in commands if command is not None]
     figures = latency_figures(odoms, commands, errors, samples)
     figures["load_before"], figures["load_after"] = load_before, list(os.getloadavg())
+    figures["probe_executor"] = executor_kind
     return figures
 
 

@@ -15,7 +15,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from vessel_control.bags.writer import typestore
 from vessel_control.core.reference.grid import ReferenceGrid
 from vessel_control.core.reference.trajectories import EllipseTrajectory
-from vessel_control.messages.cdr import reference_to_trajectory_cdr, state_to_odometry_cdr
+from vessel_control.messages.cdr import state_to_odometry_cdr
+from vessel_control.messages.horizon_cdr import reference_to_trajectory_cdr
 from vessel_control.nodes.live_bridge import LiveBridge
 from vessel_control.nodes.qos import LATCHED
 from vessel_control.nodes.vessel_markers import VesselMarkers

@@ -13,8 +13,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from vessel_control.core.reference.grid import ReferenceGrid
 from vessel_control.core.reference.trajectories import EllipseTrajectory
 from vessel_control.core.view import COLOURS
-from vessel_control.messages.cdr import (planar_wrench_to_cdr, reference_to_trajectory_cdr,
-                                         state_to_odometry_cdr)
+from vessel_control.messages.cdr import planar_wrench_to_cdr, state_to_odometry_cdr
+from vessel_control.messages.horizon_cdr import reference_to_trajectory_cdr
 from vessel_control.messages.thrusters import thrusters_to_joint_state
 from vessel_control.nodes.qos import LATCHED
 from vessel_control.nodes.vessel_markers import ERROR_NAMES, VesselMarkers

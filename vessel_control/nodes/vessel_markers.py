@@ -24,10 +24,11 @@ from visualization_msgs.msg import MarkerArray
 from vessel_control.core.errors import VesselControlError
 from vessel_control.core.view import tracking_error
 from vessel_control.messages.build import ns_to_stamp
-from vessel_control.messages.cdr import odometry_from_cdr, trajectory_from_cdr, wrench_from_cdr
+from vessel_control.messages.cdr import odometry_from_cdr, wrench_from_cdr
+from vessel_control.messages.horizon_cdr import horizon_from_cdr
 from vessel_control.messages.markers import shapes_to_markers
-from vessel_control.messages.read import (MessageError, odometry_fields_to_state,
-                                          trajectory_rows_to_reference, wrench_fields_to_vector)
+from vessel_control.messages.read import (horizon_to_reference, MessageError,
+                                          odometry_fields_to_state, wrench_fields_to_vector)
 from vessel_control.messages.thrusters import thrusters_from_joint_state
 from vessel_control.nodes.base import VesselNode
 from vessel_control.nodes.executable import run
@@ -91,9 +92,9 @@ class VesselMarkers(VesselNode, name=MARKERS_NODE, parameters=MARKER_PARAMETERS,
         self.view.record(eta, stamp)
 
     def _read_reference(self, data):
-        stamp, _, joints, rows = trajectory_from_cdr(data)
-        self.references = (self.references + [trajectory_rows_to_reference(stamp, joints,
-                                                                           rows)])[-2:]
+        stamp, _, joints, offsets, values = horizon_from_cdr(data)
+        self.references = (self.references + [horizon_to_reference(stamp, joints, offsets,
+                                                                   values)])[-2:]
 
     def _read_wrench(self, data):
         _, _, force, torque = wrench_from_cdr(data)
