@@ -50,7 +50,7 @@ def test_view_writes_a_picture(recorded_run, tmp_path):
 
 
 @pytest.mark.parametrize("arguments, message", [
-    (["--time", "100"], "t = 100 s is after the run's last odometry, 3 s"),
+    (["--time", "100"], "t = 100 s is after the run's last odometry, 3"),
     (["--time", "-1"], "--time must be a finite number >= 0"),
     (["--vessel", "tanker"], "vessel: 'tanker' is neither a preset"),
 ])
