@@ -34,6 +34,8 @@ _SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 #: The kinds of lockstep run, in the order they are interleaved: without the live view,
 #: with it and no client, a client of the package's Foxglove layout, a client of every topic.
 KINDS = ("without", "live", "live_layout", "live_client")
+#: How long (s) the live view's processes and the client get to start before measuring.
+_LIVE_STARTUP = 5.0
 #: The package's Foxglove layout (views/).
 LAYOUT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "views",
                       "foxglove_layout.json")
@@ -191,7 +193,11 @@ def _start_live(loop, port):
     """Start the live view's executables beside the loop's processes, and a layout's client."""
     loop.start("vessel_markers", with_file=False)
     loop.start("live_bridge", extra=(f"port:={port}",), with_file=False)
-    return FoxgloveClient(port, topics=layout_topics())
+    client = FoxgloveClient(port, topics=layout_topics())
+    # Their start-up (a Python process each, the client's connection) before the warm-up:
+    # the measured window sees them running, not starting.
+    loop.spin_for(_LIVE_STARTUP)
+    return client
 
 
 def _realtime(duration, say):
