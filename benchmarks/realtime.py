@@ -43,7 +43,7 @@ def _probe_subscriptions(node, recording, odoms, commands, errors, samples):
     node.create_subscription(JointState, "adaptive_controller/internals", on_internals, qos)
 
 
-def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
+def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None, extra=None):
     """
     Measure latency odometry -> command and the control period's jitter, nodes in processes.
 
@@ -62,6 +62,10 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
     stamp`` (odometry transport plus the wait for the tick) and ``command receipt -
     command stamp`` (the step, publishing and transport). Period jitter: ``|Δ - h|``
     between consecutive command stamps (the controller's clock at each step).
+
+    ``extra``, if given, is called with the :class:`~benchmarks.processes.NodeProcesses`
+    once the nodes are started: what it starts there runs beside them while measuring
+    (the live view, :mod:`benchmarks.live`).
 
     Returns
     -------
@@ -83,6 +87,8 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
         _probe_subscriptions(node, recording, odoms, commands, errors, samples)
         for name in NODES:
             loop.start(name)
+        if extra is not None:
+            extra(loop)
         loop.wait_for(lambda: commands, startup_timeout,
                       "the realtime nodes did not close the loop")
         loop.spin_for(warmup)
@@ -94,6 +100,8 @@ def realtime_latency(duration=20.0, warmup=2.0, startup_timeout=60.0, say=None):
         recording[0] = False
         loop.spin_pending()     # internals of the last commands
         executor_kind = loop.executor_kind
+    # The mark that the loop ran (a None) comes back if nothing was recorded after it.
+    commands = [command for command in commands if command is not None]
     figures = latency_figures(odoms, commands, errors, samples)
     figures["load_before"], figures["load_after"] = load_before, list(os.getloadavg())
     figures["probe_executor"] = executor_kind
