@@ -202,6 +202,30 @@ class GaussMarkovDisturbance(Disturbance):
         return self.mean + (1.0 - weight) * low + weight * self._value_at_index(index + 1)
 
 
+class ScaledDisturbance(Disturbance):
+    """``scale`` times another disturbance, in that one's frame."""
+
+    def __init__(self, part, scale):
+        if not isinstance(part, Disturbance):
+            raise ParameterError(f"part must be a Disturbance, got {part!r}")
+        self.part, self.scale = part, scalar("scale", scale)
+        self.frame = "body"
+
+    def body_force(self, t, eta, nu):
+        return self.scale * self.part.body_force(t, eta, nu)
+
+    def body_force_values(self, t, eta, nu):
+        k = self.scale
+        fx, fy, fn = self.part.body_force_values(t, eta, nu)
+        return k * fx, k * fy, k * fn
+
+    def force(self, t, eta, nu):
+        return self.body_force(t, eta, nu)
+
+    def reset(self):
+        self.part.reset()
+
+
 class CompositeDisturbance(Disturbance):
     """The sum of several disturbances, each in its own frame."""
 
@@ -241,4 +265,5 @@ class CompositeDisturbance(Disturbance):
 __all__ = [
     "Disturbance", "NoDisturbance", "PaperDisturbance", "ConstantDisturbance",
     "SinusoidalDisturbance", "GaussMarkovDisturbance", "CompositeDisturbance", "FRAMES",
+    "ScaledDisturbance",
 ]

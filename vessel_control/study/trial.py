@@ -14,9 +14,9 @@ import time
 
 import numpy as np
 
-from vessel_control.core.disturbances import (ConstantDisturbance, Disturbance,
-                                              GaussMarkovDisturbance, NoDisturbance,
-                                              PaperDisturbance)
+from vessel_control.core.disturbances import (ConstantDisturbance, GaussMarkovDisturbance,
+                                              NoDisturbance, PaperDisturbance,
+                                              ScaledDisturbance)
 from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.core.metrics import compute_metrics
 from vessel_control.core.vessel.model import FossenModel, VesselModel
@@ -48,27 +48,9 @@ def _experiment(path, duration):
     return _EXPERIMENTS[key]
 
 
-class _Scaled(Disturbance):
-    """``scale`` times another disturbance, in its frame."""
-
-    def __init__(self, part, scale):
-        self.part, self.scale = part, float(scale)
-
-    def body_force(self, t, eta, nu):
-        return self.scale * self.part.body_force(t, eta, nu)
-
-    def body_force_values(self, t, eta, nu):
-        k = self.scale
-        fx, fy, fn = self.part.body_force_values(t, eta, nu)
-        return k * fx, k * fy, k * fn
-
-    def reset(self):
-        self.part.reset()
-
-
 def _disturbance(kind, scale, base, seed):
     if kind == "base":
-        return base if scale == 1.0 else _Scaled(base, scale)
+        return base if scale == 1.0 else ScaledDisturbance(base, scale)
     if kind == "none" or scale == 0.0:
         return NoDisturbance()
     if kind == "paper":
