@@ -5,6 +5,7 @@ Run a robustness sweep: many trials of O and L on dask.distributed, tables and f
     vessel_control sweep my_study.yaml --out DIR --workers 2
     vessel_control sweep my_study.yaml --out DIR --scheduler tcp://10.0.0.5:8786
     vessel_control sweep timing --out DIR --timing                  # 1 worker, then 2
+    vessel_control sweep mismatch --out DIR --scalar                # no batch: one by one
 
 Writes ``trials.parquet`` (one row a trial), ``summary.md``, ``summary.json`` and the
 figures into ``--out``; rerunning into the same folder skips the trials already done.
@@ -36,7 +37,13 @@ def add_arguments(parser):
                         help="measure: run the trials with 1 worker, then with 2, each into a "
                              "fresh folder, check the rows are identical and print both wall "
                              "times (no figures)")
-    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--chunk", type=positive_int, default=None, metavar="N",
+                        help="trials per task (default: an even share per worker, at most "
+                             "250); a task advances its trials together on the batched core")
+    parser.add_argument("--scalar", action="store_true",
+                        help="run every trial on the scalar loop, one by one (the rows are the "
+                             "same; for comparison)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=run_command)
 
 
@@ -75,7 +82,7 @@ def same_rows(a, b):
     return True
 
 
-def timing(spec, out, quiet=False):
+def timing(spec, out, quiet=False, **options):
     """Run ``spec`` with 1 worker and with 2; return ``(wall_1, wall_2, identical)``."""
     from vessel_control.study.runner import run_sweep
     walls, tables = [], []
@@ -83,7 +90,7 @@ def timing(spec, out, quiet=False):
         folder = os.path.join(out, f"timing_{n}_worker{'s' if n > 1 else ''}")
         shutil.rmtree(folder, ignore_errors=True)
         started = time.perf_counter()
-        run = run_sweep(spec, folder, workers=n, progress=not quiet)
+        run = run_sweep(spec, folder, workers=n, progress=not quiet, **options)
         walls.append(time.perf_counter() - started)
         tables.append(run["rows"])
     return walls[0], walls[1], same_rows(*tables)
@@ -92,7 +99,8 @@ def timing(spec, out, quiet=False):
 def run_command(args):
     from vessel_control.study.plots import write_figures
     from vessel_control.study.runner import run_sweep
-    from vessel_control.study.summary import summarize, summary_json, summary_markdown
+    from vessel_control.study.summary import (path_counts, summarize, summary_json,
+                                              summary_markdown)
 
     try:
         spec = _spec(args)
@@ -102,25 +110,27 @@ def run_command(args):
     os.makedirs(args.out, exist_ok=True)
     trials = len(spec.trials())
     if args.timing:
-        one, two, identical = timing(spec, args.out, args.quiet)
+        one, two, identical = timing(spec, args.out, args.quiet, chunk=args.chunk,
+                                     batch=not args.scalar)
         print(f"{trials} trials of {spec.duration:g} s: 1 worker {one:.1f} s, 2 workers "
               f"{two:.1f} s, speed-up {one / two:.2f}x; rows identical bit for bit: "
               f"{'yes' if identical else 'NO'}")
         return 0 if identical else 1
     started = time.perf_counter()
     run = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                    progress=not args.quiet)
+                    progress=not args.quiet, chunk=args.chunk, batch=not args.scalar)
     rows = run["rows"]
     summary = summarize(rows, list(spec.factors))
     with open(os.path.join(args.out, "summary.json"), "w", encoding="utf-8") as handle:
-        handle.write(summary_json({"spec": spec.path, "trials": len(rows), "summary": summary}))
+        handle.write(summary_json({"spec": spec.path, "trials": len(rows),
+                                   "paths": path_counts(rows), "summary": summary}))
     text = summary_markdown(spec, summary, run)
     with open(os.path.join(args.out, "summary.md"), "w", encoding="utf-8") as handle:
         handle.write(text)
     figures = write_figures(spec, rows, args.out)
     print(text)
     print(f"{len(rows)} trials ({run['ran']} run on {run['workers']} workers in "
-          f"{run['wall_time']:.1f} s, {run['skipped']} reused); wrote trials.parquet, "
+          f"{run['chunks']} tasks, {run['wall_time']:.1f} s, {run['skipped']} reused); wrote trials.parquet, "
           f"summary.md, summary.json and {len(figures)} figures to {args.out} in "
           f"{time.perf_counter() - started:.1f} s")
     return 0

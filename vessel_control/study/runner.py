@@ -2,7 +2,9 @@
 Run a sweep's trials on dask.distributed, keep what is done, and write the table.
 
 The trials go to a LocalCluster (one single-threaded worker process per core by
-default) or to an existing scheduler. Finished rows are appended to
+default) or to an existing scheduler, in chunks: each task advances its trials together on
+the batched core (:mod:`vessel_control.core.batch`) and reports how far it has got, for the
+progress bar (:mod:`vessel_control.study.progress`). Finished rows are appended to
 ``DIR/parts/*.parquet`` as they arrive, so a rerun into the same folder skips every
 trial whose key is already there, and a stop loses at most the last few seconds. A
 worker that dies has its trials run again by the scheduler; rows are kept once per key
@@ -11,13 +13,13 @@ in trial order.
 """
 
 import glob
+import hashlib
 import logging
 import math
 import os
-import sys
 import time
 
-__all__ = ["read_rows", "run_sweep", "write_table"]
+__all__ = ["MAX_CHUNK", "chunk_trials", "read_rows", "run_chunk", "run_sweep", "write_table"]
 
 PARTS = "parts"
 TABLE = "trials.parquet"
@@ -65,34 +67,6 @@ def write_table(path, rows):
     os.replace(tmp, path)
 
 
-class _Progress:
-    """One line per few seconds on stderr: done, statuses, elapsed, estimate."""
-
-    def __init__(self, total, skipped, enabled=True, every=2.0):
-        self.total, self.skipped, self.enabled, self.every = total, skipped, enabled, every
-        self.started = time.perf_counter()
-        self.last = -math.inf
-        self.counts = {}
-
-    def __call__(self, row, final=False):
-        if row is not None:
-            self.counts[row["status"]] = self.counts.get(row["status"], 0) + 1
-        now = time.perf_counter()
-        if not self.enabled or (not final and now - self.last < self.every):
-            return
-        self.last = now
-        done = sum(self.counts.values())
-        elapsed = now - self.started
-        todo = self.total - self.skipped
-        left = (todo - done) * elapsed / done if done else math.nan
-        statuses = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items()))
-        sys.stderr.write(f"[sweep] {self.skipped + done}/{self.total} trials"
-                         f"{f' ({self.skipped} already done)' if self.skipped else ''}"
-                         f"{f': {statuses}' if statuses else ''}; {elapsed:.0f} s"
-                         f"{'' if math.isnan(left) else f', about {left:.0f} s left'}\n")
-        sys.stderr.flush()
-
-
 def _client(workers, scheduler):
     """Connect a dask client to ``scheduler``, or to a LocalCluster of ``workers`` processes."""
     try:
@@ -108,8 +82,39 @@ def _client(workers, scheduler):
     return Client(cluster), cluster
 
 
+#: Trials in one task at most: wide enough for the batch to run near its best speed per
+#: trial, small enough that the bar moves and a lost worker costs little.
+MAX_CHUNK = 250
+
+
+def chunk_trials(trials, size):
+    """
+    Split trials into tasks of at most ``size``, those a batch runs together side by side.
+
+    Sorted by rate and base first (the batch advances trials of one time grid together),
+    each in its spec's order; a trial's row does not depend on its chunk.
+    """
+    def grid(trial):
+        rate = trial["factors"].get("rate_hz")
+        return (rate is not None, rate or 0.0, trial["base"], trial["trial"])
+    order = sorted(trials, key=grid)
+    return [order[i:i + size] for i in range(0, len(order), size)]
+
+
+def run_chunk(trials, batch=True, tag=None):
+    """Run a chunk of trials on a worker (reporting its progress); return their rows."""
+    from vessel_control.study.progress import chunk_reporter
+    from vessel_control.study.trial import run_trials
+    return run_trials(trials, batch=batch, progress=chunk_reporter(tag))
+
+
+def _chunk_key(chunk):
+    digest = hashlib.sha256("".join(t["key"] for t in chunk).encode("ascii")).hexdigest()
+    return f"chunk-{digest[:16]}"
+
+
 def run_sweep(spec, out, workers=None, scheduler=None, progress=True, on_row=None,
-              flush_every=5.0):
+              flush_every=5.0, chunk=None, batch=True):
     """
     Run every trial of ``spec`` not yet done under ``out``; write ``trials.parquet``.
 
@@ -125,66 +130,91 @@ def run_sweep(spec, out, workers=None, scheduler=None, progress=True, on_row=Non
     scheduler : str, optional
         Address of a running dask scheduler (``tcp://host:port``).
     progress : bool
-        Progress lines on stderr.
+        The progress bar on stderr.
     on_row : callable, optional
         Called with each new row as it arrives (tests use it to kill a worker).
     flush_every : float
         Seconds between writes of the finished rows to ``out/parts``.
+    chunk : int, optional
+        Trials per task; default an even share per worker, at most :data:`MAX_CHUNK`.
+    batch : bool
+        Advance a task's trials together on the batched core (where it computes them);
+        False runs each trial on the scalar loop. The rows are the same either way.
 
     Returns
     -------
     dict
         ``rows`` (one per trial, in trial order), ``ran`` (trials run now), ``skipped``
-        (already done), ``wall_time`` (s), ``workers`` (the cluster's count).
+        (already done), ``wall_time`` (s), ``workers`` (the cluster's count), ``chunks``.
 
     """
-    from vessel_control.study.trial import failed_row, run_trial
+    from vessel_control.study.progress import Progress, TOPIC
+    from vessel_control.study.trial import failed_row
 
     os.makedirs(os.path.join(out, PARTS), exist_ok=True)
     trials = spec.trials()
     done = read_rows(out)
     todo = [t for t in trials if t["key"] not in done]
-    report = _Progress(len(trials), len(trials) - len(todo), progress)
-    report(None, final=True)
+    report = Progress(len(trials), len(trials) - len(todo), progress)
+    report.draw(final=not todo)
     started = time.perf_counter()
-    n_workers = 0
+    n_workers, n_chunks = 0, 0
     if todo:
-        from dask.distributed import as_completed
+        from dask.distributed import wait
+        from distributed import TimeoutError as DaskTimeout
 
         client, cluster = _client(workers or os.cpu_count() or 1, scheduler)
         try:
             n_workers = len(client.scheduler_info()["workers"])
-            by_key = {f"trial-{t['key']}": t for t in todo}
-            futures = client.map(run_trial, todo, key=[f"trial-{t['key']}" for t in todo],
-                                 pure=False)
-            pending, last_flush, serial = [], time.perf_counter(), 0
-            for future in as_completed(futures):
+            size = chunk or min(MAX_CHUNK, max(1, math.ceil(len(todo) / max(1, n_workers))))
+            chunks = {_chunk_key(c): c for c in chunk_trials(todo, size)}
+            n_chunks = len(chunks)
+            for tag, members in chunks.items():
+                report.chunk(tag, len(members))
+            client.subscribe_topic(TOPIC, report.event)
+            report.started = time.perf_counter()       # the ETA from the first task on
+            futures = [client.submit(run_chunk, members, batch, tag, key=tag, pure=False)
+                       for tag, members in chunks.items()]
+            pending, last_flush, serial, waiting = [], time.perf_counter(), 0, set(futures)
+            while waiting:
                 try:
-                    row = future.result()
-                except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker after retries
-                    row = failed_row(by_key[future.key], f"{type(exc).__name__}: {exc}")
-                if row["key"] in done:
-                    continue                     # never twice, whatever the scheduler does
-                done[row["key"]] = row
-                pending.append(row)
-                report(row)
-                if on_row is not None:
-                    on_row(row)
+                    finished, waiting = wait(waiting, timeout=0.5, return_when="FIRST_COMPLETED")
+                except (DaskTimeout, TimeoutError):
+                    finished = set()
+                for future in finished:
+                    try:
+                        rows = future.result()
+                    except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker after retries
+                        rows = [failed_row(t, f"{type(exc).__name__}: {exc}")
+                                for t in chunks[future.key]]
+                    rows = [r for r in rows if r["key"] not in done]   # never twice
+                    for row in rows:
+                        done[row["key"]] = row
+                        pending.append(row)
+                        if on_row is not None:
+                            on_row(row)
+                    report.rows(rows, future.key)
                 if time.perf_counter() - last_flush >= flush_every:
                     serial = _flush(out, pending, serial)
                     pending, last_flush = [], time.perf_counter()
+                report.draw()
             _flush(out, pending, serial)
         finally:
+            try:
+                client.unsubscribe_topic(TOPIC)
+            except Exception:  # noqa: BLE001 - closing anyway
+                pass
             client.close()
             if cluster is not None:
                 cluster.close()
-    report(None, final=True)
+        report.draw(final=True)
     rows = [done[t["key"]] for t in trials]
     for trial, row in zip(trials, rows):
         row["trial"] = trial["trial"]           # the index in this spec
     write_table(os.path.join(out, TABLE), rows)
     return {"rows": rows, "ran": len(todo), "skipped": len(trials) - len(todo),
-            "wall_time": time.perf_counter() - started, "workers": n_workers}
+            "wall_time": time.perf_counter() - started, "workers": n_workers,
+            "chunks": n_chunks}
 
 
 def _flush(out, rows, serial):

@@ -7,7 +7,8 @@ import numpy as np
 
 from vessel_control.core.metrics import format_number, json_ready
 
-__all__ = ["SUMMARY_METRICS", "factor_bins", "summarize", "summary_json", "summary_markdown"]
+__all__ = ["SUMMARY_METRICS", "factor_bins", "path_counts", "summarize", "summary_json",
+           "summary_markdown"]
 
 #: The metrics summarised (median and p95 over the trials that ran to the end).
 SUMMARY_METRICS = ("I_end", "tail_rms_position", "tail_rms_psi", "settle_x", "settle_y",
@@ -72,6 +73,28 @@ def summarize(rows, factor_names):
     return out
 
 
+def path_counts(rows):
+    """
+    Return how many trials took each path: ``{"batch": n, "scalar: <why>": m, ...}``.
+
+    Rows stored before the batched core have no path: they count as "scalar".
+    """
+    counts = {}
+    for row in rows:
+        path = row.get("path") or "scalar"
+        counts[path] = counts.get(path, 0) + 1
+    return dict(sorted(counts.items(), key=lambda item: (item[0] != "batch", item[0])))
+
+
+def _paths_sentence(rows):
+    counts = path_counts(rows)
+    parts = [f"{n} on the batched core" if path == "batch" else
+             f"{n} on the scalar loop" + ("" if path == "scalar" else
+                                          f" ({path.split(': ', 1)[-1]})")
+             for path, n in counts.items()]
+    return "Paths: " + "; ".join(parts) + " (the `path` column of trials.parquet)."
+
+
 def summary_json(summary):
     """Return the summary as JSON text (nan as null, inf as "inf")."""
     return json.dumps(json_ready(summary), indent=2)
@@ -86,7 +109,8 @@ def summary_markdown(spec, summary, run):
               f"{spec.duration:g} s each; success = ran to the end with a position RMS "
               f"<= {spec.success['position_rms']:g} m and a yaw RMS <= "
               f"{spec.success['yaw_rms']:g} rad over the last "
-              f"{100 * spec.success['tail']:g} % of the run.", ""]
+              f"{100 * spec.success['tail']:g} % of the run.", "",
+              _paths_sentence(run["rows"]), ""]
     head = ("| law / base | trials | success | diverged | failed | I_end median | I_end p95 "
             "| tail RMS pos median [m] | max abs X median [N] |")
     lines += ["## All trials", "", head, "|" + "---|" * 9]

@@ -17,6 +17,7 @@ import numpy as np
 from vessel_control.core.disturbances import (ConstantDisturbance, GaussMarkovDisturbance,
                                               NoDisturbance, PaperDisturbance,
                                               ScaledDisturbance)
+from vessel_control.core.batch import scalar_reason, simulate_batch
 from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.core.metrics import compute_metrics
 from vessel_control.core.vessel.model import FossenModel, VesselModel
@@ -24,7 +25,7 @@ from vessel_control.params.experiments import load_experiment
 from vessel_control.study.spec import FACTORS, scaled_matrix
 
 __all__ = ["METRIC_COLUMNS", "STATUSES", "bound_ratio", "build_trial", "failed_row",
-           "run_trial"]
+           "run_trial", "run_trials"]
 
 #: ok: ran to the end (tracking or not, see ``success``); diverged: the position error
 #: passed ``divergence_error`` or the state became non-finite; failed: an error.
@@ -151,15 +152,82 @@ def _first_columns(trial):
 
 
 def run_trial(trial):
-    """Run one trial; return its row (a flat dict of plain Python values)."""
+    """Run one trial on the scalar loop; return its row (a flat dict of plain Python values)."""
+    return run_trials([trial], batch=False)[0]
+
+
+def run_trials(trials, batch=True, progress=None):
+    """
+    Run trials, on the batched core where it computes them; return their rows, in order.
+
+    Parameters
+    ----------
+    trials : sequence of dict
+        As :meth:`SweepSpec.trials <vessel_control.study.spec.SweepSpec.trials>` gives them.
+    batch : bool
+        Advance the trials the batch computes together (:mod:`vessel_control.core.batch`);
+        False runs each on the scalar loop. A row's ``path`` says which it took ("batch",
+        or "scalar: " and why); its numbers are the same either way.
+    progress : callable, optional
+        Called as ``progress(done)``, the share of the trials' steps taken, in [0, 1].
+
+    """
     started = time.perf_counter()
-    row = _first_columns(trial)
-    try:
-        kwargs, horizons, ratio = build_trial(trial)
+    rows, runs, plans = [], [], []
+    for trial in trials:
+        row = _first_columns(trial)
+        rows.append(row)
+        try:
+            kwargs, horizons, ratio = build_trial(trial)
+        except Exception as exc:  # noqa: BLE001 - a failing trial is a result, not a crash
+            row.update(status="failed", message=f"{type(exc).__name__}: {exc}",
+                       path="not built", wall_time=math.nan)
+            continue
         row["bound_ratio"] = ratio
         for h in horizons:
             row[f"I_{h:g}"] = math.nan
+        runs.append(kwargs)
+        plans.append((row, trial, horizons))
+    if batch:
+        for (row, _, _), kwargs in zip(plans, runs):
+            reason = scalar_reason(kwargs)
+            row["path"] = "batch" if reason is None else f"scalar: {reason}"
+        results = simulate_batch(runs, record=("e", "e_dot", "tau"), progress=progress)
+    else:
+        results = []
+        for i, kwargs in enumerate(runs):
+            results.append(_scalar(kwargs))
+            if progress is not None:
+                progress((i + 1) / len(runs))
+    for (row, trial, horizons), result in zip(plans, results):
+        _fill(row, trial, horizons, result)
+    elapsed = time.perf_counter() - started
+    for row in rows:
+        if "wall_time" not in row:
+            row["wall_time"] = elapsed / len(rows)
+    return rows
+
+
+def _scalar(kwargs):
+    started = time.perf_counter()
+    try:
         result = simulate_sampled(**kwargs)
+    except Exception as exc:  # noqa: BLE001 - returned, as the batch returns it
+        return exc
+    result.info["path"] = "scalar"
+    result.wall_time = time.perf_counter() - started
+    return result
+
+
+def _fill(row, trial, horizons, result):
+    """Put a run's status and metrics (or its failure) into its row."""
+    if isinstance(result, Exception):
+        row.setdefault("path", "scalar")
+        row.update(status="failed", message=f"{type(result).__name__}: {result}")
+        return
+    row["path"] = result.info["path"]
+    row["wall_time"] = result.wall_time
+    try:
         if "diverged_at" in result.info:
             row.update(status="diverged", message=result.info["message"],
                        t_diverged=float(result.info["diverged_at"]))
@@ -167,8 +235,6 @@ def run_trial(trial):
             row.update(status="ok", **_metrics(result, horizons, trial["success"]))
     except Exception as exc:  # noqa: BLE001 - a failing trial is a result, not a crash
         row.update(status="failed", message=f"{type(exc).__name__}: {exc}")
-    row["wall_time"] = time.perf_counter() - started
-    return row
 
 
 def _metrics(result, horizons, success):
