@@ -39,7 +39,7 @@ def add_arguments(parser):
                              "times (no figures)")
     parser.add_argument("--chunk", type=positive_int, default=None, metavar="N",
                         help="trials per task (default: an even share per worker, at most "
-                             "250); a task advances its trials together on the batched core")
+                             "500); a task advances its trials together on the batched core")
     parser.add_argument("--scalar", action="store_true",
                         help="run every trial on the scalar loop, one by one (the rows are the "
                              "same; for comparison)")

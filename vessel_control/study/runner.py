@@ -84,7 +84,7 @@ def _client(workers, scheduler):
 
 #: Trials in one task at most: wide enough for the batch to run near its best speed per
 #: trial, small enough that the bar moves and a lost worker costs little.
-MAX_CHUNK = 250
+MAX_CHUNK = 500
 
 
 def chunk_trials(trials, size):

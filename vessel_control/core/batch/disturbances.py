@@ -50,11 +50,17 @@ def disturbance_signature(disturbance):
     raise TypeError(f"a disturbance of type {kind.__name__}")
 
 
-def _to_body(frame, fx, fy, fn, c, s):
-    """``R^T(psi) f`` for an Earth-frame force (the product's own order), else ``f``."""
-    if frame == "earth":
-        return c * fx + s * fy, -s * fx + c * fy, fn
-    return fx, fy, fn
+def _to_body(frame, f, c, s):
+    """``R^T(psi) f`` (3, n) for an Earth-frame force, else ``f``: ``rotation(psi).T @ f``."""
+    if frame != "earth":
+        return f
+    out = np.empty_like(f)
+    np.multiply(c, f[0], out=out[0])
+    out[0] += s * f[1]                  # c fx + s fy
+    np.multiply(c, f[1], out=out[1])
+    out[1] -= s * f[0]                  # -s fx + c fy
+    out[2] = f[2]
+    return out
 
 
 class _Zero:
@@ -65,24 +71,30 @@ class _Zero:
         self.n = int(np.count_nonzero(keep))
 
     def value(self, t, c, s):
-        zero = np.zeros(self.n)
-        return zero, zero, zero
+        return np.zeros((3, self.n))
 
 
 class _Paper:
+    _WEIGHTS = np.array([[0.5], [0.5], [2.0]])
+
     def __init__(self, objects):
         self.k = np.array([o.scale for o in objects], dtype=float)
+        self.unit = bool(np.all(self.k == 1.0))        # 1.0 * f is f: skipped
 
     def take(self, keep):
         self.k = self.k[keep]
+        self.unit = bool(np.all(self.k == 1.0))
 
     def value(self, t, c, s):
-        # PaperDisturbance.body_force_values, on arrays of psi's cosine and sine.
-        k, s1, c2 = self.k, math.sin(0.1 * t), math.cos(0.2 * t)
-        fx = k * ((1.0 + 0.2 * s1) + 0.5 * c)
-        fy = k * (0.25 * c2 + 0.5 * s)
-        fn = k * (s1 * c2 + 2.0 * s)
-        return c * fx + s * fy, -s * fx + c * fy, fn
+        # PaperDisturbance.body_force_values on arrays of psi's cosine and sine:
+        # (1 + 0.2 sin 0.1t) + 0.5 c, 0.25 cos 0.2t + 0.5 s, sin 0.1t cos 0.2t + 2 s.
+        s1, c2 = math.sin(0.1 * t), math.cos(0.2 * t)
+        f = np.array((c, s, s))
+        f *= self._WEIGHTS
+        f += np.array(((1.0 + 0.2 * s1,), (0.25 * c2,), (s1 * c2,)))
+        if not self.unit:
+            f *= self.k
+        return _to_body("earth", f, c, s)
 
 
 class _Constant:
@@ -94,7 +106,7 @@ class _Constant:
         self.v = self.v[:, keep]
 
     def value(self, t, c, s):
-        return _to_body(self.frame, self.v[0], self.v[1], self.v[2], c, s)
+        return _to_body(self.frame, self.v, c, s)
 
 
 class _Sinusoidal:
@@ -116,8 +128,7 @@ class _Sinusoidal:
 
     def value(self, t, c, s):
         table = np.array([o.force(t, None, None) for o in self.objects]).T      # (3, m)
-        v = table[:, self.which]
-        return _to_body(self.frame, v[0], v[1], v[2], c, s)
+        return _to_body(self.frame, table[:, self.which], c, s)
 
 
 class _GaussMarkov:
@@ -144,7 +155,7 @@ class _GaussMarkov:
             index = int(math.floor(position))
             weight = position - index
             v = self.mean + (1.0 - weight) * self.table[index] + weight * self.table[index + 1]
-        return _to_body(self.frame, v[0], v[1], v[2], c, s)
+        return _to_body(self.frame, v, c, s)
 
 
 class _Scaled:
@@ -157,8 +168,7 @@ class _Scaled:
         self.k = self.k[keep]
 
     def value(self, t, c, s):
-        fx, fy, fn = self.part.value(t, c, s)
-        return self.k * fx, self.k * fy, self.k * fn
+        return self.k * self.part.value(t, c, s)
 
 
 class _Sum:
@@ -170,11 +180,10 @@ class _Sum:
             part.take(keep)
 
     def value(self, t, c, s):
-        fx = fy = fn = 0.0                 # CompositeDisturbance's order: 0 + p1 + p2 ...
+        total = 0.0                        # CompositeDisturbance's order: 0 + p1 + p2 ...
         for part in self.parts:
-            px, py, pn = part.value(t, c, s)
-            fx, fy, fn = fx + px, fy + py, fn + pn
-        return fx, fy, fn
+            total = total + part.value(t, c, s)
+        return total
 
 
 def _build(signature, objects, horizon):
@@ -238,9 +247,8 @@ class BatchDisturbance:
     def body(self, t, c, s):
         """Return ``d_E`` at ``t`` for yaw cosines ``c`` and sines ``s`` (n,): (3, n)."""
         if len(self.groups) == 1:
-            return np.array(self.groups[0][0].value(t, c, s), dtype=float)
+            return self.groups[0][0].value(t, c, s)
         out = np.empty((3, self.n))
         for evaluator, index in self.groups:
-            fx, fy, fn = evaluator.value(t, c[index], s[index])
-            out[0, index], out[1, index], out[2, index] = fx, fy, fn
+            out[:, index] = evaluator.value(t, c[index], s[index])
         return out

@@ -67,7 +67,8 @@ def _rows(values):
 def _solve_linear(q, a, c, gain):
     """:func:`~vessel_control.core.laws.implicit.implicit_surface_linear` on (3, m) arrays."""
     w = q / a
-    inside = w[0] * w[0] + w[1] * w[1] + w[2] * w[2] <= gain * gain
+    w *= w
+    inside = w.sum(axis=0) <= gain * gain       # (w0^2 + w1^2) + w2^2, row by row
     out = np.zeros_like(q)
     free = gain == 0.0
     pick = ~inside & free
@@ -81,11 +82,16 @@ def _solve_linear(q, a, c, gain):
     r = np.zeros(len(pick))
     going = np.ones(len(pick), dtype=bool)
     for _ in range(60):
-        m = c * r + b
+        # Newton on sum (s_i / (c_i r + b_i))^2 - 1, each trial until its own step is small.
+        m = c * r
+        m += b
         x = s / m
-        value = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] - 1.0
-        slope = -2.0 * (x[0] * x[0] * c[0] / m[0] + x[1] * x[1] * c[1] / m[1]
-                        + x[2] * x[2] * c[2] / m[2])
+        x *= x
+        value = x.sum(axis=0)
+        value -= 1.0
+        x *= c
+        x /= m
+        slope = -2.0 * x.sum(axis=0)
         step = -value / slope
         stepped = r + step
         r = np.where(going, stepped, r)

@@ -13,6 +13,11 @@ import numpy as np
 
 from vessel_control.core.vessel.model import FossenModel
 
+try:                                     # einsum without its Python dispatcher (2 us a call)
+    from numpy._core._multiarray_umath import c_einsum as _einsum
+except ImportError:                      # pragma: no cover - another numpy's layout
+    _einsum = np.einsum
+
 __all__ = ["BatchCurrent", "BatchPlant", "current_signature"]
 
 
@@ -101,20 +106,23 @@ class BatchPlant:
         psi, u, v, r = x[2], x[3], x[4], x[5]
         c, s = np.cos(psi), np.sin(psi)
         d = disturbance.body(t, c, s)
-        nu_c = None if self.current is None else self.current.body(t, c, s)
-        if nu_c is None:
-            ur, vr, rr = u, v, r
+        if self.current is None:
+            nu_c, nu_r = None, x[3:6]
         else:
-            ur, vr, rr = u - nu_c[0], v - nu_c[1], r - 0.0
+            nu_c = self.current.body(t, c, s)
+            nu_r = x[3:6].copy()
+            nu_r[0] -= nu_c[0]
+            nu_r[1] -= nu_c[1]                  # r - 0: the current has no yaw rate
         force = self._extra(tau, d, u, v, r, nu_c) if self.fossen else tau + d
-        dm = self.d
-        force = force - (dm[:, 0] * ur + dm[:, 1] * vr + dm[:, 2] * rr)
-        mi = self.m_inv
+        # D (nu - nu_c) and M^-1 force row by row, each sum in the order j = 0, 1, 2.
+        force -= _einsum("ijn,jn->in", self.d, nu_r)
         out = np.empty_like(x)
-        out[0] = c * u - s * v
-        out[1] = s * u + c * v
+        np.multiply(c, u, out=out[0])
+        out[0] -= s * v
+        np.multiply(s, u, out=out[1])
+        out[1] += c * v
         out[2] = r
-        out[3:6] = mi[:, 0] * force[0] + mi[:, 1] * force[1] + mi[:, 2] * force[2]
+        _einsum("ijn,jn->in", self.m_inv, force, out=out[3:6])
         return out
 
     def advance(self, x, tau, t0, t1, substeps, disturbance):
@@ -126,9 +134,22 @@ class BatchPlant:
         for k in range(substeps):
             t = t0 + k * h
             a = f(t, x, tau, disturbance)
-            b = f(t + half, x + half * a, tau, disturbance)
-            c = f(t + half, x + half * b, tau, disturbance)
-            d = f(t + h, x + h * c, tau, disturbance)
-            x = x + sixth * (a + 2.0 * b + 2.0 * c + d)
+            y = half * a
+            y += x
+            b = f(t + half, y, tau, disturbance)
+            np.multiply(half, b, out=y)
+            y += x
+            c = f(t + half, y, tau, disturbance)
+            np.multiply(h, c, out=y)
+            y += x
+            d = f(t + h, y, tau, disturbance)
+            # x + h/6 (a + 2 b + 2 c + d), in that order
+            np.multiply(2.0, b, out=y)
+            y += a
+            c *= 2.0
+            y += c
+            y += d
+            y *= sixth
+            x = x + y
         return x
 
