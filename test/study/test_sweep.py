@@ -182,15 +182,61 @@ def test_failures_and_divergence_are_rows():
     assert row["status"] == "failed" and "FileNotFoundError" in row["message"]
 
 
-def test_one_and_two_workers_give_the_same_rows_bit_for_bit(tmp_path):
+def _without_path(rows):
+    return [{k: v for k, v in row.items() if k != "path"} for row in rows]
+
+
+def test_rows_are_the_same_whatever_the_workers_and_chunks(tmp_path):
     spec = parse_spec(SMALL)
-    one = run_sweep(spec, str(tmp_path / "one"), workers=1, progress=False)
+    one = run_sweep(spec, str(tmp_path / "one"), workers=1, progress=False, chunk=1)
     two = run_sweep(spec, str(tmp_path / "two"), workers=2, progress=False)
+    five = run_sweep(spec, str(tmp_path / "five"), workers=2, progress=False, chunk=5)
+    scalar = run_sweep(spec, str(tmp_path / "scalar"), workers=2, progress=False, batch=False)
     assert one["workers"] == 1 and two["workers"] == 2
+    assert (one["chunks"], two["chunks"], five["chunks"]) == (12, 2, 3)
     assert {r["status"] for r in one["rows"]} == {"ok", "diverged"}
-    assert same_rows(one["rows"], two["rows"])
+    assert same_rows(one["rows"], two["rows"]) and same_rows(one["rows"], five["rows"])
+    # The scalar loop, trial by trial, gives the same numbers; only the path differs.
+    assert {r["path"] for r in one["rows"]} == {"batch"}
+    assert {r["path"] for r in scalar["rows"]} == {"scalar"}
+    assert same_rows(_without_path(one["rows"]), _without_path(scalar["rows"]))
     stored = read_rows(str(tmp_path / "two"))
     assert same_rows([stored[r["key"]] for r in one["rows"]], one["rows"])
+
+
+def test_the_summary_says_which_path_each_trial_took():
+    from vessel_control.study.summary import path_counts, summarize, summary_markdown
+
+    rows = [{"path": "batch"}, {"path": "batch"}, {"path": "scalar: thrusters"}, {}]
+    assert path_counts(rows) == {"batch": 2, "scalar": 1, "scalar: thrusters": 1}
+    spec = parse_spec(dict(SMALL, duration=2.0, factors={"M_scale": [1.0]}))
+    trial_rows = [run_trial(t) for t in spec.trials()]
+    text = summary_markdown(spec, summarize(trial_rows, ["M_scale"]),
+                            {"rows": trial_rows, "ran": 2, "skipped": 0})
+    assert "Paths: 2 on the scalar loop" in text
+
+
+def test_the_progress_bar_counts_trials_and_gives_the_time_left():
+    import io
+
+    from vessel_control.study.progress import Progress
+
+    stream = io.StringIO()
+    bar = Progress(10, 2, stream=stream, every=0.0)
+    bar.chunk("a", 4)
+    bar.chunk("b", 4)
+    assert "ETA --" in bar.line() and "2/10 trials" in bar.line()
+    bar.event((0.0, {"chunk": "a", "done": 0.5}))
+    assert bar.fraction() == pytest.approx(2 / 8)
+    bar.started -= 10.0                              # 10 s for a quarter: 30 s left
+    assert "ETA 30 s" in bar.line(bar.started + 10.0)
+    bar.rows([{"status": "ok"}] * 3 + [{"status": "diverged"}], "a")
+    bar.event((0.0, {"chunk": "b", "done": 0.25}))
+    line = bar.line()
+    assert "6/10 trials" in line and "diverged 1, ok 3" in line and " 62 %" in line
+    assert "[###############---------]" in line
+    bar.draw(final=True)
+    assert stream.getvalue().startswith("[sweep] [")
 
 
 def test_a_rerun_skips_the_trials_already_done(tmp_path):
@@ -261,7 +307,7 @@ def test_a_real_scheduler_with_a_worker_killed_mid_sweep(tmp_path, scheduler_and
             killed.append(row["key"])
 
     run = run_sweep(spec, str(tmp_path / "remote"), scheduler=address, progress=False,
-                    on_row=kill_one)
+                    on_row=kill_one, chunk=4)
     assert killed and run["workers"] == 2 and run["ran"] == 32
     keys = [r["key"] for r in run["rows"]]
     assert len(keys) == len(set(keys)) == 32                  # none lost, none twice
@@ -271,3 +317,23 @@ def test_a_real_scheduler_with_a_worker_killed_mid_sweep(tmp_path, scheduler_and
     assert sorted(r["key"] for r in table) == sorted(keys)
     local = run_sweep(spec, str(tmp_path / "local"), workers=1, progress=False)
     assert same_rows(run["rows"], local["rows"])
+
+
+def test_the_command_runs_on_a_scheduler_started_as_its_own_process(tmp_path, capsys,
+                                                                     scheduler_and_workers):
+    import yaml
+
+    from vessel_control.commands import cli
+
+    address, _ = scheduler_and_workers
+    spec_file = tmp_path / "small.yaml"
+    spec_file.write_text(yaml.safe_dump(dict(SMALL, name="small")))
+    out = tmp_path / "remote"
+    assert cli.main(["sweep", str(spec_file), "--out", str(out), "--scheduler", address,
+                     "--chunk", "5", "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "12 trials (12 run on 2 workers in 3 tasks" in printed
+    assert "Paths: 12 on the batched core" in (out / "summary.md").read_text()
+    remote = read_rows(str(out))
+    local = run_sweep(parse_spec(SMALL), str(tmp_path / "local"), workers=1, progress=False)
+    assert same_rows([remote[r["key"]] for r in local["rows"]], local["rows"])
