@@ -39,7 +39,7 @@ def _scalar(run):
 
 
 def _assert_same(scalar, batch, label=""):
-    """The two results of one run agree: histories and info to 1e-9, the same ending."""
+    """Assert that two results of one run agree: histories, info (1e-9), ending."""
     if isinstance(scalar, Exception):
         assert type(batch) is type(scalar) and str(batch) == str(scalar), label
         return

@@ -319,8 +319,8 @@ def test_a_real_scheduler_with_a_worker_killed_mid_sweep(tmp_path, scheduler_and
     assert same_rows(run["rows"], local["rows"])
 
 
-def test_the_command_runs_on_a_scheduler_started_as_its_own_process(tmp_path, capsys,
-                                                                     scheduler_and_workers):
+def test_the_command_runs_on_a_scheduler_started_as_its_own_process(
+        tmp_path, capsys, scheduler_and_workers):
     import yaml
 
     from vessel_control.commands import cli

@@ -130,7 +130,8 @@ def run_command(args):
     figures = write_figures(spec, rows, args.out)
     print(text)
     print(f"{len(rows)} trials ({run['ran']} run on {run['workers']} workers in "
-          f"{run['chunks']} tasks, {run['wall_time']:.1f} s, {run['skipped']} reused); wrote trials.parquet, "
+          f"{run['chunks']} tasks, {run['wall_time']:.1f} s, {run['skipped']} reused); "
+          f"wrote trials.parquet, "
           f"summary.md, summary.json and {len(figures)} figures to {args.out} in "
           f"{time.perf_counter() - started:.1f} s")
     return 0

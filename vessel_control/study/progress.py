@@ -78,7 +78,7 @@ class Progress:
             self.running[tag] = float(message.get("done", 0.0))
 
     def rows(self, rows, tag=None):
-        """Count finished rows (of chunk ``tag``, now done)."""
+        """Count the finished rows of a chunk (``tag``), now done."""
         for row in rows:
             self.counts[row["status"]] = self.counts.get(row["status"], 0) + 1
         self.running.pop(tag, None)
@@ -123,7 +123,7 @@ class Progress:
 
 
 def _clock(seconds):
-    """``42 s``, ``3 min 05 s``, ``1 h 02 min``."""
+    """Return a duration as ``42 s``, ``3 min 05 s`` or ``1 h 02 min``."""
     seconds = max(0.0, seconds)
     if seconds < 60.0:
         return f"{seconds:.0f} s"

@@ -14,10 +14,10 @@ import time
 
 import numpy as np
 
+from vessel_control.core.batch import scalar_reason, simulate_batch
 from vessel_control.core.disturbances import (ConstantDisturbance, GaussMarkovDisturbance,
                                               NoDisturbance, PaperDisturbance,
                                               ScaledDisturbance)
-from vessel_control.core.batch import scalar_reason, simulate_batch
 from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.core.metrics import compute_metrics
 from vessel_control.core.vessel.model import FossenModel, VesselModel

@@ -116,8 +116,8 @@ class _Adaptive:
         self.zk, self.kk = _rows([n[3] for n in nominal]), _rows([n[4] for n in nominal])
         self.lam = _rows([law.gains.lam for law in laws])
         self.k_p, self.k_i = _rows([law._k_p for law in laws]), _rows([law._k_i for law in laws])
-        self.knee, self.kappa = _rows([law._knee for law in laws]), _rows([law._kappa for law
-                                                                            in laws])
+        self.knee = _rows([law._knee for law in laws])
+        self.kappa = _rows([law._kappa for law in laws])
         self.beta = _rows([law.gains.beta for law in laws])
         self.z_max = _rows([law._z_max for law in laws])
         self.k_max = _rows([law._k_hat_max for law in laws])
@@ -215,13 +215,10 @@ class _Linearizing:
         w1 = (c * b[1] - s * b[0]) - r * (c * a[0] + s * a[1])
         m, f = self.m, self.d
         g = self.k_p * sv
-        tau = np.array([
-            (m[0, 0] * w0 + m[0, 1] * w1 + m[0, 2] * b[2]) + (f[0, 0] * u + f[0, 1] * v
-                                                             + f[0, 2] * r) - (c * g[0] + s * g[1]),
-            (m[1, 0] * w0 + m[1, 1] * w1 + m[1, 2] * b[2]) + (f[1, 0] * u + f[1, 1] * v
-                                                             + f[1, 2] * r) - (c * g[1] - s * g[0]),
-            (m[2, 0] * w0 + m[2, 1] * w1 + m[2, 2] * b[2]) + (f[2, 0] * u + f[2, 1] * v
-                                                             + f[2, 2] * r) - g[2]])
+        inertial = m[:, 0] * w0 + m[:, 1] * w1 + m[:, 2] * b[2]      # (3, n), row by row
+        damping = f[:, 0] * u + f[:, 1] * v + f[:, 2] * r
+        tau = inertial + damping
+        tau -= np.array([c * g[0] + s * g[1], c * g[1] - s * g[0], g[2]])
         top = self.tau_max
         saturated = (np.abs(tau) > top).any(axis=0)
         tau = np.where(saturated, np.minimum(top, np.maximum(-top, tau)), tau)

@@ -163,7 +163,7 @@ class _Subset:
         except KeyError:
             raise AttributeError(name) from None
 
-    def set(self, name, value):
+    def put(self, name, value):
         self.arrays[name] = value
 
     def take(self, keep, position):
@@ -313,7 +313,7 @@ class _Batch:
             if len(self.lag.index):
                 lag = self.lag
                 value = lag.a * lag.value + (1.0 - lag.a) * tau[:, lag.index]
-                lag.set("value", value)
+                lag.put("value", value)
                 tau[:, lag.index] = value
             if len(self.noise.index):
                 self._write("e_measured", k, e)
@@ -328,8 +328,8 @@ class _Batch:
                                ("z", z), ("k_hat", k_hat), ("tau", tau)):
                 self._write(key, k, value)
             if "disturbance" in self.rows:
-                self._write("disturbance", k, self.disturbance.body(t, np.cos(x[2]),
-                                                                     np.sin(x[2])))
+                d = self.disturbance.body(t, np.cos(x[2]), np.sin(x[2]))
+                self._write("disturbance", k, d)
             ended = self.steps == k
             if ended.any():
                 self._finish(np.flatnonzero(ended), k + 1)
@@ -364,7 +364,7 @@ class _Batch:
         self._take(finite & ~far)
 
     def _link(self, k, tau):
-        """The whole periods of delay and the lost commands: what the plant applies."""
+        """Return what the plant applies after the whole periods of delay and the losses."""
         link = self.link
         computed = tau[:, link.index]
         self._write_subset("tau_computed", k, link.index, computed)
@@ -374,7 +374,7 @@ class _Batch:
         due = history[back % self.ring, :, np.arange(len(back))].T
         arrive = (back >= 0) & ~link.lost[k]
         applied = np.where(arrive, due, link.applied)
-        link.set("applied", applied)
+        link.put("applied", applied)
         tau = tau.copy()
         tau[:, link.index] = applied
         return tau
@@ -385,7 +385,7 @@ class _Batch:
 
 
 def _true_errors(x, eta_d, eta_d_dot):
-    """The sampled loop's ``_true_errors`` on (6, m) states: ``(e, e_dot)``, (3, m) each."""
+    """Return the sampled loop's ``_true_errors`` of (6, m) states: (3, m) each."""
     psi, u, v, r = x[2], x[3], x[4], x[5]
     c, s = np.cos(psi), np.sin(psi)
     e = np.array([x[0] - eta_d[0], x[1] - eta_d[1], wrap_angles(psi - eta_d[2])])

@@ -152,4 +152,3 @@ class BatchPlant:
             y *= sixth
             x = x + y
         return x
-

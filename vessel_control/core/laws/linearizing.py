@@ -70,7 +70,7 @@ class LinearizingController:
 
     def _values(self, eta, nu, eta_d, eta_d_dot, eta_d_ddot):
         """
-        The law (31) on plain floats: ``(tau, tau_n, e, e_dot, s)`` as tuples.
+        Evaluate the law (31) on plain floats: ``(tau, tau_n, e, e_dot, s)`` as tuples.
 
         With ``R^T J = M R^T``, ``R^T C = M dR^T/dt`` and ``R^T F eta_dot = D nu``, the
         body-frame command is ``tau = M (R^T eta_r_ddot + dR^T/dt eta_r_dot) + D nu -
@@ -87,7 +87,7 @@ class LinearizingController:
         e0, e1, e2 = x - xd, y - yd, wrap_angle(psi - psid)
         d0, d1, d2 = c * u - s * v - dxd, s * u + c * v - dyd, r - dpsid
         s0, s1, s2 = d0 + l0 * e0, d1 + l1 * e1, d2 + l2 * e2
-        a0, a1, a2 = dxd - l0 * e0, dyd - l1 * e1, dpsid - l2 * e2        # eta_r_dot
+        a0, a1 = dxd - l0 * e0, dyd - l1 * e1            # eta_r_dot (its yaw not needed)
         b0, b1, b2 = ddxd - l0 * d0, ddyd - l1 * d1, ddpsid - l2 * d2     # eta_r_ddot
         w0 = (c * b0 + s * b1) + r * (c * a1 - s * a0)
         w1 = (c * b1 - s * b0) - r * (c * a0 + s * a1)
