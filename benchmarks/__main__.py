@@ -7,14 +7,15 @@ offline loop and the nodes over DDS (:mod:`benchmarks.cli`), ``... stress`` the
 realtime ellipse under stress (:mod:`benchmarks.stress`) and ``... faults`` a node
 killed and started again (:mod:`benchmarks.faults`), ``... allocation`` the thrust
 allocation's QP solvers (:mod:`benchmarks.allocation`), ``... vessels`` the real-vessel
-cases against their targets (:mod:`benchmarks.vessels`). ``--help`` after a command gives
+cases against their targets (:mod:`benchmarks.vessels`), ``... sweep`` the sweep and the
+offline loop on the batched core against the scalar loop (:mod:`benchmarks.sweep`). ``--help`` after a command gives
 its options.
 """
 
 import argparse
 import sys
 
-from benchmarks import allocation, cli, faults, stress, vessels
+from benchmarks import allocation, cli, faults, stress, sweep, vessels
 from vessel_control.commands.arguments import PlainHelpFormatter
 
 __all__ = ["COMMANDS", "PROG", "build_parser", "main"]
@@ -29,6 +30,7 @@ COMMANDS = (
     ("faults", faults, "the nodes as processes, each killed in turn and started again"),
     ("allocation", allocation, "the thrust allocation's QP solvers on six thrusters"),
     ("vessels", vessels, "real-vessel cases against their targets: thrusters, delays, lags"),
+    ("sweep", sweep, "the sweep and the offline loop at scale: batched core against scalar"),
 )
 
 

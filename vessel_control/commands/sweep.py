@@ -24,7 +24,7 @@ __all__ = ["add_arguments", "comparable", "run_command", "same_rows", "timing"]
 
 def add_arguments(parser):
     parser.add_argument("spec", help="sweep spec: a YAML file, or a packaged one "
-                                     "(mismatch, timing, bound)")
+                                     "(mismatch, mismatch_10k, timing, bound, delay_margin)")
     parser.add_argument("--out", required=True, help="output folder (created; reused)")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=positive_int, default=None, metavar="N",
