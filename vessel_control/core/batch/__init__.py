@@ -7,6 +7,7 @@ result, equal to what the scalar loop returns for it; :func:`scalar_reason` says
 runs it leaves to the scalar loop, and why. No ROS here: numpy only.
 """
 
-from vessel_control.core.batch.loop import ALL_RECORDS, scalar_reason, simulate_batch
+from vessel_control.core.batch.loop import ALL_RECORDS, simulate_batch
+from vessel_control.core.batch.route import scalar_reason
 
 __all__ = ["ALL_RECORDS", "scalar_reason", "simulate_batch"]

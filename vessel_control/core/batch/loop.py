@@ -10,7 +10,7 @@ the disturbances and references are evaluated for all at once, and a loop of who
 runs that have them. A run that diverges or ends leaves the arrays at once; the others go
 on. Every run gets the result its scalar run gets, row for row (test_batch.py checks it to
 1e-9 over a mixed set); what the batch does not compute is sent to the scalar loop, and
-:func:`scalar_reason` says why.
+:func:`~vessel_control.core.batch.route.scalar_reason` says why.
 """
 
 import math
@@ -18,19 +18,17 @@ import time
 
 import numpy as np
 
-from vessel_control.core.batch.disturbances import BatchDisturbance, disturbance_signature
-from vessel_control.core.batch.laws import BatchLaws, law_signature, wrap_angles
-from vessel_control.core.batch.plant import BatchPlant, current_signature
+from vessel_control.core.batch.disturbances import BatchDisturbance
+from vessel_control.core.batch.laws import BatchLaws, wrap_angles
+from vessel_control.core.batch.plant import BatchPlant
+from vessel_control.core.batch.route import batch_signature, scalar_reason
 from vessel_control.core.disturbances import NoDisturbance
 from vessel_control.core.filters import LowPassFilter
 from vessel_control.core.link import impairment_draws, loop_impairments
 from vessel_control.core.loop.sampled import (_run_options, initial_state, simulate_sampled,
                                               SimulationResult)
-from vessel_control.core.validate import positive
-from vessel_control.core.vessel.current import Current
-from vessel_control.core.vessel.model import FossenModel, VesselModel
 
-__all__ = ["ALL_RECORDS", "batch_signature", "scalar_reason", "simulate_batch"]
+__all__ = ["ALL_RECORDS", "simulate_batch"]
 
 #: The time histories of a :class:`SimulationResult`, all recorded by default.
 ALL_RECORDS = ("eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat", "tau",
@@ -38,62 +36,6 @@ ALL_RECORDS = ("eta", "nu", "eta_d", "eta_d_dot", "e", "e_dot", "s", "z", "k_hat
 #: Position errors this close to ``max_error`` (relative) are measured again with
 #: ``math.hypot``, the scalar loop's, whose last bit may differ from numpy's.
 _HYPOT_MARGIN = 1e-12
-
-
-def _get(run, name, default):
-    return run.get(name, default)
-
-
-def scalar_reason(run):
-    """
-    Return why a run takes the scalar loop (a short phrase), or None if the batch takes it.
-
-    ``run`` holds the keyword arguments of ``simulate_sampled``. The batch computes the
-    fixed-step RK4 plant on the grid of whole periods with a loop delay in whole periods;
-    DOP853's adaptive steps, a delay in seconds or its jitter, jittered sampling instants,
-    missed ticks, thrusters and O's prediction over the delay (``gains.loop_delay``) are
-    the scalar loop's.
-    """
-    if _get(run, "integrator", "rk4") != "rk4":
-        return f"integrator {run['integrator']!r} (DOP853's adaptive steps)"
-    if _get(run, "actuator", None) is not None:
-        return "thrusters (core.loop.actuated)"
-    if _get(run, "latency", 0.0) or _get(run, "jitter", 0.0):
-        return "a loop delay in seconds (latency, jitter)"
-    if _get(run, "sample_jitter", 0.0):
-        return "jittered sampling instants"
-    if _get(run, "hold", 1) != 1:
-        return "missed ticks (hold)"
-    if type(run["model"]) not in (VesselModel, FossenModel):
-        return f"a model of type {type(run['model']).__name__}"
-    current = _get(run, "current", None)
-    if current is not None and type(current) is not Current:
-        return f"a current of type {type(current).__name__}"
-    try:
-        law_signature(run["controller"])
-        disturbance_signature(_get(run, "disturbance", None) or NoDisturbance())
-    except TypeError as exc:
-        return str(exc)
-    try:
-        initial_state(run.get("eta0", (0, 0, 0)), run.get("nu0", (0, 0, 0)))
-        positive("rate_hz", run.get("rate_hz", 100.0))
-        positive("duration", run.get("duration", 40.0))
-        loop_impairments(_get(run, "delay", 0), _get(run, "loss", 0.0), _get(run, "noise", None),
-                         _get(run, "seed", 0))
-        _run_options(_get(run, "on_divergence", "raise"), _get(run, "max_error", math.inf))
-        if int(_get(run, "substeps", 10)) < 1:
-            raise ValueError("substeps")
-        if _get(run, "command_filter", None) is not None:
-            positive("command_filter", run["command_filter"])
-    except (ValueError, TypeError) as exc:       # ParameterError is a ValueError
-        return f"its arguments ({exc})"
-    return None
-
-
-def batch_signature(run):
-    """Return what the runs of one batch share: rate, substeps, model kind, current."""
-    return (float(run.get("rate_hz", 100.0)), int(run.get("substeps", 10)),
-            type(run["model"]).__name__, current_signature(run.get("current")))
 
 
 def simulate_batch(runs, record=ALL_RECORDS, progress=None):
@@ -134,11 +76,24 @@ def simulate_batch(runs, record=ALL_RECORDS, progress=None):
         def share(fraction, base=done, size=len(members)):
             if progress is not None:
                 progress((base + fraction * size) / total)
-        for i, result in zip(members, _Batch([runs[i] for i in members], record).run(share)):
-            out[i] = result if result is not None else _scalar(runs[i], "scalar: replayed, "
-                                                               "its state became non-finite")
+        try:
+            results = _Batch([runs[i] for i in members], record).run(share)
+        except Exception as exc:  # noqa: BLE001 - what the batch cannot take, the scalar loop
+            results = [_Failed(f"scalar: the batch failed ({type(exc).__name__}: {exc})")
+                       ] * len(members)
+        for i, result in zip(members, results):
+            if result is None:
+                result = _Failed("scalar: replayed, its state became non-finite")
+            out[i] = _scalar(runs[i], result.path) if isinstance(result, _Failed) else result
         done += len(members)
     return out
+
+
+class _Failed:
+    """A run the batch hands back to the scalar loop, and why."""
+
+    def __init__(self, path):
+        self.path = path
 
 
 def _scalar(run, path):
