@@ -8,8 +8,8 @@ realtime ellipse under stress (:mod:`benchmarks.stress`) and ``... faults`` a no
 killed and started again (:mod:`benchmarks.faults`), ``... allocation`` the thrust
 allocation's QP solvers (:mod:`benchmarks.allocation`), ``... vessels`` the real-vessel
 cases against their targets (:mod:`benchmarks.vessels`), ``... sweep`` the sweep and the
-offline loop on the batched core against the scalar loop (:mod:`benchmarks.sweep`). ``--help`` after a command gives
-its options.
+offline loop on the batched core against the scalar loop (:mod:`benchmarks.sweep`).
+``--help`` after a command gives its options.
 """
 
 import argparse

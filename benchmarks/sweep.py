@@ -86,7 +86,7 @@ def sweep_paths(spec, workers, scratch, scalar_spec=None):
 
 def offline_loops(runs=500, duration=60.0, repeats=3):
     """
-    Simulated seconds per wall second of the ellipse: one run scalar, ``runs`` batched.
+    Measure simulated seconds per wall second of the ellipse: one run scalar, many batched.
 
     The median of ``repeats`` of each; the batch's figure counts every run's seconds.
     """
