@@ -54,6 +54,9 @@ def law_signature(controller):
     g = law.gains
     if g.loop_delay > 0.0:
         raise TypeError("gains.loop_delay > 0 (the prediction over the commands in flight)")
+    if getattr(g, "actuator_lag", 0.0) > 0.0:
+        # A law with a lead on its command (core/laws/lead.py, where it exists): its state.
+        raise TypeError("gains.actuator_lag > 0 (the lead on the command)")
     if g.discretization == "implicit" and not (g.proportional == "power" and g.rho == 1.0):
         raise TypeError("the implicit solve with rho != 1 or a saturated proportional term")
     return ("adaptive", g.discretization, g.sigma, g.theta, g.proportional, g.rho)
