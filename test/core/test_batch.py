@@ -99,7 +99,10 @@ def test_plant_and_disturbance_variants_equal_their_scalar_runs():
         "factors": {"disturbance": ["base", "none", "paper", "constant", "gauss_markov"],
                     "disturbance_scale": [0.5, 1.0], "coriolis": [0.0, 1.0],
                     "quadratic_damping": [2.0]}})
-    assert len(trials) == 80 and {b.info["path"] for b in batch} == {"batch"}
+    assert len(trials) == 80
+    # The supply vessel's law may have a lead on its command (then the scalar loop's).
+    assert {b.info["path"] for b, t in zip(batch, trials) if "ellipse" in t["base"]} == {"batch"}
+    assert all(b.info["path"] == "batch" or "actuator_lag" in b.info["path"] for b in batch)
 
 
 def _ellipse_run(controller, **changes):
