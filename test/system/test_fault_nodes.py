@@ -18,6 +18,17 @@ from conftest import subprocess_env
 TIMEOUT = 120.0
 
 
+def _not_tracking(loop):
+    """Say what the probe heard when the vessel did not track again (for the failure)."""
+    last = [error for _, error in loop.errors[-500:]]
+    heard = (f"{len(loop.errors)} errors heard in all; of the last {len(last)}: the last "
+             f"{last[-1]:.3g} m, the least {min(last):.3g} m" if last else "no errors heard")
+    return (f"no tracking after the restart ({heard}); the logs' ends: "
+            + " | ".join(f"{name}: {loop.log(name)[-800:]}"
+                         for name in ("plant_simulator", "trajectory_generator",
+                                      "adaptive_controller")))
+
+
 @pytest.fixture
 def loop():
     processes = LoopProcesses(int(subprocess_env()["ROS_DOMAIN_ID"]))
@@ -44,7 +55,7 @@ def test_a_killed_controller_gives_zero_thrust_and_a_restarted_one_tracks_again(
     assert figures["joined_running_vessel"], loop.log("adaptive_controller")[-2000:]
     np.testing.assert_allclose(figures["first_command_after_restart"], 0.0, atol=1e-9)
     assert np.linalg.norm(figures["fresh_law_on_the_same_input"]) > 1.0
-    assert figures["restart_to_tracking_s"] is not None, "no tracking after the restart"
+    assert figures["restart_to_tracking_s"] is not None, _not_tracking(loop)
 
 
 def test_a_killed_plant_gives_zero_wrenches_and_a_restarted_one_resets_the_controller(loop):
@@ -55,7 +66,7 @@ def test_a_killed_plant_gives_zero_wrenches_and_a_restarted_one_resets_the_contr
     assert figures["controller_reset"], loop.log("adaptive_controller")[-2000:]
     assert "the vessel or its simulator restarted; controller state reset" in \
         loop.log("adaptive_controller")
-    assert figures["restart_to_tracking_s"] is not None, "no tracking after the restart"
+    assert figures["restart_to_tracking_s"] is not None, _not_tracking(loop)
 
 
 def test_a_killed_generator_gives_zero_wrenches_and_a_restarted_one_is_tracked_again(loop):
@@ -64,4 +75,4 @@ def test_a_killed_generator_gives_zero_wrenches_and_a_restarted_one_is_tracked_a
     print(figures)
     assert figures["kill_to_zero_wrench_s"] is not None and figures["zero_wrenches"] > 0
     assert "reference older than state_timeout" in loop.log("adaptive_controller")
-    assert figures["restart_to_tracking_s"] is not None, "no tracking after the restart"
+    assert figures["restart_to_tracking_s"] is not None, _not_tracking(loop)
