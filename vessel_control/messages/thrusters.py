@@ -14,9 +14,7 @@ step and the names say which thruster each value is.
 import math
 
 import numpy as np
-from sensor_msgs.msg import JointState
 
-from vessel_control.messages.build import ns_to_stamp
 from vessel_control.messages.read import MessageError, stamp_to_ns
 
 __all__ = ["RAD_S_PER_RPM", "ThrusterMessage", "failed_from_joint_state",
@@ -67,6 +65,11 @@ def thrusters_to_joint_state(names, stamp_ns, frame_id, speeds, angles, thrusts)
         Directions (rad) and thrusts (N).
 
     """
+    # Here, not at the top: reading (a bag, `vessel_control view`) works without ROS.
+    from sensor_msgs.msg import JointState
+
+    from vessel_control.messages.build import ns_to_stamp
+
     msg = JointState(name=list(names),
                      position=[float(a) for a in angles],
                      velocity=[float(s) * RAD_S_PER_RPM for s in speeds],
