@@ -73,6 +73,19 @@ def recorded_topics(namespace="", thrusters=False):
             for topic in RECORDED + (THRUSTER_RECORDED if thrusters else ())]
 
 
+#: The types of the topics a recorder must hear before the lockstep vessel moves.
+_GATED_TYPES = {"cmd_wrench": "geometry_msgs/msg/WrenchStamped",
+                "thruster_cmd": "sensor_msgs/msg/JointState",
+                "thruster_states": "sensor_msgs/msg/JointState",
+                "achieved_wrench": "geometry_msgs/msg/WrenchStamped"}
+
+
+def _typed(topic):
+    """Return ``topic`` as ``name:pkg/msg/Type`` when the recorder's gate waits for it."""
+    msgtype = _GATED_TYPES.get(topic.rsplit("/", 1)[-1])
+    return f"{topic}:{msgtype}" if msgtype else topic
+
+
 def parse_offset(text):
     """Return the ``offset`` argument ``x,y`` (or ``[x, y]``) as two floats (m)."""
     parts = [part for part in text.strip().strip("[]").replace(",", " ").split() if part]
@@ -192,10 +205,17 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
                                         controller_state, common))
     if record:
         topics = recorded_topics(namespace, thrusters=bool(thrusters))
+        gate = []
+        if sim_time:
+            # The plant waits for the recorder's odometry subscription, which the recorder
+            # makes once it hears the commands: else, beside other work, the bag missed the
+            # first 11 s of a 10 Hz run's thruster commands.
+            topics = [_typed(topic) for topic in topics]
+            gate = [Parameter("gate_topic", recorded_topics(namespace)[0])]
         nodes.append(Node(package="vessel_control", executable="bag_recorder",
                           name="bag_recorder", parameters=[
                               Parameter("output", output), Parameter("topics", topics),
-                              Parameter("use_sim_time", sim_time)], **common))
+                              Parameter("use_sim_time", sim_time), *gate], **common))
     return nodes
 
 

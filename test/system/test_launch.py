@@ -218,16 +218,14 @@ def test_one_vessel_on_thrusters_launches_allocates_and_stops_cleanly_on_ctrl_c(
     assert len(commands) >= 50 and len(messages["/thruster_states"]) >= 50
     names = ["tunnel_1", "tunnel_2", "tunnel_3", "tunnel_4", "main_starboard", "main_port"]
     assert all(list(msg.name) == names for _, msg in commands)
-    # Each command answers a cmd_wrench of the same stamp; the plant's shafts turn. Only
-    # from the recorder's first cmd_wrench: the plant waits for the recorder's odometry
-    # subscription, not for its cmd_wrench one to match the controller, and beside a
-    # second suite that came up to 5.2 s of simulated time later (the first thruster
-    # commands were in the bag, their wrenches not; not mended yet).
+    # Each command answers a cmd_wrench of the same stamp; the plant's shafts turn. The
+    # recorder subscribes to odom, which the plant waits for, only once it hears cmd_wrench
+    # and the thruster topics (its gate_topic): without that, beside a second suite, the
+    # bag missed up to the first 11 s of them.
     wrenches = {stamp_to_ns(msg.header.stamp) for _, msg in messages["/cmd_wrench"]}
-    assert len(wrenches) >= 10, len(wrenches)
-    answered = [stamp_to_ns(msg.header.stamp) for _, msg in commands
-                if stamp_to_ns(msg.header.stamp) >= min(wrenches)]
-    assert len(answered) >= 10 and all(stamp in wrenches for stamp in answered)
+    assert all(stamp_to_ns(msg.header.stamp) in wrenches for _, msg in commands)
+    assert min(stamp_to_ns(msg.header.stamp) for _, msg in commands) <= 200_000_000
+    assert "gate_timeout" not in out, out[-3000:]
     assert max(abs(v) for _, msg in messages["/thruster_states"] for v in msg.velocity) > 1.0
 
 

@@ -27,6 +27,7 @@ Run: ``ros2 run vessel_control bag_recorder --ros-args -p output:=run1 -p topics
 """
 
 import importlib
+import math
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -90,6 +91,16 @@ class BagRecorder(Node):
         self.declare_parameter("discovery_period", 0.2, ParameterDescriptor(
             description="seconds between looks at the graph for publishers of unresolved "
                         "topics", read_only=True))
+        self.declare_parameter("gate_topic", "", ParameterDescriptor(
+            description="a topic of topics subscribed to last: once every topic given with "
+                        "its type (name:pkg/msg/Type) has matched a publisher, or after "
+                        "gate_timeout. A lockstep plant waiting for its odometry's "
+                        "subscribers then starts once the recorder hears them all; '' for "
+                        "none", read_only=True))
+        self.declare_parameter("gate_timeout", 30.0, ParameterDescriptor(
+            description="seconds (steady) after which gate_topic is subscribed to anyway, "
+                        "with a warning naming the typed topics still unmatched",
+            read_only=True))
         self.declare_parameter("queue_depth", 1000, ParameterDescriptor(
             description="subscription queue depth (messages held while the writer is busy)",
             read_only=True))
@@ -119,8 +130,15 @@ class BagRecorder(Node):
         self.lost = {}
         self._listeners = {}
         self._subscriptions_by_topic = {}
+        gate = self.get_parameter("gate_topic").value
+        self._gate = self.resolve_topic_name(gate) if gate else None
+        if self._gate is not None and self._gate not in self._wanted:
+            raise ParameterError(f"gate_topic {gate!r} is not one of topics")
+        self._typed = [t for t, msgtype in self._wanted.items()
+                       if msgtype is not None and t != self._gate]
+        self._gate_deadline = time.monotonic() + float(self.get_parameter("gate_timeout").value)
         for topic, msgtype in self._wanted.items():
-            if msgtype is not None:
+            if msgtype is not None and topic != self._gate:
                 self._subscribe(topic, msgtype)
         # On the steady clock: with use_sim_time the node's clock stands still until the
         # simulation's /clock moves, and a vessel that waits for this recorder never moves it.
@@ -182,16 +200,36 @@ class BagRecorder(Node):
             raw=True, event_callbacks=events)
 
     def _discover(self):
-        """Subscribe to wanted topics whose type the graph now knows."""
+        """Subscribe to wanted topics whose type the graph now knows; the gate topic last."""
         pending = [t for t in self._wanted if t not in self._subscriptions_by_topic]
         if not pending:
             self._discovery.cancel()
             return
+        if self._gate in pending and self._gate_opens():
+            msgtype = self._wanted[self._gate]
+            if msgtype is not None:
+                self._subscribe(self._gate, msgtype)
+                pending.remove(self._gate)
         known = dict(self.get_topic_names_and_types())
         for topic in pending:
             types = known.get(topic)
-            if types:
+            if types and (topic != self._gate or self._gate_opens()):
                 self._subscribe(topic, types[0], self.get_publishers_info_by_topic(topic))
+
+    def _gate_opens(self):
+        """Return whether the gate topic may be subscribed to now (see ``gate_topic``)."""
+        unmatched = [t for t in self._typed
+                     if self._subscriptions_by_topic[t].get_publisher_count() == 0]
+        if not unmatched:
+            return True
+        if time.monotonic() < self._gate_deadline:
+            return False
+        self.get_logger().warning(
+            f"gate_timeout: subscribing to {self._gate} though {', '.join(unmatched)} "
+            f"matched no publisher yet; the bag may miss their first messages")
+        self._gate_deadline = math.inf      # warned once; the gate stays open
+        self._typed = []
+        return True
 
     @property
     def exit_status(self):
