@@ -42,3 +42,11 @@ def test_the_gate_opens_after_its_timeout_with_a_warning(ros, tmp_path, capfd):
 def test_a_gate_topic_that_is_not_recorded_is_refused(ros, tmp_path):
     with pytest.raises(ParameterError, match="gate_topic '/elsewhere' is not one of topics"):
         _recorder(ros, tmp_path, gate_topic="/elsewhere")
+    assert not (tmp_path / "bag").exists()
+
+
+@pytest.mark.parametrize("timeout", [-1.0, float("nan")])
+def test_a_gate_timeout_below_zero_or_nan_is_refused(ros, tmp_path, timeout):
+    with pytest.raises(ParameterError, match="gate_timeout must be >= 0"):
+        _recorder(ros, tmp_path, gate_timeout=timeout)
+    assert not (tmp_path / "bag").exists()

@@ -119,6 +119,17 @@ class BagRecorder(Node):
             raise ParameterError(f"queue_depth must be >= 1, got {self._depth}")
         self._wanted = {self.resolve_topic_name(name): msgtype for name, msgtype in
                         map(parse_topic_spec, self.get_parameter("topics").value)}
+        # Checked before the bag is created: a refused start leaves no folder behind.
+        gate = self.get_parameter("gate_topic").value
+        self._gate = self.resolve_topic_name(gate) if gate else None
+        if self._gate is not None and self._gate not in self._wanted:
+            raise ParameterError(f"gate_topic {gate!r} is not one of topics")
+        self._typed = [t for t, msgtype in self._wanted.items()
+                       if msgtype is not None and t != self._gate]
+        gate_timeout = float(self.get_parameter("gate_timeout").value)
+        if not gate_timeout >= 0.0:
+            raise ParameterError(f"gate_timeout must be >= 0 (s), got {gate_timeout}")
+        self._gate_deadline = time.monotonic() + gate_timeout
         min_free = float(self.get_parameter("min_free_space_mb").value)
         if not min_free >= 0.0:
             raise ParameterError(f"min_free_space_mb must be >= 0, got {min_free}")
@@ -130,13 +141,6 @@ class BagRecorder(Node):
         self.lost = {}
         self._listeners = {}
         self._subscriptions_by_topic = {}
-        gate = self.get_parameter("gate_topic").value
-        self._gate = self.resolve_topic_name(gate) if gate else None
-        if self._gate is not None and self._gate not in self._wanted:
-            raise ParameterError(f"gate_topic {gate!r} is not one of topics")
-        self._typed = [t for t, msgtype in self._wanted.items()
-                       if msgtype is not None and t != self._gate]
-        self._gate_deadline = time.monotonic() + float(self.get_parameter("gate_timeout").value)
         for topic, msgtype in self._wanted.items():
             if msgtype is not None and topic != self._gate:
                 self._subscribe(topic, msgtype)
