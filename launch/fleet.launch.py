@@ -112,10 +112,18 @@ def fleet_actions(vessels, config="ellipse", mode="lockstep", law="",
         topics = sorted({topic for name in names
                          for topic in vessel_launch.recorded_topics(name, bool(thrusters))}
                         | ({"/clock"} if lockstep else set()))
+        gate = []
+        if lockstep:
+            # Each plant waits for its odometry's second subscriber (the recorder's), which
+            # the recorder makes only once it hears every vessel's commands: ungated, the
+            # bag missed up to 29 s of a vessel's thruster commands beside a second suite.
+            topics = [vessel_launch.typed_topic(topic) for topic in topics]
+            gate = [Parameter("gate_topics", [vessel_launch.recorded_topics(name)[0]
+                                              for name in names])]
         actions.append(Node(package="vessel_control", executable="bag_recorder",
                             name="bag_recorder", parameters=[
                                 Parameter("output", output), Parameter("topics", topics),
-                                Parameter("use_sim_time", lockstep)], **common))
+                                Parameter("use_sim_time", lockstep), *gate], **common))
     return actions
 
 

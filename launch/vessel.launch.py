@@ -80,7 +80,7 @@ _GATED_TYPES = {"cmd_wrench": "geometry_msgs/msg/WrenchStamped",
                 "achieved_wrench": "geometry_msgs/msg/WrenchStamped"}
 
 
-def _typed(topic):
+def typed_topic(topic):
     """Return ``topic`` as ``name:pkg/msg/Type`` when the recorder's gate waits for it."""
     msgtype = _GATED_TYPES.get(topic.rsplit("/", 1)[-1])
     return f"{topic}:{msgtype}" if msgtype else topic
@@ -210,8 +210,8 @@ def vessel_nodes(config, mode, law="", namespace="", overrides=None, record=Fals
             # The plant waits for the recorder's odometry subscription, which the recorder
             # makes once it hears the commands: else, beside other work, the bag missed the
             # first 11 s of a 10 Hz run's thruster commands.
-            topics = [_typed(topic) for topic in topics]
-            gate = [Parameter("gate_topic", recorded_topics(namespace)[0])]
+            topics = [typed_topic(topic) for topic in topics]
+            gate = [Parameter("gate_topics", [recorded_topics(namespace)[0]])]
         nodes.append(Node(package="vessel_control", executable="bag_recorder",
                           name="bag_recorder", parameters=[
                               Parameter("output", output), Parameter("topics", topics),

@@ -71,6 +71,25 @@ def _daemons_with(entry):
     return found
 
 
+def _report(out, tail=3000, most=40):
+    """
+    Return a launch's output for a failure message: its warnings and waits, then its tail.
+
+    A stall shows in the lines that say what each node waits for, which a long run's tail
+    (its shutdown) has pushed out. Lines that differ only in their time stamp count once.
+    """
+    flagged, seen = [], set()
+    for line in out.splitlines():
+        key = re.sub(r"\[\d+\.\d+\]", "", line)
+        if any(word in line for word in ("WARN", "ERROR", "waiting")) and key not in seen:
+            seen.add(key)
+            flagged.append(line)
+    shown = (flagged if len(flagged) <= most
+             else flagged[:most // 2] + ["..."] + flagged[-most // 2:])
+    return (f"warnings, errors and waits ({len(flagged)} distinct):\n" + "\n".join(shown)
+            + f"\n--- the last lines:\n{out[-tail:]}")
+
+
 def _interrupt_like_a_terminal(process, timeout=20.0, signum=signal.SIGINT):
     """Send SIGINT (Ctrl-C) or ``signum`` to the whole process group; return the output."""
     if process.returncode is not None:
@@ -82,7 +101,7 @@ def _interrupt_like_a_terminal(process, timeout=20.0, signum=signal.SIGINT):
         os.killpg(process.pid, signal.SIGKILL)
         out, _ = process.communicate()
         pytest.fail(f"ros2 did not end within {timeout:g} s of {signal.Signals(signum).name}:"
-                    f"\n{out[-3000:]}")
+                    f"\n{_report(out)}")
     return out
 
 
@@ -100,7 +119,7 @@ def _wait_for(path, process, timeout=180.0, size=2e5):
     ended = process.returncode is not None
     out = process.communicate()[0] if ended else _interrupt_like_a_terminal(process)
     pytest.fail(f"no recording of {size:g} bytes appeared within {timeout:g} s (launch "
-                f"{'ended' if ended else 'running'}):\n{out[-3000:]}")
+                f"{'ended' if ended else 'running'}):\n{_report(out)}")
 
 
 def _wait_for_sim_time(env, seconds, process, timeout=180.0):
@@ -128,7 +147,7 @@ def _wait_for_sim_time(env, seconds, process, timeout=180.0):
         return
     out = _interrupt_like_a_terminal(process)
     pytest.fail(f"/clock reached {latest[0]:.2f} s, not {seconds:g} s, within {timeout:g} s:"
-                f"\n{out[-3000:]}")
+                f"\n{_report(out)}")
 
 
 def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
@@ -146,12 +165,12 @@ def test_one_vessel_launches_tracks_and_stops_cleanly_on_ctrl_c(tmp_path):
         started = time.monotonic()
         out = _interrupt_like_a_terminal(process)
         stopped = time.monotonic() - started
-    assert "Traceback" not in out and "KeyboardInterrupt" not in out, out[-3000:]
-    assert "process has died" not in out, out[-3000:]
+    assert "Traceback" not in out and "KeyboardInterrupt" not in out, _report(out)
+    assert "process has died" not in out, _report(out)
     for name in ("plant_simulator", "trajectory_generator", "adaptive_controller",
                  "bag_recorder"):
         assert f"[{name}-" in out and "process has finished cleanly" in out, name
-    assert out.count("process has finished cleanly") == 4, out[-3000:]
+    assert out.count("process has finished cleanly") == 4, _report(out)
     assert "sent a zero wrench" in out
     print(f"all four nodes exited 0, {stopped:.2f} s after Ctrl-C")
     # The recording tracks: the path error over the last recorded 5 s (after the ellipse's
@@ -185,10 +204,10 @@ def test_rviz_true_publishes_the_markers_and_says_where_rviz_is_missing(tmp_path
     finally:
         ros.close()
         out = _interrupt_like_a_terminal(process)
-    assert "Traceback" not in out and "process has died" not in out, out[-3000:]
+    assert "Traceback" not in out and "process has died" not in out, _report(out)
     assert "[vessel_markers-" in out
     if shutil.which("rviz2") is None:
-        assert "RViz (the rviz2 package) is not installed here" in out, out[-3000:]
+        assert "RViz (the rviz2 package) is not installed here" in out, _report(out)
     hull = next(m for m in arrays[-1].markers if m.ns == "hull")
     assert hull.header.frame_id == "odom" and len(hull.points) > 4
 
@@ -206,11 +225,11 @@ def test_one_vessel_on_thrusters_launches_allocates_and_stops_cleanly_on_ctrl_c(
         _wait_for_sim_time(env, 10.0, process)
     finally:
         out = _interrupt_like_a_terminal(process)
-    assert "Traceback" not in out and "process has died" not in out, out[-3000:]
+    assert "Traceback" not in out and "process has died" not in out, _report(out)
     for name in ("plant_simulator", "trajectory_generator", "adaptive_controller",
                  "thrust_allocator", "bag_recorder"):
         assert f"[{name}-" in out, name
-    assert out.count("process has finished cleanly") == 5, out[-3000:]
+    assert out.count("process has finished cleanly") == 5, _report(out)
     assert "actuation: thrusters supply" in out
     messages = read_bag(bag, ["/thruster_cmd", "/thruster_states", "/achieved_wrench",
                               "/cmd_wrench"])
@@ -220,12 +239,12 @@ def test_one_vessel_on_thrusters_launches_allocates_and_stops_cleanly_on_ctrl_c(
     assert all(list(msg.name) == names for _, msg in commands)
     # Each command answers a cmd_wrench of the same stamp; the plant's shafts turn. The
     # recorder subscribes to odom, which the plant waits for, only once it hears cmd_wrench
-    # and the thruster topics (its gate_topic): without that, beside a second suite, the
+    # and the thruster topics (its gate_topics): without that, beside a second suite, the
     # bag missed up to the first 11 s of them.
     wrenches = {stamp_to_ns(msg.header.stamp) for _, msg in messages["/cmd_wrench"]}
     assert all(stamp_to_ns(msg.header.stamp) in wrenches for _, msg in commands)
     assert min(stamp_to_ns(msg.header.stamp) for _, msg in commands) <= 200_000_000
-    assert "gate_timeout" not in out, out[-3000:]
+    assert "gate_timeout" not in out, _report(out)
     assert max(abs(v) for _, msg in messages["/thruster_states"] for v in msg.velocity) > 1.0
 
 
@@ -243,10 +262,10 @@ def test_a_fleet_of_three_launches_each_tracking_its_own_reference_and_stops_on_
         _wait_for_sim_time(env, 12.0, process)
     finally:
         out = _interrupt_like_a_terminal(process)
-    assert "Traceback" not in out and "KeyboardInterrupt" not in out, out[-3000:]
-    assert "process has died" not in out, out[-3000:]
+    assert "Traceback" not in out and "KeyboardInterrupt" not in out, _report(out)
+    assert "process has died" not in out, _report(out)
     # Three vessels of three nodes, the clock and the recorder: eleven processes, all 0.
-    assert out.count("process has finished cleanly") == 11, out[-3000:]
+    assert out.count("process has finished cleanly") == 11, _report(out)
     assert out.count("sent a zero wrench") == 3
     for vessel in ("vessel1", "vessel2", "vessel3"):
         assert f"[{vessel}.adaptive_controller]: shutting down: sent a zero wrench" in out
@@ -275,9 +294,9 @@ def test_a_fleet_of_two_on_thrusters_launches_an_allocator_each_and_stops_on_ctr
         _wait_for_sim_time(env, 8.0, process)
     finally:
         out = _interrupt_like_a_terminal(process)
-    assert "Traceback" not in out and "process has died" not in out, out[-3000:]
+    assert "Traceback" not in out and "process has died" not in out, _report(out)
     # Two vessels of four nodes, the clock and the recorder: ten processes, all 0.
-    assert out.count("process has finished cleanly") == 10, out[-3000:]
+    assert out.count("process has finished cleanly") == 10, _report(out)
     topics = [f"/{vessel}/{topic}" for vessel in ("vessel1", "vessel2")
               for topic in ("thruster_cmd", "thruster_states", "cmd_wrench")]
     messages = read_bag(bag, topics)
@@ -286,10 +305,13 @@ def test_a_fleet_of_two_on_thrusters_launches_an_allocator_each_and_stops_on_ctr
         assert len(commands) >= 40, vessel
         assert all(msg.header.frame_id == f"{vessel}/base_link" for _, msg in commands)
         wrenches = {stamp_to_ns(msg.header.stamp) for _, msg in messages[f"/{vessel}/cmd_wrench"]}
-        # The recorder's subscriptions match one by one: compare where both are recorded.
+        # The recorder subscribes to every vessel's odometry, which each plant waits for,
+        # only once it hears all their commands (gate_topics): ungated, beside a second
+        # suite, the bag missed up to 29 s of a vessel's thruster commands.
         stamps = [stamp_to_ns(msg.header.stamp) for _, msg in commands]
-        both = [s for s in stamps if min(wrenches) <= s <= max(wrenches)]
-        assert len(both) >= 20 and all(s in wrenches for s in both), vessel
+        assert min(stamps) <= 200_000_000, (vessel, min(stamps) * 1e-9)
+        assert all(s in wrenches for s in stamps), vessel
+    assert "gate_timeout" not in out, _report(out)
 
 
 @pytest.mark.parametrize("executable", ["plant_simulator", "trajectory_generator",
@@ -409,9 +431,9 @@ def test_ros2_lifecycle_deactivates_and_reactivates_the_launched_controller(tmp_
     assert "deactivate [4]" in listed and "shutdown [7]" in listed, listed
     for done in (deactivated, activated):
         assert "Transitioning successful" in done.stdout, done.stdout + done.stderr
-    assert "Traceback" not in out and out.count("process has finished cleanly") == 4, out[-3000:]
+    assert "Traceback" not in out and out.count("process has finished cleanly") == 4, _report(out)
     assert "deactivated: sent a zero wrench" in out
-    assert out.count("active: commanding from z = 0, K_hat(0)") == 2, out[-3000:]
+    assert out.count("active: commanding from z = 0, K_hat(0)") == 2, _report(out)
     # The recording: a zero wrench at the deactivation, nothing else until the activation
     # (zero wrenches of the fail-safe aside, on a loaded machine), then tracking again.
     (stopped,) = map(float, re.findall(r"deactivated: sent a zero wrench \(t = ([\d.]+) s\)",
@@ -427,7 +449,7 @@ def test_ros2_lifecycle_deactivates_and_reactivates_the_launched_controller(tmp_
           f"recorded until {result.t[-1]:.2f} s")
     # Not yet explained: once (two suites at once) nothing was recorded after the
     # activation; the launch's output says what the plant waited for then.
-    assert result.t[-1] - resumed >= 10.0, (resumed, result.t[-1], out[-4000:])
+    assert result.t[-1] - resumed >= 10.0, (resumed, result.t[-1], _report(out))
     late = result.t >= result.t[-1] - 5.0
     error = np.hypot(result.e[late, 0], result.e[late, 1])
     assert np.all(np.isfinite(error)) and error.max() <= 0.05, error.max()
@@ -480,9 +502,9 @@ def test_a_launched_controller_left_to_a_supervisor_stops_cleanly_on_ctrl_c(cont
         out = _interrupt_like_a_terminal(process)
         stopped = time.monotonic() - started
     assert state == controller_state
-    assert "Traceback" not in out and "process has died" not in out, out[-3000:]
-    assert out.count("process has finished cleanly") == 3, out[-3000:]
-    assert "sent a zero wrench" not in out, out[-3000:]     # it never commanded
+    assert "Traceback" not in out and "process has died" not in out, _report(out)
+    assert out.count("process has finished cleanly") == 3, _report(out)
+    assert "sent a zero wrench" not in out, _report(out)     # it never commanded
     print(f"controller {controller_state}: the three nodes exited 0, {stopped:.2f} s after "
           f"Ctrl-C")
 

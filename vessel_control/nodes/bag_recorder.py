@@ -34,6 +34,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from vessel_control.bags.rosbag import (BagWriter, qos_profile, RECORDING_INCOMPLETE_STATUS,
@@ -91,14 +92,16 @@ class BagRecorder(Node):
         self.declare_parameter("discovery_period", 0.2, ParameterDescriptor(
             description="seconds between looks at the graph for publishers of unresolved "
                         "topics", read_only=True))
-        self.declare_parameter("gate_topic", "", ParameterDescriptor(
-            description="a topic of topics subscribed to last: once every topic given with "
-                        "its type (name:pkg/msg/Type) has matched a publisher, or after "
-                        "gate_timeout. A lockstep plant waiting for its odometry's "
-                        "subscribers then starts once the recorder hears them all; '' for "
+        # Typed without a value (unset means none): rclpy would type an empty list default
+        # as a byte array and then refuse a list of strings for it.
+        self.declare_parameter("gate_topics", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description="topics of topics subscribed to last: once every other topic given "
+                        "with its type (name:pkg/msg/Type) has matched a publisher, or after "
+                        "gate_timeout. Lockstep plants waiting for their odometry's "
+                        "subscribers then start once the recorder hears them all; unset for "
                         "none", read_only=True))
         self.declare_parameter("gate_timeout", 30.0, ParameterDescriptor(
-            description="seconds (steady) after which gate_topic is subscribed to anyway, "
+            description="seconds (steady) after which gate_topics are subscribed to anyway, "
                         "with a warning naming the typed topics still unmatched",
             read_only=True))
         self.declare_parameter("queue_depth", 1000, ParameterDescriptor(
@@ -120,12 +123,14 @@ class BagRecorder(Node):
         self._wanted = {self.resolve_topic_name(name): msgtype for name, msgtype in
                         map(parse_topic_spec, self.get_parameter("topics").value)}
         # Checked before the bag is created: a refused start leaves no folder behind.
-        gate = self.get_parameter("gate_topic").value
-        self._gate = self.resolve_topic_name(gate) if gate else None
-        if self._gate is not None and self._gate not in self._wanted:
-            raise ParameterError(f"gate_topic {gate!r} is not one of topics")
+        self._gates = []
+        for gate in self.get_parameter_or("gate_topics").value or ():
+            resolved = self.resolve_topic_name(gate) if gate else None
+            if resolved not in self._wanted:
+                raise ParameterError(f"gate_topics: {gate!r} is not one of topics")
+            self._gates.append(resolved)
         self._typed = [t for t, msgtype in self._wanted.items()
-                       if msgtype is not None and t != self._gate]
+                       if msgtype is not None and t not in self._gates]
         gate_timeout = float(self.get_parameter("gate_timeout").value)
         if not gate_timeout >= 0.0:
             raise ParameterError(f"gate_timeout must be >= 0 (s), got {gate_timeout}")
@@ -142,7 +147,7 @@ class BagRecorder(Node):
         self._listeners = {}
         self._subscriptions_by_topic = {}
         for topic, msgtype in self._wanted.items():
-            if msgtype is not None and topic != self._gate:
+            if msgtype is not None and topic not in self._gates:
                 self._subscribe(topic, msgtype)
         # On the steady clock: with use_sim_time the node's clock stands still until the
         # simulation's /clock moves, and a vessel that waits for this recorder never moves it.
@@ -204,24 +209,25 @@ class BagRecorder(Node):
             raw=True, event_callbacks=events)
 
     def _discover(self):
-        """Subscribe to wanted topics whose type the graph now knows; the gate topic last."""
+        """Subscribe to wanted topics whose type the graph now knows; the gate topics last."""
         pending = [t for t in self._wanted if t not in self._subscriptions_by_topic]
         if not pending:
             self._discovery.cancel()
             return
-        if self._gate in pending and self._gate_opens():
-            msgtype = self._wanted[self._gate]
-            if msgtype is not None:
-                self._subscribe(self._gate, msgtype)
-                pending.remove(self._gate)
+        gated = [t for t in pending if t in self._gates]
+        opens = bool(gated) and self._gate_opens(gated)
+        for topic in gated:
+            if opens and self._wanted[topic] is not None:
+                self._subscribe(topic, self._wanted[topic])
+                pending.remove(topic)
         known = dict(self.get_topic_names_and_types())
         for topic in pending:
             types = known.get(topic)
-            if types and (topic != self._gate or self._gate_opens()):
+            if types and (topic not in self._gates or opens):
                 self._subscribe(topic, types[0], self.get_publishers_info_by_topic(topic))
 
-    def _gate_opens(self):
-        """Return whether the gate topic may be subscribed to now (see ``gate_topic``)."""
+    def _gate_opens(self, gated):
+        """Return whether the gate topics ``gated`` may be subscribed to now (``gate_topics``)."""
         unmatched = [t for t in self._typed
                      if self._subscriptions_by_topic[t].get_publisher_count() == 0]
         if not unmatched:
@@ -229,7 +235,7 @@ class BagRecorder(Node):
         if time.monotonic() < self._gate_deadline:
             return False
         self.get_logger().warning(
-            f"gate_timeout: subscribing to {self._gate} though {', '.join(unmatched)} "
+            f"gate_timeout: subscribing to {', '.join(gated)} though {', '.join(unmatched)} "
             f"matched no publisher yet; the bag may miss their first messages")
         self._gate_deadline = math.inf      # warned once; the gate stays open
         self._typed = []
