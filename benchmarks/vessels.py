@@ -127,6 +127,37 @@ def supply_delay():
             position <= 0.25)
 
 
+def least_return_time(mass, damping, force, current, distance, dt=0.01):
+    """
+    The least time (s) a body can come back ``distance`` (m) against a ``current`` and stop.
+
+    One axis, from rest: ``mass`` (kg, added mass included) and linear ``damping``
+    (N s/m) on the speed through the water, a thrust of at most ``force`` (N) either way.
+    Time-optimal control is bang-bang here (full thrust, then full reverse); the switch
+    instant is bisected so that the body stops at ``distance``. A bound on any
+    controller's return, whatever its gains: it ignores the thrusters' own lag.
+    """
+    def stop(switch):
+        x = v = t = 0.0
+        while t < switch or v > 0.0:
+            thrust = force if t < switch else -force
+            v += dt * (thrust - damping * (v + current)) / mass
+            x += dt * v
+            t += dt
+        return x, t
+
+    # The switch comes before full thrust alone would reach the distance.
+    low, high, x, v = 0.0, 0.0, 0.0, 0.0
+    while x < distance:
+        v += dt * (force - damping * (v + current)) / mass
+        x += dt * v
+        high += dt
+    for _ in range(50):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if stop(middle)[0] < distance else (low, middle)
+    return stop(high)[1]
+
+
 def supply_overload():
     arguments = load_experiment("supply_dp", 1800.0).sampled_arguments()
     law = arguments["controller"].law
@@ -139,10 +170,14 @@ def supply_overload():
     back = next((t - 900.0 for t in run.t[run.t >= 900.0]
                  if np.all(distance[(run.t >= t) & (run.t < t + 60.0)] <= 0.5)), math.inf)
     pushed = float(np.max(distance[(run.t >= 300.0) & (run.t < 900.0)]))
+    vessel = load_vessel("supply")
+    least = least_return_time(vessel.M[1][1], vessel.D[1][1], vessel.tau_max[1], 0.5,
+                              pushed - 0.5)
     return ("supply DP, 3.2 m/s beam current (2 % over the sway capacity) from 5 to 15 min "
             "of 30, then 0.5 m/s", "z, K_hat within their bounds; back within 0.5 m <= 60 s "
             "after the drop", f"z {100 * z_share:.0f} %, K_hat {100 * k_share:.0f} % of "
-            f"their bounds; pushed {pushed:.3g} m off, back in {back:.3g} s",
+            f"their bounds; pushed {pushed:.3g} m off, back in {back:.3g} s (time-optimal "
+            f"bound with the full sway thrust: {least:.3g} s)",
             z_share <= 1.0 and k_share <= 1.0 and back <= 60.0)
 
 

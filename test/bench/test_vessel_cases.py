@@ -20,3 +20,12 @@ def test_a_case_that_misses_says_so():
     # The paper's ellipse behind 10 periods of delay is not held: the row says no.
     name, _, measured, met = vessels.ellipse_delay(10)
     assert "10 periods" in name and met is False and measured
+
+
+def test_the_least_return_time_is_the_bang_bang_time_of_a_free_mass():
+    # No damping, no current: accelerate half the way and brake the other half,
+    # t = 2 sqrt(d m / F).
+    assert abs(vessels.least_return_time(1.0, 1e-12, 2.0, 0.0, 8.0, dt=1e-4) - 4.0) < 1e-3
+    # Damping and an opposing current only lengthen it.
+    slower = vessels.least_return_time(1.0, 0.1, 2.0, 0.5, 8.0, dt=1e-3)
+    assert 4.0 < slower < 6.0
