@@ -142,3 +142,34 @@ def test_yaw_winding_past_pi_decodes_without_a_jump(ros):
     mid = reference.sample(205_000_000)
     assert abs(mid[0][2] - (3.1 + 0.2 * 0.205)) < 1e-12
     assert abs(mid[1][2] - 0.2) < 1e-12
+
+
+def test_on_simulated_time_a_horizon_goes_out_at_each_tick_and_on_a_repeated_time(ros):
+    """
+    The ticks come from /clock: one per publish period, and one more for a repeated time.
+
+    A lockstep plant sends its /clock again while it waits for an answer; the horizon
+    covering it must come again, whatever became of the previous one.
+    """
+    references = ros.collect(MultiDOFJointTrajectory, "reference", LATCHED)
+    clock = ros.probe.create_publisher(ClockMsg, "/clock", 10)
+    ros.start(TrajectoryGenerator, {"use_sim_time": True})       # 10 Hz, 0.3 s ahead
+    assert ros.spin_until(lambda: clock.get_subscription_count() >= 2)
+
+    def tick(ns, expected):
+        clock.publish(ClockMsg(clock=ns_to_stamp(ns)))
+        assert ros.spin_until(lambda: len(references) == expected, timeout=5.0), (ns, expected)
+        ros.spin_for(0.05)
+        assert len(references) == expected, (ns, len(references))
+
+    tick(0, 1)                                   # the first /clock: the time base
+    for step in range(1, 10):                    # 10 ms steps up to 90 ms: no tick due
+        tick(step * 10_000_000, 1)
+    tick(100_000_000, 2)                         # the 100 ms tick
+    ros.spin_for(0.15)                           # longer than the plant's resend period
+    tick(100_000_000, 3)                         # the same time again: once more
+    tick(100_000_000, 3)                         # at once again: not yet
+    assert [stamp_to_ns(r.header.stamp) for r in references] == [0, 100_000_000, 100_000_000]
+    # Each covers its time and the publish period after it.
+    last = references[-1]
+    assert stamp_to_ns(last.points[-1].time_from_start) >= 300_000_000

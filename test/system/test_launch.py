@@ -447,9 +447,13 @@ def test_ros2_lifecycle_deactivates_and_reactivates_the_launched_controller(tmp_
     result, _, _ = load_run(bag)
     print(f"zero wrench at t = {stopped:.2f} s, commanding again at {resumed:.2f} s, "
           f"recorded until {result.t[-1]:.2f} s")
-    # Not yet explained: once (two suites at once) nothing was recorded after the
-    # activation; the launch's output says what the plant waited for then.
-    assert result.t[-1] - resumed >= 10.0, (resumed, result.t[-1], _report(out))
+    # Beside a second suite, the generator's timer on simulated time once stopped firing:
+    # the controller waited for a reference covering the plant's step, the plant for the
+    # controller, and nothing was recorded after the activation. The generator now ticks
+    # on the /clock messages, and again on a time the plant resends while it waits.
+    if result.t[-1] - resumed < 10.0:
+        pytest.fail(f"recorded until {result.t[-1]:.2f} s, activated at {resumed:.2f} s:\n"
+                    f"{_report(out, tail=6000, most=80)}")
     late = result.t >= result.t[-1] - 5.0
     error = np.hypot(result.e[late, 0], result.e[late, 1])
     assert np.all(np.isfinite(error)) and error.max() <= 0.05, error.max()

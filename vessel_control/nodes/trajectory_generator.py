@@ -10,12 +10,21 @@ trajectory: transform (x, y, yaw), velocity and acceleration, all Earth-frame
 ``start + j / sample_rate_hz``. Publishes the whole reference once as ``reference/path``
 (nav_msgs/Path) for RViz. Both topics are latched (transient local, depth 1).
 
+With ``use_sim_time`` the ticks come from the ``/clock`` messages themselves, not from a
+timer on the simulated clock: a horizon goes out when ``/clock`` reaches the next tick,
+and again when the same time is sent once more (a lockstep plant, or a fleet's clock,
+resends it while it waits for an answer, and the controller may be missing the horizon
+that covers it). A timer on the simulated clock, spun by rclpy's EventsExecutor, once
+stopped firing in a lockstep launch: the controller then waited for a reference that
+never came, and the plant for the controller, for good.
+
 The trajectory's own parameters may change while running: the new trajectory keeps the
 time base. A backward jump of the clock (a simulation reset on ``/clock``) starts the
 time base again from the new time, as the first tick did.
 """
 
 import math
+import time
 
 from nav_msgs.msg import Path
 from rclpy.clock import Clock, ClockType
@@ -29,7 +38,7 @@ from vessel_control.messages.horizon_cdr import reference_to_trajectory_cdr
 from vessel_control.messages.read import stamp_to_ns
 from vessel_control.nodes.base import VesselNode
 from vessel_control.nodes.executable import run
-from vessel_control.nodes.plant_steps import WAIT_REPORT_PERIOD
+from vessel_control.nodes.plant_steps import RESEND_PERIOD, WAIT_REPORT_PERIOD
 from vessel_control.nodes.qos import LATCHED, QUIET_PUBLISHER, QUIET_SUBSCRIPTION
 from vessel_control.params.generator import (GENERATOR_NODE, GENERATOR_PARAMETERS,
                                              generator_settings)
@@ -52,20 +61,23 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
         self.grid = None
         #: Restarts of the time base after a backward jump of the clock.
         self.clock_resets = 0
-        self._clock_sub = None
+        # Simulated time: the newest /clock (ns), the next tick's time, and when (steady s)
+        # the last horizon went out.
+        self._clock_ns = self._next_tick_ns = None
+        self._published_at = -math.inf
         self.on_backward_jump(self._on_time_jump)
-        self.create_timer(1.0 / settings.publish_rate_hz, self._on_tick)
         if self.get_parameter("use_sim_time").value:
             # The first tick is the first /clock message, which may be time 0.
-            self._clock_sub = self.create_subscription(
+            self.create_subscription(
                 ClockMsg, "/clock", self._on_clock,
-                QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
+                QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
                 event_callbacks=QUIET_SUBSCRIPTION)
             # Nothing is published before the first /clock: say so, now and every 5 s.
             self._report_clock_wait()
             self.create_timer(WAIT_REPORT_PERIOD, self._report_clock_wait,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         else:
+            self.create_timer(1.0 / settings.publish_rate_hz, self._on_tick)
             self._begin(self.get_clock().now().nanoseconds)
 
     def _on_new_settings(self, settings, changed):
@@ -97,6 +109,7 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
                              f"got {settings.start_mode!r}")
         self.grid = ReferenceGrid(settings.trajectory, start_ns, settings.sample_rate_hz)
         self.get_logger().info(f"trajectory time 0 is t = {start_ns * 1e-9:.3f} s")
+        self._clock_ns = now_ns
         self._publish_path()
         self._publish_horizon(now_ns)
 
@@ -107,19 +120,24 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
                 "plant_simulator running in lockstep (or set use_sim_time:=false)?")
 
     def _on_clock(self, msg):
-        if self.grid is None:
-            self._begin(stamp_to_ns(msg.clock))
-
-    def _on_tick(self):
-        now_ns = self.get_clock().now().nanoseconds
-        if self._clock_sub is not None and self.grid is not None:
-            # Only the first /clock message mattered.
-            self.destroy_subscription(self._clock_sub)
-            self._clock_sub = None
+        """Tick on simulated time: when /clock reaches the next tick, or repeats its time."""
+        now_ns = stamp_to_ns(msg.clock)
         if self.grid is None:
             self._begin(now_ns)
-        else:
+        elif now_ns < self._clock_ns:
+            return          # a backward jump: the clock's jump callback restarts the base
+        elif now_ns >= self._next_tick_ns:
             self._publish_horizon(now_ns)
+        elif now_ns == self._clock_ns and \
+                time.monotonic() - self._published_at >= RESEND_PERIOD:
+            # The same time again: someone waits on this step. At most once a resend
+            # period, for a simulator that sends a paused time at its full rate.
+            self._publish_horizon(now_ns)
+        self._clock_ns = max(self._clock_ns, now_ns)
+
+    def _on_tick(self):
+        """Tick on system time (the publish timer)."""
+        self._publish_horizon(self.get_clock().now().nanoseconds)
 
     def _publish_horizon(self, now_ns):
         settings = self.settings
@@ -132,6 +150,11 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
         # builds, without building and converting 31 nested Python points.
         self._reference_pub.publish(reference_to_trajectory_cdr(
             window, settings.frame_id, settings.child_frame_id))
+        # The next tick on simulated time: one publish period on, on the grid of ticks.
+        period = 1e9 / settings.publish_rate_hz
+        self._next_tick_ns = grid_ns(math.floor((now_ns - self.grid.start_ns) / period) + 1,
+                                     period, self.grid.start_ns)
+        self._published_at = time.monotonic()
 
     def _publish_path(self):
         settings = self.settings
