@@ -239,11 +239,13 @@ def test_realtime_commands_on_its_timer_from_best_effort_odometry(ros):
     assert all(b > a for a, b in zip(stamps, stamps[1:]))   # the controller's clock
     # Odometry stops: once it is older than state_timeout, only zero wrenches follow.
     ros.spin_for(0.3)
-    settled = node.supervisor.steps
+    settled, heard = node.supervisor.steps, len(commands)
     ros.spin_for(0.3)
     assert node.supervisor.steps == settled and node.supervisor.zero_wrench_cycles >= 1
-    assert len(commands) > settled
-    assert all(not np.any(wrench_to_vector(m)[0]) for m in commands[settled:])
+    # What came once the law stopped stepping (counted in messages: a loaded machine can
+    # also have sent zero wrenches at the start, before the first reference was fresh).
+    assert len(commands) > heard
+    assert all(not np.any(wrench_to_vector(m)[0]) for m in commands[heard:])
 
 
 def test_new_gains_at_runtime_keep_the_adaptive_state(ros):
