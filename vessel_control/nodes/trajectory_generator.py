@@ -11,7 +11,7 @@ trajectory: transform (x, y, yaw), velocity and acceleration, all Earth-frame
 (nav_msgs/Path) for RViz. Both topics are latched (transient local, depth 1).
 
 With ``use_sim_time`` the ticks come from the ``/clock`` messages themselves, not from a
-timer on the simulated clock: a horizon goes out when ``/clock`` reaches the next tick,
+timer on the simulated clock: a horizon goes out when the clock reaches the next tick,
 and again when the same time is sent once more (a lockstep plant, or a fleet's clock,
 resends it while it waits for an answer, and the controller may be missing the horizon
 that covers it). A timer on the simulated clock, spun by rclpy's EventsExecutor, once
@@ -121,10 +121,14 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
 
     def _on_clock(self, msg):
         """Tick on simulated time: when /clock reaches the next tick, or repeats its time."""
-        now_ns = stamp_to_ns(msg.clock)
         if self.grid is None:
-            self._begin(now_ns)
-        elif now_ns < self._clock_ns:
+            self._begin(stamp_to_ns(msg.clock))
+            return
+        # The node's clock, not the message's time: this subscription's queue may still
+        # hold a stopped simulation's last times after the node's clock has jumped back to
+        # a restarted one's (and its jump callback restarted the time base).
+        now_ns = self.get_clock().now().nanoseconds
+        if now_ns < self._clock_ns:
             return          # a backward jump: the clock's jump callback restarts the base
         elif now_ns >= self._next_tick_ns:
             self._publish_horizon(now_ns)
