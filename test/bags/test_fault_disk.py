@@ -330,3 +330,28 @@ def test_the_bag_recorder_refuses_to_start_below_its_minimum_free_space(ros, tmp
     assert not (tmp_path / "bag").exists()
     with pytest.raises(ParameterError, match="min_free_space_mb must be >= 0"):
         ros.start(BagRecorder, {"output": str(tmp_path / "bag"), "min_free_space_mb": -1.0})
+
+
+@pytest.mark.parametrize("limit", [14_961, 45_868, 50_853])
+def test_each_message_taken_is_in_the_bag_when_a_flush_meets_the_full_disk(
+        tmp_path, monkeypatch, limit):
+    """
+    A flush after every message, so that the disk fills during one: the counts agree.
+
+    At these limits the chunk a flush closed reached the file whole and its index did
+    not; its last message was then counted as written but reported as not taken.
+    """
+    import types
+
+    import vessel_control.bags.writer as writer_module
+
+    ticks = iter(range(10**9))
+    monkeypatch.setattr(writer_module, "time", types.SimpleNamespace(
+        monotonic=lambda: float(next(ticks))))
+    writer, disk, taken = _fill_until_full(tmp_path, limit=limit, count=300,
+                                           flush_period=0.5)
+    status = writer.status()
+    assert disk.refused == 1 and status["written_is_exact"]
+    assert sum(taken) == status["written"] and status["written"] + status["lost"] == 300
+    _, counts = recover_bag(tmp_path / "bag", tmp_path / "fixed")
+    assert sum(counts.values()) == status["written"]

@@ -213,9 +213,10 @@ class BagWriter:
         """
         Append one serialized message received at ``timestamp_ns`` (int ns).
 
-        Returns whether it was taken; once recording has stopped (a failed write, the
-        minimum free space reached, the bag closed) every message is counted in ``lost``.
-        It never raises for the disk.
+        Returns whether it was taken: it is in the bag, or pending for the next flush.
+        Once recording has stopped (a failed write, the minimum free space reached, the
+        bag closed) every message is counted in ``lost`` and refused. It never raises for
+        the disk.
         """
         if not self.recording:
             self.lost += 1
@@ -232,8 +233,12 @@ class BagWriter:
             return self.lost == lost        # its chunk reached the file whole, or not
         self._pending += 1
         if time.monotonic() - self._last_flush >= self.flush_period:
+            # The flush may fail or stop the bag; this message is taken unless its chunk
+            # was counted lost (a chunk whose record reached the file whole is kept).
+            lost = self.lost
             self.flush()
-        return self.recording
+            return self.lost == lost
+        return True
 
     def flush(self):
         """
