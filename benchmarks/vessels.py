@@ -129,10 +129,11 @@ def supply_delay():
 
 def least_return_time(mass, damping, force, current, distance, dt=0.01):
     """
-    The least time (s) a body can come back ``distance`` (m) against a ``current`` and stop.
+    Return the least time (s) a body takes to come back ``distance`` (m) and stop.
 
-    One axis, from rest: ``mass`` (kg, added mass included) and linear ``damping``
-    (N s/m) on the speed through the water, a thrust of at most ``force`` (N) either way.
+    One axis, from rest, against a ``current`` (m/s): ``mass`` (kg, added mass included),
+    linear ``damping`` (N s/m) on the speed through the water, a thrust of at most
+    ``force`` (N) either way.
     Time-optimal control is bang-bang here (full thrust, then full reverse); the switch
     instant is bisected so that the body stops at ``distance``. A bound on any
     controller's return, whatever its gains: it ignores the thrusters' own lag.
