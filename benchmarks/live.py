@@ -18,6 +18,7 @@ and a client of the layout's topics connected.
 import asyncio
 import json
 import os
+import select
 import socket
 import statistics
 import subprocess
@@ -81,6 +82,17 @@ class FoxgloveClient:
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
             cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+    def wait_ready(self, timeout=120.0):
+        """
+        Wait until the client process has imported what it needs and is trying to connect.
+
+        Its start-up (a Python process importing websockets) takes seconds on a loaded
+        machine, longer than a short lockstep run: without the wait it could connect
+        after the run's server had gone. Return whether it said it was ready in time.
+        """
+        ready, _, _ = select.select([self._process.stdout], [], [], timeout)
+        return bool(ready) and self._process.stdout.readline().strip() == "ready"
+
     def close(self):
         """Stop the client; return the messages it received (and keep its channels)."""
         try:
@@ -138,6 +150,8 @@ def _client_main(port, seconds, topics=None):
         done.set()
     threading.Thread(target=wait_for_stop, daemon=True).start()
     try:
+        import websockets  # noqa: F401  (imported before saying ready: it is the slow part)
+        print("ready", flush=True)
         asyncio.run(_session(port, seconds, state, done, topics))
     except Exception as exc:                   # reported with the figures
         state["errors"].append(f"{type(exc).__name__}: {exc}")
@@ -155,6 +169,8 @@ def _lockstep(duration, repeats, say):
             port = None if kind == "without" else free_port()
             client = FoxgloveClient(port) if kind == "live_client" else \
                 FoxgloveClient(port, topics=layout_topics()) if kind == "live_layout" else None
+            if client is not None and not client.wait_ready():
+                clients.append("a client process did not start within 120 s")
             cpu = time.process_time()
             info = run_scenario(CONFIG, duration=duration, live=port).info
             cpu = time.process_time() - cpu

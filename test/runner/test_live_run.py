@@ -11,10 +11,13 @@ pytest.importorskip("websockets", reason="the test extra's websockets")
 
 
 def test_a_lockstep_run_watched_live_computes_the_same_and_a_client_sees_it():
-    plain = run_scenario("ellipse", duration=3.0)
+    plain = run_scenario("ellipse", duration=10.0)
     port = free_port()
     client = FoxgloveClient(port, seconds=120.0)
-    watched = run_scenario("ellipse", duration=3.0, live=port)
+    # Beside a second suite the client's own start-up outlasted a 3 s run: it connected
+    # after the run's server had gone. It is ready (trying to connect) before the run.
+    assert client.wait_ready(), "the client process did not start"
+    watched = run_scenario("ellipse", duration=10.0, live=port)
     received = client.close()
     # Deterministic: the same steps to the last bit, with or without the view.
     assert watched.metrics["I"] == plain.metrics["I"]
