@@ -3,9 +3,11 @@ Realtime control under stress: ``python -m benchmarks stress``.
 
 The paper's ellipse in realtime mode (100 Hz, 60 s by default) the ways it is deployed: the
 three nodes as three processes (``ros2 run`` each) and as one (``vessel_control run
---mode realtime``), on a quiet machine, beside two CPU-bound processes, and over a link
-the plant simulator impairs (30 ms or 20 ms each way, 10 % of the messages lost both ways;
-the controller's ``gains.loop_delay`` set to the sum). Each case tabulates the settling
+--mode realtime``), on a quiet machine, beside two or eight CPU-bound processes (eight: with
+the threads at the default ``thread_priority`` and on the normal scheduler; the measuring
+node's process as the nodes'), and over a link the plant simulator impairs (30 ms or 20 ms
+each way, 10 % of the messages lost both ways; the controller's ``gains.loop_delay`` set to
+the sum). Each case tabulates the settling
 times, I at the end, the chatter of the command after 20 s, the share of the expected
 control steps taken, the largest tracking error after 12 s, and the latency from an
 odometry's stamp (the plant's clock when it sampled the state) to the receipt of the
@@ -34,6 +36,7 @@ from benchmarks.machine import describe, machine_info
 from benchmarks.processes import NodeProcesses
 from benchmarks.stats import summary
 from vessel_control.core.metrics import compute_metrics, format_number
+from vessel_control.nodes.priority import DEFAULT_THREAD_PRIORITY, fifo_priority
 from vessel_control.params.files import resolve_config
 
 __all__ = ["CASES", "StressCase", "add_arguments", "case_config", "cpu_hogs", "run_case",
@@ -51,6 +54,7 @@ class StressCase:
     hogs: int = 0               # CPU-bound processes beside it
     link: dict = field(default_factory=dict)   # the plant's link.<direction>.<name>: value
     mode: str = "realtime"
+    priority: int = DEFAULT_THREAD_PRIORITY    # thread_priority; 0: the normal scheduler
 
     @property
     def title(self):
@@ -63,6 +67,8 @@ class StressCase:
             delay = 1e3 * self.link.get("odom.delay", 0.0)
             loss = 100 * self.link.get("odom.loss", 0.0)
             what.append(f"link {delay:g} ms + {loss:g} % loss each way")
+        if self.priority == 0:
+            what.append("normal scheduler")
         return f"{where}, {', '.join(what) or 'quiet'}"
 
 
@@ -77,6 +83,10 @@ CASES = (
     StressCase("one_quiet", 1),
     StressCase("three_hogs", 3, hogs=2),
     StressCase("one_hogs", 1, hogs=2),
+    StressCase("three_hogs8", 3, hogs=8),
+    StressCase("three_hogs8_normal", 3, hogs=8, priority=0),
+    StressCase("one_hogs8", 1, hogs=8),
+    StressCase("one_hogs8_normal", 1, hogs=8, priority=0),
     StressCase("three_link20", 3, link=_lossy(0.02)),
     StressCase("one_link20", 1, link=_lossy(0.02)),
     StressCase("three_link30", 3, link=_lossy(0.03)),
@@ -98,6 +108,8 @@ def case_config(case, folder):
         # The controller bridges the loop delay it is told: both ways.
         document["adaptive_controller"]["ros__parameters"]["gains"]["loop_delay"] = float(
             case.link.get("odom.delay", 0.0) + case.link.get("cmd.delay", 0.0))
+    for node in ("plant_simulator", "trajectory_generator", "adaptive_controller"):
+        document[node]["ros__parameters"]["thread_priority"] = case.priority
     path = Path(folder) / f"{case.key}.yaml"
     path.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
     return str(path)
@@ -117,14 +129,15 @@ def cpu_hogs(count):
             hog.wait()
 
 
-def _one_process(config, duration, folder, mode="realtime"):
+def _one_process(config, duration, folder, mode="realtime", priority=0):
     """``vessel_control run --mode MODE`` in this process; latency from its bag (realtime)."""
     from vessel_control.bags.rosbag import read_bag
     from vessel_control.runner.engine import run_scenario
     from vessel_control.messages.read import stamp_to_ns
 
     bag = Path(folder) / "bag"
-    run = run_scenario(config, duration=duration, mode=mode, bag=str(bag))
+    run = run_scenario(config, duration=duration, mode=mode, bag=str(bag),
+                       thread_priority=priority if mode == "realtime" else 0)
     # In lockstep the bag's receipt times are simulated: no latency to read.
     commands = [] if mode == "lockstep" else \
         read_bag(bag, topics=["/cmd_wrench"]).get("/cmd_wrench", [])
@@ -197,10 +210,11 @@ def run_case(case, duration, folder):
     load_before = list(os.getloadavg())
     with cpu_hogs(case.hogs):
         if case.processes == 3:
-            result, expected, latency, health = _three_processes(config, duration)
+            with fifo_priority(case.priority):
+                result, expected, latency, health = _three_processes(config, duration)
         else:
             result, expected, latency, health = _one_process(
-                config, duration, Path(folder) / case.key, case.mode)
+                config, duration, Path(folder) / case.key, case.mode, case.priority)
     metrics = compute_metrics(result.t, result.e, result.e_dot, result.tau)
     late = result.t >= 12.0
     finite = bool(np.all(np.isfinite(result.e)))
@@ -208,7 +222,7 @@ def run_case(case, duration, folder):
         else math.nan
     yaw = float(np.max(np.abs(result.e[late, 2]))) if np.any(late) else math.nan
     return {"title": case.title, "mode": case.mode, "processes": case.processes,
-            "hogs": case.hogs,
+            "hogs": case.hogs, "thread_priority": case.priority,
             "link": case.link, "duration": float(result.t[-1]), "steps": len(result.t) - 1,
             "expected_steps": expected, "settling_time": metrics["settling_time"],
             "I_end": metrics["I"]["end"], "chatter": metrics["chatter"],

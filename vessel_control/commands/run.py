@@ -37,7 +37,8 @@ from vessel_control.core.metrics import format_number, json_ready
 from vessel_control.params.files import resolve_config
 from vessel_control.params.live import DEFAULT_PORT
 from vessel_control.params.schema import MODES
-from vessel_control.runner.engine import DEFAULT_EXECUTOR, run_fleet, run_scenario
+from vessel_control.runner.engine import (DEFAULT_EXECUTOR, DEFAULT_THREAD_PRIORITY, run_fleet,
+                                          run_scenario)
 from vessel_control.runner.files import DEFAULT_DURATION
 from vessel_control.runner.stop import RunInterrupted, RunStop, StopOnSignals
 
@@ -123,6 +124,18 @@ def _vessels(text):
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _priority(text):
+    """Parse ``--thread-priority``: 0 (off) or an integer from 1 to 99."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or not 0 <= value <= 99:
+        raise argparse.ArgumentTypeError(f"must be 0 (off) or an integer from 1 to 99, got "
+                                         f"{text!r}")
+    return value
+
+
 def _spacing(text):
     """Parse ``--spacing``: metres, finite and >= 0."""
     try:
@@ -163,6 +176,12 @@ def add_arguments(parser):
     parser.add_argument("--mode", choices=MODES[::-1], default="lockstep",
                         help="lockstep: deterministic, faster than real time (default); "
                              "realtime: wall-clock timers")
+    parser.add_argument("--thread-priority", type=_priority, default=DEFAULT_THREAD_PRIORITY,
+                        metavar="P",
+                        help="realtime: the run's threads at SCHED_FIFO priority P (1-99) "
+                             "while the loop runs, as the node executables' thread_priority; "
+                             "0: the normal scheduler; where the system refuses, the run "
+                             "warns and goes on (default %(default)s)")
     parser.add_argument("--law", choices=(*LAWS, *LAW_SYMBOLS.values()), default=None,
                         help="override the controller's law: adaptive (O) or linearizing (L)")
     parser.add_argument("--vessels", type=_vessels, default=1, metavar="N",
@@ -314,7 +333,9 @@ def main(args):
                        "law": None if args.law is None else law_name(args.law),
                        "allow_unknown": args.allow_unknown, "executor": args.executor,
                        "stop": stop, "thrusters": args.thrusters,
-                       "live": args.port if args.live else None}
+                       "live": args.port if args.live else None,
+                       "thread_priority": args.thread_priority if args.mode == "realtime"
+                       else 0}
             if args.vessels > 1:
                 run = run_fleet(config_path, args.vessels, spacing=args.spacing, **options)
             else:
@@ -328,6 +349,11 @@ def main(args):
     print(f"run folder: {folder} (metrics.json, params/"
           f"{', bag/' if not args.no_bag else ''}"
           f"{f', figures/ ({len(figures)} PNG)' if figures else ''})")
+    priority = run.info.get("thread_priority")
+    if priority and priority["refused"]:
+        print(f"vessel_control run: warning: {priority['refused']}; the loop ran on the normal "
+              f"scheduler (--thread-priority 0 runs there without this warning)",
+              file=sys.stderr)
     recording = run.info.get("recording")
     if recording is not None and not recording["complete"]:
         unwritten.insert(0, f"the bag: {recording['report']}")

@@ -64,6 +64,8 @@ class AdaptiveControllerNode(ControllerOutputs, ManagedVesselNode, name=CONTROLL
                              parameters=CONTROLLER_PARAMETERS, build=controller_settings):
     """Runs the core's discrete-time law on odometry and a reference horizon."""
 
+    IN_THE_LOOP = True
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._supervisor = None

@@ -43,6 +43,9 @@ class VesselNode(Node):
     DEFERRED_SETTINGS = False
     #: Whether a parameters file with no section for the node is refused.
     CHECKS_PARAMETERS_FILES = True
+    #: Whether the node is part of the control loop, whose executable raises its threads
+    #: to realtime priority when it runs on wall-clock time (``thread_priority``).
+    IN_THE_LOOP = False
 
     def __init_subclass__(cls, name=None, parameters=(), build=None, diagnostics=True,
                           **kwargs):
@@ -74,6 +77,17 @@ class VesselNode(Node):
     def settings(self):
         """Return the validated settings in force (built from the parameters)."""
         return self._params.settings
+
+    def paced_by_wall_clock(self):
+        """
+        Return whether the node is in the loop and runs on wall-clock time (realtime).
+
+        Not on sim time, and in ``mode: realtime`` where it has a mode: a lockstep plant
+        is on the system clock but steps as fast as its commands come.
+        """
+        if not self.IN_THE_LOOP or self.get_parameter("use_sim_time").value:
+            return False
+        return not self.has_parameter("mode") or self.get_parameter("mode").value == "realtime"
 
     def _on_new_settings(self, settings, changed):
         """React to an accepted runtime parameter change; ``settings`` are already in force."""

@@ -10,14 +10,16 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
-from vessel_control.core.errors import VesselControlError
+from vessel_control.core.errors import ParameterError, VesselControlError
 from vessel_control.nodes.base import RCLError
 from vessel_control.nodes.executors import DEFAULT_EXECUTOR, EXECUTORS, make_executor
 from vessel_control.nodes.parameters import STARTUP_ERRORS
+from vessel_control.nodes.priority import DEFAULT_THREAD_PRIORITY, raise_threads_to_fifo
 from vessel_control.params.files import read_yaml_file
 from vessel_control.params.sections import params_files_in_args
 
-__all__ = ["EXECUTOR_PARAMETER", "FINALIZED_LINGER", "SHUTDOWN_POLL_PERIOD", "run"]
+__all__ = ["EXECUTOR_PARAMETER", "FINALIZED_LINGER", "PRIORITY_PARAMETER", "SHUTDOWN_POLL_PERIOD",
+           "run"]
 
 #: Wall-clock period (s) at which an executable's executor wakes to notice a shutdown.
 SHUTDOWN_POLL_PERIOD = 0.5
@@ -41,6 +43,43 @@ def _declare_executor(node):
             type=ParameterType.PARAMETER_STRING, read_only=True,
             additional_constraints=f"one of {', '.join(EXECUTORS)}"))
     return node.get_parameter(EXECUTOR_PARAMETER).value
+
+
+#: The parameter of every executable that sets its threads' realtime priority.
+PRIORITY_PARAMETER = "thread_priority"
+
+
+def _declare_priority(node):
+    """Declare the thread priority parameter on ``node`` (read-only); return its value."""
+    if not node.has_parameter(PRIORITY_PARAMETER):
+        node.declare_parameter(PRIORITY_PARAMETER, DEFAULT_THREAD_PRIORITY, ParameterDescriptor(
+            description="SCHED_FIFO priority of the process's threads while the node runs "
+                        "on wall-clock time (realtime mode; as ros2_control's "
+                        "controller_manager); 0 leaves the normal scheduler. Lockstep runs "
+                        "as fast as it can and is never raised (see docs/executors.md)",
+            type=ParameterType.PARAMETER_INTEGER, read_only=True,
+            additional_constraints="0 (off) or 1 to 99"))
+    value = node.get_parameter(PRIORITY_PARAMETER).value
+    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= 99:
+        raise ParameterError(f"{PRIORITY_PARAMETER} must be 0 (off) or 1 to 99, got {value!r}")
+    return value
+
+
+def _raise_priority(node, priority):
+    """Raise the process's threads for a node paced by the wall clock; say what happened."""
+    paced = getattr(node, "paced_by_wall_clock", None)
+    if priority == 0 or paced is None or not paced():
+        why = "thread_priority 0" if priority == 0 else "not a realtime node of the loop"
+        node.get_logger().debug(f"threads on the normal scheduler ({why})")
+        return
+    refused = raise_threads_to_fifo(priority)
+    if refused is None:
+        node.get_logger().info(f"threads at SCHED_FIFO priority {priority} (thread_priority)")
+    else:
+        node.get_logger().warning(
+            f"{refused}: the node shares the CPU with every other process, and on a busy "
+            f"computer the loop's delay can pass its gains' delay margin "
+            f"(thread_priority: 0 runs on the normal scheduler without this warning)")
 
 
 #: The signals that stop an executable.
@@ -131,6 +170,7 @@ def run(node_class, args=None):
     try:
         node = node_class()
         executor, kind = make_executor(_declare_executor(node))
+        priority = _declare_priority(node)
     except STARTUP_ERRORS as exc:
         if node is not None:
             node.destroy_node()
@@ -146,6 +186,7 @@ def run(node_class, args=None):
     node.create_timer(SHUTDOWN_POLL_PERIOD, _keep_awake,
                       clock=Clock(clock_type=ClockType.STEADY_TIME))
     executor.add_node(node)
+    _raise_priority(node, priority)
     try:
         # A managed node finalized by a `shutdown` transition ends its executable too.
         while not stop and rclpy.ok() and not getattr(node, "finished", False):

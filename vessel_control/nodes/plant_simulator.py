@@ -71,6 +71,8 @@ class PlantSimulator(PlantSteps, PlantThrusters, VesselNode, name=PLANT_NODE,
                      parameters=PLANT_PARAMETERS, build=plant_settings):
     """Simulated vessel: integrates the model, publishes odometry, takes wrenches."""
 
+    IN_THE_LOOP = True
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         settings = self.settings

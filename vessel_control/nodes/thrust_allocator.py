@@ -53,6 +53,8 @@ class ThrustAllocatorNode(ManagedVesselNode, name=ALLOCATOR_NODE,
                           parameters=ALLOCATOR_PARAMETERS, build=allocator_settings):
     """Allocates each ``cmd_wrench`` to the thrusters of a layout."""
 
+    IN_THE_LOOP = True
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._allocator = None

@@ -50,6 +50,8 @@ class TrajectoryGenerator(VesselNode, name=GENERATOR_NODE, parameters=GENERATOR_
                           build=generator_settings, diagnostics=False):
     """Publishes the reference of a core trajectory, sampled on a fixed grid."""
 
+    IN_THE_LOOP = True
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         settings = self.settings

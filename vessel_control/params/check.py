@@ -22,8 +22,10 @@ from vessel_control.params.schema import suggest
 __all__ = ["ALLOW_UNKNOWN", "BUILTIN_PARAMETERS", "NODE_PARAMETERS", "ParameterProblems",
            "check_parameters_file", "parameter_problems"]
 
-#: Parameters every rclpy node declares itself, and the executables' ``executor``.
-BUILTIN_PARAMETERS = ("use_sim_time", "start_type_description_service", "executor")
+#: Parameters every rclpy node declares itself, and the executables' ``executor`` and
+#: ``thread_priority``.
+BUILTIN_PARAMETERS = ("use_sim_time", "start_type_description_service", "executor",
+                      "thread_priority")
 #: The parameter that lets a node (or ``run --allow-unknown``) accept keys it does not know.
 ALLOW_UNKNOWN = "allow_unknown_parameters"
 #: Each node's parameter table, by node name.

@@ -39,6 +39,7 @@ from vessel_control.core.fleet import (DEFAULT_SPACING, fleet_offsets, frame_pre
                                        vessel_count, vessel_names)
 from vessel_control.core.reference.grid import grid_ns
 from vessel_control.nodes.executors import DEFAULT_EXECUTOR
+from vessel_control.nodes.priority import DEFAULT_THREAD_PRIORITY, fifo_priority
 from vessel_control.params.check import ALLOW_UNKNOWN
 from vessel_control.params.fleet import vessel_overrides
 from vessel_control.runner.files import checked_run_file, ParametersFile
@@ -53,12 +54,13 @@ from vessel_control.runner.thrusters import (drive_by_thrusters, record_thruster
                                              settle_allocators, thrusters_of_run)
 from vessel_control.runner.vessel import bag_recorder, lockstep_clock, SHARED_TOPICS, Vessel
 
-__all__ = ["DEFAULT_EXECUTOR", "run_fleet", "run_scenario"]
+__all__ = ["DEFAULT_EXECUTOR", "DEFAULT_THREAD_PRIORITY", "run_fleet", "run_scenario"]
 
 
 def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress=None,
                  bag=None, storage="mcap", law=None, allow_unknown=False,
-                 executor=DEFAULT_EXECUTOR, stop=None, thrusters=None, live=None):
+                 executor=DEFAULT_EXECUTOR, stop=None, thrusters=None, live=None,
+                 thread_priority=0):
     """
     Run the single vessel's nodes on the parameters file ``config`` for ``duration`` s.
 
@@ -109,6 +111,11 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress
         run beside the loop, on a thread and executor of their own
         (:class:`~vessel_control.runner.live.LiveNodes`); the description's ``live``
         says on which port.
+    thread_priority : int, optional
+        Realtime only: hold this process's threads at ``SCHED_FIFO`` priority (1-99) while
+        the loop runs, as the node executables' ``thread_priority`` (0, the default: the
+        normal scheduler); the description's ``thread_priority`` says whether the system
+        granted it (:func:`~vessel_control.nodes.priority.fifo_priority`).
 
     Returns
     -------
@@ -127,13 +134,13 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress
     return _run(config, None, duration=duration, mode=mode, spacing=DEFAULT_SPACING,
                 isolated=isolated, progress=progress, bag=bag, storage=storage, law=law,
                 allow_unknown=allow_unknown, executor=executor, stop=stop, thrusters=thrusters,
-                live=live)
+                live=live, thread_priority=thread_priority)
 
 
 def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_SPACING,
               isolated=True, progress=None, bag=None, storage="mcap", law=None,
               allow_unknown=False, executor=DEFAULT_EXECUTOR, stop=None, thrusters=None,
-              live=None):
+              live=None, thread_priority=0):
     """
     Run ``vessels`` vessels on the parameters file ``config`` for ``duration`` seconds.
 
@@ -141,6 +148,8 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
     ----------
     config, duration, mode, isolated, progress, storage, law, allow_unknown, executor, stop
         As for :func:`run_scenario`.
+    thread_priority : int, optional
+        As for :func:`run_scenario`: realtime only.
     thrusters : str, optional
         As for :func:`run_scenario`: each vessel gets its own ``thrust_allocator``.
     live : int, optional
@@ -169,11 +178,11 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
     return _run(config, vessels, duration=duration, mode=mode, spacing=spacing,
                 isolated=isolated, progress=progress, bag=bag, storage=storage, law=law,
                 allow_unknown=allow_unknown, executor=executor, stop=stop, thrusters=thrusters,
-                live=live)
+                live=live, thread_priority=thread_priority)
 
 
 def _run(config, count, duration, mode, spacing, isolated, progress, bag, storage, law,
-         allow_unknown, executor, stop, thrusters=None, live=None):
+         allow_unknown, executor, stop, thrusters=None, live=None, thread_priority=0):
     """Run the single vessel (``count`` None) or a fleet of ``count``: one code path."""
     fleet = count is not None
     if fleet:
@@ -229,7 +238,11 @@ def _run(config, count, duration, mode, spacing, isolated, progress, bag, storag
                     vessel.stamps = [s for s in vessel.recorder.command_stamps() if s <= grid[-1]
                                      and vessel.recorder.has_step(s, with_state=True)]
         else:
-            finished = spin_realtime(session.executor, vessels, duration, progress, stop=stop)
+            with fifo_priority(thread_priority) as refused:
+                finished = spin_realtime(session.executor, vessels, duration, progress,
+                                         stop=stop)
+            priority = {"requested": thread_priority,
+                        "granted": thread_priority > 0 and refused is None, "refused": refused}
             for vessel in vessels:
                 vessel.stamps, vessel.origin = realtime_rows(
                     vessel.recorder, duration if finished else None)
@@ -267,6 +280,8 @@ def _run(config, count, duration, mode, spacing, isolated, progress, bag, storag
         else:
             outcome = vessels[0].run
             info = outcome.info
+        if not lockstep:
+            info["thread_priority"] = priority
         if watched is not None:
             info["live"] = watched.describe()
         if recorder is not None:
