@@ -150,7 +150,10 @@ def _header():
         "Besides its table, each of the four nodes below takes rclpy's own `use_sim_time` and "
         "`start_type_description_service`, the executable's read-only `executor` (the "
         "executor the process spins on, `events` or `single`, see "
-        "[executors.md](executors.md)) and the read-only "
+        "[executors.md](executors.md)), the executable's read-only `thread_priority` (0 "
+        "or 1 to 99, default 50: the SCHED_FIFO priority of the process's threads while a "
+        "node of the loop runs in realtime, never in lockstep; 0 leaves the normal "
+        "scheduler; see [executors.md](executors.md#realtime-priority)) and the read-only "
         f"`{ALLOW_UNKNOWN}` (true: names the node does not know are ignored with a "
         "warning instead of refused). The `bag_recorder` declares its parameters in its "
         "node; they are listed in [recording.md](recording.md).",
