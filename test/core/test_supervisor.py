@@ -165,6 +165,35 @@ def test_a_paused_supervisor_leaves_no_odometry_for_a_later_reference_to_answer(
     np.testing.assert_array_equal(sup.law.state.z, np.zeros(3))
 
 
+@pytest.mark.parametrize("keep_state", [True, False])
+def test_an_odometry_left_waiting_at_a_pause_is_answered_when_it_comes_again(keep_state):
+    # Lockstep: the plant waits for the answer to odometry 50 and sends it again until it
+    # comes. Deactivated while that odometry waited for its reference, the controller
+    # once took the resent one, after its reactivation, for one already used and ignored
+    # it for good: the loop stopped (test_launch.py's lifecycle test, 1 run in ~40).
+    sup = supervisor()
+    sup.add_reference(horizon(0, length=40))
+    _commanded(sup, 0, 20)
+    assert sup.add_odometry(50 * STEP, ETA, NU).action == WAIT   # no reference covers it
+    sup.pause()
+    sup.restart(keep_state=keep_state)
+    sup.add_reference(horizon(45))
+    answer = sup.add_odometry(50 * STEP, ETA, NU)               # resent by the plant
+    assert answer.action == COMMAND and answer.stamp == 50 * STEP
+    assert sup.add_odometry(50 * STEP, ETA, NU).action == REPEAT
+    assert sup.add_odometry(19 * STEP, ETA, NU).action == IGNORE  # answered before: old
+
+
+def test_an_odometry_left_waiting_when_its_source_is_lost_is_answered_when_it_comes_again():
+    sup = supervisor()
+    sup.add_reference(horizon(0, length=40))
+    _commanded(sup, 0, 20)
+    assert sup.add_odometry(50 * STEP, ETA, NU).action == WAIT
+    assert sup.source_lost(50 * STEP, "gone").action == ZERO
+    sup.add_reference(horizon(45))
+    assert sup.add_odometry(50 * STEP, ETA, NU).action == COMMAND
+
+
 def test_after_a_restart_nothing_is_sent_before_the_first_command_and_old_stamps_stay_old():
     sup = supervisor(lockstep=False, timeout=0.05)
     sup.add_reference(horizon(0, length=400))

@@ -193,6 +193,27 @@ def test_deactivate_sends_exactly_one_zero_wrench_and_holds_z_and_k_hat(ros):
     assert bench.logged("deactivated: sent a zero wrench")
 
 
+def test_an_odometry_waiting_for_its_reference_at_deactivate_is_answered_after_activate(ros):
+    # The lockstep plant sends the odometry it waits on again until it is answered; one
+    # left waiting for its reference at the deactivation was once ignored for good.
+    bench = Bench(ros)
+    grid = ReferenceGrid(EllipseTrajectory(), 0, 1.0 / H)
+    bench.reference_pub.publish(reference_to_trajectory_msg(   # 0 to 40 ms only
+        grid.window(0, 4 * STEP), "odom", "base_link"))
+    bench.configure()
+    assert bench.node.trigger_activate() == SUCCESS
+    for k in range(5):
+        bench.answer(k)
+    bench.quiet(5)                                    # past the horizon: it waits
+    assert bench.logged("no reference covers t = 0.050 s yet")
+    assert bench.node.trigger_deactivate() == SUCCESS
+    assert bench.node.trigger_activate() == SUCCESS
+    bench.reference_pub.publish(reference_to_trajectory_msg(
+        grid.window(4 * STEP, 400 * STEP), "odom", "base_link"))
+    assert ros.spin_until(lambda: bench.node.supervisor.references_held == 2)
+    bench.answer(5)                                   # the plant's resend, answered
+
+
 @pytest.mark.parametrize("activate_from", ["initial", "held"])
 def test_activate_commands_from_the_initial_or_the_held_state(ros, activate_from):
     bench = Bench(ros, {"activate_from": activate_from})

@@ -158,7 +158,7 @@ class ControlSupervisor:
         for it; :meth:`restart` commands again.
         """
         self._latest = None
-        self._pending = None
+        self._forget_pending()
         self._previous = self._suspect = None   # the vessel moves meanwhile: no restart
         self.commanded = False
         self.holding = None
@@ -268,10 +268,23 @@ class ControlSupervisor:
         law resumes, z and K_hat held, on the next odometry (a restarted source's, which
         the restart rule then judges). Nothing is sent before the first command.
         """
-        self._latest = self._pending = None
+        self._latest = None
+        self._forget_pending()
         if not self.commanded:
             return Decision(NOTHING)
         return self._zero(now, "odometry publisher gone", detail)
+
+    def _forget_pending(self):
+        """
+        Drop the odometry waiting for its reference, and its stamp with it.
+
+        It was never answered, so the plant (lockstep) still waits for that answer and
+        sends the same odometry again: taken then as one already used, it would be
+        ignored for good and the loop would stop.
+        """
+        if self._pending is not None:
+            self._pending = None
+            self.odometry_ns = self.answered_ns
 
     def _ignore(self, detail):
         self.out_of_order += 1
