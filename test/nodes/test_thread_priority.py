@@ -8,6 +8,7 @@ without the capability (``setpriv``).
 """
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -15,8 +16,8 @@ import sys
 import pytest
 
 from conftest import subprocess_env
-from vessel_control.nodes.priority import (fifo_priority, raise_threads_to_fifo,
-                                           thread_policies)
+from vessel_control.nodes.priority import (check_thread_priority, fifo_priority,
+                                           raise_threads_to_fifo, thread_policies)
 
 TIMEOUT = 60.0
 RAISED = "threads at SCHED_FIFO priority"
@@ -114,8 +115,8 @@ def test_a_refused_priority_is_a_warning_and_the_node_runs_on():
 
 
 @pytest.mark.parametrize("value, problem", [
-    ("100", "thread_priority must be 0 (off) or 1 to 99, got 100"),
-    ("-1", "thread_priority must be 0 (off) or 1 to 99, got -1"),
+    ("100", "thread_priority must be 0 (off) or an integer from 1 to 99, got 100"),
+    ("-1", "thread_priority must be 0 (off) or an integer from 1 to 99, got -1"),
     ("1.5", "thread_priority"),
 ])
 def test_an_out_of_range_priority_is_refused_naming_the_parameter(value, problem):
@@ -127,10 +128,25 @@ def test_an_out_of_range_priority_is_refused_naming_the_parameter(value, problem
     assert "Traceback" not in result.stderr
 
 
-@pytest.mark.parametrize("priority", [0, 100])
-def test_the_core_function_takes_1_to_99_only(priority):
-    with pytest.raises(ValueError, match="thread_priority must be 0 .off. or 1 to 99"):
+@pytest.mark.parametrize("priority, problem", [
+    (0, "thread priority 0 means the normal scheduler"),
+    (100, "must be 0 .off. or an integer from 1 to 99, got 100"),
+])
+def test_the_core_function_takes_1_to_99_only(priority, problem):
+    with pytest.raises(ValueError, match=problem):
         raise_threads_to_fifo(priority)
+
+
+@pytest.mark.parametrize("value", [0, 1, 50, 99])
+def test_the_one_check_takes_0_to_99(value):
+    assert check_thread_priority(value) == value
+
+
+@pytest.mark.parametrize("value", [-1, 100, 1.5, 50.0, True, "50", None])
+def test_the_one_check_refuses_what_is_no_priority(value):
+    with pytest.raises(ValueError, match=f"must be 0 .off. or an integer from 1 to 99, "
+                                         f"got {re.escape(repr(value))}"):
+        check_thread_priority(value)
 
 
 @pytest.mark.skipif(not FIFO_ALLOWED, reason="this user may not use SCHED_FIFO")

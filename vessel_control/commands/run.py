@@ -37,7 +37,8 @@ from vessel_control.core.metrics import format_number, json_ready
 from vessel_control.params.files import resolve_config
 from vessel_control.params.live import DEFAULT_PORT
 from vessel_control.params.schema import MODES
-from vessel_control.runner.engine import (DEFAULT_EXECUTOR, DEFAULT_THREAD_PRIORITY, run_fleet,
+from vessel_control.runner.engine import (check_thread_priority, DEFAULT_EXECUTOR,
+                                          DEFAULT_THREAD_PRIORITY, run_fleet,
                                           run_scenario)
 from vessel_control.runner.files import DEFAULT_DURATION
 from vessel_control.runner.stop import RunInterrupted, RunStop, StopOnSignals
@@ -127,13 +128,10 @@ def _vessels(text):
 def _priority(text):
     """Parse ``--thread-priority``: 0 (off) or an integer from 1 to 99."""
     try:
-        value = int(text)
+        return check_thread_priority(int(text))
     except ValueError:
-        value = None
-    if value is None or not 0 <= value <= 99:
         raise argparse.ArgumentTypeError(f"must be 0 (off) or an integer from 1 to 99, got "
-                                         f"{text!r}")
-    return value
+                                         f"{text!r}") from None
 
 
 def _spacing(text):

@@ -14,7 +14,8 @@ from vessel_control.core.errors import ParameterError, VesselControlError
 from vessel_control.nodes.base import RCLError
 from vessel_control.nodes.executors import DEFAULT_EXECUTOR, EXECUTORS, make_executor
 from vessel_control.nodes.parameters import STARTUP_ERRORS
-from vessel_control.nodes.priority import DEFAULT_THREAD_PRIORITY, raise_threads_to_fifo
+from vessel_control.nodes.priority import (check_thread_priority, DEFAULT_THREAD_PRIORITY,
+                                           raise_threads_to_fifo)
 from vessel_control.params.files import read_yaml_file
 from vessel_control.params.sections import params_files_in_args
 
@@ -60,9 +61,10 @@ def _declare_priority(node):
             type=ParameterType.PARAMETER_INTEGER, read_only=True,
             additional_constraints="0 (off) or 1 to 99"))
     value = node.get_parameter(PRIORITY_PARAMETER).value
-    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= 99:
-        raise ParameterError(f"{PRIORITY_PARAMETER} must be 0 (off) or 1 to 99, got {value!r}")
-    return value
+    try:
+        return check_thread_priority(value)
+    except ValueError as exc:
+        raise ParameterError(f"{PRIORITY_PARAMETER} {exc}") from None
 
 
 def _raise_priority(node, priority):

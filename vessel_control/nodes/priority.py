@@ -17,12 +17,25 @@ policy of the thread that starts them.
 from contextlib import contextmanager
 import os
 
-__all__ = ["DEFAULT_THREAD_PRIORITY", "fifo_priority", "raise_threads_to_fifo",
-           "thread_policies"]
+__all__ = ["check_thread_priority", "DEFAULT_THREAD_PRIORITY", "fifo_priority",
+           "raise_threads_to_fifo", "thread_policies"]
 
 #: The default ``thread_priority``: ros2_control's controller_manager's.
 DEFAULT_THREAD_PRIORITY = 50
 _TASKS = "/proc/self/task"
+
+
+def check_thread_priority(value):
+    """
+    Return ``value`` as a thread priority: 0 (off) or an integer from 1 to 99.
+
+    The one check behind the executables' ``thread_priority`` parameter and ``run
+    --thread-priority``. Raises ValueError saying what is allowed (a bool, a float or a
+    string is no priority, even ``"50"``: parse it first).
+    """
+    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= 99:
+        raise ValueError(f"must be 0 (off) or an integer from 1 to 99, got {value!r}")
+    return value
 
 
 def _thread_ids():
@@ -45,8 +58,8 @@ def raise_threads_to_fifo(priority):
         raised; a thread that ended meanwhile is skipped.
 
     """
-    if not 1 <= int(priority) <= 99:
-        raise ValueError(f"thread_priority must be 0 (off) or 1 to 99, got {priority}")
+    if check_thread_priority(priority) == 0:
+        raise ValueError("thread priority 0 means the normal scheduler: nothing to raise")
     if not hasattr(os, "sched_setscheduler"):
         return "this platform has no SCHED_FIFO scheduling (os.sched_setscheduler)"
     param = os.sched_param(int(priority))

@@ -39,7 +39,8 @@ from vessel_control.core.fleet import (DEFAULT_SPACING, fleet_offsets, frame_pre
                                        vessel_count, vessel_names)
 from vessel_control.core.reference.grid import grid_ns
 from vessel_control.nodes.executors import DEFAULT_EXECUTOR
-from vessel_control.nodes.priority import DEFAULT_THREAD_PRIORITY, fifo_priority
+from vessel_control.nodes.priority import (check_thread_priority, DEFAULT_THREAD_PRIORITY,
+                                           fifo_priority)
 from vessel_control.params.check import ALLOW_UNKNOWN
 from vessel_control.params.fleet import vessel_overrides
 from vessel_control.runner.files import checked_run_file, ParametersFile
@@ -54,7 +55,8 @@ from vessel_control.runner.thrusters import (drive_by_thrusters, record_thruster
                                              settle_allocators, thrusters_of_run)
 from vessel_control.runner.vessel import bag_recorder, lockstep_clock, SHARED_TOPICS, Vessel
 
-__all__ = ["DEFAULT_EXECUTOR", "DEFAULT_THREAD_PRIORITY", "run_fleet", "run_scenario"]
+__all__ = ["check_thread_priority", "DEFAULT_EXECUTOR", "DEFAULT_THREAD_PRIORITY", "run_fleet",
+           "run_scenario"]
 
 
 def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress=None,
