@@ -40,6 +40,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from vessel_control.bags.rosbag import (BagWriter, qos_profile, RECORDING_INCOMPLETE_STATUS,
                                         STORAGES)
 from vessel_control.core.errors import ParameterError
+from vessel_control.nodes.stop_deadline import STOP_DEADLINE
 
 __all__ = ["BagRecorder", "DEFAULT_MIN_FREE_MB", "DRAIN_TIMEOUT", "main",
            "message_class", "parse_topic_spec"]
@@ -76,6 +77,9 @@ class BagRecorder(Node):
     """Subscribe to the listed topics and write every message to a bag."""
 
     NODE_NAME = "bag_recorder"
+    #: Stopped by a signal, it drains for up to DRAIN_TIMEOUT and then closes the bag:
+    #: its deadline (vessel_control.nodes.stop_deadline) adds that to every node's.
+    STOP_DEADLINE = DRAIN_TIMEOUT + STOP_DEADLINE
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)

@@ -16,6 +16,7 @@ from vessel_control.nodes.executors import DEFAULT_EXECUTOR, EXECUTORS, make_exe
 from vessel_control.nodes.parameters import STARTUP_ERRORS
 from vessel_control.nodes.priority import (check_thread_priority, DEFAULT_THREAD_PRIORITY,
                                            raise_threads_to_fifo)
+from vessel_control.nodes.stop_deadline import STOP_DEADLINE, StopDeadline
 from vessel_control.params.files import read_yaml_file
 from vessel_control.params.sections import params_files_in_args
 
@@ -92,6 +93,10 @@ def _keep_awake():
     """Nothing to do: the timer only wakes the executor."""
 
 
+def _ignore(signum, frame):
+    """Take a stop signal during the teardown without interrupting it (the deadline runs)."""
+
+
 def _file_problems(args):
     """
     Say what is wrong with the ``--params-file`` arguments in ``args``, one sentence each.
@@ -138,7 +143,10 @@ def run(node_class, args=None):
     SIGINT and SIGTERM end the spin, and so does a managed node's ``shutdown`` transition
     (its ``finished``); the node's ``before_exit()``, if it has one, then
     runs while the context is still up (the managed controller takes its ``shutdown``
-    transition there and, if it was active, sends its zero wrench).
+    transition there and, if it was active, sends its zero wrench). The first of those
+    signals also arms a deadline (:mod:`~vessel_control.nodes.stop_deadline`): a process
+    not gone ``STOP_DEADLINE`` s later (the node class's, else 2 s) prints the stack of
+    each thread and ends with 128 + the signal's number.
 
     Returns the exit status: 0 after a normal shutdown, 1 when the node refuses its
     parameters at start-up (one line per problem on stderr, each naming the node, the
@@ -163,6 +171,7 @@ def run(node_class, args=None):
 
     for signum in _STOP_SIGNALS:
         signal.signal(signum, on_signal)
+    StopDeadline(name, _STOP_SIGNALS, getattr(node_class, "STOP_DEADLINE", STOP_DEADLINE)).start()
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except (RCLError, ValueError, RuntimeError) as exc:
@@ -209,9 +218,10 @@ def run(node_class, args=None):
         # Shutting down already: a second SIGINT (a terminal's Ctrl-C reaches the whole
         # process group, and ros2 launch forwards one more) or a SIGTERM must neither
         # interrupt the teardown (a KeyboardInterrupt inside destroy_node()) nor kill the
-        # process on its way out, so they stay ignored until it exits.
+        # process on its way out. A handler that does nothing, not SIG_IGN: the signal
+        # still reaches the stop deadline, which ends a teardown that hangs.
         for signum in _STOP_SIGNALS:
-            signal.signal(signum, signal.SIG_IGN)
+            signal.signal(signum, _ignore)
         # The executor first: an interrupted wait can leave it holding the node's entities,
         # and destroy_node() would then wait for them forever.
         executor.shutdown()
