@@ -21,6 +21,7 @@ from vessel_control.nodes.stop_deadline import STOP_DEADLINE, StopDeadline
 
 TIMEOUT = 60.0
 READY = "ready to be stopped"
+TEARDOWN = "in its teardown"
 
 #: A node executable built on the package's ``run()``, hanging where the case says.
 NODE_SCRIPT = textwrap.dedent("""
@@ -44,11 +45,12 @@ NODE_SCRIPT = textwrap.dedent("""
                 time.sleep(0.01)
 
         def before_exit(self):
+            print("{teardown}", flush=True)
             while WHERE == "teardown":
                 time.sleep(0.01)
 
     sys.exit(run(StuckNode, sys.argv[:1]))
-""").format(ready=READY)
+""").format(ready=READY, teardown=TEARDOWN)
 
 #: The deadline alone: the main thread keeps on after the signal, in Python or in a read.
 BARE_SCRIPT = textwrap.dedent("""
@@ -73,16 +75,21 @@ BARE_SCRIPT = textwrap.dedent("""
 
 
 def _stop(script, case, signums, tmp_path):
-    """Start ``script``, send ``signums`` once it is ready; return ``(status, stderr)``."""
+    """
+    Start ``script``, send ``signums`` once it is ready; return ``(status, stderr)``.
+
+    A signal after the first waits until the process says it is in its teardown: two
+    sent at once reach its threads in either order.
+    """
     path = tmp_path / "stuck.py"
     path.write_text(script)
     process = subprocess.Popen([sys.executable, str(path), case], env=subprocess_env("OFF"),
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        for line in process.stdout:
-            if READY in line:
-                break
-        for signum in signums:
+        for signum, marker in zip(signums, [READY] + [TEARDOWN] * (len(signums) - 1)):
+            for line in process.stdout:
+                if marker in line:
+                    break
             process.send_signal(signum)
         _, stderr = process.communicate(timeout=TIMEOUT)
     except subprocess.TimeoutExpired:
