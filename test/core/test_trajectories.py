@@ -18,11 +18,33 @@ from vessel_control.core.laws.base import tracking_errors
 from vessel_control.core.loop.sampled import simulate_sampled
 from vessel_control.core.reference.trajectories import (bezier_blend, EllipseTrajectory,
                                                         RestToRestTrajectory,
-                                                        StationKeepingTrajectory)
+                                                        StationKeepingTrajectory,
+                                                        TranslatedTrajectory)
 from vessel_control.core.vessel.model import VesselModel, wrap_angle
 
 #: Phi of EQUATIONS.md as an independent polynomial.
 PHI = Polynomial([0, 0, 0, 0, 0, 252, -1050, 1800, -1575, 700, -126])
+
+
+# --- sample_values: the offline loop's float path ----------------------------------------
+VALUE_CASES = {
+    "ellipse": EllipseTrajectory(),
+    "ellipse_off_centre": EllipseTrajectory.from_period(
+        17.3, semi_axis_x=-3.3, center=(7.1, -2.9), initial_yaw=-0.4, yaw_rate=-0.13),
+    "rest_to_rest": RestToRestTrajectory(eta_final=(3.0, -4.0, 1.2), t_final=9.5, t_start=0.5),
+    "station": StationKeepingTrajectory((1.5, -2.5, 0.3)),
+    "translated": TranslatedTrajectory(EllipseTrajectory(), (4.0, -6.0)),
+}
+
+
+@pytest.mark.parametrize("name", VALUE_CASES)
+def test_sample_values_are_sample_to_the_bit(name):
+    trajectory = VALUE_CASES[name]
+    for t in np.concatenate([np.linspace(-1.0, 60.0, 997), [0.0, 1e-9, 123456.789]]):
+        values = trajectory.sample_values(float(t))
+        assert all(type(part) is tuple and len(part) == 3 for part in values)
+        assert all(type(v) is float for part in values for v in part)
+        assert values == tuple(tuple(part.tolist()) for part in trajectory.sample(float(t)))
 
 
 # --- Bezier blend ----------------------------------------------------------------------

@@ -259,7 +259,7 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         if not all(map(math.isfinite, state)):
             diverged = f"plant state became non-finite at t = {t:.3f} s"
         eta, nu = state[0:3], state[3:6]
-        eta_d, eta_d_dot, eta_d_ddot = trajectory.sample(t)
+        eta_d, eta_d_dot, eta_d_ddot = trajectory.sample_values(t)
         if diverged is None and check_error and math.hypot(
                 eta[0] - eta_d[0], eta[1] - eta_d[1]) > max_error:
             diverged = f"position error exceeded {max_error:g} m at t = {t:.3f} s"
@@ -305,7 +305,7 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
             allocation = thrusters.command(tau)
             if achieved_feedback and hasattr(controller, "achieved"):
                 controller.achieved(tuple(allocation.wrench.tolist()), tau)
-        records.append((eta, nu, eta_d.tolist(), eta_d_dot.tolist(), e, e_dot, s, z, k_hat, tau,
+        records.append((eta, nu, eta_d, eta_d_dot, e, e_dot, s, z, k_hat, tau,
                         disturbance.body_force_values(t, eta, nu)))
         if thrusters is not None:
             # The thrusters' wrench, sub-interval by sub-interval; the row gets what it was.

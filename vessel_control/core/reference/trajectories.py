@@ -24,6 +24,16 @@ class Trajectory:
         """``(eta_d, eta_d_dot, eta_d_ddot)`` at time ``t`` (s), each shape (3,)."""
         raise NotImplementedError
 
+    def sample_values(self, t):
+        """
+        Return :meth:`sample` at ``t`` as three tuples of three floats: the same values.
+
+        The offline loop's path (numpy's per-call cost dominates on 3-vectors); a
+        trajectory with a faster way overrides it, with the same arithmetic.
+        """
+        eta, eta_dot, eta_ddot = self.sample(t)
+        return tuple(eta.tolist()), tuple(eta_dot.tolist()), tuple(eta_ddot.tolist())
+
     def sample_many(self, times):
         """Sample at an array of times: three arrays of shape (N, 3)."""
         samples = [self.sample(float(t)) for t in np.asarray(times, dtype=float)]
@@ -61,6 +71,15 @@ class EllipseTrajectory(Trajectory):
         eta_dot = np.array([ax * w * c, -ay * w * s, self.yaw_rate])
         eta_ddot = np.array([-ax * w * w * s, -ay * w * w * c, 0.0])
         return eta, eta_dot, eta_ddot
+
+    def sample_values(self, t):
+        # sample()'s arithmetic on floats: float64 and Python floats round alike.
+        w, ax, ay = self.angular_rate, self.semi_axis_x, self.semi_axis_y
+        s, c = math.sin(w * t), math.cos(w * t)
+        cx, cy = self.center.tolist()
+        return ((cx + ax * s, cy + ay * c, self.initial_yaw + self.yaw_rate * t),
+                (ax * w * c, -ay * w * s, self.yaw_rate),
+                (-ax * w * w * s, -ay * w * w * c, 0.0))
 
 
 def bezier_blend(tau):
