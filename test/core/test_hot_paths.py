@@ -9,6 +9,7 @@ from vessel_control.core.disturbances import ConstantDisturbance, PaperDisturban
 from vessel_control.core.reference.grid import ReferenceGrid, SampledReference
 from vessel_control.core.reference.trajectories import EllipseTrajectory
 from vessel_control.core.vessel import integration
+from vessel_control.core.vessel.current import Current
 from vessel_control.core.vessel.model import VesselModel
 
 M = np.array([[1.1274, 0.0, 0.0], [0.0, 1.8902, -0.0744], [0.0, -0.0744, 0.1274]])
@@ -34,6 +35,28 @@ def test_the_fused_rk4_stage_is_the_models_arithmetic(monkeypatch, scale):
         substeps = int(rng.integers(1, 12))
         args = (model, disturbance, state, tau, t0, t0 + 0.01, substeps)
         assert integration.rk4_plant(*args) == _generic(monkeypatch, *args)
+
+
+STEPPER_CASES = {
+    "paper": (VesselModel(M, D), PaperDisturbance(0.7), None),
+    "constant": (VesselModel(M, D), ConstantDisturbance([1.0, -0.5, 0.1]), None),
+    "current": (VesselModel(M, D), PaperDisturbance(), Current(0.4, 2.0)),
+}
+
+
+@pytest.mark.parametrize("case", STEPPER_CASES)
+def test_a_runs_plant_stepper_gives_the_floats_of_rk4_plant(case):
+    # One stepper for a run of commands (its held command changes every call).
+    model, disturbance, current = STEPPER_CASES[case]
+    advance = integration.plant_stepper(model, disturbance, current)
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        state = tuple(rng.uniform(-30.0, 30.0, 6).tolist())
+        tau = tuple(rng.uniform(-5.0, 5.0, 3).tolist())
+        t0 = float(rng.uniform(0.0, 500.0))
+        substeps = int(rng.integers(1, 12))
+        assert advance(state, tau, t0, t0 + 0.01, substeps) == integration.rk4_plant(
+            model, disturbance, state, tau, t0, t0 + 0.01, substeps, current=current)
 
 
 def test_the_fused_stage_is_only_taken_for_the_linear_model_under_the_papers_delta():

@@ -26,7 +26,7 @@ from vessel_control.core.filters import LowPassFilter
 from vessel_control.core.link import impairment_draws, loop_impairments, loop_stream
 from vessel_control.core.loop.actuated import ActuatedPlant
 from vessel_control.core.validate import as_vector, NON_NEGATIVE, positive, scalar
-from vessel_control.core.vessel.integration import integrate_plant, INTEGRATORS, rk4_plant
+from vessel_control.core.vessel.integration import integrate_plant, INTEGRATORS, plant_stepper
 from vessel_control.core.vessel.model import wrap_angle
 
 __all__ = ["DIVERGENCE", "SimulationResult", "initial_state", "simulate_sampled"]
@@ -248,6 +248,8 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
     report_every = max(1, steps // 20)
     diverged = None
     check_error = math.isfinite(max_error)
+    # The plant's RK4 with its constants bound once for the run (the same floats).
+    stepper = plant_stepper(model, disturbance, current) if integrator == "rk4" else None
     started = time.perf_counter()
     # Plain tuples in the loop; numpy's per-call cost would dominate on 3-vectors.
     for k in range(steps + 1):
@@ -312,7 +314,8 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
             if k < steps:
                 state, applied_wrench = thrusters.integrate(
                     lambda x, w, a, b: _integrate_values(model, disturbance, x, w, a, b,
-                                                         integrator, 1, b - a, current),
+                                                         integrator, 1, b - a, current,
+                                                         stepper),
                     state, t, t_next)
             else:
                 applied_wrench = thrusters.instant()
@@ -323,12 +326,12 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
             while timed and arrivals and arrivals[0][0] < t_next - _SAMPLE_SNAP:
                 arrival, _, command = heapq.heappop(arrivals)
                 state = _integrate_values(model, disturbance, state, applied, start, arrival,
-                                          integrator, substeps, h, current)
+                                          integrator, substeps, h, current, stepper)
                 start, applied = arrival, command
             if timed:
                 tau = applied
             state = _integrate_values(model, disturbance, state, tau, start, t_next,
-                                      integrator, substeps, h, current)
+                                      integrator, substeps, h, current, stepper)
         if progress is not None and k % report_every == 0:
             progress(k / steps)
     wall = time.perf_counter() - started
@@ -352,14 +355,20 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
 
 
 def _integrate_values(model, disturbance, state, tau, t0, t1, integrator, substeps, h,
-                      current=None):
-    """Advance the state tuple from ``t0`` to ``t1`` with ``tau`` held (RK4: substeps per h)."""
+                      current=None, stepper=None):
+    """
+    Advance the state tuple from ``t0`` to ``t1`` with ``tau`` held (RK4: substeps per h).
+
+    ``stepper``: the run's :func:`plant_stepper` of the same model, disturbance and
+    current (built once), else one is made for this call.
+    """
     if t1 <= t0:
         return state
     if integrator == "rk4":
         count = int(substeps) if t1 - t0 > h - _SAMPLE_SNAP else \
             max(1, math.ceil(int(substeps) * (t1 - t0) / h - 1e-9))
-        return rk4_plant(model, disturbance, state, tau, t0, t1, count, current=current)
+        advance = stepper or plant_stepper(model, disturbance, current)
+        return advance(state, tau, t0, t1, count)
     return tuple(integrate_plant(model, disturbance, np.array(state), tau, t0, t1,
                                  integrator, current=current).tolist())
 

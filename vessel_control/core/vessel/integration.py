@@ -8,7 +8,7 @@ from vessel_control.core.disturbances import PaperDisturbance
 from vessel_control.core.errors import ParameterError
 from vessel_control.core.vessel.model import VesselModel
 
-__all__ = ["INTEGRATORS", "integrate_plant", "rk4_plant"]
+__all__ = ["INTEGRATORS", "integrate_plant", "plant_stepper", "rk4_plant"]
 
 #: ``integrate_plant``'s methods: fixed-step RK4 on plain floats, or adaptive DOP853.
 INTEGRATORS = ("rk4", "accurate")
@@ -72,13 +72,32 @@ def _paper_rate(model, disturbance, tau):
     cos and sin of the yaw taken once per stage instead of three times, those of the time
     once instead of twice, and no calls or tuples between the two.
     """
+    plant = _paper_plant(model, disturbance)
+    if plant is None:
+        return None
+    rate, hold = plant
+    hold(tau)
+    return rate
+
+
+def _paper_plant(model, disturbance):
+    """
+    Return ``(rate, hold)`` of :func:`_paper_rate`'s stage, or None where it does not apply.
+
+    ``hold(tau)`` sets the command that ``rate(t, psi, u, v, r)`` holds: the model's
+    constants are bound once, for every step of a run (:func:`plant_stepper`).
+    """
     if type(model) is not VesselModel or type(disturbance) is not PaperDisturbance:
         return None
     (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = model._D_rows
     (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = model._M_inv_rows
     k = disturbance.scale
-    tau0, tau1, tau2 = tau
+    tau0 = tau1 = tau2 = 0.0
     cos, sin = math.cos, math.sin
+
+    def hold(tau):
+        nonlocal tau0, tau1, tau2
+        tau0, tau1, tau2 = tau
 
     def rate(t, psi, u, v, r):
         c, s = cos(psi), sin(psi)
@@ -95,7 +114,28 @@ def _paper_rate(model, disturbance, tau):
                 m00 * f0 + m01 * f1 + m02 * f2,
                 m10 * f0 + m11 * f1 + m12 * f2,
                 m20 * f0 + m21 * f1 + m22 * f2)
-    return rate
+    return rate, hold
+
+
+def plant_stepper(model, disturbance, current=None):
+    """
+    Return ``advance(state, tau, t0, t1, substeps)``: :func:`rk4_plant` with the plant bound.
+
+    The same floats as ``rk4_plant(model, disturbance, state, tau, t0, t1, substeps,
+    current=current)``; for the fused stage the model's constants are unpacked once for
+    a whole run instead of once a step (the offline loop's per-step cost).
+    """
+    plant = None if current is not None else _paper_plant(model, disturbance)
+    if plant is None:
+        def advance(state, tau, t0, t1, substeps):
+            return rk4_plant(model, disturbance, state, tau, t0, t1, substeps, current=current)
+        return advance
+    rate, hold = plant
+
+    def advance_fused(state, tau, t0, t1, substeps):
+        hold(tau)
+        return _rk4_fused(rate, state, t0, t1, substeps)
+    return advance_fused
 
 
 def _rk4_fused(rate, state, t0, t1, substeps):
