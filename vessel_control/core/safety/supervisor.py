@@ -1,23 +1,22 @@
 """
 The fail-safe rules around a control law, on time-stamped inputs (no ROS).
 
-A controller node receives odometry and reference horizons as they come, out of order or
-stale at times, and must decide at every cycle whether to command, to send a zero wrench
-or to wait. :class:`ControlSupervisor` holds those rules and the law's inputs; the node
-only converts messages and publishes what :class:`Decision` says.
+A controller node receives odometry and reference horizons as they come, out of order or stale
+at times, and must decide at every cycle whether to command, to send a zero wrench or to wait.
+:class:`ControlSupervisor` holds those rules and the law's inputs; the node only converts
+messages and publishes what :class:`Decision` says.
 
 The rules, each measured in docs/failsafes.md: an input no newer than one already used is
 ignored and counted; once the law has commanded, a cycle whose inputs are older than
 ``state_timeout``, whose odometry no held reference covers, or whose step fails or gives
-non-finite values answers with a zero wrench, z and K_hat held (neither integrated nor
-reset) until fresh data come; before its first command it sends nothing. Per odometry
-(lockstep, or an event-driven realtime controller) the law steps once per odometry and
-answers with its stamp, the same odometry again getting the same answer; on a timer,
-:meth:`ControlSupervisor.tick` steps with the latest odometry at the caller's clock. A
-vessel that restarted (time going back, or the state jumping, by
-:class:`~vessel_control.core.safety.rules.RestartRule`) resets the law once a second
-odometry confirms it, never on one stray message; a start that joins a running vessel is
-bumpless (:mod:`vessel_control.core.safety.bumpless`).
+non-finite values answers with a zero wrench, z and K_hat held (neither integrated nor reset)
+until fresh data come; before its first command it sends nothing. Per odometry (lockstep, or an
+event-driven realtime controller) the law steps once per odometry and answers with its stamp,
+the same odometry again getting the same answer; on a timer, :meth:`ControlSupervisor.tick`
+steps with the latest odometry at the caller's clock. A vessel that restarted (time going back,
+or the state jumping, by :class:`~vessel_control.core.safety.rules.RestartRule`) resets the law
+once a second odometry confirms it, never on one stray message; a start that joins a running
+vessel is bumpless (:mod:`vessel_control.core.safety.bumpless`).
 
 Stamps are integer nanoseconds.
 """
@@ -122,7 +121,7 @@ class ControlSupervisor:
         The law starts from its initial state (z = 0, K_hat(0)), or from its state as held
         when ``keep_state``. Odometry held from before is forgotten and, as at start,
         nothing is sent before the first command; the references are kept (the plan has
-        not changed) and so are the stamps already used, so that older inputs stay ignored.
+        not changed) and so are the stamps answered, so that older inputs stay ignored.
         """
         if not keep_state:
             self.law.reset()
@@ -133,9 +132,8 @@ class ControlSupervisor:
         """
         Take a command heard on the vessel's command topic (``stamp`` ns, body ``tau``).
 
-        Only those heard before this supervisor's own first command since its start
-        count (the later ones are its own): the last of them is what the vessel is getting
-        when a start joins it.
+        Only those before this supervisor's own first command since its start count: the
+        last of them is what the vessel is getting when a start joins it.
         """
         if not self.commanded:
             self._heard = (int(stamp), np.array(tau, dtype=float))
@@ -157,8 +155,7 @@ class ControlSupervisor:
         The odometry held is forgotten, so that no reference arriving later steps the law
         for it; :meth:`restart` commands again.
         """
-        self._latest = None
-        self._forget_pending()
+        self._forget_held_odometry()
         self._previous = self._suspect = None   # the vessel moves meanwhile: no restart
         self.commanded = False
         self.holding = None
@@ -197,8 +194,7 @@ class ControlSupervisor:
         if any(held.first_ns == stamp for held in self._references):
             return self._ignore(f"stamp {stamp * 1e-9:.9f} s is already held")
         if used is not None and stamp < used:
-            return self._ignore(f"stamp {stamp * 1e-9:.9f} s is older than the reference "
-                                f"in use")
+            return self._ignore(f"stamp {stamp * 1e-9:.9f} s is older than the reference in use")
         self._add_held(reference)
         if self._pending is not None:
             return self._answer_pending()
@@ -207,8 +203,7 @@ class ControlSupervisor:
     def _add_held(self, reference):
         stamp = reference.first_ns
         self._references.append(reference)
-        self.reference_ns = stamp if self.reference_ns is None else max(self.reference_ns,
-                                                                        stamp)
+        self.reference_ns = stamp if self.reference_ns is None else max(self.reference_ns, stamp)
 
     def add_odometry(self, stamp, eta, nu):
         """Take a measured state (``eta`` Earth pose, ``nu`` body velocity); a Decision."""
@@ -268,23 +263,16 @@ class ControlSupervisor:
         law resumes, z and K_hat held, on the next odometry (a restarted source's, which
         the restart rule then judges). Nothing is sent before the first command.
         """
-        self._latest = None
-        self._forget_pending()
+        self._forget_held_odometry()
         if not self.commanded:
             return Decision(NOTHING)
         return self._zero(now, "odometry publisher gone", detail)
 
-    def _forget_pending(self):
-        """
-        Drop the odometry waiting for its reference, and its stamp with it.
-
-        It was never answered, so the plant (lockstep) still waits for that answer and
-        sends the same odometry again: taken then as one already used, it would be
-        ignored for good and the loop would stop.
-        """
-        if self._pending is not None:
-            self._pending = None
-            self.odometry_ns = self.answered_ns
+    def _forget_held_odometry(self):
+        """Forget the odometry held; one awaiting its reference, never answered, comes again."""
+        if self._pending is not None:    # its stamp unused: the lockstep plant resends it
+            self._pending, self.odometry_ns = None, self.answered_ns
+        self._latest = None
 
     def _ignore(self, detail):
         self.out_of_order += 1
