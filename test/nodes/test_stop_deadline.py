@@ -41,12 +41,14 @@ NODE_SCRIPT = textwrap.dedent("""
 
         def hang_in_a_callback(self):
             print("{ready}", flush=True)   # spinning: the signal cannot come too early
+            if WHERE == "finished":
+                self.finished = True         # as a managed node's shutdown transition
             while WHERE == "callback":
                 time.sleep(0.01)
 
         def before_exit(self):
             print("{teardown}", flush=True)
-            while WHERE == "teardown":
+            while WHERE in ("teardown", "finished"):
                 time.sleep(0.01)
 
     sys.exit(run(StuckNode, sys.argv[:1]))
@@ -120,6 +122,14 @@ def test_the_second_signal_neither_restarts_nor_renames_the_deadline(tmp_path):
     assert status == 128 + signal.SIGINT, stderr
     assert "did not stop within 0.5 s of SIGINT" in stderr
     assert stderr.count("did not stop") == 1
+
+
+def test_a_teardown_that_hangs_after_a_shutdown_transition_is_ended_too(tmp_path):
+    status, stderr = _stop(NODE_SCRIPT, "finished", [], tmp_path)
+    assert status == 1, stderr
+    assert "stuck_node: did not stop within 0.5 s of its shutdown; ending it now (status 1)" \
+        in stderr
+    assert "before_exit" in stderr.split("Where each thread was:")[1], stderr
 
 
 def test_a_node_that_does_not_hang_stops_cleanly_before_its_deadline(tmp_path):

@@ -93,10 +93,6 @@ def _keep_awake():
     """Nothing to do: the timer only wakes the executor."""
 
 
-def _ignore(signum, frame):
-    """Take a stop signal during the teardown without interrupting it (the deadline runs)."""
-
-
 def _file_problems(args):
     """
     Say what is wrong with the ``--params-file`` arguments in ``args``, one sentence each.
@@ -144,9 +140,10 @@ def run(node_class, args=None):
     (its ``finished``); the node's ``before_exit()``, if it has one, then
     runs while the context is still up (the managed controller takes its ``shutdown``
     transition there and, if it was active, sends its zero wrench). The first of those
-    signals also arms a deadline (:mod:`~vessel_control.nodes.stop_deadline`): a process
-    not gone ``STOP_DEADLINE`` s later (the node class's, else 2 s) prints the stack of
-    each thread and ends with 128 + the signal's number.
+    signals also arms a deadline (:mod:`~vessel_control.nodes.stop_deadline`), as does a
+    teardown that follows a ``shutdown`` transition: a process not gone ``STOP_DEADLINE``
+    s later (the node class's, else 2 s) prints the stack of each thread and ends, with
+    128 + the signal's number (1 after a transition).
 
     Returns the exit status: 0 after a normal shutdown, 1 when the node refuses its
     parameters at start-up (one line per problem on stderr, each naming the node, the
@@ -171,7 +168,8 @@ def run(node_class, args=None):
 
     for signum in _STOP_SIGNALS:
         signal.signal(signum, on_signal)
-    StopDeadline(name, _STOP_SIGNALS, getattr(node_class, "STOP_DEADLINE", STOP_DEADLINE)).start()
+    deadline = StopDeadline(name, _STOP_SIGNALS,
+                            getattr(node_class, "STOP_DEADLINE", STOP_DEADLINE)).start()
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except (RCLError, ValueError, RuntimeError) as exc:
@@ -206,6 +204,7 @@ def run(node_class, args=None):
             linger = time.monotonic() + FINALIZED_LINGER    # let the reply go out
             while not stop and rclpy.ok() and time.monotonic() < linger:
                 executor.spin_once(timeout_sec=0.05)
+        deadline.arm(stop[0] if stop else None)    # from here on the node is stopping
         if rclpy.ok() and hasattr(node, "before_exit"):
             node.before_exit()
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -217,11 +216,13 @@ def run(node_class, args=None):
     finally:
         # Shutting down already: a second SIGINT (a terminal's Ctrl-C reaches the whole
         # process group, and ros2 launch forwards one more) or a SIGTERM must neither
-        # interrupt the teardown (a KeyboardInterrupt inside destroy_node()) nor kill the
-        # process on its way out. A handler that does nothing, not SIG_IGN: the signal
-        # still reaches the stop deadline, which ends a teardown that hangs.
+        # interrupt the teardown (a KeyboardInterrupt inside destroy_node(), or a system
+        # call of the middleware's cut short by a handler) nor kill the process on its
+        # way out, so they stay ignored until it exits. The deadline, armed by the first
+        # signal (or now, after a shutdown transition), ends a teardown that hangs.
         for signum in _STOP_SIGNALS:
-            signal.signal(signum, _ignore)
+            signal.signal(signum, signal.SIG_IGN)
+        deadline.arm(stop[0] if stop else None)
         # The executor first: an interrupted wait can leave it holding the node's entities,
         # and destroy_node() would then wait for them forever.
         executor.shutdown()

@@ -11,9 +11,10 @@ lease. So the first stop signal arms a deadline, watched from a thread of its ow
 learns of the signal through :func:`signal.set_wakeup_fd` (written by the C-level
 handler even while the main thread is blocked in C). At the deadline the process prints
 why and the stack of every thread (where it hung), then ends with ``128 + signal``, the
-status a shell reports for a process the signal killed. A GIL-free backstop
-(:func:`faulthandler.dump_traceback_later`) ends it a second later with status 1 should
-no Python thread be able to run.
+status a shell reports for a process the signal killed. A hang inside C++ that holds the
+GIL (seen here in rclpy's ``Node.destroy_node`` and the events executor's ``shutdown``)
+lets no Python thread run: a GIL-free backstop (:func:`faulthandler.dump_traceback_later`)
+then prints the stacks and ends it half a second later with status 1.
 """
 
 import faulthandler
@@ -27,7 +28,7 @@ __all__ = ["STOP_DEADLINE", "StopDeadline"]
 #: Wall-clock seconds from the first SIGINT or SIGTERM within which an executable exits.
 STOP_DEADLINE = 2.0
 #: How much later (s) the GIL-free backstop ends a process the deadline could not.
-_BACKSTOP_DELAY = 1.0
+_BACKSTOP_DELAY = 0.5
 
 
 class StopDeadline:
@@ -70,8 +71,12 @@ class StopDeadline:
                 if signum in self._signals:
                     self.arm(signum)
 
-    def arm(self, signum):
-        """Start the deadline for a stop asked by ``signum``; later calls change nothing."""
+    def arm(self, signum=None):
+        """
+        Start the deadline for a stop asked by ``signum``; later calls change nothing.
+
+        ``signum`` None: a stop that no signal asked for (a ``shutdown`` transition).
+        """
         if not self._armed.acquire(blocking=False):
             return
         stream = self._stream or sys.stderr
@@ -82,15 +87,19 @@ class StopDeadline:
         self._timer.start()
 
     def _expire(self, signum, stream):
+        if signum is None:
+            cause, status = "its shutdown", 1
+        else:
+            try:
+                cause = signal.Signals(signum).name
+            except ValueError:
+                cause = f"signal {signum}"
+            status = 128 + signum
         try:
-            name = signal.Signals(signum).name
-        except ValueError:
-            name = f"signal {signum}"
-        try:
-            stream.write(f"{self.name}: did not stop within {self.seconds:g} s of {name}; "
-                         f"ending it now (status {128 + signum}). Where each thread was:\n")
+            stream.write(f"{self.name}: did not stop within {self.seconds:g} s of {cause}; "
+                         f"ending it now (status {status}). Where each thread was:\n")
             stream.flush()
             faulthandler.dump_traceback(file=stream, all_threads=True)
             stream.flush()
         finally:
-            os._exit(128 + signum)
+            os._exit(status)
