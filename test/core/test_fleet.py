@@ -13,9 +13,9 @@ import pytest
 from vessel_control.core.disturbances import (ConstantDisturbance, GaussMarkovDisturbance,
                                               PaperDisturbance, SinusoidalDisturbance)
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.fleet import (fleet_offsets, frame_prefix, LockstepClock,
-                                       prefixed_frame, SharedClockStep, vessel_count,
-                                       vessel_names)
+from vessel_control.core.fleet import (fleet_group, fleet_offsets, frame_prefix, group_spec,
+                                       LockstepClock, prefixed_frame, SharedClockStep,
+                                       vessel_count, vessel_names)
 from vessel_control.core.reference.trajectories import EllipseTrajectory, TranslatedTrajectory
 from vessel_control.messages.cdr import clock_from_cdr, clock_to_cdr
 from vessel_control.params.files import load_parameters_file, resolve_config
@@ -183,3 +183,32 @@ def test_the_clock_node_settings():
     settings = clock_settings({"vessels": ["/vessel1/", "vessel2"], "rate_hz": 50.0})
     assert settings.vessels == ("vessel1", "vessel2")
     assert settings.period_ns == 2e7 and settings.command_topic == "cmd_wrench"
+
+
+@pytest.mark.parametrize("count, groups, sizes", [
+    (1, 1, [1]), (2, 2, [1, 1]), (5, 1, [5]), (5, 2, [3, 2]), (10, 3, [4, 3, 3]),
+    (10, 4, [3, 3, 2, 2]), (7, 7, [1] * 7)])
+def test_a_fleets_groups_are_contiguous_blocks_the_larger_first(count, groups, sizes):
+    blocks = [fleet_group(count, index, groups) for index in range(groups)]
+    assert [len(block) for block in blocks] == sizes
+    assert [i for block in blocks for i in block] == list(range(count))
+
+
+@pytest.mark.parametrize("count, index, groups, match", [
+    (2, 0, 3, "3 groups for 2 vessels"), (4, 2, 2, r"group index must be an integer in 0\.\.1"),
+    (4, -1, 2, "group index"), (4, 0, 0, "the number of groups must be an integer >= 1"),
+    (4, 1.0, 2, "group index")])
+def test_a_fleet_group_refuses_bad_counts_and_indices(count, index, groups, match):
+    with pytest.raises(ParameterError, match=match):
+        fleet_group(count, index, groups)
+
+
+@pytest.mark.parametrize("text, parsed", [("1/1", (0, 1)), ("2/3", (1, 3)), (" 3 / 3 ", (2, 3))])
+def test_group_spec_reads_one_based_groups(text, parsed):
+    assert group_spec(text) == parsed
+
+
+@pytest.mark.parametrize("text", ["0/2", "3/2", "2", "1/2/3", "a/b", "-1/2", "1.5/2", ""])
+def test_group_spec_refuses_anything_but_i_of_p(text):
+    with pytest.raises(ParameterError, match="a group is I/P"):
+        group_spec(text)

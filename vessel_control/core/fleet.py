@@ -15,6 +15,10 @@ its odometry of step ``k`` has arrived (or the wait timed out); then ``/clock`` 
 to step ``k + 1``, once for all. Each plant (:class:`SharedClockStep`) steps when both its
 own command has come and the clock has reached its next step, in whichever order the two
 arrive.
+
+A fleet may be spread over processes (or machines) in groups: group ``g`` of ``G`` holds
+a contiguous share of the vessels (:func:`fleet_group`), the first group also the clock.
+The rule is unchanged, so each vessel still gives the single vessel's result.
 """
 
 import math
@@ -24,7 +28,8 @@ from vessel_control.core.errors import ParameterError
 from vessel_control.core.reference.grid import grid_ns
 
 __all__ = ["DEFAULT_SPACING", "LockstepClock", "SharedClockStep", "VESSEL_PREFIX",
-           "fleet_offsets", "frame_prefix", "prefixed_frame", "vessel_count", "vessel_names"]
+           "fleet_group", "fleet_offsets", "frame_prefix", "group_spec", "prefixed_frame",
+           "vessel_count", "vessel_names"]
 
 VESSEL_PREFIX = "vessel"
 #: Distance (m) between neighbouring vessels' start poses and references, along x:
@@ -59,6 +64,52 @@ def vessel_count(value, name="vessels"):
 def vessel_names(count):
     """Return the namespaces of a fleet of ``count`` vessels: ``vessel1`` ... ``vessel<N>``."""
     return [f"{VESSEL_PREFIX}{i}" for i in range(1, vessel_count(count) + 1)]
+
+
+def fleet_group(count, index, groups):
+    """
+    Return the 0-based indices of the vessels of group ``index`` (0-based) of ``groups``.
+
+    The fleet's vessels are dealt in contiguous blocks whose sizes differ by at most
+    one, the larger first: 10 vessels in 3 groups are 4, 3 and 3.
+
+    Raises
+    ------
+    ParameterError
+        If ``groups`` is not between 1 and ``count``, or ``index`` not below it.
+
+    """
+    count = vessel_count(count)
+    groups = vessel_count(groups, "the number of groups")
+    if groups > count:
+        raise ParameterError(f"{groups} groups for {count} vessels: each group needs a vessel "
+                             f"(at most {count})")
+    if not (isinstance(index, numbers.Integral) and 0 <= index < groups):
+        raise ParameterError(f"group index must be an integer in 0..{groups - 1}, got "
+                             f"{index!r}")
+    size, larger = divmod(count, groups)
+    start = index * size + min(index, larger)
+    return list(range(start, start + size + (1 if index < larger else 0)))
+
+
+def group_spec(text):
+    """
+    Parse a group as given on a command line, ``"I/P"`` (group I of P): ``(I - 1, P)``.
+
+    Raises
+    ------
+    ParameterError
+        For anything but two integers with ``1 <= I <= P`` (``"0/2"``, ``"3/2"``, ``"2"``).
+
+    """
+    parts = str(text).split("/")
+    if len(parts) != 2 or not all(part.strip().isdigit() for part in parts):
+        raise ParameterError(f"a group is I/P, group I of P, with integers 1 <= I <= P "
+                             f"(group 2 of 3: 2/3), got {text!r}")
+    index, groups = (int(part) for part in parts)
+    if not 1 <= index <= groups:
+        raise ParameterError(f"a group is I/P, group I of P, with 1 <= I <= P, got {text!r}")
+    return index - 1, groups
 
 
 def frame_prefix(namespace):
