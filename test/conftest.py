@@ -17,6 +17,8 @@ import time
 
 import pytest
 
+from vessel_control.runner.domains import DOMAIN_POOL, try_claim
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
 
 #: The checkout: its benchmarks/ (beside the package, not installed) are tested from here.
@@ -26,7 +28,7 @@ if CHECKOUT not in sys.path:
 
 # The domain ids the tests' processes use, each claimed before use (ROS 2 on Linux takes
 # 0..101; the benchmarks use 215..232, and 0 is the default a user's own graph is on).
-_POOL = range(10, 102)
+_POOL = DOMAIN_POOL
 _DOMAINS = itertools.cycle(_POOL)
 for _ in range(os.getpid() % len(_POOL)):
     next(_DOMAINS)
@@ -43,44 +45,20 @@ def claim_domain():
     Return a domain id no other test run on this machine holds, and hold it.
 
     Two suites run at once must not meet on a domain: each id is claimed with a lock file
-    (created exclusively, holding the claimant's pid; a dead claimant's file is taken
-    over). A process keeps its last few claims and releases the older ones.
+    (:func:`vessel_control.runner.domains.try_claim`, which a fleet spread over processes
+    claims its domain with too). A process keeps its last few claims and releases the
+    older ones.
     """
     for _ in range(len(_POOL)):
         domain = next(_DOMAINS)
-        lock = os.path.join(_LOCK_DIR, f"vessel_control-test-domain-{domain}")
-        try:
-            handle = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:
-            try:
-                with open(lock, encoding="ascii") as stream:
-                    owner = int(stream.read() or 0)
-            except (OSError, ValueError):
-                continue
-            if owner == os.getpid() or _alive(owner):
-                continue
-            os.remove(lock)                       # its claimant is gone
-            try:
-                handle = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            except FileExistsError:
-                continue
-        os.write(handle, str(os.getpid()).encode("ascii"))
-        os.close(handle)
+        lock = try_claim(domain, _LOCK_DIR)
+        if lock is None:
+            continue
         _CLAIMED.append(lock)
         while len(_CLAIMED) > _KEEP_CLAIMED:
             _release(_CLAIMED.popleft())
         return domain
     return next(_DOMAINS)                         # all held: share one rather than fail
-
-
-def _alive(pid):
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _release(lock):
