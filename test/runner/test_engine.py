@@ -198,7 +198,8 @@ def test_a_stalled_run_says_what_its_plant_waits_for():
         def waiting_for(self):
             return "the command answering odometry t = 1.230 s on /cmd_wrench"
 
-    message = spin._stall_message(WaitingPlant(), single=True)
-    assert message.startswith("the lockstep run stalled at t = 1.230 s (step 123)")
+    message = spin._stall_message(WaitingPlant(), single=True, allowed=spin.STALL_TIMEOUT)
+    assert message.startswith("the lockstep run stalled at t = 1.230 s (step 123): no step "
+                              "for 10 s")
     assert message.endswith("waiting for the command answering odometry t = 1.230 s on "
                             "/cmd_wrench")

@@ -35,8 +35,8 @@ import math
 import time
 
 from vessel_control.core.errors import ParameterError
-from vessel_control.core.fleet import (DEFAULT_SPACING, fleet_offsets, frame_prefix,
-                                       vessel_count, vessel_names)
+from vessel_control.core.fleet import (DEFAULT_SPACING, fleet_group, fleet_offsets,
+                                       frame_prefix, vessel_count, vessel_names)
 from vessel_control.core.reference.grid import grid_ns
 from vessel_control.nodes.executors import DEFAULT_EXECUTOR
 from vessel_control.nodes.priority import (check_thread_priority, DEFAULT_THREAD_PRIORITY,
@@ -142,7 +142,7 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress
 def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_SPACING,
               isolated=True, progress=None, bag=None, storage="mcap", law=None,
               allow_unknown=False, executor=DEFAULT_EXECUTOR, stop=None, thrusters=None,
-              live=None, thread_priority=0):
+              live=None, thread_priority=0, group=None):
     """
     Run ``vessels`` vessels on the parameters file ``config`` for ``duration`` seconds.
 
@@ -162,10 +162,17 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
         Distance (m) between neighbours' start poses and references, along x.
     bag : str, optional
         One rosbag2 bag of every vessel's topics (and ``/clock``).
+    group : (int, int), optional
+        ``(index, groups)``: run only group ``index`` (0-based) of the fleet dealt into
+        ``groups`` (:func:`~vessel_control.core.fleet.fleet_group`); the other groups run
+        elsewhere on the same ROS domain (``isolated`` False), and in lockstep the first
+        group's clock waits for every vessel. :mod:`~vessel_control.runner.spread` runs
+        the groups as processes of one machine.
 
     Returns
     -------
     FleetRun
+        Of this group's vessels, when ``group`` is given.
 
     Raises
     ------
@@ -180,25 +187,35 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
     return _run(config, vessels, duration=duration, mode=mode, spacing=spacing,
                 isolated=isolated, progress=progress, bag=bag, storage=storage, law=law,
                 allow_unknown=allow_unknown, executor=executor, stop=stop, thrusters=thrusters,
-                live=live, thread_priority=thread_priority)
+                live=live, thread_priority=thread_priority, group=group)
 
 
 def _run(config, count, duration, mode, spacing, isolated, progress, bag, storage, law,
-         allow_unknown, executor, stop, thrusters=None, live=None, thread_priority=0):
-    """Run the single vessel (``count`` None) or a fleet of ``count``: one code path."""
+         allow_unknown, executor, stop, thrusters=None, live=None, thread_priority=0,
+         group=None):
+    """
+    Run the single vessel (``count`` None) or a fleet of ``count``: one code path.
+
+    ``group`` ``(index, groups)`` runs only that group's vessels of the fleet
+    (:func:`~vessel_control.core.fleet.fleet_group`), the others being elsewhere on the
+    ROS graph; in lockstep the first group holds the clock of all ``count``.
+    """
     fleet = count is not None
     if fleet:
         count = vessel_count(count)
         offsets = fleet_offsets(count, spacing)
+        members = range(count) if group is None else fleet_group(count, *group)
     path, document, duration, horizons, tail_after = checked_run_file(
         config, mode, duration, allow_unknown, executor)
     lockstep = mode == "lockstep"
     if fleet:
-        vessels = [Vessel(name, offset, vessel_overrides(document, frame_prefix(name), offset,
-                                                         shared_clock=lockstep))
-                   for name, offset in zip(vessel_names(count), offsets)]
+        names = vessel_names(count)
+        vessels = [Vessel(names[i], offsets[i],
+                          vessel_overrides(document, frame_prefix(names[i]), offsets[i],
+                                           shared_clock=lockstep)) for i in members]
+        clock_of = names if lockstep and (group is None or group[0] == 0) else None
     else:
-        vessels = [Vessel()]
+        vessels, clock_of = [Vessel()], None
     layout = thrusters_of_run(document, thrusters)
     if layout is not None:
         for vessel in vessels:
@@ -206,7 +223,7 @@ def _run(config, count, duration, mode, spacing, isolated, progress, bag, storag
     with ParametersFile(path, any_namespace=fleet) as parameters_file, \
             RunSession(parameters_file, isolated, executor) as session, ExitStack() as extras:
         recorder, clock = _build(session, vessels, path, mode, bag, storage, law,
-                                 allow_unknown, fleet)
+                                 allow_unknown, fleet, clock_of)
         rate_hz = vessels[0].plant.settings.rate_hz
         for vessel in vessels:
             if lockstep and vessel.controller.settings.rate_hz != rate_hz:
@@ -275,6 +292,9 @@ def _run(config, count, duration, mode, spacing, isolated, progress, bag, storag
                 "executor": session.executor_name,
                 "clock_timeouts": clock.lockstep_timeouts if clock is not None else 0,
             }
+            if group is not None:
+                info["group"] = {"index": group[0] + 1, "of": group[1],
+                                 "vessels": [vessel.name for vessel in vessels]}
             if interrupted:
                 info.update({"interrupted": True, "signal": signal_name})
             outcome = FleetRun(vessels={vessel.name: vessel.run for vessel in vessels},
@@ -291,8 +311,12 @@ def _run(config, count, duration, mode, spacing, isolated, progress, bag, storag
         return outcome
 
 
-def _build(session, vessels, path, mode, bag, storage, law, allow_unknown, fleet):
-    """Create the run's nodes: ``(bag recorder or None, lockstep clock or None)``."""
+def _build(session, vessels, path, mode, bag, storage, law, allow_unknown, fleet, clock_of):
+    """
+    Create the run's nodes: ``(bag recorder or None, lockstep clock or None)``.
+
+    ``clock_of``: the names of the vessels a lockstep clock waits for, or None for no clock.
+    """
     from rclpy.parameter import Parameter
 
     from vessel_control.nodes.parameters import STARTUP_ERRORS
@@ -311,7 +335,8 @@ def _build(session, vessels, path, mode, bag, storage, law, allow_unknown, fleet
                         recorder.add_topic(topic, msgtype, latched=latched)
         for vessel in vessels:
             vessel.build(session, common, mode, law=law, bag=recorder)
-        clock = lockstep_clock(session, common, vessels) if fleet and lockstep else None
+        clock = None if clock_of is None else lockstep_clock(session, common, vessels,
+                                                             clock_of)
     except STARTUP_ERRORS as exc:
         raise ParameterError(f"{path}: {exc}") from exc
     return recorder, clock

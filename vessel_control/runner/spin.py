@@ -18,12 +18,16 @@ Either loop also ends, at its next look, once its ``stop``
 
 import time
 
-__all__ = ["MAX_LOCKSTEP_TIMEOUTS", "PROGRESS_PERIOD", "REALTIME_GRACE", "STALL_TIMEOUT",
+__all__ = ["MAX_LOCKSTEP_TIMEOUTS", "PROGRESS_PERIOD", "REALTIME_GRACE",
+           "SPREAD_STARTUP_TIMEOUT", "STALL_TIMEOUT",
            "drain", "realtime_rows", "recorded_rows", "settle", "spin_lockstep",
            "spin_realtime"]
 
 #: A lockstep run that makes no progress for this long (wall s) has stalled.
 STALL_TIMEOUT = 10.0
+#: A group of a fleet spread over processes waits this long (wall s) for its first step:
+#: the other groups' processes start, import and discover each other meanwhile.
+SPREAD_STARTUP_TIMEOUT = 60.0
 #: Lockstep: a run whose plant had to step this many times without an answer is abandoned.
 MAX_LOCKSTEP_TIMEOUTS = 3
 #: Realtime: extra wall time allowed, beyond the duration, for start-up and the last step.
@@ -108,12 +112,22 @@ def spin_lockstep(executor, vessels, clock, last_stamp, steps, progress=None, im
     recorder = vessels[0].recorder
     timer = recorder.create_timer(PROGRESS_PERIOD, end_period,
                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
+    single = vessels[0].namespace is None
+    # A group of a fleet spread over processes: the clock is elsewhere, or waits for
+    # vessels elsewhere. Their processes may come up later than this one's.
+    spread = not single and (clock is None or len(clock.clock.members) > len(vessels))
     stepper = clock if clock is not None else vessels[0].plant
+
+    def finished():
+        # The clock also serves the vessels elsewhere: it stays until all of them have
+        # answered the last step (it then advances past it).
+        return done.done() and not (spread and clock is not None and clock.step_index <= steps)
     try:
         if _stopped(stop):
             return False                    # before its first step
+        first_step = stepper.step_index
         last_step, last_change = -1, time.perf_counter()
-        while not done.done():
+        while not finished():
             executor.spin_until_future_complete(period[0], timeout_sec=2 * PROGRESS_PERIOD)
             period[0] = Future()
             if _stopped(stop):
@@ -124,9 +138,11 @@ def spin_lockstep(executor, vessels, clock, last_stamp, steps, progress=None, im
                     progress(min(last_step / steps, 1.0))
                 continue
             for vessel in vessels:
-                _check_plant(vessel, clock is None)
-            if time.perf_counter() - last_change > STALL_TIMEOUT:
-                raise RuntimeError(_stall_message(stepper, clock is None))
+                _check_plant(vessel, single)
+            allowed = (SPREAD_STARTUP_TIMEOUT if spread and stepper.step_index == first_step
+                       else STALL_TIMEOUT)
+            if time.perf_counter() - last_change > allowed:
+                raise RuntimeError(_stall_message(stepper, single, allowed))
         if impaired:
             # The plant stops stepping (its counts are the run's); the controller's
             # answers in flight come in.
@@ -153,15 +169,20 @@ def _check_plant(vessel, single):
             f"no metrics")
 
 
-def _stall_message(stepper, single):
+def _stall_message(stepper, single, allowed):
     if single:
         waiting = stepper.waiting_for()
         return (f"the lockstep run stalled at t = {stepper.time:.3f} s "
-                f"(step {stepper.step_index}): no step for {STALL_TIMEOUT:g} s"
+                f"(step {stepper.step_index}): no step for {allowed:g} s"
                 + (f", waiting for {waiting}" if waiting else ""))
+    if not hasattr(stepper, "clock"):
+        # A group whose fleet's clock is in another process.
+        return (f"the lockstep fleet stalled at step {stepper.step_index} of "
+                f"{stepper.get_namespace().strip('/')}: no /clock advance for {allowed:g} s "
+                f"from the fleet's lockstep clock (in another process)")
     return (f"the lockstep fleet stalled at step {stepper.step_index} (waiting for "
             f"{', '.join(stepper.clock.pending) or 'no vessel'}): no step for "
-            f"{STALL_TIMEOUT:g} s")
+            f"{allowed:g} s")
 
 
 def spin_realtime(executor, vessels, duration, progress=None, stop=None):
