@@ -4,7 +4,8 @@ import argparse
 import math
 import re
 
-__all__ = ["PlainHelpFormatter", "plain_text", "positive_float", "positive_int"]
+__all__ = ["PlainHelpFormatter", "checked_type", "plain_text", "positive_float",
+           "positive_int"]
 
 #: A Sphinx role: ``:func:`name```, ``:class:`~module.Name```, ``:mod:`text <target>```.
 _ROLE = re.compile(r":[a-z]+:`(?:([^`<]*?)\s*<[^`>]*>|(~)?([^`]*))`")
@@ -79,3 +80,21 @@ def positive_int(text):
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
     return value
+
+
+def checked_type(parse, *names):
+    """
+    Return an argparse type of ``parse(text, *names)``, its ``VesselControlError`` the message.
+
+    ``names`` are passed on, as the name a message gives the value
+    (``checked_type(vessel_count, "the number of vessels")``).
+    """
+    from vessel_control.core.errors import VesselControlError
+
+    def parsed(text):
+        try:
+            return parse(text, *names)
+        except VesselControlError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    parsed.__name__ = getattr(parse, "__name__", "value")
+    return parsed

@@ -1,17 +1,19 @@
 """
 Run a scenario from a parameters file: the three nodes over topics, print the metrics.
 
-``vessel_control run CONFIG [--duration S] [--mode lockstep|realtime] [--vessels N]
-[--thrusters PRESET|PATH] [--live [--port P]] [--out DIR]``
+``vessel_control run CONFIG [--duration S] [--mode lockstep|realtime] [--vessels N
+[--processes P | --group I/P]] [--thrusters PRESET|PATH] [--live [--port P]] [--out DIR]``
 
 The nodes run in one process (:func:`~vessel_control.runner.engine.run_scenario`; with
 ``--vessels N`` a fleet of N in namespaces, :func:`~vessel_control.runner.engine.run_fleet`,
-its metrics per vessel); this command checks the file, makes the run folder (bag,
-``metrics.json``, the parameter file used, figures) without ever writing over results or
-leaving a failed run behind, prints the metrics and exits non-zero when the run is
-unhealthy or its record on disk is incomplete (a full disk stops the bag, never the run).
-``--visible`` makes the run's topics reachable by other processes per the usual ``ROS_*``
-settings.
+its metrics per vessel; ``--processes P`` spreads the fleet over P processes,
+:func:`~vessel_control.runner.spread.run_spread`, and ``--group I/P`` runs one group of it
+on the domain in use, for a fleet across machines); this command checks the file, makes
+the run folder (bag, ``metrics.json``, the parameter file used, figures) without ever
+writing over results or leaving a failed run behind, prints the metrics and exits non-zero
+when the run is unhealthy or its record on disk is incomplete (a full disk stops the bag,
+never the run).
+``--visible`` makes the run's topics reachable by other processes per ``ROS_*`` settings.
 
 SIGINT (Ctrl-C) or SIGTERM stops the run where it is
 (:class:`~vessel_control.runner.stop.StopOnSignals`): the controller sends its zero wrench,
@@ -29,9 +31,10 @@ import sys
 import time
 
 from vessel_control.bags.rosbag import RECORDING_INCOMPLETE_STATUS, WRITE_ERRORS
+from vessel_control.commands.arguments import checked_type
 from vessel_control.commands.folders import CreatedFolder, output_folder
 from vessel_control.core.errors import VesselControlError
-from vessel_control.core.fleet import DEFAULT_SPACING, vessel_count
+from vessel_control.core.fleet import DEFAULT_SPACING, group_spec, vessel_count
 from vessel_control.core.laws.base import law_name, LAW_SYMBOLS, LAWS
 from vessel_control.core.metrics import format_number, json_ready
 from vessel_control.params.files import resolve_config
@@ -41,6 +44,7 @@ from vessel_control.runner.engine import (check_thread_priority, DEFAULT_EXECUTO
                                           DEFAULT_THREAD_PRIORITY, run_fleet,
                                           run_scenario)
 from vessel_control.runner.files import DEFAULT_DURATION
+from vessel_control.runner.spread import run_spread
 from vessel_control.runner.stop import RunInterrupted, RunStop, StopOnSignals
 
 __all__ = ["RECORDING_INCOMPLETE_STATUS", "UNHEALTHY_STATUS", "add_arguments",
@@ -100,12 +104,15 @@ def format_metrics(run):
 def format_fleet(fleet):
     """Format a short summary of a :class:`~vessel_control.runner.result.FleetRun`."""
     info = fleet.info
+    spread = f", {info['processes']} processes" if "processes" in info else ""
+    if "group" in info:
+        spread = f", group {info['group']['index']} of {info['group']['of']}"
     lines = [f"{os.path.basename(info['config'])}: a fleet of {info['fleet_size']} in "
              f"{info['mode']}, {info['duration']:g} s at {info['rate_hz']:g} Hz, "
              f"{info['spacing']:g} m apart",
              f"  wall time {info['wall_time']:.2f} s ({info['real_time_factor']:.1f}x real time "
-             f"for the fleet, {info['executor']} executor), {info['clock_timeouts']} clock "
-             f"timeouts"]
+             f"for the fleet, {info['executor']} executor{spread}), "
+             f"{info['clock_timeouts']} clock timeouts"]
     for name, run in fleet.vessels.items():
         vessel = run.info
         lines.append(f"{name}: law {vessel['law']}, {vessel['steps']} steps, offset "
@@ -117,12 +124,10 @@ def format_fleet(fleet):
     return "\n".join(lines)
 
 
-def _vessels(text):
-    """Parse ``--vessels``: an integer >= 1."""
-    try:
-        return vessel_count(text, "the number of vessels")
-    except VesselControlError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+#: ``--vessels``, ``--processes`` (integers >= 1) and ``--group`` (``I/P``).
+_vessels = checked_type(vessel_count, "the number of vessels")
+_processes = checked_type(vessel_count, "the number of processes")
+_group = checked_type(group_spec)
 
 
 def _priority(text):
@@ -188,6 +193,15 @@ def add_arguments(parser):
                              "prefixed vessel<i>/ and its start pose and reference moved "
                              "(i - 1) x --spacing along x; metrics per vessel (default 1: "
                              "the single vessel, no namespace)")
+    parser.add_argument("--processes", type=_processes, default=1, metavar="P",
+                        help="spread the fleet over P processes of this machine, its vessels "
+                             "dealt into P groups, on one lockstep clock over DDS (a domain "
+                             "id of the run's own unless --visible); each group records its "
+                             "bag into bag/group<i> (default 1: one process; no --live)")
+    parser.add_argument("--group", type=_group, default=None, metavar="I/P",
+                        help="run only group I of the fleet dealt into P groups, its topics "
+                             "visible on the ROS_DOMAIN_ID in use: a fleet across machines, "
+                             "each running its groups; group 1 holds the lockstep clock")
     parser.add_argument("--thrusters", metavar="PRESET|PATH", default=None,
                         help="drive the vessel by thrusters: a thruster layout, a preset of "
                              "config/thrusters (supply, cybership2, harbour) or a YAML file; "
@@ -312,6 +326,16 @@ def main(args):
     except (FileNotFoundError, NotADirectoryError) as exc:
         print(f"vessel_control run: error: {exc}", file=sys.stderr)
         return 1
+    groups = args.group[1] if args.group is not None else args.processes
+    if args.group is not None and args.processes > 1:
+        print("vessel_control run: error: --group runs one group of a fleet, --processes "
+              "spreads all of it: give one or the other", file=sys.stderr)
+        return 1
+    if groups > args.vessels:
+        print(f"vessel_control run: error: {groups} groups (--processes or --group) for "
+              f"{args.vessels} vessels: each needs a vessel of its own (at most --vessels)",
+              file=sys.stderr)
+        return 1
     if note:
         print(f"vessel_control run: {note}", file=sys.stderr)
     stop = RunStop()
@@ -334,7 +358,13 @@ def main(args):
                        "live": args.port if args.live else None,
                        "thread_priority": args.thread_priority if args.mode == "realtime"
                        else 0}
-            if args.vessels > 1:
+            if args.processes > 1:
+                run = run_spread(config_path, args.vessels, args.processes,
+                                 spacing=args.spacing, **options)
+            elif args.group is not None:
+                run = run_fleet(config_path, args.vessels, spacing=args.spacing,
+                                group=args.group, **dict(options, isolated=False))
+            elif args.vessels > 1:
                 run = run_fleet(config_path, args.vessels, spacing=args.spacing, **options)
             else:
                 run = run_scenario(config_path, **options)
