@@ -157,7 +157,8 @@ def measure(quick=False, say=_say, sections=None):
                 traced=True)
         step(6, "a fleet in lockstep: the real-time factor against its size", "fleet")
         section("fleet", fleet.fleet_rtf, sizes=(1, 2) if quick else fleet.FLEET_SIZES,
-                duration=1.0 if quick else 10.0, repeats=1 if quick else 3, say=say)
+                duration=1.0 if quick else 10.0, repeats=1 if quick else 3, say=say,
+                spreads=((2, 2),) if quick else fleet.SPREADS)
         step(7, "the live view's cost: lockstep rate and realtime latency without and with "
                 "it", "live")
         section("live", live.live_cost, duration=1.0 if quick else 30.0,

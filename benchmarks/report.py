@@ -333,11 +333,14 @@ def _memory(t, results, measured):
 def _fleet(t, results, measured):
     fleet = results["fleet"]
     rows = [t.fill("fleet_row", **row) for row in fleet["rows"]]
-    return [t.fill("fleet", rows="\n".join(rows), single_rtf=fleet["single"]["real_time_factor"],
+    spread = [t.fill("fleet_spread_row", **row) for row in fleet.get("spread_rows", ())]
+    return [t.fill("fleet", rows="\n".join(rows), spread_rows="\n".join(spread),
+                   single_rtf=fleet["single"]["real_time_factor"],
                    single_wall=fleet["single"]["wall_s"], load_before=fleet["load_before"][0],
                    load_after=fleet["load_after"][0],
                    **{key: value for key, value in fleet.items()
-                      if key not in ("rows", "single", "load_before", "load_after")})]
+                      if key not in ("rows", "spread_rows", "single", "load_before",
+                                     "load_after")})]
 
 
 def _busy(runs):
