@@ -122,3 +122,42 @@ def test_a_reference_from_checked_arrays_samples_as_one_built_by_the_constructor
             np.testing.assert_array_equal(checked.sample(stamp)[0], window.eta[k])
     assert not checked.covers(10**9 - 1) and not checked.covers(13 * 10**8 + 1)
     assert (checked.first_ns, checked.last_ns) == (10**9, 13 * 10**8)
+
+
+def test_the_loops_table_is_numpys_array_of_its_rows():
+    from vessel_control.core.loop.sampled import _table
+
+    rng = np.random.default_rng(3)
+    rows = [tuple(tuple(rng.normal(size=3).tolist()) for _ in range(11)) for _ in range(50)]
+    rows[7] = rows[7][:9] + (np.array([1.0, 2.0, 3.0]),) + rows[7][10:]   # a thrusters' row
+    np.testing.assert_array_equal(_table(rows), np.array(rows))
+    assert _table(rows).shape == (50, 11, 3)
+    ragged = rows[:3] + [rows[3][:10] + ((1.0, 2.0),)]
+    with pytest.raises(ValueError):
+        _table(ragged)
+
+
+def test_the_collector_is_paused_during_the_offline_loop_and_resumed_however_it_ends():
+    import gc
+
+    from vessel_control.core.loop.collector import collector_paused
+
+    seen = []
+
+    @collector_paused
+    def loop(fail):
+        seen.append(gc.isenabled())
+        if fail:
+            raise FloatingPointError("diverged")
+        return "rows"
+    assert gc.isenabled()
+    assert loop(False) == "rows" and seen == [False] and gc.isenabled()
+    with pytest.raises(FloatingPointError):
+        loop(True)
+    assert seen == [False, False] and gc.isenabled()
+    gc.disable()
+    try:
+        loop(False)
+        assert not gc.isenabled()                  # the caller's pause is its own
+    finally:
+        gc.enable()

@@ -15,6 +15,7 @@ Two modes:
 import collections
 from dataclasses import dataclass, field
 import heapq
+import itertools
 import math
 import time
 
@@ -25,6 +26,7 @@ from vessel_control.core.errors import ParameterError
 from vessel_control.core.filters import LowPassFilter
 from vessel_control.core.link import impairment_draws, loop_impairments, loop_stream
 from vessel_control.core.loop.actuated import ActuatedPlant
+from vessel_control.core.loop.collector import collector_paused
 from vessel_control.core.validate import as_vector, NON_NEGATIVE, positive, scalar
 from vessel_control.core.vessel.integration import integrate_plant, INTEGRATORS, plant_stepper
 from vessel_control.core.vessel.model import wrap_angle
@@ -91,6 +93,7 @@ def _run_options(on_divergence, max_error):
 _SAMPLE_SNAP = 1e-9
 
 
+@collector_paused
 def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0, 0),
                      nu0=(0, 0, 0), duration=40.0, rate_hz=100.0, integrator="rk4",
                      substeps=10, command_filter=None, label="", progress=None, delay=0,
@@ -335,7 +338,7 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         if progress is not None and k % report_every == 0:
             progress(k / steps)
     wall = time.perf_counter() - started
-    table = np.array(records)                       # (N, 11, 3)
+    table = _table(records)                         # (N, 11, 3)
     rows = {key: table[:, i, :] for i, key in enumerate(keys)}
     info = {}
     if impaired:
@@ -352,6 +355,19 @@ def simulate_sampled(controller, trajectory, model, disturbance=None, eta0=(0, 0
         instants[:len(records)])
     return SimulationResult(t=times, label=label, rate_hz=rate_hz,
                             wall_time=wall, info=info, **rows)
+
+
+def _table(records):
+    """
+    Return ``records`` (rows of 11 triples of floats) as ``np.array(records)`` would.
+
+    Built from one flat iterator: half the time for nested tuples (5 of a 60 s run's 65 ms).
+    """
+    flat = np.fromiter(itertools.chain.from_iterable(itertools.chain.from_iterable(records)),
+                       dtype=float)
+    if flat.size != 33 * len(records):
+        return np.array(records)            # not 11 triples each: numpy says what is wrong
+    return flat.reshape(len(records), 11, 3)
 
 
 def _integrate_values(model, disturbance, state, tau, t0, t1, integrator, substeps, h,
