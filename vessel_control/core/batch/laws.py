@@ -18,6 +18,7 @@ import numpy as np
 from vessel_control.core.laws.adaptive import AdaptiveController
 from vessel_control.core.laws.linearizing import LinearizingController
 from vessel_control.core.laws.scaling import ScaledController
+from vessel_control.core.laws.surface import surface_terms
 
 __all__ = ["BatchLaws", "law_signature", "wrap_angles"]
 
@@ -118,6 +119,8 @@ class _Adaptive:
         self.a, self.c = _rows([n[1] for n in nominal]), _rows([n[2] for n in nominal])
         self.zk, self.kk = _rows([n[3] for n in nominal]), _rows([n[4] for n in nominal])
         self.lam = _rows([law.gains.lam for law in laws])
+        self.braking = _rows([law.gains.braking for law in laws])
+        self.bent = bool(np.isfinite(self.braking).any())    # some trial's surface bends
         self.k_p, self.k_i = _rows([law._k_p for law in laws]), _rows([law._k_i for law in laws])
         self.knee = _rows([law._knee for law in laws])
         self.kappa = _rows([law._kappa for law in laws])
@@ -141,7 +144,7 @@ class _Adaptive:
         e = np.array([x - eta_d[0], y - eta_d[1], wrap_angles(psi - eta_d[2])])
         d = np.array([cp * u - sp * v - eta_d_dot[0], sp * u + cp * v - eta_d_dot[1],
                       r - eta_d_dot[2]])
-        s = d + self.lam * e
+        s = d + (surface_terms(e, self.lam, self.braking) if self.bent else self.lam * e)
         if self.theta_error:
             theta = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + d[0] * d[0] + d[1] * d[1]
                             + d[2] * d[2])

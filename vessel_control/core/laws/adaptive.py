@@ -31,12 +31,10 @@ state and the gains are updated implicitly in their leakage terms:
 ``z_+ = (z + h s_k) / (1 + h kappa)``, ``K_i+ = (K_i + h ||s_k|| theta^i) / (1 + h beta_i)``.
 
 ``discretization="explicit"`` keeps the paper's literal form (22)-(23) with the
-smooth sign and forward-Euler updates, for comparison.
-
-Bumpless start
---------------
-:meth:`AdaptiveController.start_from` solves (22) for the z whose first command is
-the one the vessel already gets (:mod:`vessel_control.core.laws.start`).
+smooth sign and forward-Euler updates, for comparison. :meth:`AdaptiveController.start_from`
+solves (22) for the z whose first command is the one the vessel already gets
+(:mod:`vessel_control.core.laws.start`); ``gains.braking`` bends the surface far from
+the reference (:mod:`vessel_control.core.laws.surface`).
 """
 
 from collections import deque
@@ -52,6 +50,7 @@ from vessel_control.core.laws.implicit import implicit_surface, implicit_surface
 from vessel_control.core.laws.lead import LagCompensator
 from vessel_control.core.laws.prediction import predicted_surface
 from vessel_control.core.laws.start import start_law_from
+from vessel_control.core.laws.surface import surface_term, surface_terms
 from vessel_control.core.validate import as_vector, positive
 from vessel_control.core.vessel.model import wrap_angle
 
@@ -91,6 +90,7 @@ class AdaptiveController:
             raise ParameterError(f"gains must be AdaptiveGains, got {type(self.gains).__name__}")
         g = self.gains
         self._lam = np.array(g.lam)
+        self._braking = None if all(map(math.isinf, g.braking)) else g.braking  # None: (19)
         self._beta = np.array(g.beta)
         # Per-axis gains as three floats each (a scalar gain repeated).
         self._k_p, self._k_i = g.axes("k_p"), g.axes("k_i")
@@ -216,7 +216,8 @@ class AdaptiveController:
     def surface(self, eta, nu, eta_d, eta_d_dot):
         """``(e, e_dot, s, theta, eta_dot)`` of (19) and (23)."""
         e, e_dot, eta_dot = tracking_errors(eta, nu, eta_d, eta_d_dot)
-        s = e_dot + self._lam * e
+        s = e_dot + (self._lam * e if self._braking is None
+                     else surface_terms(e, self._lam, self._braking))
         if self.gains.theta == "error":
             theta = math.sqrt(float(np.dot(e, e) + np.dot(e_dot, e_dot)))
         else:
@@ -301,7 +302,11 @@ class AdaptiveController:
         d1 = sin_psi * u + cos_psi * v - dyd
         d2 = r - dpsid
         lam0, lam1, lam2 = g.lam
-        s0, s1, s2 = d0 + lam0 * e0, d1 + lam1 * e1, d2 + lam2 * e2
+        if self._braking is None:
+            s0, s1, s2 = d0 + lam0 * e0, d1 + lam1 * e1, d2 + lam2 * e2
+        else:
+            s0, s1, s2 = (d + surface_term(v, lm, b) for d, v, lm, b in zip(
+                (d0, d1, d2), (e0, e1, e2), (lam0, lam1, lam2), self._braking))
         if self._theta_of_error:
             theta = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d0 * d0 + d1 * d1 + d2 * d2)
         else:

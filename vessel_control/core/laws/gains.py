@@ -41,7 +41,7 @@ GAIN_RANGES = {
     "model_inertia": POSITIVE,
     "k_hat_max": POSITIVE_OR_INF, "z_max": POSITIVE_OR_INF, "tau_max": POSITIVE,
     "loop_delay": NON_NEGATIVE, "integral_knee": POSITIVE,
-    "actuator_lag": NON_NEGATIVE, "compensated_lag": NON_NEGATIVE,
+    "actuator_lag": NON_NEGATIVE, "compensated_lag": NON_NEGATIVE, "braking": POSITIVE_OR_INF,
 }
 _VECTOR_GAINS = ("lam", "beta", "k_hat0", "nominal_inertia", "model_inertia", "tau_max")
 #: The gains given as one scalar for the three Earth-frame axes (x, y, psi) or one value each.
@@ -122,6 +122,11 @@ class AdaptiveGains:
     compensated_lag : float
         T_r (s), the lag the actuators show through the lead: in (0, actuator_lag] when
         ``actuator_lag`` > 0, unused (0) otherwise.
+    braking : array_like, shape (3,)
+        The deceleration a_i per Earth-frame axis (law units) the surface may ask for: far
+        from the reference the position term of s follows the braking curve
+        ``sqrt(2 a_i |e_i|)`` instead of ``lambda_i e_i``
+        (:mod:`vessel_control.core.laws.surface`). inf (the default): the paper's surface.
 
     """
 
@@ -147,11 +152,16 @@ class AdaptiveGains:
     integral_knee: float = 1.0
     actuator_lag: float = 0.0
     compensated_lag: float = 0.0
+    braking: tuple = (math.inf, math.inf, math.inf)
 
     def __post_init__(self):
         for name, bounds in GAIN_RANGES.items():
             value = getattr(self, name)
-            if name in SCALAR_OR_VECTOR_GAINS:
+            if name == "braking":                    # per axis, inf allowed: one for all
+                value = _scalar_or_vector(name, value, bounds)
+                object.__setattr__(self, name, value if isinstance(value, tuple) else
+                                   (value,) * 3)
+            elif name in SCALAR_OR_VECTOR_GAINS:
                 object.__setattr__(self, name, _scalar_or_vector(name, value, bounds))
             elif name in _VECTOR_GAINS:
                 if value is not None:
