@@ -115,10 +115,31 @@ def test_a_low_capacity_lowers_the_first_adaptive_gain_below_its_bound():
     (((1.0, 1.0, 0.1), 0.1, 0.0, 0.0, (1.0, 1.0, 1.0), (0.0, 1.0, 1.0)), {}, "lam_max"),
     (((1.0, 1.0, 0.1), 0.1), {"integral_ratio": 0.5}, "integral_ratio"),
     (((1.0, 1.0, 0.1), 0.1), {"gain_margin": 2.0}, "unknown tuning option 'gain_margin'"),
+    (((1.0, 1.0, 0.1), 0.1, 0.0, 0.0, (1.0, 1.0, 1.0)), {"braking_share": 0.0},
+     "braking_share"),
+    (((1.0, 1.0, 0.1), 0.1, 0.0, 0.0, (1.0, 1.0, 1.0)), {"braking_share": 1.5},
+     "braking_share"),
+    (((1.0, 1.0, 0.1), 0.1, 0.0, 0.0, (1.0, 1.0, 1.0), (1.0,) * 3, None, (1.0, 0.0, 1.0)), {},
+     "deceleration"),
+    (((1.0, 1.0, 0.1), 0.1, 0.0, 0.0, (1.0, 1.0, 1.0), (1.0,) * 3, None, (1.0, math.nan, 1.0)),
+     {}, "deceleration"),
 ])
 def test_bad_inputs_are_refused_by_name(arguments, options, message):
     with pytest.raises(ParameterError, match=message):
         tune_adaptive(*arguments, **options)
+
+
+def test_the_braking_is_a_share_of_the_deceleration_and_none_without_one():
+    capacity = (0.5, 0.2, 0.3)
+    deceleration = (0.2, 0.2, 2.0)
+    g = tune_adaptive(PAPER_INERTIA, 0.1, capacity=capacity, deceleration=deceleration).gains
+    assert g["braking"] == [TUNING_DEFAULTS["braking_share"] * a for a in deceleration]
+    g = tune_adaptive(PAPER_INERTIA, 0.1, capacity=capacity, deceleration=deceleration,
+                      braking_share=1.0).gains
+    assert g["braking"] == list(deceleration)
+    assert tune_adaptive(PAPER_INERTIA, 0.1, capacity=capacity).gains["braking"] == \
+        [math.inf] * 3                                       # the paper's surface
+    AdaptiveGains(**{k: v for k, v in g.items() if k != "tau_max"})   # the law takes it
 
 
 def test_without_a_capacity_the_integral_reach_must_be_given():

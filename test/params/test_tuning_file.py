@@ -86,6 +86,17 @@ def test_a_written_file_gives_the_rules_gains(tmp_path):
     assert "delay margin" in text and "bandwidth" in text
 
 
+def test_the_supply_vessels_braking_is_half_the_least_deceleration_of_each_axis():
+    vessel = load_vessel("supply")
+    braking = tune_vessel(vessel, 10.0, 0.0, 3.0).tuning.gains["braking"]
+    g = 9.81                                     # bis acceleration: g (the law's units)
+    surge, sway, yaw = (c / vessel.M[i][i] for i, c in enumerate(vessel.tau_max))
+    length = vessel.length
+    assert braking[0] == braking[1] == pytest.approx(0.5 * min(surge, sway) / g, rel=1e-3)
+    assert braking[2] == pytest.approx(0.5 * yaw * length / g, rel=1e-3)
+    assert tune_vessel(load_vessel("paper"), 10.0).tuning.gains["braking"] == [math.inf] * 3
+
+
 @pytest.mark.parametrize("config", ["supply_dp", "supply_move"])
 def test_the_shipped_supply_files_are_the_rules_output(config, tmp_path):
     written = _controller(resolve_config(config))

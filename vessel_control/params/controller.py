@@ -142,6 +142,12 @@ CONTROLLER_PARAMETERS = (
     _gain("compensated_lag", 0.0,
           "T_r (s), the lag the actuators show through gains.actuator_lag's lead: in (0, "
           "gains.actuator_lag] when that is > 0"),
+    _gain("braking", [math.inf] * 3,
+          "deceleration a_i per Earth-frame axis [x, y, psi] (law units) the surface may ask "
+          "for: beyond |e_i| = a_i / (2 lam_i^2) its position term follows the braking curve "
+          "sqrt(2 a_i |e_i|) instead of lam_i e_i, so a vessel far off comes in at a speed "
+          "its thrusters can stop (.inf, the default: the paper's s = e_dot + Lambda e; "
+          "docs/tuning.md)", length=3),
     spec("gains.scaling", "none",
          "none: the law runs in SI and gains.* are SI values; bis: it runs on the states "
          "normalized by the vessel's length gains.length and mass gains.mass (Fossen's bis "
@@ -237,7 +243,7 @@ class InputLimits:
 _GAIN_FIELDS = ("k_p", "k_i", "kappa", "rho", "lam", "beta", "k_hat0", "proportional",
                 "sigma", "theta", "sign_epsilon", "dead_zone", "discretization",
                 "nominal_inertia", "k_hat_max", "z_max", "loop_delay", "integral_knee",
-                "actuator_lag", "compensated_lag")
+                "actuator_lag", "compensated_lag", "braking")
 #: Three-value gains whose default [0, 0, 0] means "not given" (None in AdaptiveGains).
 _UNSET_BY_ZEROS = ("model_inertia",)
 

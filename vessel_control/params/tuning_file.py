@@ -109,8 +109,14 @@ def tune_vessel(vessel, rate_hz, delay=0.0, lag=0.0, capacity=None, scaling="aut
                                  f"N, or tau_max in its description): the integral term's "
                                  f"reach is sized from it")
         reach = PAPER_INTEGRAL_REACH
+    # The least deceleration each Earth axis gets from the capacity: x and y meet surge
+    # and sway as the heading turns.
+    body = [c / vessel.M[i][i] * f for i, (c, f) in enumerate(zip(law_capacity, (
+        (1.0,) * 3 if bis is None else (bis.mass, bis.mass, bis.mass * bis.length ** 2))))]
+    deceleration = [min(body[0], body[1])] * 2 + [body[2]]
     tuning = tune_adaptive(inertia, 1.0 / rate_hz / time_unit, delay / time_unit,
-                           lag / time_unit, law_capacity, lam_max, reach, **options)
+                           lag / time_unit, law_capacity, lam_max, reach, deceleration,
+                           **options)
     return VesselTuning(tuning=tuning, vessel=vessel, scaling=bis, rate_hz=rate_hz,
                         delay=delay, lag=lag, capacity=capacity, time_unit=time_unit)
 
@@ -214,5 +220,6 @@ def tuning_document(result, mode="realtime", command=None):
         "compensated by the lead (0: none)",
         f"      compensated_lag: {_number(_seconds(result, g['compensated_lag']))}   # s: T_r, "
         "the lag the lead leaves",
+        f"      braking: {_numbers(g['braking'])}   # {unit}: the surface's deceleration",
     ]
     return "\n".join(lines) + "\n"

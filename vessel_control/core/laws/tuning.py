@@ -30,6 +30,10 @@ off the same loop; ``docs/tuning.md`` derives it. In short:
 4. **Bounds from the capacity.** ``z_max = z_k`` (the knee, past which z only winds up);
    ``k_hat_max`` the smallest axis capacity, in the law's units; ``tau_max`` the
    capacity, where the law clips its command and freezes z and K_hat.
+5. **Braking from the capacity.** Given the deceleration a_i the capacity gives each axis,
+   ``braking = braking_share a_i``: far from the reference the surface asks for no more
+   speed than that share of the deceleration can take off before the reference
+   (:mod:`~vessel_control.core.laws.surface`); the rest is left to the disturbance.
 
 :func:`loop_margins` gives, for any gains, each axis's crossover, phase margin and delay
 margin (the extra delay that takes the phase margin to zero, ``PM / omega_c``), near the
@@ -48,7 +52,9 @@ __all__ = ["LoopMargins", "loop_margins", "Tuning", "TUNING_DEFAULTS", "tune_ada
 
 #: The rule's ratios and margin, each a ``tune_adaptive`` keyword.
 TUNING_DEFAULTS = {"phase_margin": math.radians(30.0), "lambda_ratio": 4.0,
-                   "integral_ratio": 4.0, "leakage_ratio": 40.0, "lead_periods": 5.0}
+                   "integral_ratio": 4.0, "leakage_ratio": 40.0, "lead_periods": 5.0,
+                   "braking_share": 0.5}
+_SHARE = Range(0.0, 1.0, low_open=True)
 _PHASE_MARGIN = Range(0.0, math.pi / 2, low_open=True, high_open=True)
 _RATIO = Range(1.0, math.inf, high_open=True)
 
@@ -197,7 +203,8 @@ def _margins_of(inertia, period, delay, lag, gains):
 
 
 def tune_adaptive(inertia, period, delay=0.0, lag=0.0, capacity=(math.inf,) * 3,
-                  lam_max=(math.inf,) * 3, integral_reach=None, **options):
+                  lam_max=(math.inf,) * 3, integral_reach=None,
+                  deceleration=(math.inf,) * 3, **options):
     """
     Gains of controller O for a vessel, a control period, a loop delay and an actuator lag.
 
@@ -220,10 +227,13 @@ def tune_adaptive(inertia, period, delay=0.0, lag=0.0, capacity=(math.inf,) * 3,
     integral_reach : array_like, shape (3,), optional
         What the integral term may carry on each axis, ``k_I`` (force units, each > 0,
         finite): the capacity by default, which must then be finite.
+    deceleration : array_like, shape (3,)
+        The deceleration the capacity gives each axis at the least (the law's units),
+        each > 0; inf (the default) leaves the paper's surface (step 5).
     **options
         ``phase_margin`` (rad, in (0, pi/2): at the gain cap), ``lambda_ratio``,
         ``integral_ratio``, ``leakage_ratio`` (each >= 1), ``lead_periods`` (>= 0, step
-        3): :data:`TUNING_DEFAULTS`.
+        3), ``braking_share`` (in (0, 1], step 5): :data:`TUNING_DEFAULTS`.
 
     Returns
     -------
@@ -239,6 +249,11 @@ def tune_adaptive(inertia, period, delay=0.0, lag=0.0, capacity=(math.inf,) * 3,
     for name in ("lambda_ratio", "integral_ratio", "leakage_ratio"):
         settings[name] = scalar(name, settings[name], _RATIO)
     settings["lead_periods"] = scalar("lead_periods", settings["lead_periods"], NON_NEGATIVE)
+    settings["braking_share"] = scalar("braking_share", settings["braking_share"], _SHARE)
+    deceleration = _three("deceleration", deceleration)
+    if not all(a > 0.0 for a in deceleration):
+        raise ParameterError(f"deceleration must be > 0 on every axis, got "
+                             f"{deceleration.tolist()}")
     period = positive("period", period)
     delay = scalar("delay", delay, NON_NEGATIVE)
     actuator_lag = scalar("lag", lag, NON_NEGATIVE)
@@ -298,6 +313,7 @@ def tune_adaptive(inertia, period, delay=0.0, lag=0.0, capacity=(math.inf,) * 3,
         "model_inertia": list(inertia),
         "actuator_lag": actuator_lag if lag < actuator_lag else 0.0,
         "compensated_lag": lag if lag < actuator_lag else 0.0,
+        "braking": (settings["braking_share"] * deceleration).tolist(),
     })
     if all(math.isfinite(c) for c in capacity):
         gains["tau_max"] = capacity.tolist()
