@@ -28,6 +28,10 @@ def add_arguments(parser):
     parser.add_argument("--phase-margin", type=float, default=30.0,
                         help="phase margin of the surface loop near the reference (degrees, "
                              "default 30)")
+    parser.add_argument("--braking-share", type=float, default=0.5, metavar="F",
+                        help="share of the least deceleration the capacity gives each axis "
+                             "that the surface may ask for far from the reference, in (0, 1] "
+                             "(default 0.5; docs/tuning.md, braking)")
     parser.add_argument("--scaling", choices=TUNING_SCALINGS, default="auto",
                         help="the law's units: bis for an SI vessel (auto) or its own")
     parser.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime",
@@ -42,7 +46,8 @@ def run_command(args):
     try:
         vessel = load_vessel(args.vessel)
         result = tune_vessel(vessel, args.rate, args.delay, args.lag, args.capacity,
-                             args.scaling, phase_margin=math.radians(args.phase_margin))
+                             args.scaling, phase_margin=math.radians(args.phase_margin),
+                             braking_share=args.braking_share)
     except ParameterError as exc:
         print(f"vessel_control tune: {exc}", file=sys.stderr)
         return 2
