@@ -102,6 +102,24 @@ def test_the_saturation_fraction_is_the_offline_loops_on_a_move_that_saturates(t
                                wear(offline.info["thruster_speeds"]), rtol=1e-9, atol=1e-9)
 
 
+def test_in_realtime_the_saturation_counts_the_allocations_at_a_limit(tmp_path):
+    # The same fast move for 6 s of wall time: the allocation is at a limit for most of it,
+    # while a first-order shaft only approaches its limit.
+    with open("config/supply_move.yaml", encoding="utf-8") as stream:
+        document = yaml.safe_load(stream)
+    document["trajectory_generator"]["ros__parameters"]["trajectory"]["rest_to_rest"][
+        "t_final"] = 10.0
+    config = str(tmp_path / "fast_move.yaml")
+    with open(config, "w", encoding="utf-8") as stream:
+        yaml.safe_dump(document, stream)
+    run = run_scenario(config, duration=6.0, mode="realtime", thrusters="supply")
+    history = run.result.info
+    assert len(history["thruster_t"]) >= 30                # 10 Hz samples of the plant
+    assert run.info["thrusters"]["saturation_fraction"] > 0.3
+    speeds = np.abs(history["thruster_speeds"])
+    assert np.all(speeds < np.array(load_thrusters("supply").n_max) * (1 + 1e-9))
+
+
 def test_each_vessel_of_a_fleet_on_thrusters_gives_the_single_vessel(runs):
     single, _ = runs
     fleet = run_fleet(CONFIG, 2, duration=3.0, spacing=50.0, thrusters="supply")

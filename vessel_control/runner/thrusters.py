@@ -15,6 +15,8 @@ limit, and ``tau_applied`` the mean wrench the thrusters delivered over it.
 (:mod:`vessel_control.core.thrusters.metrics`).
 """
 
+import bisect
+
 import numpy as np
 
 from vessel_control.core.thrusters.metrics import (energy, peak_speeds, peak_thrusts,
@@ -104,8 +106,9 @@ def thruster_history(plant, allocator, stamps, origin, lockstep):
     lockstep : bool
         Row k from the plant's sample k + 1 and the allocation of stamp k (the offline
         loop's order); in realtime the plant's samples themselves, at a limit as the
-        shafts were (commands and samples do not share stamps there, so the
-        allocation's own limits are not added).
+        shafts were or as the allocation in force was: the latest one stamped before the
+        sample (commands and samples do not share stamps there; a first-order shaft
+        approaches its limit without reaching it, so the shafts alone would count none).
 
     Returns
     -------
@@ -136,7 +139,14 @@ def thruster_history(plant, allocator, stamps, origin, lockstep):
             times.append((stamp - origin) * 1e-9)
     else:
         keys = sorted(s for s in rows if s >= origin)
-        picked = [rows[s] for s in keys]
+        commands = sorted(allocated)
+        picked = []
+        for sample in keys:
+            row = rows[sample]
+            before = bisect.bisect_left(commands, sample)
+            if before:
+                row = row._replace(at_limit=row.at_limit | allocated[commands[before - 1]])
+            picked.append(row)
         times = [(s - origin) * 1e-9 for s in keys]
     n = len(plant.settings.layout)
 
