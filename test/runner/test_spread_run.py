@@ -141,6 +141,14 @@ def test_a_group_without_its_clock_says_it_waits_for_it(monkeypatch):
         run_fleet("ellipse", 2, duration=2.0, group=(1, 2), isolated=False)
 
 
+def test_a_visible_spread_run_is_on_the_domain_of_its_environment(monkeypatch):
+    env = subprocess_env()                          # a domain of this test's own
+    for name in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
+        monkeypatch.setenv(name, env[name])
+    run = run_spread("ellipse", 2, 2, duration=1.0, isolated=False)
+    assert run.info["domain_id"] == int(env["ROS_DOMAIN_ID"]) and run.problems == []
+
+
 def test_a_realtime_fleet_over_processes_covers_its_duration():
     run = run_spread("ellipse", 2, 2, duration=2.0, mode="realtime")
     assert run.problems == []

@@ -110,7 +110,8 @@ allow_unknown, executor, stop, thrusters, thread_priority
     Returns
     -------
     FleetRun
-        Every vessel, in fleet order; its description adds ``processes``, ``domain_id``,
+        Every vessel, in fleet order; its description adds ``processes``, ``domain_id``
+        (the claimed one, or a visible run's ``ROS_DOMAIN_ID``),
         ``elapsed`` (wall s from the first process's start to the last result) and
         ``groups`` (each group's vessels, process id, wall time and bag). ``wall_time``
         is the slowest group's, from its loop's start, as a one-process run's is.
@@ -170,7 +171,13 @@ allow_unknown, executor, stop, thrusters, thread_priority
             claim.release()
     runs = _results(words)
     return _merged(runs, members, children, count, spacing, duration,
-                   None if claim is None else claim.domain, elapsed, bag)
+                   _environment_domain() if claim is None else claim.domain, elapsed, bag)
+
+
+def _environment_domain():
+    """Return the domain id a visible run uses: ``ROS_DOMAIN_ID``, 0 unset, None if not one."""
+    text = os.environ.get("ROS_DOMAIN_ID", "").strip() or "0"
+    return int(text) if text.isdigit() else None
 
 
 def _gather(children, messages, relayed, stop, progress):
