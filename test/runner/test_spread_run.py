@@ -133,6 +133,46 @@ def test_run_spread_refuses_before_starting_a_process(options, match):
         run_spread("ellipse", 2, duration=1.0, **options)
 
 
+def test_a_group_that_does_not_end_after_the_stop_is_killed_and_named(monkeypatch):
+    import queue
+    from types import SimpleNamespace
+
+    from vessel_control.runner import spread
+
+    class Hung:
+        pid, exitcode, killed = 4242, None, False
+
+        def is_alive(self):
+            return not self.killed
+
+        def kill(self):
+            self.killed = True
+    monkeypatch.setattr(spread, "STOP_GRACE", 0.3)
+    children = [Hung(), Hung()]
+    messages = queue.Queue()
+    messages.put(("result", 0, "group 1's run"))
+    words = spread._gather(children, messages, SimpleNamespace(value=-1),
+                           SimpleNamespace(is_set=lambda: True, signum=2), None)
+    assert words[0] == ("result", "group 1's run")
+    assert words[1][0] == "error" and children[1].killed and not children[0].killed
+    assert "group 2 (4242) did not end its run within 0.3 s of the stop" in str(words[1][1])
+
+
+def test_a_session_without_teardown_leaves_its_nodes_to_the_process():
+    from rclpy.node import Node
+
+    from vessel_control.runner.session import RunSession
+
+    session = RunSession(str(resolve_config("ellipse")), True, "single", teardown=False)
+    node = session.add(Node("left_alone", context=session.context))
+    session.spin_all()
+    session.close()
+    assert session.context.ok() and node.get_name() == "left_alone"
+    session.teardown = True
+    session.close()
+    assert not session.context.ok()
+
+
 def test_a_group_without_its_clock_says_it_waits_for_it(monkeypatch):
     # This process hears no other (discovery off): group 2 never gets /clock.
     monkeypatch.setattr(spin, "SPREAD_STARTUP_TIMEOUT", 1.0)

@@ -142,7 +142,7 @@ def run_scenario(config, duration=None, mode="lockstep", isolated=True, progress
 def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_SPACING,
               isolated=True, progress=None, bag=None, storage="mcap", law=None,
               allow_unknown=False, executor=DEFAULT_EXECUTOR, stop=None, thrusters=None,
-              live=None, thread_priority=0, group=None):
+              live=None, thread_priority=0, group=None, teardown=True):
     """
     Run ``vessels`` vessels on the parameters file ``config`` for ``duration`` seconds.
 
@@ -169,6 +169,10 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
         group's clock waits for every vessel. :mod:`~vessel_control.runner.spread` runs
         the groups as processes of one machine.
 
+    teardown : bool
+        False leaves the run's ROS context to the end of the process, which must exit
+        right after (:class:`~vessel_control.runner.session.RunSession`).
+
     Returns
     -------
     FleetRun
@@ -187,12 +191,12 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
     return _run(config, vessels, duration=duration, mode=mode, spacing=spacing,
                 isolated=isolated, progress=progress, bag=bag, storage=storage, law=law,
                 allow_unknown=allow_unknown, executor=executor, stop=stop, thrusters=thrusters,
-                live=live, thread_priority=thread_priority, group=group)
+                live=live, thread_priority=thread_priority, group=group, teardown=teardown)
 
 
 def _run(config, count, duration, mode, spacing, isolated, progress, bag, storage, law,
          allow_unknown, executor, stop, thrusters=None, live=None, thread_priority=0,
-         group=None):
+         group=None, teardown=True):
     """
     Run the single vessel (``count`` None) or a fleet of ``count``: one code path.
 
@@ -221,7 +225,8 @@ def _run(config, count, duration, mode, spacing, isolated, progress, bag, storag
         for vessel in vessels:
             drive_by_thrusters(vessel, document, layout)
     with ParametersFile(path, any_namespace=fleet) as parameters_file, \
-            RunSession(parameters_file, isolated, executor) as session, ExitStack() as extras:
+            RunSession(parameters_file, isolated, executor, teardown) as session, \
+            ExitStack() as extras:
         recorder, clock = _build(session, vessels, path, mode, bag, storage, law,
                                  allow_unknown, fleet, clock_of)
         rate_hz = vessels[0].plant.settings.rate_hz

@@ -56,15 +56,21 @@ class RunSession:
     executor : {"events", "single"}
         The executor's name (:func:`vessel_control.nodes.executors.make_executor`), built
         by :meth:`spin_all` once every node exists.
+    teardown : bool
+        False: :meth:`close` leaves the executor, the nodes and the context to the end of
+        the process, for a process that exits right after (a fleet's group: rclpy's
+        ``Node.destroy_node`` was seen spinning for good, holding the GIL, in
+        ``destroy_when_not_in_use``).
 
     """
 
-    def __init__(self, parameters_file, isolated, executor):
+    def __init__(self, parameters_file, isolated, executor, teardown=True):
         import rclpy
         from rclpy.context import Context
 
         self.isolated = isolated
         self.executor_choice = executor
+        self.teardown = teardown
         self.context = Context()
         with IsolatedDiscovery(isolated):
             rclpy.init(context=self.context, args=["--ros-args", "--params-file",
@@ -106,6 +112,9 @@ class RunSession:
     def close(self):
         """Shut the executor down, destroy every node, shut the context down."""
         import rclpy
+
+        if not self.teardown:
+            return
 
         try:
             if self.executor is not None:

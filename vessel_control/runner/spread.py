@@ -38,10 +38,13 @@ from vessel_control.runner.files import checked_run_file
 from vessel_control.runner.result import FleetRun
 from vessel_control.runner.stop import RunInterrupted, RunStop
 
-__all__ = ["run_spread"]
+__all__ = ["STOP_GRACE", "run_spread"]
 
 #: A child that ended without a word is given this long (s) for its last message to come.
 _LAST_WORD = 2.0
+#: Once the run is stopped, or a group failed, each other group has this long (s) to end
+#: its run and say so; a group that does not is killed.
+STOP_GRACE = 30.0
 
 
 class _RelayedStop(RunStop):
@@ -73,8 +76,9 @@ def _group_main(config, count, group, options, env, messages, relayed, parent_pi
     def progress(fraction):
         messages.put(("progress", index, fraction))
     try:
+        # The process ends right after: its ROS context is left to that (teardown=False).
         run = run_fleet(config, count, group=group, stop=_RelayedStop(relayed, parent_pid),
-                        progress=progress if index == 0 else None, **options)
+                        progress=progress if index == 0 else None, teardown=False, **options)
     except RunInterrupted as exc:
         messages.put(("interrupted", index, exc.signal_name))
     except BaseException as exc:            # noqa: B902 (any failure is the parent's to raise)
@@ -85,6 +89,13 @@ def _group_main(config, count, group, options, env, messages, relayed, parent_pi
         messages.put(("error", index, exc))
     else:
         messages.put(("result", index, run))
+    # The word reaches the pipe, then the process ends without rclpy's teardown (and its
+    # hang); the bag, if any, was closed by the run.
+    if os.getppid() != parent_pid:
+        messages.cancel_join_thread()       # nobody reads it any more
+    messages.close()
+    messages.join_thread()
+    os._exit(0)
 
 
 def run_spread(config, vessels, processes, duration=None, mode="lockstep",
@@ -182,14 +193,24 @@ def _environment_domain():
 
 def _gather(children, messages, relayed, stop, progress):
     """Wait for every child's last word; pass the stop on. Returns ``{index: (kind, value)}``."""
-    words, silent_since = {}, {}
+    words, silent_since, stopped_at = {}, {}, None
     while len(words) < len(children):
         if stop is not None and stop.is_set() and relayed.value < 0:
             relayed.value = stop.signum or 0
+        if relayed.value >= 0 and stopped_at is None:
+            stopped_at = time.monotonic()
         try:
             kind, index, value = messages.get(timeout=0.1)
         except queue.Empty:
             now = time.monotonic()
+            if stopped_at is not None and now - stopped_at > STOP_GRACE:
+                for index, child in enumerate(children):
+                    if index not in words:
+                        child.kill()
+                        words[index] = ("error", RuntimeError(
+                            f"the process of group {index + 1} ({child.pid}) did not end its "
+                            f"run within {STOP_GRACE:g} s of the stop; it was killed"))
+                break
             for index, child in enumerate(children):
                 if index in words or child.is_alive():
                     continue
