@@ -77,7 +77,7 @@ adaptive_controller:
       loop_delay: 0.1        # s (the prediction over the delay)
       actuator_lag: 1.0      # s: T_a, compensated by the lead (0: none)
       compensated_lag: 0.5   # s: T_r, the lag the lead leaves
-      braking: [0.0035952738399642223, 0.0035952738399642223, 0.02938325005864728]   # bis: the surface's deceleration
+      braking: [0.0035952738399642227, 0.0035952738399642227, 0.029383250058647274]   # bis: the surface's deceleration
     state_timeout: 0.5          # CHANGE: zero wrench while odometry/reference is older (s)
     multiple_publishers: refuse # no command while another node publishes this cmd_wrench or odom
     frame_id: odom              # CHANGE: the frame_id of your odometry (Earth-fixed)

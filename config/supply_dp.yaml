@@ -80,7 +80,7 @@ adaptive_controller:
       loop_delay: 0.0        # s (the prediction over the delay)
       actuator_lag: 3.0      # s: T_a, compensated by the lead (0: none)
       compensated_lag: 0.5   # s: T_r, the lag the lead leaves
-      braking: [0.0035952738399642223, 0.0035952738399642223, 0.02938325005864728]   # bis: the surface's deceleration
+      braking: [0.0035952738399642227, 0.0035952738399642227, 0.029383250058647274]   # bis: the surface's deceleration
     frame_id: odom
     body_frame_id: base_link
 

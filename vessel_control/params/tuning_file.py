@@ -110,10 +110,11 @@ def tune_vessel(vessel, rate_hz, delay=0.0, lag=0.0, capacity=None, scaling="aut
                                  f"reach is sized from it")
         reach = PAPER_INTEGRAL_REACH
     # The least deceleration each Earth axis gets from the capacity: x and y meet surge
-    # and sway as the heading turns.
-    body = [c / vessel.M[i][i] * f for i, (c, f) in enumerate(zip(law_capacity, (
-        (1.0,) * 3 if bis is None else (bis.mass, bis.mass, bis.mass * bis.length ** 2))))]
+    # and sway as the heading turns. In the law's units.
+    body = [c / vessel.M[i][i] for i, c in enumerate(capacity)]
     deceleration = [min(body[0], body[1])] * 2 + [body[2]]
+    if bis is not None:
+        deceleration = [a / unit for a, unit in zip(deceleration, bis.accelerations)]
     tuning = tune_adaptive(inertia, 1.0 / rate_hz / time_unit, delay / time_unit,
                            lag / time_unit, law_capacity, lam_max, reach, deceleration,
                            **options)

@@ -168,7 +168,6 @@ def run_fleet(config, vessels, duration=None, mode="lockstep", spacing=DEFAULT_S
         elsewhere on the same ROS domain (``isolated`` False), and in lockstep the first
         group's clock waits for every vessel. :mod:`~vessel_control.runner.spread` runs
         the groups as processes of one machine.
-
     teardown : bool
         False leaves the run's ROS context to the end of the process, which must exit
         right after (:class:`~vessel_control.runner.session.RunSession`).

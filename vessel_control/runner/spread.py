@@ -139,7 +139,7 @@ allow_unknown, executor, stop, thrusters, thread_priority
     """
     count = vessel_count(vessels)
     groups = vessel_count(processes, "the number of processes")
-    members = [fleet_group(count, index, groups) for index in range(groups)]
+    fleet_group(count, groups - 1, groups)          # refuses more groups than vessels
     if live is not None:
         raise ParameterError("the live view serves the topics of one process: run a fleet "
                              "spread over processes without it")
@@ -181,7 +181,7 @@ allow_unknown, executor, stop, thrusters, thread_priority
         if claim is not None:
             claim.release()
     runs = _results(words)
-    return _merged(runs, members, children, count, spacing, duration,
+    return _merged(runs, children, count, spacing, duration,
                    _environment_domain() if claim is None else claim.domain, elapsed, bag)
 
 
@@ -243,7 +243,7 @@ def _results(words):
     return [words[index][1] for index in sorted(words)]
 
 
-def _merged(runs, members, children, count, spacing, duration, domain, elapsed, bag):
+def _merged(runs, children, count, spacing, duration, domain, elapsed, bag):
     """One FleetRun of the groups' runs, its description the fleet's."""
     names = vessel_names(count)
     by_name = {name: run for group in runs for name, run in group.vessels.items()}
@@ -259,8 +259,8 @@ def _merged(runs, members, children, count, spacing, duration, domain, elapsed, 
         "processes": len(runs), "domain_id": domain, "elapsed": elapsed,
         "groups": [],
     }
-    for group, vessels, child in zip(runs, members, children):
-        described = {"vessels": [names[i] for i in vessels], "pid": child.pid,
+    for group, child in zip(runs, children):
+        described = {"vessels": list(group.vessels), "pid": child.pid,
                      "wall_time": group.info["wall_time"],
                      "real_time_factor": group.info["real_time_factor"]}
         for key in ("bag", "bag_messages", "recording", "thread_priority"):

@@ -199,14 +199,14 @@ def bag_recorder(session, path, storage, lockstep):
             Parameter("start_type_description_service", value=False)]))
 
 
-def lockstep_clock(session, common, vessels, members=None):
+def lockstep_clock(session, common, vessels, members):
     """
     Create the ``lockstep_clock`` node of a lockstep fleet in ``session``.
 
     It advances ``/clock`` once every vessel has answered, at the rate of the first
     vessel's plant and with its ``lockstep.on_timeout`` and ``lockstep.timeout``.
-    ``members`` names the vessels it waits for: by default ``vessels``; a fleet spread
-    over processes names them all, here and elsewhere.
+    ``members`` names the vessels it waits for: ``vessels``' names, or, for a fleet
+    spread over processes, all of them, here and elsewhere.
 
     Returns
     -------
@@ -219,8 +219,7 @@ def lockstep_clock(session, common, vessels, members=None):
 
     settings = vessels[0].plant.settings
     return session.add(LockstepClockNode(parameter_overrides=common + [
-        Parameter("vessels", value=list(members) if members is not None
-                  else [vessel.name for vessel in vessels]),
+        Parameter("vessels", value=list(members)),
         Parameter("rate_hz", value=settings.rate_hz),
         Parameter("lockstep.on_timeout", value=settings.lockstep_on_timeout),
         Parameter("lockstep.timeout", value=settings.lockstep_timeout),
