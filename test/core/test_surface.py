@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+from vessel_control.core.errors import ParameterError, ShapeError
 from vessel_control.core.laws.adaptive import AdaptiveController
 from vessel_control.core.laws.gains import AdaptiveGains
 from vessel_control.core.laws.surface import surface_term, surface_terms
@@ -94,3 +95,31 @@ def test_a_supply_vessel_30_m_off_comes_back_without_overshoot(braking, overshoo
     distance = np.hypot(run.e[:, 0], run.e[:, 1])
     back = next(t for t in run.t if np.all(distance[run.t >= t] <= 0.5))
     assert back <= settled
+
+
+@pytest.mark.parametrize("braking, error, match", [
+    ((math.nan, 1.0, 1.0), ParameterError, r"braking\[0\] must be finite"),
+    ((1.0, -1.0, 1.0), ParameterError, r"braking\[1\] must be in \(0, inf\]"),
+    ((1.0, 0.0, 1.0), ParameterError, r"braking\[1\] must be in \(0, inf\]"),
+    ((1.0, 2.0), ShapeError, r"braking must be a number or have shape \(3,\)"),
+    ("fast", ParameterError, "braking must be a number or three numbers"),
+])
+def test_a_bad_braking_is_refused_naming_it(braking, error, match):
+    with pytest.raises(error, match=match):
+        AdaptiveGains(braking=braking)
+
+
+def test_one_braking_value_is_every_axis_and_inf_is_allowed_per_axis():
+    assert AdaptiveGains(braking=0.5).braking == (0.5, 0.5, 0.5)
+    assert AdaptiveGains(braking=[1, math.inf, 2]).braking == (1.0, math.inf, 2.0)
+
+
+def test_a_parameters_file_with_a_bad_braking_is_refused_naming_the_parameter(tmp_path):
+    from vessel_control.params.files import resolve_config
+
+    text = open(resolve_config("supply_dp"), encoding="utf-8").read()
+    line = next(row for row in text.splitlines() if row.strip().startswith("braking:"))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace(line, "      braking: [0.1, -0.1, 0.1]"), encoding="utf-8")
+    with pytest.raises(ParameterError, match=r"adaptive_controller: gains\.braking"):
+        load_experiment(str(bad), 1.0)

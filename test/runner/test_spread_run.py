@@ -227,3 +227,17 @@ def test_groups_run_by_separate_commands_make_one_fleet(tmp_path):
     for index in (1, 2):
         for vessel in written[index]["vessels"].values():
             assert vessel["steps"] == 200 and vessel["health"]["problems"] == []
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--processes", "0"], "argument --processes: the number of processes must be an integer"),
+    (["--processes", "two"], "argument --processes: the number of processes must be an"),
+    (["--group", "3/2"], "argument --group: a group is I/P, group I of P, with 1 <= I <= P"),
+    (["--group", "1"], "argument --group: a group is I/P"),
+])
+def test_run_refuses_a_bad_processes_or_group_as_a_usage_error(arguments, message, tmp_path,
+                                                               capsys):
+    with pytest.raises(SystemExit) as stopped:
+        main(["run", "ellipse", "--vessels", "2", *arguments, "--out", str(tmp_path / "x")])
+    assert stopped.value.code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
