@@ -118,8 +118,7 @@ def supply_ideal(rate):
 
 def supply_delay():
     gains = tune_vessel(load_vessel("supply"), 10.0, 0.5, 0.0).tuning.gains
-    gains.pop("tau_max", None)
-    gains["loop_delay"] /= math.sqrt(76.2 / 9.81)          # the wrapped law's bis time
+    gains.pop("tau_max", None)                # the rule's gains: the wrapped law's bis units
     arguments = _with_gains(load_experiment("supply_dp", 120.0).sampled_arguments(), gains)
     position, heading = _tail(simulate_sampled(**arguments, delay=5), 60.0)
     return ("supply DP, ideal actuators, 10 Hz, 5 periods of delay (tuned for 0.5 s)",
