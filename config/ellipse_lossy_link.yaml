@@ -1,7 +1,9 @@
 # The turning ellipse of config/ellipse.yaml over a radio link that delays each message by
 # 20 ms and loses 10 % of them, both ways: what the loop does before it goes to sea. (At
 # 30 ms each way the 60 ms loop is six periods at 100 Hz, beyond the five the controller's
-# predictor bridges: it does not track; see the README.)
+# predictor bridges with these, the paper's, gains: it does not track. `vessel_control tune
+# --vessel paper --rate 100 --delay 0.06` gives gains with a disturbance observer that do;
+# docs/tuning.md.)
 #
 #   vessel_control run config/ellipse_lossy_link.yaml --out results/lossy
 #   vessel_control run config/ellipse_lossy_link.yaml --mode realtime --out results/lossy-rt

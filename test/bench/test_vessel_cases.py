@@ -17,9 +17,15 @@ def test_a_case_reports_its_measure_against_its_target():
 
 
 def test_a_case_that_misses_says_so():
-    # The paper's ellipse behind 10 periods of delay is not held: the row says no.
+    # The paper's ellipse at 10 Hz misses its I(40) target (+32 %): the row says no.
+    name, _, measured, met = vessels.ellipse_10_hz()
+    assert "10 Hz" in name and not met and "%" in measured
+
+
+def test_the_long_delay_case_is_held_with_the_rules_observer():
     name, _, measured, met = vessels.ellipse_delay(10)
-    assert "10 periods" in name and met is False and measured
+    position = float(measured.split(" m")[0])
+    assert "10 periods" in name and met is True and 0.0 < position <= 0.05
 
 
 def test_the_least_return_time_is_the_bang_bang_time_of_a_free_mass():

@@ -33,6 +33,8 @@ def test_tune_writes_the_rules_file_and_never_overwrites(tmp_path, capsys):
     (["--vessel", "paper", "--scaling", "bis"], "scaling bis needs a vessel in SI"),
     (["--vessel", "supply", "--braking-share", "1.5"], "braking_share must be in (0, 1]"),
     (["--vessel", "supply", "--braking-share", "nan"], "braking_share"),
+    (["--vessel", "supply", "--delay", "0.1", "--observer-ratio", "-1"],
+     "observer_ratio must be"),
 ])
 def test_tune_refuses_bad_input_in_one_line(arguments, message, capsys):
     assert cli.main(["tune", *arguments]) == 2

@@ -152,6 +152,8 @@ ROUTED = {
     "hold": ({"hold": 2}, "missed ticks"),
     "loop delay": ({"controller": AdaptiveController(AdaptiveGains(loop_delay=0.04))},
                    "loop_delay"),
+    "observer": ({"controller": AdaptiveController(AdaptiveGains(observer_time=0.05))},
+                 "observer_time"),
     "implicit rho": ({"controller": AdaptiveController(AdaptiveGains(rho=0.7))}, "rho"),
 }
 

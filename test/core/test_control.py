@@ -74,6 +74,9 @@ def test_default_gains_are_the_papers():
     ({"k_hat_max": math.nan}, "k_hat_max"),
     ({"k_hat_max": 0.05}, "k_hat_max"),
     ({"z_max": -1.0}, "z_max"),
+    ({"observer_time": -0.1}, "observer_time"),
+    ({"observer_time": math.nan}, "observer_time"),
+    ({"observer_time": math.inf}, "observer_time"),
 ])
 def test_adaptive_gains_refuse_bad_values(changes, name):
     """

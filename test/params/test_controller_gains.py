@@ -67,13 +67,14 @@ def test_bad_axis_and_scaling_values_are_refused_by_name(values, match):
 
 def test_bis_scaling_builds_the_scaled_law_with_converted_limits_delay_and_model():
     """
-    gains.scaling bis wraps the law; tau_max, loop_delay and model.M, model.D go to bis.
+    gains.scaling bis wraps the law; tau_max, the times and model.M, model.D go to bis.
 
     The gains themselves are taken as bis values, unchanged; the law's period is
     h / sqrt(L / g).
     """
     values = {"gains.scaling": "bis", "gains.length": 76.2, "gains.mass": 6.0e6,
               "tau_max": [2.0e7, 3.0e7, 4.0e9], "gains.loop_delay": 0.05,
+              "gains.observer_time": 0.3,
               "gains.k_p_axes": [10.0, 12.0, 8.0]}
     settings = controller_settings(values)
     u = BisScaling(76.2, 6.0e6)
@@ -84,6 +85,7 @@ def test_bis_scaling_builds_the_scaled_law_with_converted_limits_delay_and_model
     np.testing.assert_allclose(law.gains.tau_max, (2.0e7 / u.force, 3.0e7 / u.force,
                                                    4.0e9 / u.moment), rtol=1e-15)
     assert law.gains.loop_delay == pytest.approx(0.05 / u.time, rel=1e-15)
+    assert law.gains.observer_time == pytest.approx(0.3 / u.time, rel=1e-15)
     assert settings.gains.tau_max == (2.0e7, 3.0e7, 4.0e9)     # the settings keep SI
     si_model = u.model_to_si(VesselModel())
     linear = controller_settings(dict(values, law="linearizing",

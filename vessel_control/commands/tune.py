@@ -32,6 +32,10 @@ def add_arguments(parser):
                         help="share of the least deceleration the capacity gives each axis "
                              "that the surface may ask for far from the reference, in (0, 1] "
                              "(default 0.5; docs/tuning.md, braking)")
+    parser.add_argument("--observer-ratio", type=float, default=3.0, metavar="R",
+                        help="with a --delay, the disturbance observer's filter is 1 / (R "
+                             "bandwidth); 0: no observer (default 3; docs/tuning.md, "
+                             "observer)")
     parser.add_argument("--scaling", choices=TUNING_SCALINGS, default="auto",
                         help="the law's units: bis for an SI vessel (auto) or its own")
     parser.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime",
@@ -47,7 +51,8 @@ def run_command(args):
         vessel = load_vessel(args.vessel)
         result = tune_vessel(vessel, args.rate, args.delay, args.lag, args.capacity,
                              args.scaling, phase_margin=math.radians(args.phase_margin),
-                             braking_share=args.braking_share)
+                             braking_share=args.braking_share,
+                             observer_ratio=args.observer_ratio)
     except ParameterError as exc:
         print(f"vessel_control tune: {exc}", file=sys.stderr)
         return 2

@@ -148,12 +148,17 @@ CONTROLLER_PARAMETERS = (
           "sqrt(2 a_i |e_i|) instead of lam_i e_i, so a vessel far off comes in at a speed "
           "its thrusters can stop (.inf, the default: the paper's s = e_dot + Lambda e; "
           "docs/tuning.md)", length=3),
+    _gain("observer_time", 0.0,
+          "T_o (s) of the disturbance observer: with T_o > 0 the law subtracts from its "
+          "command the disturbance seen in the measured velocity beyond the commands in "
+          "force (over gains.loop_delay, through gains.actuator_lag), filtered with T_o; it "
+          "uses gains.model_inertia (0: none; docs/tuning.md)"),
     spec("gains.scaling", "none",
          "none: the law runs in SI and gains.* are SI values; bis: it runs on the states "
          "normalized by the vessel's length gains.length and mass gains.mass (Fossen's bis "
          "units: length L, mass m, time sqrt(L / g)), gains.* are bis values (the paper's "
-         "carry to any vessel of its class) but for the times gains.loop_delay, actuator_lag "
-         "and compensated_lag (s); tau_max, model.M "
+         "carry to any vessel of its class) but for the times gains.loop_delay, actuator_lag, "
+         "compensated_lag and observer_time (s); tau_max, model.M "
          "and model.D stay SI and are converted", choices=SCALINGS, read_only=True),
     spec("gains.length", 76.2,
          "the vessel's length L (m), the bis unit of length (gains.scaling bis; default the "
@@ -243,7 +248,7 @@ class InputLimits:
 _GAIN_FIELDS = ("k_p", "k_i", "kappa", "rho", "lam", "beta", "k_hat0", "proportional",
                 "sigma", "theta", "sign_epsilon", "dead_zone", "discretization",
                 "nominal_inertia", "k_hat_max", "z_max", "loop_delay", "integral_knee",
-                "actuator_lag", "compensated_lag", "braking")
+                "actuator_lag", "compensated_lag", "braking", "observer_time")
 #: Three-value gains whose default [0, 0, 0] means "not given" (None in AdaptiveGains).
 _UNSET_BY_ZEROS = ("model_inertia",)
 
@@ -287,7 +292,8 @@ class ControllerSettings:
         g = self.gains
         gains = g.with_(tau_max=tau_max, loop_delay=g.loop_delay / u.time,
                         actuator_lag=g.actuator_lag / u.time,
-                        compensated_lag=g.compensated_lag / u.time)
+                        compensated_lag=g.compensated_lag / u.time,
+                        observer_time=g.observer_time / u.time)
         law = self._make_law(gains, u.model_to_bis(self.model), tau_max, self.dt / u.time)
         return ScaledController(law, u, self.dt)
 

@@ -179,7 +179,9 @@ def tuning_document(result, mode="realtime", command=None):
         f"#   phase margin {_degrees(t.margins.phase_margin)} deg, delay margin "
         f"{_times(t.margins.delay_margin, result)} s beyond the {result.delay:g} s designed for;",
         f"#   far from it (large errors) phase margin {_degrees(t.margins.far_phase_margin)} "
-        f"deg; integral zero {t.integral_zero / result.time_unit:.3g} rad/s.",
+        f"deg; integral zero {t.integral_zero / result.time_unit:.3g} rad/s"
+        + (f"; disturbance observer's filter {_seconds(result, g['observer_time']):.3g} s."
+           if g["observer_time"] > 0.0 else "."),
         "# nominal_inertia / (control period) caps the law's gain per axis: it is the bandwidth",
         "# cap the rule sets, not the vessel's inertia (model_inertia is). Lower gains are",
         "# safer; raising the rate, or shortening the delay or the lag, allows higher ones.",
@@ -222,5 +224,7 @@ def tuning_document(result, mode="realtime", command=None):
         f"      compensated_lag: {_number(_seconds(result, g['compensated_lag']))}   # s: T_r, "
         "the lag the lead leaves",
         f"      braking: {_numbers(g['braking'])}   # {unit}: the surface's deceleration",
+        f"      observer_time: {_number(_seconds(result, g['observer_time']))}     # s: the "
+        "disturbance observer's filter (0: none)",
     ]
     return "\n".join(lines) + "\n"

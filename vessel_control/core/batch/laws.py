@@ -55,6 +55,8 @@ def law_signature(controller):
     g = law.gains
     if g.loop_delay > 0.0:
         raise TypeError("gains.loop_delay > 0 (the prediction over the commands in flight)")
+    if g.observer_time > 0.0:
+        raise TypeError("gains.observer_time > 0 (the disturbance observer's state)")
     if getattr(g, "actuator_lag", 0.0) > 0.0:
         # A law with a lead on its command (core/laws/lead.py, where it exists): its state.
         raise TypeError("gains.actuator_lag > 0 (the lead on the command)")

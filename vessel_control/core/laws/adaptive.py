@@ -48,6 +48,7 @@ from vessel_control.core.laws.base import (ControlOutput, delivered, signed_powe
 from vessel_control.core.laws.gains import AdaptiveGains, AdaptiveState
 from vessel_control.core.laws.implicit import implicit_surface, implicit_surface_linear
 from vessel_control.core.laws.lead import LagCompensator
+from vessel_control.core.laws.observer import DisturbanceObserver
 from vessel_control.core.laws.prediction import predicted_surface
 from vessel_control.core.laws.start import start_law_from
 from vessel_control.core.laws.surface import surface_term, surface_terms
@@ -114,12 +115,15 @@ class AdaptiveController:
     @dt.setter
     def dt(self, value):
         self._dt = None if value is None else positive("dt", value)
-        g, self._lead = self.gains, None
+        g, self._lead, self._observer = self.gains, None, None
         if self._dt is None:
             return
         self._nominal = self._period_constants(self._dt)
         if g.actuator_lag > 0.0:
             self._lead = LagCompensator(g.actuator_lag, g.compensated_lag, self._dt)
+        if g.observer_time > 0.0:           # observer.py
+            self._observer = DisturbanceObserver(g.observer_time, self._model_inertia,
+                                                 g.loop_delay, g.actuator_lag)
 
     def _period_constants(self, h):
         """``(h, A, 1 + A k_p, z leakage, K_i leakage)`` of the implicit form for period h."""
@@ -145,8 +149,9 @@ class AdaptiveController:
         """Return z to 0 and K_i to K_i(0), adapting, and forget the last step and commands."""
         self._z = (0.0, 0.0, 0.0)
         self._k = tuple(float(k) for k in self.gains.k_hat0)
-        if self._lead is not None:
-            self._lead.reset()
+        for part in (self._lead, self._observer):
+            if part is not None:
+                part.reset()
         self._last_stamp = None
         self._last_elapsed = None
         #: While False, z and K_i only leak, as while the command is clipped: the command
@@ -346,9 +351,14 @@ class AdaptiveController:
             w = gain / (s_norm + g.sign_epsilon)
             t0, t1, t2 = -p0 - w * s0 - i0, -p1 - w * s1 - i1, -p2 - w * s2 - i2
 
+        if self._observer is not None:      # minus the observed disturbance (observer.py)
+            i0, i1, i2 = self._observer.update(stamp, h, (d0 + dxd, d1 + dyd, r), psi,
+                                               self.undelivered)
+            t0, t1, t2 = t0 - i0, t1 - i1, t2 - i2
         # tau = R^T(psi) tau_n
         X, Y, N = cos_psi * t0 + sin_psi * t1, -sin_psi * t0 + cos_psi * t1, t2
-        # What the commands in flight do to s (the prediction): the law's command, which
+        # What the commands in flight do to s (the prediction): the command plus what
+        # holds the disturbance (the integral term, or the observer's estimate), which
         # the actuators follow through the lead as a lag of compensated_lag.
         f0, f1, f2 = t0 + i0, t1 + i1, t2 + i2
         if self._lead is not None:          # the actuators' lag, compensated (lead.py)
@@ -371,6 +381,8 @@ class AdaptiveController:
         if undelivered:
             self.undelivered_steps += 1
         self._last_tau = (X, Y, N)
+        if self._observer is not None:
+            self._observer.sent(self._last_tau)
         if saturated or not self.adapting or undelivered:
             drive0 = drive1 = drive2 = 0.0
             growth = 0.0

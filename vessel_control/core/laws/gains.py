@@ -42,6 +42,7 @@ GAIN_RANGES = {
     "k_hat_max": POSITIVE_OR_INF, "z_max": POSITIVE_OR_INF, "tau_max": POSITIVE,
     "loop_delay": NON_NEGATIVE, "integral_knee": POSITIVE,
     "actuator_lag": NON_NEGATIVE, "compensated_lag": NON_NEGATIVE, "braking": POSITIVE_OR_INF,
+    "observer_time": NON_NEGATIVE,
 }
 _VECTOR_GAINS = ("lam", "beta", "k_hat0", "nominal_inertia", "model_inertia", "tau_max")
 #: The gains given as one scalar for the three Earth-frame axes (x, y, psi) or one value each.
@@ -127,6 +128,11 @@ class AdaptiveGains:
         from the reference the position term of s follows the braking curve
         ``sqrt(2 a_i |e_i|)`` instead of ``lambda_i e_i``
         (:mod:`vessel_control.core.laws.surface`). inf (the default): the paper's surface.
+    observer_time : float
+        T_o (s), >= 0: with T_o > 0 the law subtracts from its Earth-frame command the
+        disturbance observed from the measured velocity and the commands in force, through
+        a first-order filter of T_o (:mod:`vessel_control.core.laws.observer`; it uses
+        ``model_inertia``, ``loop_delay`` and ``actuator_lag``). 0 (the default): none.
 
     """
 
@@ -153,6 +159,7 @@ class AdaptiveGains:
     actuator_lag: float = 0.0
     compensated_lag: float = 0.0
     braking: tuple = (math.inf, math.inf, math.inf)
+    observer_time: float = 0.0
 
     def __post_init__(self):
         for name, bounds in GAIN_RANGES.items():

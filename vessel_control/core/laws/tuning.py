@@ -34,6 +34,10 @@ off the same loop; ``docs/tuning.md`` derives it. In short:
    ``braking = braking_share a_i``: far from the reference the surface asks for no more
    speed than that share of the deceleration can take off before the reference
    (:mod:`~vessel_control.core.laws.surface`); the rest is left to the disturbance.
+6. **An observer behind a delay.** With a loop delay D > 0 the law subtracts the
+   disturbance its observer sees (:mod:`~vessel_control.core.laws.observer`), filtered
+   with ``observer_time = 1 / (observer_ratio omega)``: the delay caps omega and with it
+   the integral term's stiffness, while the disturbance itself is slow.
 
 :func:`loop_margins` gives, for any gains, each axis's crossover, phase margin and delay
 margin (the extra delay that takes the phase margin to zero, ``PM / omega_c``), near the
@@ -53,7 +57,7 @@ __all__ = ["LoopMargins", "loop_margins", "Tuning", "TUNING_DEFAULTS", "tune_ada
 #: The rule's ratios and margin, each a ``tune_adaptive`` keyword.
 TUNING_DEFAULTS = {"phase_margin": math.radians(30.0), "lambda_ratio": 4.0,
                    "integral_ratio": 4.0, "leakage_ratio": 40.0, "lead_periods": 5.0,
-                   "braking_share": 0.5}
+                   "braking_share": 0.5, "observer_ratio": 3.0}
 _SHARE = Range(0.0, 1.0, low_open=True)
 _PHASE_MARGIN = Range(0.0, math.pi / 2, low_open=True, high_open=True)
 _RATIO = Range(1.0, math.inf, high_open=True)
@@ -233,7 +237,8 @@ def tune_adaptive(inertia, period, delay=0.0, lag=0.0, capacity=(math.inf,) * 3,
     **options
         ``phase_margin`` (rad, in (0, pi/2): at the gain cap), ``lambda_ratio``,
         ``integral_ratio``, ``leakage_ratio`` (each >= 1), ``lead_periods`` (>= 0, step
-        3), ``braking_share`` (in (0, 1], step 5): :data:`TUNING_DEFAULTS`.
+        3), ``braking_share`` (in (0, 1], step 5), ``observer_ratio`` (>= 0, step 6; 0:
+        no observer): :data:`TUNING_DEFAULTS`.
 
     Returns
     -------
@@ -250,6 +255,8 @@ def tune_adaptive(inertia, period, delay=0.0, lag=0.0, capacity=(math.inf,) * 3,
         settings[name] = scalar(name, settings[name], _RATIO)
     settings["lead_periods"] = scalar("lead_periods", settings["lead_periods"], NON_NEGATIVE)
     settings["braking_share"] = scalar("braking_share", settings["braking_share"], _SHARE)
+    settings["observer_ratio"] = scalar("observer_ratio", settings["observer_ratio"],
+                                        NON_NEGATIVE)
     deceleration = _three("deceleration", deceleration)
     if not all(a > 0.0 for a in deceleration):
         raise ParameterError(f"deceleration must be > 0 on every axis, got "
@@ -314,6 +321,9 @@ def tune_adaptive(inertia, period, delay=0.0, lag=0.0, capacity=(math.inf,) * 3,
         "actuator_lag": actuator_lag if lag < actuator_lag else 0.0,
         "compensated_lag": lag if lag < actuator_lag else 0.0,
         "braking": (settings["braking_share"] * deceleration).tolist(),
+        # Step 6: behind a delay, the observed disturbance, filtered well above omega.
+        "observer_time": (1.0 / (settings["observer_ratio"] * omega)
+                          if delay > 0.0 and settings["observer_ratio"] > 0.0 else 0.0),
     })
     if all(math.isfinite(c) for c in capacity):
         gains["tau_max"] = capacity.tolist()
