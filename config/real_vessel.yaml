@@ -78,6 +78,7 @@ adaptive_controller:
       actuator_lag: 1.0      # s: T_a, compensated by the lead (0: none)
       compensated_lag: 0.5   # s: T_r, the lag the lead leaves
       braking: [0.0035952738399642227, 0.0035952738399642227, 0.029383250058647274]   # bis: the surface's deceleration
+      predict_sample: true    # s and the heading one period on
       observer_time: 0.370300396222     # s: the disturbance observer's filter (0: none)
     state_timeout: 0.5          # CHANGE: zero wrench while odometry/reference is older (s)
     multiple_publishers: refuse # no command while another node publishes this cmd_wrench or odom

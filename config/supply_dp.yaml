@@ -81,6 +81,7 @@ adaptive_controller:
       actuator_lag: 3.0      # s: T_a, compensated by the lead (0: none)
       compensated_lag: 0.5   # s: T_r, the lag the lead leaves
       braking: [0.0035952738399642227, 0.0035952738399642227, 0.029383250058647274]   # bis: the surface's deceleration
+      predict_sample: true    # s and the heading one period on
       observer_time: 0.0     # s: the disturbance observer's filter (0: none)
     frame_id: odom
     body_frame_id: base_link

@@ -1,5 +1,7 @@
 """The real-vessel cases of ``python -m benchmarks vessels``: their rows, two of them run."""
 
+import types
+
 from benchmarks import vessels
 
 
@@ -16,10 +18,15 @@ def test_a_case_reports_its_measure_against_its_target():
     assert met is True and 0.0 < position < 0.1
 
 
-def test_a_case_that_misses_says_so():
-    # The paper's ellipse at 10 Hz misses its I(40) target (+32 %): the row says no.
-    name, _, measured, met = vessels.ellipse_10_hz()
-    assert "10 Hz" in name and not met and "%" in measured
+def test_a_case_that_misses_says_so(monkeypatch, tmp_path, capsys):
+    # The table marks a miss and counts it (every shipped case meets its target today).
+    missed = ("a case", "within 1 m", "2 m", False)
+    monkeypatch.setattr(vessels, "CASES", [(lambda: missed, ()), (vessels.supply_ideal, (10.0,))])
+    out = tmp_path / "vessels.md"
+    assert vessels.run_command(types.SimpleNamespace(out=str(out))) == 0
+    text = out.read_text(encoding="utf-8")
+    assert "| a case | within 1 m | 2 m | **no** |" in text and "1 of 2 targets met" in text
+    assert "(missed)" in capsys.readouterr().out
 
 
 def test_the_long_delay_case_is_held_with_the_rules_observer():

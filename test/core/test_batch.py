@@ -126,6 +126,9 @@ LAWS = {
         dead_zone=0.05, z_max=(0.2, 0.3, 0.1), k_hat_max=0.5, k_p=(8.0, 10.0, 2.0))),
     "O clipped": lambda: AdaptiveController(AdaptiveGains(tau_max=(3.0, 3.0, 1.0))),
     "O braking": lambda: AdaptiveController(AdaptiveGains(braking=(0.5, 1.0, math.inf))),
+    "O one period on": lambda: AdaptiveController(AdaptiveGains(predict_sample=True)),
+    "O one period on, braking": lambda: AdaptiveController(AdaptiveGains(
+        predict_sample=True, braking=(0.5, 1.0, math.inf))),
     "L clipped": lambda: LinearizingController(tau_max=(3.0, 3.0, 1.0)),
     "L per axis": lambda: LinearizingController(k_p=(5.0, 10.0, 3.0), lam=(1.0, 1.5, 2.0)),
 }

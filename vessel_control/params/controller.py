@@ -148,6 +148,11 @@ CONTROLLER_PARAMETERS = (
           "sqrt(2 a_i |e_i|) instead of lam_i e_i, so a vessel far off comes in at a speed "
           "its thrusters can stop (.inf, the default: the paper's s = e_dot + Lambda e; "
           "docs/tuning.md)", length=3),
+    _gain("predict_sample", False,
+          "true: the implicit step solves for the surface one control period on, its "
+          "position term moved by the measured error rate (lam h e_dot): at 5-10 Hz the "
+          "drift of Lambda e over a period is no longer small (false: the paper's form; "
+          "docs/tuning.md)"),
     _gain("observer_time", 0.0,
           "T_o (s) of the disturbance observer: with T_o > 0 the law subtracts from its "
           "command the disturbance seen in the measured velocity beyond the commands in "
@@ -248,7 +253,8 @@ class InputLimits:
 _GAIN_FIELDS = ("k_p", "k_i", "kappa", "rho", "lam", "beta", "k_hat0", "proportional",
                 "sigma", "theta", "sign_epsilon", "dead_zone", "discretization",
                 "nominal_inertia", "k_hat_max", "z_max", "loop_delay", "integral_knee",
-                "actuator_lag", "compensated_lag", "braking", "observer_time")
+                "actuator_lag", "compensated_lag", "braking", "predict_sample",
+                "observer_time")
 #: Three-value gains whose default [0, 0, 0] means "not given" (None in AdaptiveGains).
 _UNSET_BY_ZEROS = ("model_inertia",)
 

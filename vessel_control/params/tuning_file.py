@@ -224,6 +224,8 @@ def tuning_document(result, mode="realtime", command=None):
         f"      compensated_lag: {_number(_seconds(result, g['compensated_lag']))}   # s: T_r, "
         "the lag the lead leaves",
         f"      braking: {_numbers(g['braking'])}   # {unit}: the surface's deceleration",
+        f"      predict_sample: {'true' if g['predict_sample'] else 'false'}    # s and the "
+        "heading one period on",
         f"      observer_time: {_number(_seconds(result, g['observer_time']))}     # s: the "
         "disturbance observer's filter (0: none)",
     ]

@@ -62,7 +62,8 @@ def law_signature(controller):
         raise TypeError("gains.actuator_lag > 0 (the lead on the command)")
     if g.discretization == "implicit" and not (g.proportional == "power" and g.rho == 1.0):
         raise TypeError("the implicit solve with rho != 1 or a saturated proportional term")
-    return ("adaptive", g.discretization, g.sigma, g.theta, g.proportional, g.rho)
+    return ("adaptive", g.discretization, g.sigma, g.theta, g.proportional, g.rho,
+            g.predict_sample)
 
 
 def _rows(values):
@@ -112,7 +113,7 @@ class _Adaptive:
     """Controller O of m trials."""
 
     def __init__(self, laws, signature):
-        _, discretization, sigma, theta, proportional, rho = signature
+        _, discretization, sigma, theta, proportional, rho, self.ahead = signature
         self.implicit = discretization == "implicit"
         self.tanh, self.theta_error = sigma == "tanh", theta == "error"
         self.saturated_p, self.rho = proportional == "saturated", rho
@@ -164,13 +165,20 @@ class _Adaptive:
         else:
             integral = self.k_i * np.minimum(1.0, np.maximum(-1.0, ratio))
         if self.implicit:
-            t = -(s - _solve_linear(s, self.a, self.c, gain)) / self.a - integral
+            q = s
+            if self.ahead:                  # predict_sample: s one period on
+                q = s + ((surface_terms(e + self.h * d, self.lam, self.braking)
+                          - surface_terms(e, self.lam, self.braking)) if self.bent
+                         else self.lam * self.h * d)
+            t = -(q - _solve_linear(q, self.a, self.c, gain)) / self.a - integral
         else:
             if self.saturated_p:
                 p = self.k_p * np.clip(s, -1.0, 1.0)
             else:
                 p = self.k_p * (s if self.rho == 1.0 else np.sign(s) * np.abs(s) ** self.rho)
             t = -p - (gain / (s_norm + self.eps)) * s - integral
+        if self.ahead:                      # at the mid-period heading (predict_sample)
+            cp, sp = np.cos(psi + 0.5 * self.h * r), np.sin(psi + 0.5 * self.h * r)
         tau = np.array([cp * t[0] + sp * t[1], -sp * t[0] + cp * t[1], t[2]])
         m = self.tau_max
         saturated = (np.abs(tau) > m).any(axis=0)

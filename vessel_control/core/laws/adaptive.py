@@ -51,7 +51,7 @@ from vessel_control.core.laws.lead import LagCompensator
 from vessel_control.core.laws.observer import DisturbanceObserver
 from vessel_control.core.laws.prediction import predicted_surface
 from vessel_control.core.laws.start import start_law_from
-from vessel_control.core.laws.surface import surface_term, surface_terms
+from vessel_control.core.laws.surface import sample_drift, surface_term, surface_terms
 from vessel_control.core.validate import as_vector, positive
 from vessel_control.core.vessel.model import wrap_angle
 
@@ -337,6 +337,10 @@ class AdaptiveController:
             q0, q1, q2 = (s0, s1, s2) if stamp is None or g.loop_delay == 0.0 else \
                 predicted_surface(self._sent, g.loop_delay, self._model_inertia,
                                   (s0, s1, s2), stamp)
+            if g.predict_sample:            # and on over the period the command holds
+                w0, w1, w2 = sample_drift((e0, e1, e2), (d0, d1, d2), command[0], g.lam,
+                                          self._braking)
+                q0, q1, q2 = q0 + w0, q1 + w1, q2 + w2
             if self._power_law:
                 n0, n1, n2 = implicit_surface_linear(q0, q1, q2, a_diag, c_diag, gain)
             else:
@@ -355,22 +359,26 @@ class AdaptiveController:
             i0, i1, i2 = self._observer.update(stamp, h, (d0 + dxd, d1 + dyd, r), psi,
                                                self.undelivered)
             t0, t1, t2 = t0 - i0, t1 - i1, t2 - i2
-        # tau = R^T(psi) tau_n
-        X, Y, N = cos_psi * t0 + sin_psi * t1, -sin_psi * t0 + cos_psi * t1, t2
+        # tau = R^T(psi) tau_n; predict_sample: at the heading of the mid-period the
+        # command acts over, psi + r (loop_delay + h / 2), as the vessel turns under it.
+        cos_c, sin_c = (cos_psi, sin_psi) if not g.predict_sample else (
+            math.cos(psi + r * (g.loop_delay + 0.5 * command[0])),
+            math.sin(psi + r * (g.loop_delay + 0.5 * command[0])))
+        X, Y, N = cos_c * t0 + sin_c * t1, -sin_c * t0 + cos_c * t1, t2
         # What the commands in flight do to s (the prediction): the command plus what
         # holds the disturbance (the integral term, or the observer's estimate), which
         # the actuators follow through the lead as a lag of compensated_lag.
         f0, f1, f2 = t0 + i0, t1 + i1, t2 + i2
         if self._lead is not None:          # the actuators' lag, compensated (lead.py)
             X, Y, N = self._lead(X, Y, N)
-            t0, t1, t2 = cos_psi * X - sin_psi * Y, sin_psi * X + cos_psi * Y, N
+            t0, t1, t2 = cos_c * X - sin_c * Y, sin_c * X + cos_c * Y, N
         saturated = False
         if g.tau_max is not None:
             m0, m1, m2 = g.tau_max
             if abs(X) > m0 or abs(Y) > m1 or abs(N) > m2:
                 saturated = True
                 X, Y, N = min(m0, max(-m0, X)), min(m1, max(-m1, Y)), min(m2, max(-m2, N))
-                t0, t1, t2 = cos_psi * X - sin_psi * Y, sin_psi * X + cos_psi * Y, N
+                t0, t1, t2 = cos_c * X - sin_c * Y, sin_c * X + cos_c * Y, N
                 f0, f1, f2 = t0 + i0, t1 + i1, t2 + i2
 
         # State update (23), implicit in the leakage terms. Anti-windup: while the

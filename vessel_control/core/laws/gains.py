@@ -128,6 +128,12 @@ class AdaptiveGains:
         from the reference the position term of s follows the braking curve
         ``sqrt(2 a_i |e_i|)`` instead of ``lambda_i e_i``
         (:mod:`vessel_control.core.laws.surface`). inf (the default): the paper's surface.
+    predict_sample : bool
+        Implicit form only. True: the implicit step solves for the surface the command
+        meets one command period h on, its position term moved by the measured e_dot
+        (``lambda h e_dot``, or the braking curve's change): the law then brings s to its
+        target over the period instead of leaving the drift of ``Lambda e`` to the next
+        sample. False (the default): the paper's form, the drift left out.
     observer_time : float
         T_o (s), >= 0: with T_o > 0 the law subtracts from its Earth-frame command the
         disturbance observed from the measured velocity and the commands in force, through
@@ -159,6 +165,7 @@ class AdaptiveGains:
     actuator_lag: float = 0.0
     compensated_lag: float = 0.0
     braking: tuple = (math.inf, math.inf, math.inf)
+    predict_sample: bool = False
     observer_time: float = 0.0
 
     def __post_init__(self):
@@ -179,6 +186,13 @@ class AdaptiveGains:
         for name, kinds in GAIN_CHOICES.items():
             if getattr(self, name) not in kinds:
                 raise ParameterError(f"{name} must be one of {kinds}, got {getattr(self, name)!r}")
+        if not isinstance(self.predict_sample, (bool, np.bool_)):
+            raise ParameterError(f"predict_sample must be true or false, got "
+                                 f"{self.predict_sample!r}")
+        object.__setattr__(self, "predict_sample", bool(self.predict_sample))
+        if self.predict_sample and self.discretization != "implicit":
+            raise ParameterError("predict_sample needs discretization implicit (the explicit "
+                                 "form is the paper's literal law)")
         if any(k > bound for k, bound in zip(self.k_hat0, self.axes("k_hat_max"))):
             raise ParameterError("k_hat0 must not exceed k_hat_max")
         if self.actuator_lag > 0.0 and not 0.0 < self.compensated_lag <= self.actuator_lag:

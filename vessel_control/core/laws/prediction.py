@@ -18,7 +18,8 @@ def predicted_surface(sent, delay, inertia, s, stamp):
     Each command of ``sent`` (a deque of ``(stamp_j, (u0, u1, u2))``, oldest first, in the
     Earth frame) moves s at the rate ``u / J_i`` (``inertia``: ``model_inertia``, else
     ``nominal_inertia``; ``u = tau_n + k_I sigma[z / z_k]`` is the command beyond what the
-    integral term holds against the disturbance), for the part of its action that falls
+    integral term holds against the disturbance, ``tau_n + d_hat`` with the disturbance
+    observer), for the part of its action that falls
     in ``[stamp, stamp + delay)``. Command j acts from ``stamp_j + delay`` until the next
     one does. Commands replaced before that window opens are dropped from ``sent``.
     """

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-__all__ = ["surface_term", "surface_terms"]
+__all__ = ["sample_drift", "surface_term", "surface_terms"]
 
 
 def surface_term(e, lam, braking):
@@ -34,6 +34,20 @@ def surface_term(e, lam, braking):
     if abs(e) <= knee:
         return lam * e
     return math.copysign(math.sqrt(2.0 * braking * abs(e)) - braking / (2.0 * lam), e)
+
+
+def sample_drift(e, e_dot, h, lam, braking=None):
+    """
+    Return how far the position term moves over ``h`` at the rate ``e_dot``, per axis.
+
+    ``s = e_dot + f(e)`` changes over a held command by what the command does to
+    ``e_dot`` and by ``f(e + h e_dot) - f(e)``: ``lam h e_dot`` for the paper's surface
+    (``braking`` None), the braking curve's change otherwise. (``gains.predict_sample``.)
+    """
+    if braking is None:
+        return tuple(lm * h * v for lm, v in zip(lam, e_dot))
+    return tuple(surface_term(x + h * v, lm, b) - surface_term(x, lm, b)
+                 for x, v, lm, b in zip(e, e_dot, lam, braking))
 
 
 def surface_terms(e, lam, braking):

@@ -34,7 +34,10 @@ off the same loop; ``docs/tuning.md`` derives it. In short:
    ``braking = braking_share a_i``: far from the reference the surface asks for no more
    speed than that share of the deceleration can take off before the reference
    (:mod:`~vessel_control.core.laws.surface`); the rest is left to the disturbance.
-6. **An observer behind a delay.** With a loop delay D > 0 the law subtracts the
+6. **The command for its period** (``predict_sample``): the implicit step aims at s one
+   period on, where the drift of ``Lambda e`` over a period of 0.1 s is no longer small,
+   and the body-frame command is rotated at the heading of the period's middle.
+7. **An observer behind a delay.** With a loop delay D > 0 the law subtracts the
    disturbance its observer sees (:mod:`~vessel_control.core.laws.observer`), filtered
    with ``observer_time = 1 / (observer_ratio omega)``: the delay caps omega and with it
    the integral term's stiffness, while the disturbance itself is slow.
@@ -237,7 +240,7 @@ def tune_adaptive(inertia, period, delay=0.0, lag=0.0, capacity=(math.inf,) * 3,
     **options
         ``phase_margin`` (rad, in (0, pi/2): at the gain cap), ``lambda_ratio``,
         ``integral_ratio``, ``leakage_ratio`` (each >= 1), ``lead_periods`` (>= 0, step
-        3), ``braking_share`` (in (0, 1], step 5), ``observer_ratio`` (>= 0, step 6; 0:
+        3), ``braking_share`` (in (0, 1], step 5), ``observer_ratio`` (>= 0, step 7; 0:
         no observer): :data:`TUNING_DEFAULTS`.
 
     Returns
@@ -321,7 +324,9 @@ def tune_adaptive(inertia, period, delay=0.0, lag=0.0, capacity=(math.inf,) * 3,
         "actuator_lag": actuator_lag if lag < actuator_lag else 0.0,
         "compensated_lag": lag if lag < actuator_lag else 0.0,
         "braking": (settings["braking_share"] * deceleration).tolist(),
-        # Step 6: behind a delay, the observed disturbance, filtered well above omega.
+        # The command for the period it holds: s and the heading one period on.
+        "predict_sample": True,
+        # Step 7: behind a delay, the observed disturbance, filtered well above omega.
         "observer_time": (1.0 / (settings["observer_ratio"] * omega)
                           if delay > 0.0 and settings["observer_ratio"] > 0.0 else 0.0),
     })
