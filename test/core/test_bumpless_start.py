@@ -31,6 +31,9 @@ GAINS = {
     "delay": AdaptiveGains(loop_delay=0.03, theta="state"),
     "saturated, z_max": AdaptiveGains(proportional="saturated", rho=0.5, z_max=0.7),
     "knee": AdaptiveGains(integral_knee=(2.0, 0.5, 3.0)),
+    "one period on": AdaptiveGains(predict_sample=True, loop_delay=0.03),
+    "observer": AdaptiveGains(observer_time=0.05, loop_delay=0.03),
+    "lead": AdaptiveGains(actuator_lag=1.0, compensated_lag=0.05),
 }
 
 

@@ -361,9 +361,11 @@ class AdaptiveController:
             t0, t1, t2 = t0 - i0, t1 - i1, t2 - i2
         # tau = R^T(psi) tau_n; predict_sample: at the heading of the mid-period the
         # command acts over, psi + r (loop_delay + h / 2), as the vessel turns under it.
-        cos_c, sin_c = (cos_psi, sin_psi) if not g.predict_sample else (
-            math.cos(psi + r * (g.loop_delay + 0.5 * command[0])),
-            math.sin(psi + r * (g.loop_delay + 0.5 * command[0])))
+        if g.predict_sample:
+            self._heading = psi + r * (g.loop_delay + 0.5 * command[0])
+            cos_c, sin_c = math.cos(self._heading), math.sin(self._heading)
+        else:
+            self._heading, cos_c, sin_c = psi, cos_psi, sin_psi
         X, Y, N = cos_c * t0 + sin_c * t1, -sin_c * t0 + cos_c * t1, t2
         # What the commands in flight do to s (the prediction): the command plus what
         # holds the disturbance (the integral term, or the observer's estimate), which

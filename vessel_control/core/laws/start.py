@@ -58,9 +58,11 @@ def start_law_from(law, eta, nu, eta_d, eta_d_dot, tau, stamp=None):
     law._z = (0.0, 0.0, 0.0)
     law._k = tuple(float(k) for k in g.k_hat0)
     # f(s, K_hat(0)): the Earth-frame command with z = 0 and no clipping.
-    free = np.array(_preview(law, eta, nu, eta_d, eta_d_dot, stamp, clip=False)[1])
-    psi = float(np.asarray(eta, dtype=float)[2])
-    cos, sin = math.cos(psi), math.sin(psi)
+    values, preview = _preview(law, eta, nu, eta_d, eta_d_dot, stamp, clip=False)
+    free = np.array(values[1])
+    # The Earth frame of the command: the measured heading, or the mid-period one
+    # (gains.predict_sample) that the step turns its command at.
+    cos, sin = math.cos(preview._heading), math.sin(preview._heading)
     target = np.array([cos * tau[0] - sin * tau[1], sin * tau[0] + cos * tau[1], tau[2]])
     k_i, knee = np.array(law._k_i), np.array(law._knee)
     z_max = np.array(law._z_max) / knee            # the bound of z / z_k
@@ -74,13 +76,15 @@ def start_law_from(law, eta, nu, eta_d, eta_d_dot, tau, stamp=None):
             reach = np.minimum(1.0, z_max)
             z = knee * np.clip(wanted, -reach, reach)
         law._z = tuple(float(v) if axis else 0.0 for v, axis in zip(z, carried))
-    return tau - np.array(_preview(law, eta, nu, eta_d, eta_d_dot, stamp, clip=True)[0])
+    return tau - np.array(_preview(law, eta, nu, eta_d, eta_d_dot, stamp, clip=True)[0][0])
 
 
 def _preview(law, eta, nu, eta_d, eta_d_dot, stamp, clip):
-    """Return the law's next step's values on these inputs, without advancing it."""
+    """Return the law's next step's values on these inputs and the law that took it."""
     preview = copy.copy(law)
     preview._sent = deque(law._sent)
+    # The lead's and the observer's states, which a step advances, are the preview's own.
+    preview._lead, preview._observer = copy.deepcopy(law._lead), copy.deepcopy(law._observer)
     if not clip:
         preview.gains = law.gains.with_(tau_max=None)
-    return preview.step_values(eta, nu, eta_d, eta_d_dot, stamp=stamp)
+    return preview.step_values(eta, nu, eta_d, eta_d_dot, stamp=stamp), preview
