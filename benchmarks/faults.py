@@ -40,11 +40,16 @@ import time
 import numpy as np
 
 from benchmarks.processes import NodeProcesses, NODES, REALTIME
+from vessel_control.runner.domains import claim_domain
 
-__all__ = ["FAULTS", "GATED_REFERENCE", "LoopProcesses", "TRACK_HOLD", "TRACK_TOLERANCE",
+__all__ = ["FAULTS", "FAULT_DOMAINS", "GATED_REFERENCE", "LoopProcesses", "TRACK_HOLD",
+           "TRACK_TOLERANCE",
            "add_arguments", "controller_killed", "dead_peer_detection", "format_detection",
            "format_figures", "fresh_command", "fresh_start", "generator_killed", "load_k_hat0",
            "measure", "plant_killed", "run_command"]
+
+#: The ROS domain ids a faults run claims when given none.
+FAULT_DOMAINS = range(215, 233)
 
 #: Tracking: the position error below this (m) ...
 TRACK_TOLERANCE = 0.1
@@ -479,7 +484,7 @@ def measure(domain=None, timeout=90.0, faults=tuple(FAULTS), detection=0, gate=F
     Parameters
     ----------
     domain : int, optional
-        The ROS domain (one of 215..232 by default).
+        The ROS domain (by default one of :data:`FAULT_DOMAINS`, claimed for the run).
     timeout : float
         Seconds (wall clock) to wait for each event.
     faults : sequence of str
@@ -501,8 +506,14 @@ def measure(domain=None, timeout=90.0, faults=tuple(FAULTS), detection=0, gate=F
 
     """
     # 215..232: above the ephemeral ports, and clear of the tests' (10..101) and of the
-    # realtime benchmark's (1..9) domains, which runs elsewhere on the machine may use.
-    domain = 215 + os.getpid() % 18 if domain is None else domain
+    # realtime benchmark's (1..9) domains; claimed, so that two runs never share one.
+    if domain is None:
+        with claim_domain(FAULT_DOMAINS) as claim:
+            return _measure(claim.domain, timeout, faults, detection, gate, controller)
+    return _measure(domain, timeout, faults, detection, gate, controller)
+
+
+def _measure(domain, timeout, faults, detection, gate, controller):
     figures = {"load_before": list(os.getloadavg())}
     extra = {"adaptive_controller": tuple(controller)}
     for key in faults:
@@ -597,7 +608,7 @@ def add_arguments(parser):
     """Add the options of ``python -m benchmarks faults`` to ``parser``."""
     parser.add_argument("--json", help="also write the figures as JSON here")
     parser.add_argument("--domain", type=int, default=None,
-                        help="ROS domain id (default: one of 215..232, by process id)")
+                        help="ROS domain id (default: one of 215..232 no other run holds)")
     parser.add_argument("--faults", nargs="*", choices=list(FAULTS), default=list(FAULTS),
                         help="the faults to run, each on a fresh loop (default: all three; "
                              "--faults with no name: none)")

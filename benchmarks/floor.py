@@ -290,8 +290,17 @@ def transport_floor(count=1000, rate=100.0, repeats=2, variants=FLOOR_VARIANTS, 
         after.
 
     """
-    from benchmarks.processes import bench_domain_id
-    domain = bench_domain_id() if domain is None else domain
+    from benchmarks.processes import claim_bench_domain
+    claim = claim_bench_domain() if domain is None else None
+    try:
+        return _floor_runs(count, rate, repeats, variants,
+                           claim.domain if claim is not None else domain, say)
+    finally:
+        if claim is not None:
+            claim.release()
+
+
+def _floor_runs(count, rate, repeats, variants, domain, say):
     load_before = list(os.getloadavg())
     found = {name: [] for name, _, _ in variants}
     per_run = {name: [] for name, _, _ in variants}

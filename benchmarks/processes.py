@@ -16,8 +16,10 @@ import tempfile
 import time
 
 from benchmarks.dds import CONFIG, environment
+from vessel_control.runner.domains import claim_domain
 
-__all__ = ["NODES", "NodeProcesses", "REALTIME", "bench_domain_id", "node_command"]
+__all__ = ["BENCH_DOMAINS", "NODES", "NodeProcesses", "REALTIME", "claim_bench_domain",
+           "node_command"]
 
 #: The node executables, each also ``vessel_control.nodes.<name>:main``.
 NODES = ("plant_simulator", "trajectory_generator", "adaptive_controller")
@@ -31,9 +33,20 @@ REALTIME = {"plant_simulator": ("mode:=realtime", "use_sim_time:=false"),
 _STOP_TIMEOUT = 10.0
 
 
-def bench_domain_id():
-    """Return a ROS domain of its own: 1..9 (the tests use 10..101)."""
-    return 1 + os.getpid() % 9
+#: The ROS domain ids the benchmarks' processes claim: the tests and the fleets spread over
+#: processes claim theirs from 10..101 (vessel_control.runner.domains).
+BENCH_DOMAINS = range(1, 10)
+
+
+def claim_bench_domain():
+    """
+    Claim a domain id of :data:`BENCH_DOMAINS` that no other run on this machine holds.
+
+    Returns a :class:`~vessel_control.runner.domains.DomainClaim` (lock files, as the
+    package's runs claim theirs): two benchmarks started at once, say in two clones'
+    test suites, never share a domain (an id from the pid alone once gave both 1 in 9).
+    """
+    return claim_domain(BENCH_DOMAINS)
 
 
 def node_command(executable, extra, config=CONFIG, remaps=()):
@@ -77,7 +90,8 @@ class NodeProcesses:
     ----------
     domain : int, optional
         The ROS domain of the processes and of this process's context (discovery on this
-        host only); :func:`bench_domain_id` by default.
+        host only); one claimed by :func:`claim_bench_domain` by default, released by
+        :meth:`close`.
     config : str
         The parameters file every node starts on.
     arguments : dict, optional
@@ -101,7 +115,8 @@ class NodeProcesses:
         from vessel_control.nodes.executors import make_executor
 
         self._rclpy = rclpy
-        self.domain = bench_domain_id() if domain is None else int(domain)
+        self._claim = claim_bench_domain() if domain is None else None
+        self.domain = self._claim.domain if domain is None else int(domain)
         self.config = config
         self.arguments = REALTIME if arguments is None else arguments
         self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain),
@@ -197,6 +212,8 @@ class NodeProcesses:
         for node in self.nodes:
             node.destroy_node()
         self._rclpy.try_shutdown(context=self.context)
+        if self._claim is not None:
+            self._claim.release()
 
     # --- spinning ---------------------------------------------------------------------
     def spin_until(self, predicate, timeout):
