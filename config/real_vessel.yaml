@@ -42,7 +42,7 @@
 #   rate 10 Hz, loop delay 0.1 s, actuator lag 1 s (compensated to 0.5 s by the law's lead), capacity [1597440.0, 800000.0, 33579520.0] (N, N, N m)
 # Predicted, per axis x, y, psi (docs/tuning.md): near the reference crossover 0.878, 0.878, 0.878 rad/s,
 #   phase margin 30.0, 30.0, 30.0 deg, delay margin 0.596, 0.596, 0.596 s beyond the 0.1 s designed for;
-#   far from it (large errors) phase margin 10.0, 10.0, 10.0 deg; integral zero 0.225 rad/s; disturbance observer's filter 0.37 s.
+#   far from it (large errors) phase margin 10.0, 10.0, 10.0 deg; integral zero 0.225 rad/s; disturbance observer's filter 0.222 s.
 # nominal_inertia / (control period) caps the law's gain per axis: it is the bandwidth
 # cap the rule sets, not the vessel's inertia (model_inertia is). Lower gains are
 # safer; raising the rate, or shortening the delay or the lag, allows higher ones.
@@ -79,7 +79,7 @@ adaptive_controller:
       compensated_lag: 0.5   # s: T_r, the lag the lead leaves
       braking: [0.0035952738399642227, 0.0035952738399642227, 0.029383250058647274]   # bis: the surface's deceleration
       predict_sample: true    # s and the heading one period on
-      observer_time: 0.370300396222     # s: the disturbance observer's filter (0: none)
+      observer_time: 0.222180237733     # s: the disturbance observer's filter (0: none)
     state_timeout: 0.5          # CHANGE: zero wrench while odometry/reference is older (s)
     multiple_publishers: refuse # no command while another node publishes this cmd_wrench or odom
     frame_id: odom              # CHANGE: the frame_id of your odometry (Earth-fixed)

@@ -10,7 +10,7 @@ from vessel_control.core.errors import ParameterError
 from vessel_control.core.laws.adaptive import AdaptiveController
 from vessel_control.core.laws.gains import AdaptiveGains
 from vessel_control.core.laws.observer import DisturbanceObserver
-from vessel_control.core.laws.tuning import tune_adaptive
+from vessel_control.core.laws.tuning import tune_adaptive, TUNING_DEFAULTS
 from vessel_control.params.tuning_file import tune_vessel
 from vessel_control.params.vessels import load_vessel
 
@@ -87,7 +87,8 @@ def test_the_observer_refuses_a_time_constant_that_is_not_positive():
 def test_the_rule_observes_only_behind_a_delay():
     inertia, h = (1.1274, 1.1274, 0.1274), 0.01
     behind = tune_adaptive(inertia, h, 0.1, integral_reach=(25.0,) * 3)
-    assert behind.gains["observer_time"] == pytest.approx(1.0 / (3.0 * behind.bandwidth))
+    ratio = TUNING_DEFAULTS["observer_ratio"]
+    assert behind.gains["observer_time"] == pytest.approx(1.0 / (ratio * behind.bandwidth))
     assert tune_adaptive(inertia, h, integral_reach=(25.0,) * 3).gains["observer_time"] == 0.0
     assert tune_adaptive(inertia, h, 0.1, integral_reach=(25.0,) * 3,
                          observer_ratio=0.0).gains["observer_time"] == 0.0
@@ -104,7 +105,7 @@ def _ellipse_behind(periods, **options):
 @pytest.mark.parametrize("periods", [6, 10])
 def test_the_paper_ellipse_holds_behind_a_long_delay_with_the_observer(periods):
     # The rule given the delay, the law told of it: within 0.05 m and 0.05 rad after 12 s
-    # (0.0067 m and 0.0042 rad at 6 periods, 0.027 m and 0.029 rad at 10).
+    # (0.0065 m and 0.0036 rad at 6 periods, 0.023 m and 0.025 rad at 10).
     position, heading = _ellipse_behind(periods)
     assert position <= 0.05 and math.radians(heading) <= 0.05
     if periods == 6:

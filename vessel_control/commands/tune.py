@@ -32,9 +32,9 @@ def add_arguments(parser):
                         help="share of the least deceleration the capacity gives each axis "
                              "that the surface may ask for far from the reference, in (0, 1] "
                              "(default 0.5; docs/tuning.md, braking)")
-    parser.add_argument("--observer-ratio", type=float, default=3.0, metavar="R",
+    parser.add_argument("--observer-ratio", type=float, default=5.0, metavar="R",
                         help="with a --delay, the disturbance observer's filter is 1 / (R "
-                             "bandwidth); 0: no observer (default 3; docs/tuning.md, "
+                             "bandwidth); 0: no observer (default 5; docs/tuning.md, "
                              "observer)")
     parser.add_argument("--scaling", choices=TUNING_SCALINGS, default="auto",
                         help="the law's units: bis for an SI vessel (auto) or its own")

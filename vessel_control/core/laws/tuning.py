@@ -60,7 +60,7 @@ __all__ = ["LoopMargins", "loop_margins", "Tuning", "TUNING_DEFAULTS", "tune_ada
 #: The rule's ratios and margin, each a ``tune_adaptive`` keyword.
 TUNING_DEFAULTS = {"phase_margin": math.radians(30.0), "lambda_ratio": 4.0,
                    "integral_ratio": 4.0, "leakage_ratio": 40.0, "lead_periods": 5.0,
-                   "braking_share": 0.5, "observer_ratio": 3.0}
+                   "braking_share": 0.5, "observer_ratio": 5.0}
 _SHARE = Range(0.0, 1.0, low_open=True)
 _PHASE_MARGIN = Range(0.0, math.pi / 2, low_open=True, high_open=True)
 _RATIO = Range(1.0, math.inf, high_open=True)
