@@ -147,7 +147,8 @@ class _Adaptive:
         e = np.array([x - eta_d[0], y - eta_d[1], wrap_angles(psi - eta_d[2])])
         d = np.array([cp * u - sp * v - eta_d_dot[0], sp * u + cp * v - eta_d_dot[1],
                       r - eta_d_dot[2]])
-        s = d + (surface_terms(e, self.lam, self.braking) if self.bent else self.lam * e)
+        position = surface_terms(e, self.lam, self.braking) if self.bent else self.lam * e
+        s = d + position
         if self.theta_error:
             theta = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + d[0] * d[0] + d[1] * d[1]
                             + d[2] * d[2])
@@ -167,9 +168,8 @@ class _Adaptive:
         if self.implicit:
             q = s
             if self.ahead:                  # predict_sample: s one period on
-                q = s + ((surface_terms(e + self.h * d, self.lam, self.braking)
-                          - surface_terms(e, self.lam, self.braking)) if self.bent
-                         else self.lam * self.h * d)
+                q = s + (surface_terms(e + self.h * d, self.lam, self.braking) - position
+                         if self.bent else self.lam * self.h * d)
             t = -(q - _solve_linear(q, self.a, self.c, gain)) / self.a - integral
         else:
             if self.saturated_p:
